@@ -1,0 +1,49 @@
+// The contract's material model: Lambertian diffuse base_color*(1-metallic)/pi plus GGX
+// (Trowbridge-Reitz) specular, alpha = roughness^2, Smith height-correlated visibility, Schlick
+// Fresnel with F0 = mix(0.04 * specular, base_color, metallic).
+
+float ggx_distribution(float n_dot_h, float alpha) {
+    float a2 = alpha * alpha;
+    float d = n_dot_h * n_dot_h * (a2 - 1.0) + 1.0;
+    return a2 / (PI * d * d);
+}
+
+// Height-correlated Smith visibility V = G / (4 n.l n.v).
+float smith_visibility(float n_dot_l, float n_dot_v, float alpha) {
+    float a2 = alpha * alpha;
+    float gv = n_dot_l * sqrt(n_dot_v * n_dot_v * (1.0 - a2) + a2);
+    float gl = n_dot_v * sqrt(n_dot_l * n_dot_l * (1.0 - a2) + a2);
+    return 0.5 / max(gv + gl, 1e-7);
+}
+
+vec3 fresnel_schlick(vec3 f0, float v_dot_h) {
+    return f0 + (1.0 - f0) * pow(1.0 - v_dot_h, 5.0);
+}
+
+struct Surface {
+    vec3 position;
+    vec3 normal;
+    vec3 base_color;
+    float roughness;
+    float metallic;
+    float specular;
+};
+
+// f_r(l, v) * (n . l): the contribution of unit irradiance from direction l.
+vec3 shade_direction(Surface s, vec3 v, vec3 l) {
+    float n_dot_l = dot(s.normal, l);
+    if (n_dot_l <= 0.0) {
+        return vec3(0.0);
+    }
+    vec3 diffuse = s.base_color * (1.0 - s.metallic) / PI;
+    float n_dot_v = max(dot(s.normal, v), 1e-4);
+    vec3 h = normalize(l + v);
+    // alpha is kept above 1e-3 so that a mirror does not turn a directional light into a
+    // division by zero; such surfaces get their sharp reflection from the environment instead.
+    float alpha = max(s.roughness * s.roughness, 1e-3);
+    vec3 f0 = mix(vec3(0.04 * s.specular), s.base_color, s.metallic);
+    vec3 specular = ggx_distribution(max(dot(s.normal, h), 0.0), alpha)
+        * smith_visibility(n_dot_l, n_dot_v, alpha)
+        * fresnel_schlick(f0, max(dot(v, h), 0.0));
+    return (diffuse + specular) * n_dot_l;
+}

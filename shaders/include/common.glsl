@@ -1,0 +1,19 @@
+// Shared constants and the contract's lat-long mapping.
+const float PI = 3.14159265358979323846;
+
+// Unit direction (pointing away from the scene) -> lat-long texture coordinate, row 0 = +Y:
+// u = atan2(d.x, -d.z) / (2 pi) wrapped into [0,1), v = acos(d.y) / pi.
+vec2 latlong_uv(vec3 d) {
+    float u = fract(atan(d.x, -d.z) / (2.0 * PI));
+    float v = acos(clamp(d.y, -1.0, 1.0)) / PI;
+    return vec2(u, v);
+}
+
+// Largest finite value the fp16 HDR targets can hold; shading results are clamped to it so an
+// extreme light never writes +Inf (which a later blur would spread).
+const float HDR_MAX = 65000.0;
+
+vec3 finite_or_zero(vec3 c) {
+    bvec3 bad = bvec3(isnan(c.x) || isinf(c.x), isnan(c.y) || isinf(c.y), isnan(c.z) || isinf(c.z));
+    return mix(c, vec3(0.0), bad);
+}

@@ -1,0 +1,9 @@
+// Per-frame data shared by every pass (set 0, binding 0 of each pipeline).
+struct FrameData {
+    mat4 view_proj;
+    mat4 inv_view_proj;
+    vec4 camera_pos;      // xyz
+    vec4 ground;          // x = height, y = 1 when the ground is enabled
+    uvec4 counts;         // x = light count, y = shadows enabled, z = PCF radius in texels
+    vec4 shadow;          // x = normal offset in shadow texels, y = shadow map resolution
+};

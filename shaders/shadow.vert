@@ -1,0 +1,16 @@
+#version 460
+// Depth-only rendering of every shadow map at once: instance i draws the scene into layer i of
+// the shadow-map array (gl_Layer from the vertex shader, Vulkan 1.2 shaderOutputLayer).
+#extension GL_ARB_shader_viewport_layer_array : require
+#include "lights.glsl"
+
+layout(std430, set = 0, binding = 0) readonly buffer Lights { GpuLight lights[]; };
+layout(push_constant) uniform Batch { uint first_light; } batch;
+
+layout(location = 0) in vec3 in_position;   // world space
+
+void main() {
+    uint light = batch.first_light + gl_InstanceIndex;
+    gl_Layer = int(light);
+    gl_Position = lights[light].shadow_view_proj * vec4(in_position, 1.0);
+}

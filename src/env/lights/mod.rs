@@ -1,0 +1,179 @@
+//! Turning an environment map into `N` directional lights.
+//!
+//! * `uniform` — the paper's spherical-coordinate grid ([`uniform`]).
+//! * `median-cut` — Debevec 2005 ([`median_cut`]).
+//! * `variance-min` — variance minimisation after Viriyothai & Debevec 2009 ([`variance`]);
+//!   lower irradiance error than median cut at equal `N` (see `tools/lights_report.md`).
+//!
+//! The partitioning methods (`median-cut`, `variance-min`) split the hemisphere's texels into
+//! regions, each light carrying its region's `sum L dw` exactly, so their `total_rgb` equals
+//! the map's hemisphere integral to rounding. Afterwards, lights dimmer than
+//! [`ExtractOptions::dim_fraction`] of the mean light are merged into their nearest
+//! neighbour (see [`merge`]), so fewer than `N` lights may come back, never more, and never
+//! zero: a black map gives one light of zero energy pointing up, so a renderer always has a
+//! light to bind and never divides by a light count of zero.
+
+mod median_cut;
+mod merge;
+mod region;
+pub mod uniform;
+mod variance;
+
+use std::fmt;
+use std::str::FromStr;
+
+use glam::Vec3;
+
+use super::map::{EnvMap, Hemisphere};
+
+/// A directional light: `dir` points from the scene toward the light (unit length), `rgb` is
+/// `E_i`, the integral of radiance over the solid angle it stands for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Light {
+    pub dir: Vec3,
+    pub rgb: [f32; 3],
+}
+
+/// The lights extracted from a map, and the energies to check them against.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LightSet {
+    pub lights: Vec<Light>,
+    /// The sum of the lights' `rgb` (as the renderer will see them: summed from the f32s).
+    pub total_rgb: [f64; 3],
+    /// `sum L dw` of the map over the hemisphere the lights were placed in.
+    pub map_integral_rgb: [f64; 3],
+}
+
+/// How lights are placed; `FromStr` and `Display` use the command-line names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// `uniform`: the paper's spherical-coordinate grid.
+    Uniform,
+    /// `median-cut`: Debevec 2005.
+    MedianCut,
+    /// `variance-min`: variance minimisation on the sphere (Viriyothai & Debevec 2009).
+    VarianceMin,
+}
+
+impl Method {
+    pub const ALL: [Method; 3] = [Method::Uniform, Method::MedianCut, Method::VarianceMin];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Uniform => "uniform",
+            Method::MedianCut => "median-cut",
+            Method::VarianceMin => "variance-min",
+        }
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Method {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+                format!("unknown method '{s}' (expected {})", names.join(", "))
+            })
+    }
+}
+
+/// Knobs of [`extract_lights_with`] beyond the contract's options.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExtractOptions {
+    /// A light whose luminance energy is below `dim_fraction * total / N` (total: the sum over
+    /// all lights before merging) is merged into its nearest neighbour. 0 keeps all lights
+    /// except black ones.
+    pub dim_fraction: f64,
+}
+
+impl Default for ExtractOptions {
+    /// Merges lights below 1% of the mean light.
+    fn default() -> Self {
+        ExtractOptions { dim_fraction: 0.01 }
+    }
+}
+
+/// [`extract_lights_with`] with the default options.
+pub fn extract_lights(map: &EnvMap, n: usize, method: Method, hemisphere: Hemisphere) -> LightSet {
+    extract_lights_with(map, n, method, hemisphere, &ExtractOptions::default())
+}
+
+/// Places (at most) `n` lights on `map` by `method` over `hemisphere`; `n = 0` is taken as 1.
+pub fn extract_lights_with(
+    map: &EnvMap,
+    n: usize,
+    method: Method,
+    hemisphere: Hemisphere,
+    options: &ExtractOptions,
+) -> LightSet {
+    let n = n.max(1);
+    let raw = match method {
+        Method::Uniform => uniform::lights(map, n, hemisphere),
+        Method::MedianCut => median_cut::lights(map, n, hemisphere),
+        Method::VarianceMin => variance::lights(map, n, hemisphere),
+    };
+    let total: f64 = raw.iter().map(|l| super::map::luminance(l.rgb)).sum();
+    let lights = merge::merge_dim(raw, options.dim_fraction * total / n as f64);
+    LightSet::new(lights, map.integral(hemisphere))
+}
+
+impl LightSet {
+    /// Wraps `lights`, summing their energy.
+    pub fn new(lights: Vec<Light>, map_integral_rgb: [f64; 3]) -> LightSet {
+        let mut total_rgb = [0.0; 3];
+        for light in &lights {
+            for (sum, &c) in total_rgb.iter_mut().zip(&light.rgb) {
+                *sum += c as f64;
+            }
+        }
+        LightSet {
+            lights,
+            total_rgb,
+            map_integral_rgb,
+        }
+    }
+
+    /// The contract's `--json` shape:
+    /// `{"lights":[{"dir":[x,y,z],"rgb":[r,g,b]},...],"total_rgb":[...],"map_integral_rgb":[...]}`.
+    pub fn to_json(&self) -> serde_json::Value {
+        let lights: Vec<serde_json::Value> = self
+            .lights
+            .iter()
+            .map(|l| serde_json::json!({ "dir": l.dir.to_array(), "rgb": l.rgb }))
+            .collect();
+        serde_json::json!({
+            "lights": lights,
+            "total_rgb": self.total_rgb,
+            "map_integral_rgb": self.map_integral_rgb,
+        })
+    }
+}
+
+impl fmt::Display for Light {
+    /// `dir x y z  rgb r g b` on one line.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let [x, y, z] = self.dir.to_array();
+        let [r, g, b] = self.rgb;
+        write!(f, "dir {x:.6} {y:.6} {z:.6}  rgb {r:.6e} {g:.6e} {b:.6e}")
+    }
+}
+
+impl fmt::Display for LightSet {
+    /// One light a line (the plain output of `probelight lights`).
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for light in &self.lights {
+            writeln!(f, "{light}")?;
+        }
+        Ok(())
+    }
+}

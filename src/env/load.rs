@@ -1,0 +1,207 @@
+//! Decoding `.hdr` (Radiance RGBE, with the `image` crate) and `.exr` (OpenEXR, with the
+//! `exr` crate) into a sanitised [`EnvMap`].
+//!
+//! Before anything is allocated for the pixels, the header's dimensions are checked: neither
+//! side may be zero, the map may hold at most [`MAX_PIXELS`] texels, and the file must be long
+//! enough to hold that many scanlines (or EXR chunks) in their most compact encoding.
+
+use std::io::Cursor;
+use std::path::Path;
+
+use exr::prelude::{FlatSamples, ReadChannels, ReadLayers};
+
+use super::error::EnvError;
+use super::map::EnvMap;
+use super::sanitize::SanitizeReport;
+
+/// The most texels a map may have (16384 x 4096, or 8192 x 8192): 768 MiB as f32 RGB. More
+/// detail than this cannot change a few thousand lights, and the light methods' summed-area
+/// tables need several times the map's own memory.
+pub const MAX_PIXELS: u64 = 1 << 26;
+
+/// The fewest bytes a Radiance scanline of more than one pixel can take: its first RGBE
+/// pixel plus one (old-style, multiplying) run-length marker.
+const MIN_HDR_SCANLINE_BYTES: u64 = 8;
+
+/// The fewest bytes an EXR chunk can take: its offset-table entry (u64), its block
+/// coordinate (i32) and its data size (i32).
+const MIN_EXR_CHUNK_BYTES: u64 = 16;
+
+enum Format {
+    Hdr,
+    Exr,
+}
+
+impl EnvMap {
+    /// Reads and sanitises the map at `path`; the format is chosen by the extension
+    /// (`.hdr` or `.exr`, any case). Warns once (with `log`) when texels had to be replaced.
+    pub fn load(path: &Path) -> Result<(EnvMap, SanitizeReport), EnvError> {
+        let name = path.display().to_string();
+        // Check the extension first so that a wrong file type is not read at all.
+        format_of(&name)?;
+        let bytes = std::fs::read(path).map_err(|source| EnvError::Io {
+            path: path.to_owned(),
+            action: "cannot read",
+            source,
+        })?;
+        EnvMap::from_bytes(&bytes, &name)
+    }
+
+    /// Decodes and sanitises a map held in memory. `name` is used in messages and its
+    /// extension picks the format, as in [`EnvMap::load`].
+    pub fn from_bytes(bytes: &[u8], name: &str) -> Result<(EnvMap, SanitizeReport), EnvError> {
+        let mut map = match format_of(name)? {
+            Format::Hdr => decode_hdr(bytes, name)?,
+            Format::Exr => decode_exr(bytes, name)?,
+        };
+        let report = map.sanitize();
+        if !report.is_clean() {
+            log::warn!("{name}: {report}");
+        }
+        Ok((map, report))
+    }
+}
+
+fn format_of(name: &str) -> Result<Format, EnvError> {
+    let extension = Path::new(name)
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match extension.as_deref() {
+        Some("hdr") => Ok(Format::Hdr),
+        Some("exr") => Ok(Format::Exr),
+        _ => Err(EnvError::UnknownExtension {
+            name: name.to_owned(),
+        }),
+    }
+}
+
+/// Rejects zero, absurd, or (given the file's size) impossible dimensions.
+fn check_dimensions(
+    name: &str,
+    width: u64,
+    height: u64,
+    min_bytes: u64,
+    file_bytes: u64,
+) -> Result<(), EnvError> {
+    let reject = |reason: String| {
+        Err(EnvError::Dimensions {
+            name: name.to_owned(),
+            width,
+            height,
+            reason,
+        })
+    };
+    if width == 0 || height == 0 {
+        return reject("the map is empty".into());
+    }
+    if width.saturating_mul(height) > MAX_PIXELS {
+        return reject(format!("more than the limit of {MAX_PIXELS} texels"));
+    }
+    if file_bytes < min_bytes {
+        return reject(format!(
+            "the file has {file_bytes} bytes, too few for that size (at least {min_bytes})"
+        ));
+    }
+    Ok(())
+}
+
+fn decode_hdr(bytes: &[u8], name: &str) -> Result<EnvMap, EnvError> {
+    let hdr_error = |reason: String| EnvError::Hdr {
+        name: name.to_owned(),
+        reason,
+    };
+    // The image crate's strict mode knows only `#?RADIANCE`; we check the signature ourselves
+    // (also accepting `#?RGBE`) and let the lenient parser skip it as a comment.
+    if !(bytes.starts_with(b"#?RADIANCE") || bytes.starts_with(b"#?RGBE")) {
+        return Err(hdr_error("missing #?RADIANCE or #?RGBE signature".into()));
+    }
+    let decoder = image::codecs::hdr::HdrDecoder::new_nonstrict(Cursor::new(bytes))
+        .map_err(|e| hdr_error(e.to_string()))?;
+    let meta = decoder.metadata();
+    let (width, height) = (meta.width as u64, meta.height as u64);
+    let min_line = if width > 1 { MIN_HDR_SCANLINE_BYTES } else { 4 };
+    check_dimensions(
+        name,
+        width,
+        height,
+        height.saturating_mul(min_line),
+        bytes.len() as u64,
+    )?;
+    let image = image::DynamicImage::from_decoder(decoder).map_err(|e| hdr_error(e.to_string()))?;
+    let texels = image
+        .into_rgb32f()
+        .into_raw()
+        .chunks_exact(3)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    Ok(EnvMap {
+        width: width as usize,
+        height: height as usize,
+        texels,
+    })
+}
+
+fn decode_exr(bytes: &[u8], name: &str) -> Result<EnvMap, EnvError> {
+    let exr_error = |reason: String| EnvError::Exr {
+        name: name.to_owned(),
+        reason,
+    };
+    let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false)
+        .map_err(|e| exr_error(e.to_string()))?;
+    let header = meta
+        .headers
+        .iter()
+        .find(|h| !h.deep)
+        .ok_or_else(|| exr_error("no flat (non-deep) layer".into()))?;
+    check_dimensions(
+        name,
+        header.layer_size.0 as u64,
+        header.layer_size.1 as u64,
+        (header.chunk_count as u64).saturating_mul(MIN_EXR_CHUNK_BYTES),
+        bytes.len() as u64,
+    )?;
+
+    let image = exr::prelude::read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(Cursor::new(bytes))
+        .map_err(|e| exr_error(e.to_string()))?;
+    let layer = image.layer_data;
+    let (width, height) = (layer.size.0, layer.size.1);
+    let channels = &layer.channel_data.list;
+    let find = |wanted: &str| {
+        channels.iter().find(|c| {
+            let full = c.name.to_string();
+            // Accept both `R` and layer-prefixed names such as `beauty.R`.
+            full == wanted || full.ends_with(&format!(".{wanted}"))
+        })
+    };
+    let sources: [&FlatSamples; 3] = match (find("R"), find("G"), find("B"), find("Y")) {
+        (Some(r), Some(g), Some(b), _) => [&r.sample_data, &g.sample_data, &b.sample_data],
+        (_, _, _, Some(y)) => [&y.sample_data; 3],
+        _ if channels.len() == 1 => [&channels[0].sample_data; 3],
+        _ => {
+            let names: Vec<String> = channels.iter().map(|c| c.name.to_string()).collect();
+            return Err(exr_error(format!(
+                "no R, G, B or Y channel (channels: {})",
+                names.join(", ")
+            )));
+        }
+    };
+    // Subsampled channels (chroma sampling) hold fewer values than texels.
+    if sources.iter().any(|s| s.len() != width * height) {
+        return Err(exr_error("subsampled channels are not supported".into()));
+    }
+    let texels = (0..width * height)
+        .map(|i| std::array::from_fn(|c| sources[c].value_by_flat_index(i).to_f32()))
+        .collect();
+    Ok(EnvMap {
+        width,
+        height,
+        texels,
+    })
+}

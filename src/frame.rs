@@ -1,0 +1,201 @@
+//! A frame as a render graph: options in, declared passes out. Stages that are switched off are
+//! simply not declared, and passes whose results nobody reads are culled by the graph (e.g. the
+//! tone-mapping pass when the HDR image is read back).
+//!
+//! ```text
+//! shadow_maps ─┐
+//! gbuffer ─────┼─> background ─> light_batch_0 ─> ... ─> light_batch_k ─> [hdr] ─> tonemap ─> readback
+//! ```
+
+use anyhow::{Context as _, Result};
+use ash::vk;
+use probelight_graph::{CompileOptions, CompiledGraph, Plan, RenderGraph};
+
+use crate::passes::readback;
+use crate::renderer::{Renderer, SceneGpu};
+use crate::vk::{execute, executor, Buffer, ExecuteOptions, FrameTimings, Imports, RecordCtx};
+
+/// Which image the frame reads back.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Output {
+    /// The linear HDR image as it enters tone mapping (RGB float).
+    Hdr,
+    /// The tone-mapped 8-bit sRGB image (RGBA8).
+    Ldr,
+}
+
+/// Per-frame settings (resolved from the command line and the scene file).
+#[derive(Clone, Debug)]
+pub struct FrameSettings {
+    pub width: u32,
+    pub height: u32,
+    pub batch: u32,
+    pub shadows: bool,
+    pub shadow_resolution: u32,
+    pub exposure: f32,
+    pub output: Output,
+    pub alias_transients: bool,
+    pub poison_transients: bool,
+}
+
+/// The frame's graph and the id of the buffer its last pass fills.
+pub struct FrameGraph {
+    pub graph: RenderGraph<RecordCtx>,
+    pub readback: probelight_graph::ResourceId,
+    pub readback_bytes: u64,
+}
+
+/// Declares every pass of the frame.
+pub fn declare(renderer: &Renderer, scene: &SceneGpu, settings: &FrameSettings) -> FrameGraph {
+    let mut graph = RenderGraph::new();
+    let bindings = scene.bindings(renderer);
+    let passes = &renderer.passes;
+    let scale = 1.0;
+
+    let shadows = settings.shadows && scene.draws.iter().any(|d| d.casts_shadow) && scene.light_count > 0;
+    let shadow_maps = shadows.then(|| {
+        passes
+            .shadow
+            .add(&mut graph, &bindings, &scene.draws, settings.shadow_resolution)
+    });
+    let gbuffer = passes.gbuffer.add(&mut graph, &bindings, &scene.draws, scale);
+    let hdr = passes
+        .background
+        .add(&mut graph, &bindings, &gbuffer.depth, renderer.hdr_format, scale);
+    let hdr = passes.light_batch.add(
+        &mut graph,
+        &bindings,
+        &gbuffer,
+        shadow_maps.as_ref(),
+        renderer.fallback_shadow_map.view,
+        hdr,
+        settings.batch,
+    );
+    let ldr = passes.tonemap.add(&mut graph, &bindings, &hdr, settings.exposure);
+
+    let pixels = settings.width as u64 * settings.height as u64;
+    let (image, readback_bytes) = match settings.output {
+        Output::Hdr => (&hdr, pixels * texel_bytes(renderer.hdr_format)),
+        Output::Ldr => (&ldr, pixels * 4),
+    };
+    let readback = readback::add(&mut graph, image, readback_bytes);
+    FrameGraph {
+        graph,
+        readback,
+        readback_bytes,
+    }
+}
+
+fn texel_bytes(format: vk::Format) -> u64 {
+    match format {
+        vk::Format::R32G32B32A32_SFLOAT => 16,
+        _ => 8,
+    }
+}
+
+/// Compiles a declared frame against the device's real image sizes.
+pub fn compile(renderer: &Renderer, frame: FrameGraph, settings: &FrameSettings) -> Result<(CompiledGraph<RecordCtx>, probelight_graph::ResourceId, u64)> {
+    let ctx = &renderer.ctx;
+    let sizes = |image: &probelight_graph::PlannedImage| {
+        let r = executor::image_memory_requirements(ctx, image);
+        (r.size, r.alignment)
+    };
+    let options = CompileOptions {
+        output_width: settings.width,
+        output_height: settings.height,
+        image_memory: Some(&sizes),
+        alias_transients: settings.alias_transients,
+    };
+    let compiled = frame.graph.compile(&options).context("compiling the frame graph")?;
+    Ok((compiled, frame.readback, frame.readback_bytes))
+}
+
+/// A rendered frame, read back.
+pub struct RenderedFrame {
+    pub width: u32,
+    pub height: u32,
+    /// `Output::Hdr`: RGB f32 per pixel; `Output::Ldr`: empty.
+    pub hdr_rgb: Vec<[f32; 3]>,
+    /// `Output::Ldr`: RGBA8 sRGB per pixel; `Output::Hdr`: empty.
+    pub ldr_rgba: Vec<u8>,
+    pub timings: FrameTimings,
+    pub plan: Plan,
+}
+
+/// Declares, compiles and executes one frame and reads its output back.
+pub fn render(renderer: &Renderer, scene: &SceneGpu, settings: &FrameSettings) -> Result<RenderedFrame> {
+    let ctx = &renderer.ctx;
+    let frame = declare(renderer, scene, settings);
+    let (mut compiled, readback_id, readback_bytes) = compile(renderer, frame, settings)?;
+    let mut buffer = Buffer::new(
+        ctx,
+        "readback",
+        readback_bytes,
+        vk::BufferUsageFlags::TRANSFER_DST,
+        gpu_allocator::MemoryLocation::GpuToCpu,
+    )?;
+    let imports = Imports {
+        images: Vec::new(),
+        buffers: vec![(readback_id, buffer.buffer)],
+    };
+    let options = ExecuteOptions {
+        poison_transients: settings.poison_transients,
+    };
+    let timings = execute(ctx, &mut compiled, &imports, &options);
+    let result = timings.map(|timings| {
+        let bytes = &buffer.mapped()[..readback_bytes as usize];
+        let (hdr_rgb, ldr_rgba) = match settings.output {
+            Output::Hdr => (decode_hdr(bytes, renderer.hdr_format), Vec::new()),
+            Output::Ldr => (Vec::new(), bytes.to_vec()),
+        };
+        RenderedFrame {
+            width: settings.width,
+            height: settings.height,
+            hdr_rgb,
+            ldr_rgba,
+            timings,
+            plan: compiled.plan.clone(),
+        }
+    });
+    buffer.destroy(ctx);
+    result
+}
+
+fn decode_hdr(bytes: &[u8], format: vk::Format) -> Vec<[f32; 3]> {
+    if format == vk::Format::R32G32B32A32_SFLOAT {
+        bytes
+            .chunks_exact(16)
+            .map(|t| {
+                let c = |i: usize| f32::from_le_bytes([t[i], t[i + 1], t[i + 2], t[i + 3]]);
+                [c(0), c(4), c(8)]
+            })
+            .collect()
+    } else {
+        bytes
+            .chunks_exact(8)
+            .map(|t| {
+                let c = |i: usize| half::f16::from_le_bytes([t[i], t[i + 1]]).to_f32();
+                [c(0), c(2), c(4)]
+            })
+            .collect()
+    }
+}
+
+/// Per-pass timings as Chrome trace / Perfetto JSON ("X" events, microseconds): GPU passes on
+/// one track, laid end to end in execution order, and the CPU recording on another.
+pub fn chrome_trace(timings: &FrameTimings) -> serde_json::Value {
+    let mut events = Vec::new();
+    let mut start_us = 0.0;
+    for (name, ms) in &timings.passes {
+        events.push(serde_json::json!({
+            "name": name, "cat": "gpu", "ph": "X", "pid": 1, "tid": 1,
+            "ts": start_us, "dur": ms * 1e3,
+        }));
+        start_us += ms * 1e3;
+    }
+    events.push(serde_json::json!({
+        "name": "record", "cat": "cpu", "ph": "X", "pid": 1, "tid": 2,
+        "ts": 0.0, "dur": timings.cpu_record_ms * 1e3,
+    }));
+    serde_json::json!({ "traceEvents": events, "displayTimeUnit": "ms" })
+}

@@ -1,0 +1,202 @@
+//! A render job: a scene file (or the built-in default) with command-line overrides applied,
+//! its environment map loaded and turned into lights, and the frame settings resolved. This is
+//! what `probelight render`, `bench` and the tests run.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, bail, Result};
+
+use crate::env::{extract_lights, EnvMap, Hemisphere, LightSet, Method};
+use crate::frame::{FrameSettings, Output};
+use crate::renderer::{Renderer, SceneGpu, SceneInputs};
+use crate::scene::{EnvironmentSource, ObjectDesc, Scene, SceneFile};
+
+/// Options that override the scene file (the contract's shared options). `None` = keep.
+#[derive(Clone, Debug, Default, clap::Args)]
+pub struct Overrides {
+    /// Environment map (.hdr or .exr).
+    #[arg(long, value_name = "FILE")]
+    pub env: Option<PathBuf>,
+    /// glTF 2.0 model (.gltf/.glb); repeatable; replaces the scene's objects.
+    #[arg(long = "model", value_name = "FILE")]
+    pub models: Vec<PathBuf>,
+    /// Number of lights.
+    #[arg(long)]
+    pub lights: Option<u32>,
+    /// Light placement: uniform (the paper's grid), median-cut, or the others `lights --help` lists.
+    #[arg(long)]
+    pub method: Option<String>,
+    /// Where lights may be placed: upper or full (default: upper with a ground plane).
+    #[arg(long)]
+    pub hemisphere: Option<String>,
+    /// Lights per light-batch pass (the paper used 4; default: all in one pass).
+    #[arg(long)]
+    pub batch: Option<u32>,
+    /// Shadow-map size in texels.
+    #[arg(long = "shadow-res")]
+    pub shadow_res: Option<u32>,
+    #[arg(long)]
+    pub width: Option<u32>,
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// Supersampling factor (1 = off).
+    #[arg(long)]
+    pub ssaa: Option<u32>,
+    /// Exposure E of the tone mapping C = 1 - exp(-E * C0).
+    #[arg(long)]
+    pub exposure: Option<f32>,
+    /// Switch glow off (its passes are then not in the graph).
+    #[arg(long = "no-glow")]
+    pub no_glow: bool,
+    /// Switch shadows off (no shadow pass in the graph).
+    #[arg(long = "no-shadows")]
+    pub no_shadows: bool,
+}
+
+impl Overrides {
+    /// Applies the overrides to a scene description (paths stay as given: relative to the
+    /// current directory, so they are made absolute here).
+    pub fn apply(&self, file: &mut SceneFile) -> Result<()> {
+        let cwd = std::env::current_dir()?;
+        if let Some(env) = &self.env {
+            file.environment.path = cwd.join(env);
+        }
+        if !self.models.is_empty() {
+            file.objects = self.models.iter().map(|m| ObjectDesc::new(cwd.join(m))).collect();
+        }
+        let r = &mut file.render;
+        if let Some(v) = self.lights {
+            r.lights = v;
+        }
+        if let Some(v) = &self.method {
+            r.method = v.clone();
+        }
+        if let Some(v) = &self.hemisphere {
+            r.hemisphere = Some(v.clone());
+        }
+        if let Some(v) = self.batch {
+            r.batch = Some(v);
+        }
+        if let Some(v) = self.shadow_res {
+            r.shadow_res = v;
+        }
+        if let Some(v) = self.width {
+            r.width = v;
+        }
+        if let Some(v) = self.height {
+            r.height = v;
+        }
+        if let Some(v) = self.ssaa {
+            r.ssaa = v;
+        }
+        if let Some(v) = self.exposure {
+            r.exposure = v;
+        }
+        if self.no_glow {
+            r.glow = false;
+        }
+        if self.no_shadows {
+            r.shadows = false;
+        }
+        Ok(())
+    }
+}
+
+/// Everything a frame needs, on the CPU.
+pub struct Job {
+    pub scene: Scene,
+    pub environment: EnvMap,
+    pub lights: LightSet,
+    pub method: Method,
+    pub hemisphere: Hemisphere,
+}
+
+impl Job {
+    /// Loads `scene_path` (or the built-in default scene), applies `overrides`, loads the map
+    /// and extracts the lights.
+    pub fn prepare(scene_path: Option<&Path>, overrides: &Overrides) -> Result<Job> {
+        let (mut file, base_dir) = match scene_path {
+            Some(path) => (
+                SceneFile::load(path)?,
+                path.parent().map(Path::to_path_buf).unwrap_or_default(),
+            ),
+            None => (SceneFile::built_in()?, PathBuf::from(".")),
+        };
+        overrides.apply(&mut file)?;
+        let scene = Scene::from_file_desc(file, &base_dir)?;
+        Job::from_scene(scene)
+    }
+
+    pub fn from_scene(scene: Scene) -> Result<Job> {
+        let render = &scene.file.render;
+        let origin = scene.file.origin.display().to_string();
+        let method: Method = render
+            .method
+            .parse()
+            .map_err(|e| anyhow!("{origin}: render.method: {e}"))?;
+        let hemisphere = match render.hemisphere.as_deref() {
+            Some(h) => h.parse().map_err(|e| anyhow!("{origin}: render.hemisphere: {e}"))?,
+            None if scene.file.ground.enabled => Hemisphere::Upper,
+            None => Hemisphere::Full,
+        };
+        let (map, report) = match &scene.environment {
+            EnvironmentSource::File(path) => EnvMap::load(path)?,
+            EnvironmentSource::Embedded { name, bytes } => EnvMap::from_bytes(bytes, name)?,
+        };
+        log::debug!("environment: {}x{}, cleaned: {report:?}", map.width, map.height);
+        let env = &scene.file.environment;
+        let map = map.scaled(env.intensity).rotated_y(env.rotation_deg);
+        let lights = extract_lights(&map, render.lights as usize, method, hemisphere);
+        Ok(Job {
+            scene,
+            environment: map,
+            lights,
+            method,
+            hemisphere,
+        })
+    }
+
+    /// The frame settings of this job, for `output`.
+    pub fn settings(&self, output: Output) -> Result<FrameSettings> {
+        let r = &self.scene.file.render;
+        if r.ssaa != 1 {
+            bail!("--ssaa {} is not supported yet (only 1)", r.ssaa);
+        }
+        let light_count = self.lights.lights.len() as u32;
+        Ok(FrameSettings {
+            width: r.width,
+            height: r.height,
+            batch: r.batch.unwrap_or(light_count.max(1)),
+            shadows: r.shadows,
+            shadow_resolution: r.shadow_res,
+            exposure: r.exposure,
+            output,
+            alias_transients: true,
+            poison_transients: false,
+        })
+    }
+
+    /// Uploads the scene for `renderer`; the camera uses the output's aspect ratio.
+    pub fn upload(&self, renderer: &Renderer, settings: &FrameSettings) -> Result<SceneGpu> {
+        let scene = &self.scene;
+        let aspect = settings.width as f32 / settings.height as f32;
+        let (near, far) = scene.depth_range();
+        let ground = &scene.file.ground;
+        SceneGpu::upload(
+            renderer,
+            &SceneInputs {
+                meshes: &scene.meshes,
+                environment: &self.environment,
+                lights: &self.lights.lights,
+                view_proj: scene.camera.view_projection(aspect, near, far),
+                camera_position: scene.camera.position,
+                ground_height: ground.enabled.then_some(ground.height),
+                shadows: settings.shadows,
+                shadow_resolution: settings.shadow_resolution,
+                pcf_radius: 1,
+                caster_bounds: scene.object_bounds(),
+                receiver_bounds: scene.bounds,
+            },
+        )
+    }
+}

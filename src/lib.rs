@@ -1,0 +1,17 @@
+//! probelight: real-time HDR image-based lighting with deferred shading (Horsch 2008) on Vulkan.
+//!
+//! The way data flows through a frame:
+//! environment file -> [`env`] (cleaned map, N lights) -> [`scene`] (meshes, camera) ->
+//! [`job`] (options resolved) -> [`frame`] (the frame declared as a render graph of
+//! [`passes`]) -> `probelight_graph::compile` (a plain-data plan) -> [`vk::executor`]
+//! (records and submits it) -> readback -> EXR/PNG.
+
+pub mod env;
+pub mod frame;
+pub mod job;
+pub mod metrics;
+pub mod output;
+pub mod passes;
+pub mod renderer;
+pub mod scene;
+pub mod vk;

@@ -1,0 +1,251 @@
+//! The `probelight` command line: render, view, lights, bench, graph, compare.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{anyhow, Context as _, Result};
+use clap::{Parser, Subcommand};
+
+use probelight::env::{extract_lights, EnvMap, Hemisphere, Method};
+use probelight::frame::{self, Output};
+use probelight::job::{Job, Overrides};
+use probelight::output::{output_kind, write_atomically, write_hdr_exr, write_ldr_png};
+use probelight::renderer::Renderer;
+use probelight::vk::ContextOptions;
+
+mod bench;
+
+#[derive(Parser)]
+#[command(name = "probelight", version, about = "Real-time HDR image-based lighting with deferred shading (Horsch 2008) on Vulkan")]
+struct Cli {
+    /// Vulkan device: an index or part of its name (default: a discrete GPU if there is one).
+    #[arg(long, global = true)]
+    device: Option<String>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene headless to an .exr (linear HDR) or .png (tone-mapped) file.
+    Render(RenderArgs),
+    /// Extract lights from an environment map; print, plot or write them.
+    Lights(LightsArgs),
+    /// Write the compiled render graph of a scene as Graphviz DOT or JSON.
+    Graph(GraphArgs),
+    /// Timed runs: frame time against lights, resolution and triangles.
+    Bench(bench::BenchArgs),
+    /// Compare two EXR images (relMSE, RMSE, FLIP).
+    Compare(CompareArgs),
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// Scene file (TOML); default: the built-in scene.
+    scene: Option<PathBuf>,
+    #[command(flatten)]
+    overrides: Overrides,
+    /// Output file: .exr (linear HDR as it enters tone mapping) or .png (tone-mapped sRGB).
+    #[arg(long, default_value = "probelight.png")]
+    out: PathBuf,
+    /// Per-pass GPU and CPU timings as Chrome trace / Perfetto JSON.
+    #[arg(long, value_name = "FILE.json")]
+    trace: Option<PathBuf>,
+    /// Print a machine-readable summary on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct LightsArgs {
+    /// Environment map (.hdr or .exr).
+    #[arg(long)]
+    env: PathBuf,
+    #[arg(long, default_value_t = 64)]
+    lights: usize,
+    #[arg(long, default_value = "median-cut")]
+    method: String,
+    #[arg(long, default_value = "upper")]
+    hemisphere: String,
+    /// Rotation of the map about +Y in degrees (as `environment.rotation_deg`).
+    #[arg(long, default_value_t = 0.0)]
+    rotation_deg: f32,
+    /// Scale of the map (as `environment.intensity`).
+    #[arg(long, default_value_t = 1.0)]
+    intensity: f32,
+    #[arg(long)]
+    json: bool,
+    /// Draw the lights over the tone-mapped map (PNG).
+    #[arg(long, value_name = "FILE.png")]
+    plot: Option<PathBuf>,
+    /// Write the map exactly as the renderer uses it (cleaned, scaled, rotated) as EXR: the
+    /// input for reference renders.
+    #[arg(long, value_name = "FILE.exr")]
+    write_map: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct GraphArgs {
+    scene: Option<PathBuf>,
+    #[command(flatten)]
+    overrides: Overrides,
+    /// Write Graphviz DOT here.
+    #[arg(long, value_name = "FILE")]
+    dot: Option<PathBuf>,
+    /// Print the compiled plan as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Output the frame reads back: png (tone-mapped) or exr (HDR, tone mapping culled).
+    #[arg(long, default_value = "png")]
+    output: String,
+}
+
+#[derive(clap::Args)]
+struct CompareArgs {
+    image: PathBuf,
+    reference: PathBuf,
+    #[arg(long, default_value_t = 1.0)]
+    exposure: f32,
+}
+
+fn main() -> ExitCode {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // One line: the causes joined, the outermost first.
+            let chain: Vec<String> = e.chain().map(|c| c.to_string()).collect();
+            eprintln!("probelight: {}", chain.join(": "));
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn context_options(device: Option<String>) -> ContextOptions {
+    let mut options = ContextOptions::from_environment();
+    if device.is_some() {
+        options.device = device;
+    }
+    options
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Render(args) => render(args, cli.device),
+        Command::Lights(args) => lights(args),
+        Command::Graph(args) => graph(args, cli.device),
+        Command::Bench(args) => bench::run(args, context_options(cli.device)),
+        Command::Compare(args) => compare(args),
+    }
+}
+
+fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
+    let output = output_kind(&args.out)?;
+    let job = Job::prepare(args.scene.as_deref(), &args.overrides)?;
+    let settings = job.settings(output)?;
+    let renderer = Renderer::new(&context_options(device), probelight::renderer::DEFAULT_HDR_FORMAT)?;
+    let mut scene = job.upload(&renderer, &settings)?;
+    let result = frame::render(&renderer, &scene, &settings);
+    scene.destroy(&renderer.ctx);
+    let frame = result?;
+    check_validation(&renderer)?;
+    match output {
+        Output::Hdr => write_hdr_exr(&args.out, frame.width, frame.height, &frame.hdr_rgb)?,
+        Output::Ldr => write_ldr_png(&args.out, frame.width, frame.height, &frame.ldr_rgba)?,
+    }
+    if let Some(trace) = &args.trace {
+        let json = probelight::frame::chrome_trace(&frame.timings);
+        write_atomically(trace, |tmp| Ok(std::fs::write(tmp, json.to_string())?))?;
+    }
+    if args.json {
+        let summary = serde_json::json!({
+            "out": args.out,
+            "width": frame.width,
+            "height": frame.height,
+            "lights": job.lights.lights.len(),
+            "method": job.method.name(),
+            "triangles": job.scene.triangle_count(),
+            "gpu_ms": frame.timings.gpu_total_ms,
+            "wall_ms": frame.timings.wall_ms,
+            "passes": frame.timings.passes.iter().map(|(n, ms)| serde_json::json!({"name": n, "gpu_ms": ms})).collect::<Vec<_>>(),
+            "memory": frame.plan.memory,
+        });
+        println!("{summary}");
+    } else {
+        eprintln!(
+            "wrote {} ({}x{}, {} lights, {:.1} ms GPU)",
+            args.out.display(),
+            frame.width,
+            frame.height,
+            job.lights.lights.len(),
+            frame.timings.gpu_total_ms
+        );
+    }
+    Ok(())
+}
+
+fn check_validation(renderer: &Renderer) -> Result<()> {
+    match renderer.ctx.validation_errors() {
+        0 => Ok(()),
+        n => Err(anyhow!("the Vulkan validation layer reported {n} message(s) (see the log above)")),
+    }
+}
+
+fn lights(args: LightsArgs) -> Result<()> {
+    let method: Method = args.method.parse().map_err(|e| anyhow!("--method: {e}"))?;
+    let hemisphere: Hemisphere = args.hemisphere.parse().map_err(|e| anyhow!("--hemisphere: {e}"))?;
+    let (map, report) = EnvMap::load(&args.env)?;
+    log::info!("{}: {report:?}", args.env.display());
+    let map = map.scaled(args.intensity).rotated_y(args.rotation_deg);
+    if let Some(path) = &args.write_map {
+        write_atomically(path, |tmp| Ok(map.write_exr(tmp)?))?;
+    }
+    let set = extract_lights(&map, args.lights, method, hemisphere);
+    if let Some(plot) = &args.plot {
+        probelight::env::plot_lights(&map, &set, plot)?;
+    }
+    if args.json {
+        println!("{}", set.to_json());
+    } else {
+        for l in &set.lights {
+            println!(
+                "{:+.6} {:+.6} {:+.6}   {:.6e} {:.6e} {:.6e}",
+                l.dir.x, l.dir.y, l.dir.z, l.rgb[0], l.rgb[1], l.rgb[2]
+            );
+        }
+    }
+    Ok(())
+}
+
+fn graph(args: GraphArgs, device: Option<String>) -> Result<()> {
+    let output = match args.output.as_str() {
+        "png" => Output::Ldr,
+        "exr" => Output::Hdr,
+        other => return Err(anyhow!("--output: expected png or exr, got '{other}'")),
+    };
+    let job = Job::prepare(args.scene.as_deref(), &args.overrides)?;
+    let settings = job.settings(output)?;
+    let renderer = Renderer::new(&context_options(device), probelight::renderer::DEFAULT_HDR_FORMAT)?;
+    let mut scene = job.upload(&renderer, &settings)?;
+    let declared = frame::declare(&renderer, &scene, &settings);
+    let compiled = frame::compile(&renderer, declared, &settings);
+    scene.destroy(&renderer.ctx);
+    let (compiled, _, _) = compiled?;
+    if let Some(dot) = &args.dot {
+        let text = compiled.plan.to_dot(None);
+        write_atomically(dot, |tmp| {
+            std::fs::write(tmp, text).with_context(|| format!("{}: cannot write", dot.display()))
+        })?;
+    }
+    if args.json || args.dot.is_none() {
+        println!("{}", serde_json::to_string_pretty(&compiled.plan.to_json())?);
+    }
+    Ok(())
+}
+
+fn compare(args: CompareArgs) -> Result<()> {
+    let c = probelight::metrics::compare_exr_files(&args.image, &args.reference, args.exposure)?;
+    println!("{c}");
+    Ok(())
+}

@@ -1,0 +1,99 @@
+//! The passes of a probelight frame, one module each; its shaders carry the same name.
+//!
+//! Every pass has a `new` that builds its pipeline once, and an `add` that declares the pass in
+//! a frame's render graph: which images it reads and writes, and a callback that records its
+//! draws. The callbacks capture only plain Vulkan handles (`Copy`), so a compiled graph does not
+//! borrow the renderer.
+
+pub mod background;
+pub mod gbuffer;
+pub mod light_batch;
+pub mod readback;
+pub mod shadow;
+pub mod tonemap;
+
+use ash::vk;
+
+/// Formats of the frame's images.
+pub mod formats {
+    use ash::vk;
+    pub const DEPTH: vk::Format = vk::Format::D32_SFLOAT;
+    pub const SHADOW: vk::Format = vk::Format::D16_UNORM;
+    pub const ALBEDO_METALLIC: vk::Format = vk::Format::R8G8B8A8_UNORM;
+    pub const NORMAL_ROUGHNESS: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
+    pub const LDR: vk::Format = vk::Format::R8G8B8A8_SRGB;
+}
+
+/// One mesh ready to draw: interleaved vertices (position, normal, texcoord), u32 indices.
+#[derive(Clone, Copy, Debug)]
+pub struct MeshDraw {
+    pub vertices: vk::Buffer,
+    pub indices: vk::Buffer,
+    pub index_count: u32,
+    pub material: MaterialConstants,
+    pub texture: vk::ImageView,
+    pub casts_shadow: bool,
+}
+
+/// Push constants of the G-buffer fragment shader (`gbuffer.frag`, `Material`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct MaterialConstants {
+    pub base_color: [f32; 4],
+    pub roughness: f32,
+    pub metallic: f32,
+    pub specular: f32,
+    pub has_texture: f32,
+}
+
+/// The frame's constant inputs that live outside the render graph (uploaded before it runs).
+#[derive(Clone, Copy, Debug)]
+pub struct FrameBindings {
+    /// `FrameData` uniform buffer (`shaders/include/frame.glsl`).
+    pub frame: vk::Buffer,
+    /// `GpuLight` storage buffer (`shaders/include/lights.glsl`).
+    pub lights: vk::Buffer,
+    pub light_count: u32,
+    pub environment: vk::ImageView,
+    pub samplers: Samplers,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct Samplers {
+    /// Bilinear, repeat in u and clamp in v: lat-long environment lookups and textures.
+    pub linear: vk::Sampler,
+    /// Point sampling, clamped: G-buffer reads.
+    pub nearest: vk::Sampler,
+    /// Depth comparison (LESS_OR_EQUAL), point sampled: shadow-map taps.
+    pub shadow: vk::Sampler,
+}
+
+/// `FrameData` of `shaders/include/frame.glsl` (std140).
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct FrameData {
+    pub view_proj: [[f32; 4]; 4],
+    pub inv_view_proj: [[f32; 4]; 4],
+    pub camera_pos: [f32; 4],
+    /// x = ground height, y = 1 when the ground is enabled.
+    pub ground: [f32; 4],
+    /// x = light count, y = shadows enabled, z = PCF radius in texels.
+    pub counts: [u32; 4],
+    /// x = normal offset in shadow texels, y = shadow-map resolution.
+    pub shadow: [f32; 4],
+}
+
+/// `GpuLight` of `shaders/include/lights.glsl` (std430).
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct GpuLight {
+    pub direction: [f32; 4],
+    pub irradiance: [f32; 4],
+    pub shadow_view_proj: [[f32; 4]; 4],
+}
+
+/// The bytes of a slice of plain-data structs, for uploads.
+pub fn as_bytes<T: Copy>(items: &[T]) -> &[u8] {
+    // SAFETY: T is repr(C) plain data at every call site; reading its bytes is sound.
+    unsafe { std::slice::from_raw_parts(items.as_ptr().cast(), std::mem::size_of_val(items)) }
+}

@@ -1,0 +1,84 @@
+//! Shadow maps: every light's depth map rendered in one pass into one depth 2D-array image,
+//! layer i for light i (instanced draws, `gl_Layer` from the vertex shader). Depth bias is
+//! slope-scaled here and completed by a normal offset in the light-batch shader.
+
+use anyhow::Result;
+use ash::vk;
+use probelight_graph::{ClearValue, ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph};
+
+use super::{formats, FrameBindings, MeshDraw};
+use crate::vk::pipeline::{bind, push_constants, Descriptor, Pipeline, PipelineDesc, VertexInput, Blend};
+use crate::vk::{Context, RecordCtx};
+
+#[derive(Clone, Copy)]
+pub struct ShadowPass {
+    pipeline: Pipeline,
+}
+
+impl ShadowPass {
+    pub fn new(ctx: &Context) -> Result<Self> {
+        let pipeline = Pipeline::new(
+            ctx,
+            &PipelineDesc {
+                name: "shadow",
+                vertex_shader: "shadow.vert",
+                fragment_shader: None,
+                bindings: &[(vk::DescriptorType::STORAGE_BUFFER, vk::ShaderStageFlags::VERTEX)],
+                push_constant_bytes: 4,
+                vertex_input: VertexInput::Mesh { positions_only: true },
+                color_formats: &[],
+                depth_format: Some(formats::SHADOW),
+                depth_compare: Some(vk::CompareOp::LESS_OR_EQUAL),
+                depth_write: true,
+                blend: Blend::Replace,
+                depth_bias: Some((1.25, 1.75)),
+                specialization: &[],
+            },
+        )?;
+        Ok(ShadowPass { pipeline })
+    }
+
+    pub fn destroy(&self, ctx: &Context) {
+        self.pipeline.destroy(ctx);
+    }
+
+    /// Declares the shadow pass; returns the shadow-map array (one layer per light).
+    pub fn add(
+        &self,
+        graph: &mut RenderGraph<RecordCtx>,
+        bindings: &FrameBindings,
+        meshes: &[MeshDraw],
+        resolution: u32,
+    ) -> ImageHandle {
+        let maps = graph.create_image(
+            "shadow_maps",
+            ImageDesc {
+                format: formats::SHADOW,
+                extent: ImageExtent::Absolute {
+                    width: resolution,
+                    height: resolution,
+                },
+                layers: bindings.light_count.max(1),
+                mip_levels: 1,
+            },
+        );
+        let mut pass = graph.add_pass("shadow_maps", PassKind::Graphics);
+        let maps = pass.write_depth(maps, LoadOp::Clear(ClearValue::Depth(1.0)));
+        let pipeline = self.pipeline;
+        let casters: Vec<MeshDraw> = meshes.iter().copied().filter(|m| m.casts_shadow).collect();
+        let bindings = *bindings;
+        pass.execute(move |rec: &mut RecordCtx| {
+            rec.set_full_viewport();
+            bind(&rec.device, &rec.push_descriptor, rec.cmd, &pipeline, &[Descriptor::Storage(bindings.lights)]);
+            push_constants(&rec.device, rec.cmd, &pipeline, &0u32);
+            for mesh in &casters {
+                unsafe {
+                    rec.device.cmd_bind_vertex_buffers(rec.cmd, 0, &[mesh.vertices], &[0]);
+                    rec.device.cmd_bind_index_buffer(rec.cmd, mesh.indices, 0, vk::IndexType::UINT32);
+                    rec.device.cmd_draw_indexed(rec.cmd, mesh.index_count, bindings.light_count, 0, 0, 0);
+                }
+            }
+        });
+        maps
+    }
+}

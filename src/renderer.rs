@@ -1,0 +1,387 @@
+//! The renderer: the Vulkan context, every pass's pipeline, and the scene's data on the GPU.
+//! `render` turns a scene and options into an image by building a frame graph (`frame.rs`),
+//! compiling it, and executing the plan.
+
+use anyhow::{Context as _, Result};
+use ash::vk;
+use glam::{Mat4, Vec3};
+
+use crate::env::{EnvMap, Light};
+use crate::passes::{
+    as_bytes, background::BackgroundPass, formats, gbuffer::GBufferPass,
+    light_batch::LightBatchPass, shadow::ShadowPass, tonemap::TonemapPass, FrameBindings,
+    FrameData, GpuLight, MaterialConstants, MeshDraw, Samplers,
+};
+use crate::scene::{Aabb, Mesh};
+use crate::vk::{Buffer, Context, ContextOptions, Image};
+
+/// The HDR target's format. 16-bit float as in the paper; shading clamps to its finite range.
+pub const DEFAULT_HDR_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
+
+/// Every pipeline of the frame, built once.
+pub struct Passes {
+    pub shadow: ShadowPass,
+    pub gbuffer: GBufferPass,
+    pub background: BackgroundPass,
+    pub light_batch: LightBatchPass,
+    pub tonemap: TonemapPass,
+}
+
+pub struct Renderer {
+    pub passes: Passes,
+    pub samplers: Samplers,
+    /// A 1x1 white texture for meshes without a base-colour texture.
+    white_texture: Image,
+    /// A one-layer shadow map that is bound, never sampled, when shadows are off.
+    pub fallback_shadow_map: Image,
+    pub hdr_format: vk::Format,
+    // Declared last: dropped after everything above was destroyed with it.
+    pub ctx: Context,
+}
+
+impl Renderer {
+    pub fn new(options: &ContextOptions, hdr_format: vk::Format) -> Result<Self> {
+        let ctx = Context::new(options)?;
+        let samplers = create_samplers(&ctx)?;
+        let white_texture = Image::with_data(
+            &ctx,
+            "white",
+            vk::Format::R8G8B8A8_UNORM,
+            vk::Extent2D { width: 1, height: 1 },
+            &[255; 4],
+        )?;
+        let fallback_shadow_map = cleared_depth_array(&ctx)?;
+        let passes = Passes {
+            shadow: ShadowPass::new(&ctx)?,
+            gbuffer: GBufferPass::new(&ctx)?,
+            background: BackgroundPass::new(&ctx, hdr_format, formats::DEPTH)?,
+            light_batch: LightBatchPass::new(&ctx, hdr_format)?,
+            tonemap: TonemapPass::new(&ctx)?,
+        };
+        Ok(Renderer {
+            passes,
+            samplers,
+            white_texture,
+            fallback_shadow_map,
+            hdr_format,
+            ctx,
+        })
+    }
+
+    pub fn white_texture(&self) -> vk::ImageView {
+        self.white_texture.view
+    }
+}
+
+impl Drop for Renderer {
+    fn drop(&mut self) {
+        let ctx = &self.ctx;
+        unsafe {
+            let _ = ctx.device.device_wait_idle();
+        }
+        self.passes.shadow.destroy(ctx);
+        self.passes.gbuffer.destroy(ctx);
+        self.passes.background.destroy(ctx);
+        self.passes.light_batch.destroy(ctx);
+        self.passes.tonemap.destroy(ctx);
+        self.white_texture.destroy(ctx);
+        self.fallback_shadow_map.destroy(ctx);
+        unsafe {
+            ctx.device.destroy_sampler(self.samplers.linear, None);
+            ctx.device.destroy_sampler(self.samplers.nearest, None);
+            ctx.device.destroy_sampler(self.samplers.shadow, None);
+        }
+    }
+}
+
+fn create_samplers(ctx: &Context) -> Result<Samplers> {
+    let base = vk::SamplerCreateInfo::default()
+        .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
+        .max_lod(0.0);
+    let linear = base
+        .mag_filter(vk::Filter::LINEAR)
+        .min_filter(vk::Filter::LINEAR)
+        .address_mode_u(vk::SamplerAddressMode::REPEAT)
+        .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+        .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE);
+    let nearest = base
+        .mag_filter(vk::Filter::NEAREST)
+        .min_filter(vk::Filter::NEAREST)
+        .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+        .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+        .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE);
+    let shadow = nearest
+        .compare_enable(true)
+        .compare_op(vk::CompareOp::LESS_OR_EQUAL);
+    unsafe {
+        Ok(Samplers {
+            linear: ctx.device.create_sampler(&linear, None)?,
+            nearest: ctx.device.create_sampler(&nearest, None)?,
+            shadow: ctx.device.create_sampler(&shadow, None)?,
+        })
+    }
+}
+
+/// A 1x1, one-layer depth array cleared to 1 and left in `READ_ONLY_OPTIMAL`.
+fn cleared_depth_array(ctx: &Context) -> Result<Image> {
+    let mut image = Image::new(
+        ctx,
+        "fallback shadow map",
+        formats::SHADOW,
+        vk::Extent2D { width: 1, height: 1 },
+        1,
+        vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+    )?;
+    // A 2D_ARRAY view: the shader samples a sampler2DArrayShadow.
+    let view = unsafe {
+        ctx.device.create_image_view(
+            &vk::ImageViewCreateInfo::default()
+                .image(image.image)
+                .view_type(vk::ImageViewType::TYPE_2D_ARRAY)
+                .format(formats::SHADOW)
+                .subresource_range(depth_range()),
+            None,
+        )?
+    };
+    unsafe { ctx.device.destroy_image_view(image.view, None) };
+    image.view = view;
+    ctx.run_commands(|cmd| unsafe {
+        let barrier = |old, new, src_stage, src_access, dst_stage, dst_access| {
+            vk::ImageMemoryBarrier2::default()
+                .src_stage_mask(src_stage)
+                .src_access_mask(src_access)
+                .dst_stage_mask(dst_stage)
+                .dst_access_mask(dst_access)
+                .old_layout(old)
+                .new_layout(new)
+                .image(image.image)
+                .subresource_range(depth_range())
+        };
+        let to_clear = [barrier(
+            vk::ImageLayout::UNDEFINED,
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            vk::PipelineStageFlags2::NONE,
+            vk::AccessFlags2::NONE,
+            vk::PipelineStageFlags2::CLEAR,
+            vk::AccessFlags2::TRANSFER_WRITE,
+        )];
+        ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&to_clear));
+        ctx.device.cmd_clear_depth_stencil_image(
+            cmd,
+            image.image,
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            &vk::ClearDepthStencilValue { depth: 1.0, stencil: 0 },
+            &[depth_range()],
+        );
+        let to_read = [barrier(
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            vk::ImageLayout::READ_ONLY_OPTIMAL,
+            vk::PipelineStageFlags2::CLEAR,
+            vk::AccessFlags2::TRANSFER_WRITE,
+            vk::PipelineStageFlags2::FRAGMENT_SHADER,
+            vk::AccessFlags2::SHADER_SAMPLED_READ,
+        )];
+        ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&to_read));
+    })?;
+    Ok(image)
+}
+
+fn depth_range() -> vk::ImageSubresourceRange {
+    vk::ImageSubresourceRange {
+        aspect_mask: vk::ImageAspectFlags::DEPTH,
+        base_mip_level: 0,
+        level_count: 1,
+        base_array_layer: 0,
+        layer_count: 1,
+    }
+}
+
+/// A scene's meshes, lights, environment and per-frame constants on the GPU.
+pub struct SceneGpu {
+    buffers: Vec<Buffer>,
+    textures: Vec<Image>,
+    environment: Image,
+    frame: Buffer,
+    lights: Buffer,
+    pub draws: Vec<MeshDraw>,
+    pub light_count: u32,
+}
+
+/// What the GPU scene is built from.
+pub struct SceneInputs<'a> {
+    pub meshes: &'a [Mesh],
+    pub environment: &'a EnvMap,
+    pub lights: &'a [Light],
+    pub view_proj: Mat4,
+    pub camera_position: Vec3,
+    pub ground_height: Option<f32>,
+    pub shadows: bool,
+    pub shadow_resolution: u32,
+    pub pcf_radius: u32,
+    /// Bounds of everything that casts shadows, and of everything that receives them.
+    pub caster_bounds: Aabb,
+    pub receiver_bounds: Aabb,
+}
+
+impl SceneGpu {
+    pub fn upload(renderer: &Renderer, inputs: &SceneInputs) -> Result<Self> {
+        let ctx = &renderer.ctx;
+        let mut gpu = SceneGpu {
+            buffers: Vec::new(),
+            textures: Vec::new(),
+            environment: upload_environment(ctx, inputs.environment)?,
+            frame: Buffer::with_data(ctx, "frame", &[0; std::mem::size_of::<FrameData>()], vk::BufferUsageFlags::UNIFORM_BUFFER)?,
+            lights: Buffer::with_data(ctx, "lights", &[0; 16], vk::BufferUsageFlags::STORAGE_BUFFER)?,
+            draws: Vec::new(),
+            light_count: inputs.lights.len() as u32,
+        };
+        if let Err(e) = gpu.fill(renderer, inputs) {
+            gpu.destroy(ctx);
+            return Err(e);
+        }
+        Ok(gpu)
+    }
+
+    fn fill(&mut self, renderer: &Renderer, inputs: &SceneInputs) -> Result<()> {
+        let ctx = &renderer.ctx;
+        for mesh in inputs.meshes {
+            let vertices = interleave(mesh);
+            let vb = Buffer::with_data(ctx, &format!("{} vertices", mesh.name), as_bytes(&vertices), vk::BufferUsageFlags::VERTEX_BUFFER)?;
+            let ib = Buffer::with_data(ctx, &format!("{} indices", mesh.name), as_bytes(&mesh.indices), vk::BufferUsageFlags::INDEX_BUFFER)?;
+            let texture = match &mesh.material.base_color_texture {
+                Some(t) => {
+                    let image = Image::with_data(
+                        ctx,
+                        &format!("{} base colour", mesh.name),
+                        vk::Format::R8G8B8A8_SRGB,
+                        vk::Extent2D { width: t.width, height: t.height },
+                        &t.rgba8,
+                    )
+                    .with_context(|| format!("uploading the texture of {}", mesh.name))?;
+                    let view = image.view;
+                    self.textures.push(image);
+                    view
+                }
+                None => renderer.white_texture(),
+            };
+            let m = &mesh.material;
+            self.draws.push(MeshDraw {
+                vertices: vb.buffer,
+                indices: ib.buffer,
+                index_count: mesh.indices.len() as u32,
+                material: MaterialConstants {
+                    base_color: m.base_color,
+                    roughness: m.roughness,
+                    metallic: m.metallic,
+                    specular: 1.0,
+                    has_texture: if m.base_color_texture.is_some() { 1.0 } else { 0.0 },
+                },
+                texture,
+                casts_shadow: mesh.casts_shadow,
+            });
+            self.buffers.push(vb);
+            self.buffers.push(ib);
+        }
+
+        let lights = gpu_lights(inputs);
+        self.lights.destroy(ctx);
+        self.lights = Buffer::with_data(ctx, "lights", as_bytes(&lights), vk::BufferUsageFlags::STORAGE_BUFFER)?;
+        let frame = FrameData {
+            view_proj: inputs.view_proj.to_cols_array_2d(),
+            inv_view_proj: inputs.view_proj.inverse().to_cols_array_2d(),
+            camera_pos: inputs.camera_position.extend(1.0).to_array(),
+            ground: [inputs.ground_height.unwrap_or(0.0), inputs.ground_height.map_or(0.0, |_| 1.0), 0.0, 0.0],
+            counts: [lights.len() as u32, inputs.shadows as u32, inputs.pcf_radius, 0],
+            shadow: [1.5, inputs.shadow_resolution as f32, 0.0, 0.0],
+        };
+        self.frame.mapped_mut()[..std::mem::size_of::<FrameData>()].copy_from_slice(as_bytes(&[frame]));
+        Ok(())
+    }
+
+    pub fn bindings(&self, renderer: &Renderer) -> FrameBindings {
+        FrameBindings {
+            frame: self.frame.buffer,
+            lights: self.lights.buffer,
+            light_count: self.light_count,
+            environment: self.environment.view,
+            samplers: renderer.samplers,
+        }
+    }
+
+    pub fn destroy(&mut self, ctx: &Context) {
+        for b in &mut self.buffers {
+            b.destroy(ctx);
+        }
+        for t in &mut self.textures {
+            t.destroy(ctx);
+        }
+        self.environment.destroy(ctx);
+        self.frame.destroy(ctx);
+        self.lights.destroy(ctx);
+    }
+}
+
+fn interleave(mesh: &Mesh) -> Vec<[f32; 8]> {
+    (0..mesh.positions.len())
+        .map(|i| {
+            let p = mesh.positions[i];
+            let n = mesh.normals.get(i).copied().unwrap_or([0.0, 1.0, 0.0]);
+            let t = mesh.texcoords.get(i).copied().unwrap_or([0.0, 0.0]);
+            [p[0], p[1], p[2], n[0], n[1], n[2], t[0], t[1]]
+        })
+        .collect()
+}
+
+/// The lat-long map as an RGBA32F texture (the map is already rotated and scaled).
+fn upload_environment(ctx: &Context, map: &EnvMap) -> Result<Image> {
+    let texels: Vec<[f32; 4]> = map.texels.iter().map(|t| [t[0], t[1], t[2], 1.0]).collect();
+    Image::with_data(
+        ctx,
+        "environment",
+        vk::Format::R32G32B32A32_SFLOAT,
+        vk::Extent2D { width: map.width as u32, height: map.height as u32 },
+        as_bytes(&texels),
+    )
+}
+
+/// Each light with its orthographic shadow projection, fitted to the shadow casters' bounds
+/// as seen from the light (x, y) and reaching back to the farthest receiver (z).
+fn gpu_lights(inputs: &SceneInputs) -> Vec<GpuLight> {
+    let casters = inputs.caster_bounds;
+    let receivers = inputs.receiver_bounds.union(&casters);
+    inputs
+        .lights
+        .iter()
+        .map(|light| {
+            let dir = light.dir.normalize();
+            let up = if dir.y.abs() > 0.99 { Vec3::Z } else { Vec3::Y };
+            let center = casters.center();
+            let view = Mat4::look_at_rh(center + dir, center, up);
+            let (cmin, cmax) = light_space_bounds(&view, &casters);
+            let (rmin, _) = light_space_bounds(&view, &receivers);
+            // Light-space z grows toward the light; near/far are distances along -z.
+            let pad = 1e-3 * (cmax - cmin).length().max(1e-3);
+            let near = -(cmax.z + pad);
+            let far = -(rmin.z - pad);
+            let proj = Mat4::orthographic_rh(cmin.x - pad, cmax.x + pad, cmin.y - pad, cmax.y + pad, near, far);
+            let texel = ((cmax.x - cmin.x).max(cmax.y - cmin.y) + 2.0 * pad) / inputs.shadow_resolution as f32;
+            let hidden_by_ground = inputs.ground_height.is_some() && dir.y < 0.0;
+            GpuLight {
+                direction: [dir.x, dir.y, dir.z, if hidden_by_ground { 1.0 } else { 0.0 }],
+                irradiance: [light.rgb[0], light.rgb[1], light.rgb[2], texel],
+                shadow_view_proj: (proj * view).to_cols_array_2d(),
+            }
+        })
+        .collect()
+}
+
+fn light_space_bounds(view: &Mat4, bounds: &Aabb) -> (Vec3, Vec3) {
+    let mut min = Vec3::splat(f32::INFINITY);
+    let mut max = Vec3::splat(f32::NEG_INFINITY);
+    for corner in bounds.corners() {
+        let p = view.transform_point3(corner);
+        min = min.min(p);
+        max = max.max(p);
+    }
+    (min, max)
+}

@@ -1,0 +1,452 @@
+//! The scene file (TOML): its schema with the contract's defaults, parsing and validation.
+//!
+//! Every table denies unknown keys, so a typo is an error that names the key instead of a
+//! silently different render. Parsing only checks the shape; [`SceneFile::validate`] checks
+//! the values and is run again by [`super::Scene::from_file_desc`], after command-line
+//! overrides have edited the description.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use serde::Deserialize;
+
+use super::error::{one_line, SceneError};
+
+/// Prefix of a path that names an asset embedded in the binary instead of a file, e.g.
+/// `"builtin:spot.glb"`. See [`super::embedded`] for the names.
+pub const BUILTIN_PREFIX: &str = "builtin:";
+
+/// A whole scene file. Each table may be left out; it then takes the defaults documented on
+/// its struct.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    #[serde(default)]
+    pub environment: EnvironmentDesc,
+    #[serde(default)]
+    pub camera: CameraDesc,
+    /// `[[object]]` tables; default: none.
+    #[serde(default, rename = "object")]
+    pub objects: Vec<ObjectDesc>,
+    #[serde(default)]
+    pub ground: GroundDesc,
+    #[serde(default)]
+    pub render: RenderDesc,
+    /// The file this description came from; error messages name it. Not a key of the file.
+    #[serde(skip)]
+    pub origin: PathBuf,
+}
+
+/// `[environment]`: the HDR lat-long map that lights the scene.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EnvironmentDesc {
+    /// `.hdr` or `.exr` file, relative to the scene file. Default: `"builtin:studio.exr"`,
+    /// the map embedded in the binary.
+    pub path: PathBuf,
+    /// Scale applied to the map's radiance. Default 1.0; finite, >= 0.
+    pub intensity: f32,
+    /// Rotation of the map about +Y in degrees (Mitsuba's sense). Default 0.0; finite.
+    pub rotation_deg: f32,
+}
+
+impl Default for EnvironmentDesc {
+    fn default() -> Self {
+        EnvironmentDesc {
+            path: PathBuf::from(format!("{BUILTIN_PREFIX}studio.exr")),
+            intensity: 1.0,
+            rotation_deg: 0.0,
+        }
+    }
+}
+
+/// `[camera]`: a pinhole camera.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CameraDesc {
+    /// Eye position in world space (metres). Default `[0.0, 0.6, 1.6]`.
+    pub position: Vec3,
+    /// Point looked at. Default `[0.0, 0.35, 0.0]`; must differ from `position`.
+    pub target: Vec3,
+    /// Up hint. Default `[0.0, 1.0, 0.0]`; must not be parallel to the view direction.
+    pub up: Vec3,
+    /// Vertical field of view in degrees. Default 40.0; in (0, 180).
+    pub fov_y_deg: f32,
+}
+
+impl Default for CameraDesc {
+    fn default() -> Self {
+        CameraDesc {
+            position: Vec3::new(0.0, 0.6, 1.6),
+            target: Vec3::new(0.0, 0.35, 0.0),
+            up: Vec3::Y,
+            fov_y_deg: 40.0,
+        }
+    }
+}
+
+/// One `[[object]]`: a glTF model placed in the world. The model transform is applied after
+/// the glTF's own node transforms: `translate * rotate_y * scale * node`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectDesc {
+    /// `.gltf` or `.glb`, relative to the scene file. Required.
+    pub path: PathBuf,
+    /// Translation in metres. Default `[0, 0, 0]`.
+    #[serde(default)]
+    pub translate: Vec3,
+    /// Rotation about +Y in degrees (counter-clockwise seen from above). Default 0.0.
+    #[serde(default)]
+    pub rotate_y_deg: f32,
+    /// Uniform scale. Default 1.0; finite, > 0.
+    #[serde(default = "one")]
+    pub scale: f32,
+    /// Whether the object casts shadows. Default true.
+    #[serde(default = "yes")]
+    pub casts_shadow: bool,
+    /// `[object.material]`: when present, replaces every material of the model (its textures
+    /// included). Default: none, the model's own materials are used.
+    #[serde(default)]
+    pub material: Option<MaterialDesc>,
+}
+
+impl ObjectDesc {
+    /// An object at the origin with the model's own materials, as `--model FILE` adds it.
+    /// Relative paths are later joined to the scene's base directory, so give a path from
+    /// the command line as an absolute one (`std::path::absolute`).
+    pub fn new(path: impl Into<PathBuf>) -> Self {
+        ObjectDesc {
+            path: path.into(),
+            translate: Vec3::ZERO,
+            rotate_y_deg: 0.0,
+            scale: 1.0,
+            casts_shadow: true,
+            material: None,
+        }
+    }
+}
+
+/// `[object.material]`: glTF metallic-roughness parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MaterialDesc {
+    /// Linear RGB base colour. Default `[0.8, 0.8, 0.8]`; each in [0, 1].
+    pub base_color: [f32; 3],
+    /// Roughness (glossiness = 1 - roughness). Default 1.0; in [0, 1].
+    pub roughness: f32,
+    /// Metallic (reflectivity). Default 0.0; in [0, 1].
+    pub metallic: f32,
+}
+
+impl Default for MaterialDesc {
+    fn default() -> Self {
+        MaterialDesc {
+            base_color: [0.8, 0.8, 0.8],
+            roughness: 1.0,
+            metallic: 0.0,
+        }
+    }
+}
+
+/// `[ground]`: a square plane at `y = height`, centred under the origin, that receives shadows.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GroundDesc {
+    /// Default true.
+    pub enabled: bool,
+    /// Height of the plane in metres. Default 0.0; finite.
+    pub height: f32,
+    /// Side of the square in metres. Default 20.0; finite, > 0.
+    pub size: f32,
+    /// Linear RGB diffuse albedo. Default `[0.5, 0.5, 0.5]`; each in [0, 1].
+    pub albedo: [f32; 3],
+    /// true: show the environment behind the plane, darkened by the objects' shadows.
+    /// Default false.
+    pub shadow_catcher: bool,
+}
+
+impl Default for GroundDesc {
+    fn default() -> Self {
+        GroundDesc {
+            enabled: true,
+            height: 0.0,
+            size: 20.0,
+            albedo: [0.5, 0.5, 0.5],
+            shadow_catcher: false,
+        }
+    }
+}
+
+/// `[render]`: defaults for the command-line options of the same names.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RenderDesc {
+    /// Output width in pixels. Default 256; in [1, 16384].
+    pub width: u32,
+    /// Output height in pixels. Default 256; in [1, 16384].
+    pub height: u32,
+    /// Number of directional lights extracted from the map. Default 64; in [1, 4096].
+    pub lights: u32,
+    /// Light placement method, checked by the lights module. Default `"median-cut"`.
+    pub method: String,
+    /// `"upper"` or `"full"`, checked by the lights module. Default: none, meaning upper when
+    /// the ground is enabled, else full.
+    pub hemisphere: Option<String>,
+    /// Lights per light-batch pass. Default: none (all lights in one pass where the device
+    /// allows); in [1, lights].
+    pub batch: Option<u32>,
+    /// Side of each light's square shadow map in texels. Default 1024; in [16, 16384].
+    pub shadow_res: u32,
+    /// Supersampling factor per axis (1 = off). Default 1; in [1, 16], and
+    /// `width * ssaa` and `height * ssaa` at most 16384.
+    pub ssaa: u32,
+    /// Exposure `E` of the tone mapping `1 - exp(-E * C)`. Default 1.0; finite, > 0.
+    pub exposure: f32,
+    /// Glow stage on. Default true.
+    pub glow: bool,
+    /// Shadow maps on. Default true.
+    pub shadows: bool,
+}
+
+impl Default for RenderDesc {
+    fn default() -> Self {
+        RenderDesc {
+            width: 256,
+            height: 256,
+            lights: 64,
+            method: "median-cut".to_owned(),
+            hemisphere: None,
+            batch: None,
+            shadow_res: 1024,
+            ssaa: 1,
+            exposure: 1.0,
+            glow: true,
+            shadows: true,
+        }
+    }
+}
+
+/// Largest accepted image side (and supersampled image side), in pixels.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+/// Largest accepted number of lights.
+pub const MAX_LIGHTS: u32 = 4096;
+/// Largest accepted supersampling factor.
+pub const MAX_SSAA: u32 = 16;
+
+fn one() -> f32 {
+    1.0
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl Default for SceneFile {
+    fn default() -> Self {
+        SceneFile {
+            environment: EnvironmentDesc::default(),
+            camera: CameraDesc::default(),
+            objects: Vec::new(),
+            ground: GroundDesc::default(),
+            render: RenderDesc::default(),
+            origin: PathBuf::from("<no file>"),
+        }
+    }
+}
+
+impl SceneFile {
+    /// The hemisphere setting with its default applied: `render.hemisphere` when set, else
+    /// `"upper"` when the ground is enabled and `"full"` without it.
+    pub fn hemisphere(&self) -> &str {
+        match &self.render.hemisphere {
+            Some(hemisphere) => hemisphere,
+            None if self.ground.enabled => "upper",
+            None => "full",
+        }
+    }
+
+    /// Reads and parses (and validates) a scene file.
+    pub fn load(path: &Path) -> Result<SceneFile, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        SceneFile::parse(&text, path)
+    }
+
+    /// Parses and validates scene-file text; `origin` is the file name used in errors.
+    pub fn parse(text: &str, origin: &Path) -> Result<SceneFile, SceneError> {
+        let mut file: SceneFile = toml::from_str(text).map_err(|e| {
+            let (line, column) = e
+                .span()
+                .map(|span| line_column(text, span.start))
+                .unwrap_or((0, 0));
+            SceneError::Syntax {
+                path: origin.to_owned(),
+                line,
+                column,
+                message: one_line(e.message()),
+            }
+        })?;
+        file.origin = origin.to_owned();
+        file.validate()?;
+        Ok(file)
+    }
+
+    /// Checks every value against its documented range. The error names `self.origin` and
+    /// the dotted key of the first bad value.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        let check = Checker {
+            origin: &self.origin,
+        };
+
+        let env = &self.environment;
+        check.non_negative("environment.intensity", env.intensity)?;
+        check.finite("environment.rotation_deg", env.rotation_deg)?;
+
+        let cam = &self.camera;
+        check.finite_vec("camera.position", cam.position)?;
+        check.finite_vec("camera.target", cam.target)?;
+        check.finite_vec("camera.up", cam.up)?;
+        check.open_range("camera.fov_y_deg", cam.fov_y_deg, 0.0, 180.0)?;
+        let view = cam.target - cam.position;
+        if view.length() < 1e-6 {
+            return Err(check.fail("camera.target", "must differ from camera.position"));
+        }
+        if cam.up.length() < 1e-6 || view.normalize().cross(cam.up.normalize()).length() < 1e-4 {
+            return Err(check.fail(
+                "camera.up",
+                "must be non-zero and not parallel to the view direction (target - position)",
+            ));
+        }
+
+        for (i, object) in self.objects.iter().enumerate() {
+            let field = |name: &str| format!("object[{i}].{name}");
+            if object.path.as_os_str().is_empty() {
+                return Err(check.fail(&field("path"), "must not be empty"));
+            }
+            check.finite_vec(&field("translate"), object.translate)?;
+            check.finite(&field("rotate_y_deg"), object.rotate_y_deg)?;
+            check.positive(&field("scale"), object.scale)?;
+            if let Some(material) = &object.material {
+                check.unit_rgb(&field("material.base_color"), material.base_color)?;
+                check.unit(&field("material.roughness"), material.roughness)?;
+                check.unit(&field("material.metallic"), material.metallic)?;
+            }
+        }
+
+        let ground = &self.ground;
+        check.finite("ground.height", ground.height)?;
+        check.positive("ground.size", ground.size)?;
+        check.unit_rgb("ground.albedo", ground.albedo)?;
+
+        let render = &self.render;
+        check.count("render.width", render.width, 1, MAX_IMAGE_SIDE)?;
+        check.count("render.height", render.height, 1, MAX_IMAGE_SIDE)?;
+        check.count("render.lights", render.lights, 1, MAX_LIGHTS)?;
+        if let Some(batch) = render.batch {
+            check.count("render.batch", batch, 1, render.lights)?;
+        }
+        check.count("render.shadow_res", render.shadow_res, 16, MAX_IMAGE_SIDE)?;
+        check.count("render.ssaa", render.ssaa, 1, MAX_SSAA)?;
+        let largest_side = u64::from(render.width.max(render.height)) * u64::from(render.ssaa);
+        if largest_side > u64::from(MAX_IMAGE_SIDE) {
+            return Err(check.fail(
+                "render.ssaa",
+                format!("supersampled image side {largest_side} exceeds {MAX_IMAGE_SIDE} pixels"),
+            ));
+        }
+        check.positive("render.exposure", render.exposure)?;
+        if render.method.trim().is_empty() {
+            return Err(check.fail("render.method", "must not be empty"));
+        }
+        Ok(())
+    }
+}
+
+/// Range checks that produce [`SceneError::InvalidValue`] naming the file and the key.
+struct Checker<'a> {
+    origin: &'a Path,
+}
+
+impl Checker<'_> {
+    fn fail(&self, field: &str, message: impl Into<String>) -> SceneError {
+        SceneError::invalid(self.origin, field, message)
+    }
+
+    fn finite(&self, field: &str, value: f32) -> Result<(), SceneError> {
+        if value.is_finite() {
+            Ok(())
+        } else {
+            Err(self.fail(field, format!("must be a finite number, got {value}")))
+        }
+    }
+
+    fn finite_vec(&self, field: &str, value: Vec3) -> Result<(), SceneError> {
+        if value.is_finite() {
+            Ok(())
+        } else {
+            Err(self.fail(field, format!("must be finite, got {value}")))
+        }
+    }
+
+    fn positive(&self, field: &str, value: f32) -> Result<(), SceneError> {
+        self.finite(field, value)?;
+        if value > 0.0 {
+            Ok(())
+        } else {
+            Err(self.fail(field, format!("must be > 0, got {value}")))
+        }
+    }
+
+    fn non_negative(&self, field: &str, value: f32) -> Result<(), SceneError> {
+        self.finite(field, value)?;
+        if value >= 0.0 {
+            Ok(())
+        } else {
+            Err(self.fail(field, format!("must be >= 0, got {value}")))
+        }
+    }
+
+    fn open_range(&self, field: &str, value: f32, lo: f32, hi: f32) -> Result<(), SceneError> {
+        self.finite(field, value)?;
+        if value > lo && value < hi {
+            Ok(())
+        } else {
+            Err(self.fail(field, format!("must be in ({lo}, {hi}), got {value}")))
+        }
+    }
+
+    fn unit(&self, field: &str, value: f32) -> Result<(), SceneError> {
+        self.finite(field, value)?;
+        if (0.0..=1.0).contains(&value) {
+            Ok(())
+        } else {
+            Err(self.fail(field, format!("must be in [0, 1], got {value}")))
+        }
+    }
+
+    fn unit_rgb(&self, field: &str, rgb: [f32; 3]) -> Result<(), SceneError> {
+        rgb.iter().try_for_each(|&c| self.unit(field, c))
+    }
+
+    fn count(&self, field: &str, value: u32, lo: u32, hi: u32) -> Result<(), SceneError> {
+        if (lo..=hi).contains(&value) {
+            Ok(())
+        } else {
+            Err(self.fail(field, format!("must be in [{lo}, {hi}], got {value}")))
+        }
+    }
+}
+
+/// 1-based line and column of a byte offset.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let mut end = offset.min(text.len());
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    let before = &text[..end];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}

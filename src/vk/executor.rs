@@ -1,0 +1,560 @@
+//! Walks a compiled render-graph plan and records it: creates the transient images (placed in
+//! one allocation at the plan's alias offsets), issues each pass's synchronization2 barriers,
+//! begins dynamic rendering with the pass's attachments, runs the pass's callback, and wraps
+//! every pass in a debug label and a pair of timestamp queries.
+
+use std::ffi::CString;
+use std::time::Instant;
+
+use anyhow::{bail, Context as _, Result};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+use gpu_allocator::MemoryLocation;
+use probelight_graph::{
+    Attachment, ClearValue, CompiledGraph, ImageBarrier, LoadOp, Plan, PlannedImage, ResourceId,
+};
+
+use super::context::Context;
+use super::memory::{create_view, image_create_info, is_depth_format};
+
+/// What a pass callback records with: the command buffer and the physical resources of the
+/// plan, looked up by the ids the pass declared.
+pub struct RecordCtx {
+    pub device: ash::Device,
+    pub push_descriptor: ash::khr::push_descriptor::Device,
+    pub cmd: vk::CommandBuffer,
+    images: Vec<Option<(vk::Image, vk::ImageView, vk::Extent2D)>>,
+    buffers: Vec<Option<vk::Buffer>>,
+    /// Size of the current pass's attachments.
+    pub render_extent: vk::Extent2D,
+}
+
+impl RecordCtx {
+    pub fn view(&self, id: ResourceId) -> vk::ImageView {
+        self.images[id.0 as usize].expect("image declared by the pass").1
+    }
+    pub fn image(&self, id: ResourceId) -> vk::Image {
+        self.images[id.0 as usize].expect("image declared by the pass").0
+    }
+    pub fn image_extent(&self, id: ResourceId) -> vk::Extent2D {
+        self.images[id.0 as usize].expect("image declared by the pass").2
+    }
+    pub fn buffer(&self, id: ResourceId) -> vk::Buffer {
+        self.buffers[id.0 as usize].expect("buffer declared by the pass")
+    }
+
+    /// Sets a viewport and scissor covering the current render extent.
+    pub fn set_full_viewport(&self) {
+        let e = self.render_extent;
+        unsafe {
+            self.device.cmd_set_viewport(
+                self.cmd,
+                0,
+                &[vk::Viewport {
+                    x: 0.0,
+                    y: 0.0,
+                    width: e.width as f32,
+                    height: e.height as f32,
+                    min_depth: 0.0,
+                    max_depth: 1.0,
+                }],
+            );
+            self.device
+                .cmd_set_scissor(self.cmd, 0, &[vk::Rect2D::default().extent(e)]);
+        }
+    }
+}
+
+/// Resources the frame owns outside the graph and hands to it by id.
+#[derive(Default)]
+pub struct Imports {
+    pub images: Vec<(ResourceId, vk::Image, vk::ImageView)>,
+    pub buffers: Vec<(ResourceId, vk::Buffer)>,
+}
+
+/// How to execute a plan.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ExecuteOptions {
+    /// Fill every transient image with NaN (colour) or 0.5 (depth) before its first use, so a
+    /// pass that reads what nobody wrote (or what an aliased predecessor left) shows it.
+    pub poison_transients: bool,
+}
+
+/// GPU time of each executed pass, in execution order.
+#[derive(Clone, Debug, Default)]
+pub struct FrameTimings {
+    pub passes: Vec<(String, f64)>,
+    pub gpu_total_ms: f64,
+    pub cpu_record_ms: f64,
+    pub wall_ms: f64,
+}
+
+/// Query callback for `CompileOptions::image_memory`: the real size and alignment of an image,
+/// asked of the device without creating it (Vulkan 1.3 maintenance4).
+pub fn image_memory_requirements(ctx: &Context, image: &PlannedImage) -> vk::MemoryRequirements {
+    let info = image_create_info(
+        image.format,
+        vk::Extent2D {
+            width: image.width,
+            height: image.height,
+        },
+        image.layers,
+        image.usage,
+    );
+    let query = vk::DeviceImageMemoryRequirements::default().create_info(&info);
+    let mut out = vk::MemoryRequirements2::default();
+    unsafe {
+        ctx.device
+            .get_device_image_memory_requirements(&query, &mut out)
+    };
+    out.memory_requirements
+}
+
+/// The transient images of one plan, bound into one shared allocation.
+struct Transients {
+    images: Vec<(ResourceId, vk::Image, vk::ImageView)>,
+    allocation: Option<Allocation>,
+}
+
+impl Transients {
+    fn create(ctx: &Context, plan: &Plan, options: &ExecuteOptions) -> Result<Self> {
+        let mut transients = Transients {
+            images: Vec::new(),
+            allocation: None,
+        };
+        if let Err(e) = transients.create_inner(ctx, plan, options) {
+            transients.destroy(ctx);
+            return Err(e);
+        }
+        Ok(transients)
+    }
+
+    fn create_inner(&mut self, ctx: &Context, plan: &Plan, options: &ExecuteOptions) -> Result<()> {
+        let mut type_bits = u32::MAX;
+        let mut alignment = 1;
+        let mut placed = Vec::new();
+        for image in plan.images.iter().filter(|i| !i.imported && i.lifetime.is_some()) {
+            let slot = image
+                .alias
+                .as_ref()
+                .with_context(|| format!("plan has no memory slot for '{}'", image.name))?;
+            let mut usage = image.usage;
+            if options.poison_transients {
+                usage |= vk::ImageUsageFlags::TRANSFER_DST;
+            }
+            let extent = vk::Extent2D {
+                width: image.width,
+                height: image.height,
+            };
+            let info = image_create_info(image.format, extent, image.layers, usage);
+            let handle = unsafe { ctx.device.create_image(&info, None)? };
+            ctx.set_name(handle, &image.name);
+            let req = unsafe { ctx.device.get_image_memory_requirements(handle) };
+            if req.size > slot.size {
+                unsafe { ctx.device.destroy_image(handle, None) };
+                bail!(
+                    "image '{}' needs {} bytes, its slot has {}",
+                    image.name,
+                    req.size,
+                    slot.size
+                );
+            }
+            type_bits &= req.memory_type_bits;
+            alignment = alignment.max(req.alignment);
+            placed.push((image.id, handle, slot.offset));
+            self.images.push((image.id, handle, vk::ImageView::null()));
+        }
+        if placed.is_empty() {
+            return Ok(());
+        }
+        let heap_size = plan
+            .images
+            .iter()
+            .filter_map(|i| i.alias.as_ref().map(|s| s.offset + s.size))
+            .max()
+            .unwrap_or(0);
+        let allocation = ctx
+            .allocator
+            .lock()
+            .expect("allocator lock")
+            .allocate(&AllocationCreateDesc {
+                name: "render-graph transients",
+                requirements: vk::MemoryRequirements {
+                    size: heap_size,
+                    alignment,
+                    memory_type_bits: type_bits,
+                },
+                location: MemoryLocation::GpuOnly,
+                linear: false,
+                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            })
+            .context("cannot allocate the render graph's transient memory")?;
+        for (i, (id, handle, offset)) in placed.into_iter().enumerate() {
+            unsafe {
+                ctx.device.bind_image_memory(
+                    handle,
+                    allocation.memory(),
+                    allocation.offset() + offset,
+                )?
+            };
+            let image = &plan.images[id.0 as usize];
+            let view = create_view(ctx, handle, image.format, image.layers)?;
+            ctx.set_name(view, &image.name);
+            self.images[i].2 = view;
+        }
+        self.allocation = Some(allocation);
+        Ok(())
+    }
+
+    fn destroy(&mut self, ctx: &Context) {
+        unsafe {
+            for (_, image, view) in self.images.drain(..) {
+                if view != vk::ImageView::null() {
+                    ctx.device.destroy_image_view(view, None);
+                }
+                ctx.device.destroy_image(image, None);
+            }
+        }
+        if let Some(a) = self.allocation.take() {
+            let _ = ctx.allocator.lock().expect("allocator lock").free(a);
+        }
+    }
+}
+
+/// Records the whole plan into one command buffer, submits it and waits. Returns per-pass GPU
+/// times.
+pub fn execute(
+    ctx: &Context,
+    graph: &mut CompiledGraph<RecordCtx>,
+    imports: &Imports,
+    options: &ExecuteOptions,
+) -> Result<FrameTimings> {
+    let wall = Instant::now();
+    let mut transients = Transients::create(ctx, &graph.plan, options)?;
+    let result = record_and_submit(ctx, graph, imports, &transients, options);
+    transients.destroy(ctx);
+    let mut timings = result?;
+    timings.wall_ms = wall.elapsed().as_secs_f64() * 1e3;
+    Ok(timings)
+}
+
+fn record_and_submit(
+    ctx: &Context,
+    graph: &mut CompiledGraph<RecordCtx>,
+    imports: &Imports,
+    transients: &Transients,
+    options: &ExecuteOptions,
+) -> Result<FrameTimings> {
+    let plan = graph.plan.clone();
+    let mut images = vec![None; plan.images.len()];
+    for (id, image, view) in transients.images.iter().chain(imports.images.iter()) {
+        let p = &plan.images[id.0 as usize];
+        let extent = vk::Extent2D {
+            width: p.width,
+            height: p.height,
+        };
+        images[id.0 as usize] = Some((*image, *view, extent));
+    }
+    let mut buffers = vec![None; plan.buffers.len()];
+    for (id, buffer) in &imports.buffers {
+        buffers[id.0 as usize] = Some(*buffer);
+    }
+    for (planned, bound) in plan.images.iter().zip(&images) {
+        if planned.lifetime.is_some() && bound.is_none() {
+            bail!("imported image '{}' was not provided", planned.name);
+        }
+    }
+
+    let query_count = (plan.passes.len() as u32 * 2).max(2);
+    let query_pool = unsafe {
+        ctx.device.create_query_pool(
+            &vk::QueryPoolCreateInfo::default()
+                .query_type(vk::QueryType::TIMESTAMP)
+                .query_count(query_count),
+            None,
+        )?
+    };
+    unsafe { ctx.device.reset_query_pool(query_pool, 0, query_count) };
+
+    let cpu = Instant::now();
+    let push_descriptor = ctx.push_descriptor.clone();
+    let submit = ctx.run_commands(|cmd| {
+        let mut rec = RecordCtx {
+            device: ctx.device.clone(),
+            push_descriptor,
+            cmd,
+            images,
+            buffers,
+            render_extent: vk::Extent2D::default(),
+        };
+        for (index, pass) in plan.passes.iter().enumerate() {
+            begin_label(ctx, cmd, &pass.name);
+            unsafe {
+                ctx.device.cmd_write_timestamp2(
+                    cmd,
+                    vk::PipelineStageFlags2::TOP_OF_PIPE,
+                    query_pool,
+                    index as u32 * 2,
+                )
+            };
+            issue_barriers(ctx, &rec, &plan, &pass.image_barriers, options);
+            issue_buffer_barriers(ctx, &rec, &pass.buffer_barriers);
+            let rendering = !pass.color_attachments.is_empty() || pass.depth_attachment.is_some();
+            if rendering {
+                let (w, h) = pass.render_extent.unwrap_or((plan.output_width, plan.output_height));
+                rec.render_extent = vk::Extent2D {
+                    width: w,
+                    height: h,
+                };
+                begin_rendering(ctx, &rec, &plan, &pass.color_attachments, pass.depth_attachment.as_ref());
+            }
+            graph.record_pass(pass.id, &mut rec);
+            if rendering {
+                unsafe { ctx.device.cmd_end_rendering(cmd) };
+            }
+            unsafe {
+                ctx.device.cmd_write_timestamp2(
+                    cmd,
+                    vk::PipelineStageFlags2::ALL_COMMANDS,
+                    query_pool,
+                    index as u32 * 2 + 1,
+                )
+            };
+            end_label(ctx, cmd);
+        }
+        issue_barriers(ctx, &rec, &plan, &plan.final_barriers, &ExecuteOptions::default());
+    });
+    let cpu_record_ms = cpu.elapsed().as_secs_f64() * 1e3;
+
+    let mut timings = FrameTimings {
+        cpu_record_ms,
+        ..Default::default()
+    };
+    if submit.is_ok() && !plan.passes.is_empty() {
+        let mut stamps = vec![0u64; query_count as usize];
+        let read = unsafe {
+            ctx.device.get_query_pool_results(
+                query_pool,
+                0,
+                &mut stamps,
+                vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+            )
+        };
+        if read.is_ok() {
+            let period = ctx.properties.limits.timestamp_period as f64;
+            for (i, pass) in plan.passes.iter().enumerate() {
+                let ns = stamps[2 * i + 1].saturating_sub(stamps[2 * i]) as f64 * period;
+                timings.passes.push((pass.name.clone(), ns * 1e-6));
+            }
+            let total = stamps[2 * plan.passes.len() - 1].saturating_sub(stamps[0]) as f64 * period;
+            timings.gpu_total_ms = total * 1e-6;
+        }
+    }
+    unsafe { ctx.device.destroy_query_pool(query_pool, None) };
+    submit?;
+    Ok(timings)
+}
+
+fn begin_label(ctx: &Context, cmd: vk::CommandBuffer, name: &str) {
+    if let Some(debug) = &ctx.debug_utils {
+        let name = CString::new(name).unwrap_or_default();
+        let label = vk::DebugUtilsLabelEXT::default().label_name(&name);
+        unsafe { debug.cmd_begin_debug_utils_label(cmd, &label) };
+    }
+}
+
+fn end_label(ctx: &Context, cmd: vk::CommandBuffer) {
+    if let Some(debug) = &ctx.debug_utils {
+        unsafe { debug.cmd_end_debug_utils_label(cmd) };
+    }
+}
+
+fn full_range(plan: &Plan, id: ResourceId, aspect: vk::ImageAspectFlags) -> vk::ImageSubresourceRange {
+    let image = &plan.images[id.0 as usize];
+    vk::ImageSubresourceRange {
+        aspect_mask: aspect,
+        base_mip_level: 0,
+        level_count: image.mip_levels.max(1),
+        base_array_layer: 0,
+        layer_count: image.layers.max(1),
+    }
+}
+
+fn issue_barriers(
+    ctx: &Context,
+    rec: &RecordCtx,
+    plan: &Plan,
+    barriers: &[ImageBarrier],
+    options: &ExecuteOptions,
+) {
+    let mut vk_barriers = Vec::with_capacity(barriers.len());
+    for b in barriers {
+        let planned = &plan.images[b.image.0 as usize];
+        let image = rec.image(b.image);
+        let range = full_range(plan, b.image, b.aspect);
+        let first_use = b.old_layout == vk::ImageLayout::UNDEFINED && !planned.imported;
+        if options.poison_transients && first_use {
+            poison(ctx, rec.cmd, image, planned.format, range, b);
+            vk_barriers.push(
+                vk::ImageMemoryBarrier2::default()
+                    .src_stage_mask(vk::PipelineStageFlags2::CLEAR)
+                    .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
+                    .dst_stage_mask(b.dst_stage)
+                    .dst_access_mask(b.dst_access)
+                    .old_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
+                    .new_layout(b.new_layout)
+                    .image(image)
+                    .subresource_range(range),
+            );
+        } else {
+            vk_barriers.push(
+                vk::ImageMemoryBarrier2::default()
+                    .src_stage_mask(b.src_stage)
+                    .src_access_mask(b.src_access)
+                    .dst_stage_mask(b.dst_stage)
+                    .dst_access_mask(b.dst_access)
+                    .old_layout(b.old_layout)
+                    .new_layout(b.new_layout)
+                    .image(image)
+                    .subresource_range(range),
+            );
+        }
+    }
+    if !vk_barriers.is_empty() {
+        unsafe {
+            ctx.device.cmd_pipeline_barrier2(
+                rec.cmd,
+                &vk::DependencyInfo::default().image_memory_barriers(&vk_barriers),
+            )
+        };
+    }
+}
+
+/// Fills an image that is about to be used for the first time with a value no pass writes.
+fn poison(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    image: vk::Image,
+    format: vk::Format,
+    range: vk::ImageSubresourceRange,
+    barrier: &ImageBarrier,
+) {
+    let to_transfer = [vk::ImageMemoryBarrier2::default()
+        .src_stage_mask(barrier.src_stage)
+        .src_access_mask(barrier.src_access)
+        .dst_stage_mask(vk::PipelineStageFlags2::CLEAR)
+        .dst_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
+        .old_layout(vk::ImageLayout::UNDEFINED)
+        .new_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
+        .image(image)
+        .subresource_range(range)];
+    unsafe {
+        ctx.device.cmd_pipeline_barrier2(
+            cmd,
+            &vk::DependencyInfo::default().image_memory_barriers(&to_transfer),
+        );
+        if is_depth_format(format) {
+            ctx.device.cmd_clear_depth_stencil_image(
+                cmd,
+                image,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &vk::ClearDepthStencilValue {
+                    depth: 0.5,
+                    stencil: 0,
+                },
+                &[range],
+            );
+        } else {
+            ctx.device.cmd_clear_color_image(
+                cmd,
+                image,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &vk::ClearColorValue {
+                    float32: [f32::NAN; 4],
+                },
+                &[range],
+            );
+        }
+    }
+}
+
+fn issue_buffer_barriers(ctx: &Context, rec: &RecordCtx, barriers: &[probelight_graph::BufferBarrier]) {
+    let vk_barriers: Vec<_> = barriers
+        .iter()
+        .map(|b| {
+            vk::BufferMemoryBarrier2::default()
+                .src_stage_mask(b.src_stage)
+                .src_access_mask(b.src_access)
+                .dst_stage_mask(b.dst_stage)
+                .dst_access_mask(b.dst_access)
+                .buffer(rec.buffer(b.buffer))
+                .offset(0)
+                .size(vk::WHOLE_SIZE)
+        })
+        .collect();
+    if !vk_barriers.is_empty() {
+        unsafe {
+            ctx.device.cmd_pipeline_barrier2(
+                rec.cmd,
+                &vk::DependencyInfo::default().buffer_memory_barriers(&vk_barriers),
+            )
+        };
+    }
+}
+
+fn attachment_info<'a>(rec: &RecordCtx, attachment: &Attachment) -> vk::RenderingAttachmentInfo<'a> {
+    let (load_op, clear) = match &attachment.load {
+        LoadOp::Clear(ClearValue::Color(c)) => (
+            vk::AttachmentLoadOp::CLEAR,
+            vk::ClearValue {
+                color: vk::ClearColorValue { float32: *c },
+            },
+        ),
+        LoadOp::Clear(ClearValue::Depth(d)) => (
+            vk::AttachmentLoadOp::CLEAR,
+            vk::ClearValue {
+                depth_stencil: vk::ClearDepthStencilValue {
+                    depth: *d,
+                    stencil: 0,
+                },
+            },
+        ),
+        LoadOp::Load => (vk::AttachmentLoadOp::LOAD, vk::ClearValue::default()),
+        LoadOp::DontCare => (vk::AttachmentLoadOp::DONT_CARE, vk::ClearValue::default()),
+    };
+    vk::RenderingAttachmentInfo::default()
+        .image_view(rec.view(attachment.image))
+        .image_layout(attachment.layout)
+        .load_op(load_op)
+        .store_op(if attachment.store {
+            vk::AttachmentStoreOp::STORE
+        } else {
+            vk::AttachmentStoreOp::DONT_CARE
+        })
+        .clear_value(clear)
+}
+
+fn begin_rendering(
+    ctx: &Context,
+    rec: &RecordCtx,
+    plan: &Plan,
+    colors: &[Attachment],
+    depth: Option<&Attachment>,
+) {
+    let color_infos: Vec<_> = colors.iter().map(|a| attachment_info(rec, a)).collect();
+    let depth_info = depth.map(|a| attachment_info(rec, a));
+    let layers = colors
+        .iter()
+        .chain(depth)
+        .map(|a| plan.images[a.image.0 as usize].layers)
+        .max()
+        .unwrap_or(1);
+    let mut info = vk::RenderingInfo::default()
+        .render_area(vk::Rect2D::default().extent(rec.render_extent))
+        .layer_count(layers)
+        .color_attachments(&color_infos);
+    if let Some(d) = &depth_info {
+        info = info.depth_attachment(d);
+    }
+    unsafe { ctx.device.cmd_begin_rendering(rec.cmd, &info) };
+}

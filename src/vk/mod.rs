@@ -1,0 +1,13 @@
+//! Vulkan: the context, memory, shaders, and the executor that records a compiled render graph.
+//! Nothing here knows which passes exist.
+
+pub mod context;
+pub mod executor;
+pub mod memory;
+pub mod pipeline;
+pub mod shader_compiler;
+pub mod shaders;
+
+pub use context::{Context, ContextOptions};
+pub use executor::{execute, ExecuteOptions, FrameTimings, Imports, RecordCtx};
+pub use memory::{Buffer, Image};

@@ -1,0 +1,341 @@
+//! Graphics pipelines for dynamic rendering, each with one push-descriptor set: a pass records
+//! its descriptors at record time, when the render graph's images exist.
+
+use anyhow::Result;
+use ash::vk;
+
+use super::context::Context;
+use super::shaders::create_module;
+
+/// Vertex input of a pipeline.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VertexInput {
+    /// No vertex buffer (fullscreen triangle from `gl_VertexIndex`).
+    None,
+    /// Interleaved position, normal, texcoord (32-byte stride); `positions_only` binds location 0.
+    Mesh { positions_only: bool },
+}
+
+/// Byte stride of the interleaved mesh vertex: position (3), normal (3), texcoord (2) floats.
+pub const MESH_VERTEX_STRIDE: u32 = 32;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Blend {
+    Replace,
+    /// `dst += src`: the light-batch passes add their lights into the HDR target.
+    Additive,
+}
+
+pub struct PipelineDesc<'a> {
+    pub name: &'a str,
+    pub vertex_shader: &'a str,
+    pub fragment_shader: Option<&'a str>,
+    pub bindings: &'a [(vk::DescriptorType, vk::ShaderStageFlags)],
+    pub push_constant_bytes: u32,
+    pub vertex_input: VertexInput,
+    pub color_formats: &'a [vk::Format],
+    pub depth_format: Option<vk::Format>,
+    pub depth_compare: Option<vk::CompareOp>,
+    pub depth_write: bool,
+    pub blend: Blend,
+    /// Slope-scaled raster depth bias (constant, slope), for shadow maps.
+    pub depth_bias: Option<(f32, f32)>,
+    /// Boolean specialization constants, by constant_id.
+    pub specialization: &'a [(u32, bool)],
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct Pipeline {
+    pub pipeline: vk::Pipeline,
+    pub layout: vk::PipelineLayout,
+    pub set_layout: vk::DescriptorSetLayout,
+}
+
+impl Pipeline {
+    pub fn new(ctx: &Context, desc: &PipelineDesc) -> Result<Self> {
+        let bindings: Vec<_> = desc
+            .bindings
+            .iter()
+            .enumerate()
+            .map(|(i, (ty, stages))| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(i as u32)
+                    .descriptor_type(*ty)
+                    .descriptor_count(1)
+                    .stage_flags(*stages)
+            })
+            .collect();
+        let set_layout = unsafe {
+            ctx.device.create_descriptor_set_layout(
+                &vk::DescriptorSetLayoutCreateInfo::default()
+                    .flags(vk::DescriptorSetLayoutCreateFlags::PUSH_DESCRIPTOR_KHR)
+                    .bindings(&bindings),
+                None,
+            )?
+        };
+        let push_ranges = [vk::PushConstantRange {
+            stage_flags: vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+            offset: 0,
+            size: desc.push_constant_bytes,
+        }];
+        let set_layouts = [set_layout];
+        let mut layout_info = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
+        if desc.push_constant_bytes > 0 {
+            layout_info = layout_info.push_constant_ranges(&push_ranges);
+        }
+        let layout = unsafe { ctx.device.create_pipeline_layout(&layout_info, None)? };
+
+        let vertex = create_module(ctx, desc.vertex_shader)?;
+        let fragment = match desc.fragment_shader {
+            Some(name) => Some(create_module(ctx, name)?),
+            None => None,
+        };
+        let result = build_pipeline(ctx, desc, layout, vertex, fragment);
+        unsafe {
+            ctx.device.destroy_shader_module(vertex, None);
+            if let Some(f) = fragment {
+                ctx.device.destroy_shader_module(f, None);
+            }
+        }
+        let pipeline = result?;
+        ctx.set_name(pipeline, desc.name);
+        Ok(Pipeline {
+            pipeline,
+            layout,
+            set_layout,
+        })
+    }
+
+    pub fn destroy(&self, ctx: &Context) {
+        unsafe {
+            ctx.device.destroy_pipeline(self.pipeline, None);
+            ctx.device.destroy_pipeline_layout(self.layout, None);
+            ctx.device.destroy_descriptor_set_layout(self.set_layout, None);
+        }
+    }
+}
+
+fn build_pipeline(
+    ctx: &Context,
+    desc: &PipelineDesc,
+    layout: vk::PipelineLayout,
+    vertex: vk::ShaderModule,
+    fragment: Option<vk::ShaderModule>,
+) -> Result<vk::Pipeline> {
+    let spec_data: Vec<u32> = desc.specialization.iter().map(|(_, v)| *v as u32).collect();
+    let spec_entries: Vec<_> = desc
+        .specialization
+        .iter()
+        .enumerate()
+        .map(|(i, (id, _))| vk::SpecializationMapEntry {
+            constant_id: *id,
+            offset: (i * 4) as u32,
+            size: 4,
+        })
+        .collect();
+    let spec_bytes: &[u8] = bytemuck_u32(&spec_data);
+    let spec_info = vk::SpecializationInfo::default()
+        .map_entries(&spec_entries)
+        .data(spec_bytes);
+    let mut stages = vec![vk::PipelineShaderStageCreateInfo::default()
+        .stage(vk::ShaderStageFlags::VERTEX)
+        .module(vertex)
+        .name(c"main")
+        .specialization_info(&spec_info)];
+    if let Some(f) = fragment {
+        stages.push(
+            vk::PipelineShaderStageCreateInfo::default()
+                .stage(vk::ShaderStageFlags::FRAGMENT)
+                .module(f)
+                .name(c"main")
+                .specialization_info(&spec_info),
+        );
+    }
+
+    let vertex_bindings = [vk::VertexInputBindingDescription {
+        binding: 0,
+        stride: MESH_VERTEX_STRIDE,
+        input_rate: vk::VertexInputRate::VERTEX,
+    }];
+    let all_attributes = [
+        vk::VertexInputAttributeDescription {
+            location: 0,
+            binding: 0,
+            format: vk::Format::R32G32B32_SFLOAT,
+            offset: 0,
+        },
+        vk::VertexInputAttributeDescription {
+            location: 1,
+            binding: 0,
+            format: vk::Format::R32G32B32_SFLOAT,
+            offset: 12,
+        },
+        vk::VertexInputAttributeDescription {
+            location: 2,
+            binding: 0,
+            format: vk::Format::R32G32_SFLOAT,
+            offset: 24,
+        },
+    ];
+    let vertex_input = match desc.vertex_input {
+        VertexInput::None => vk::PipelineVertexInputStateCreateInfo::default(),
+        VertexInput::Mesh { positions_only } => vk::PipelineVertexInputStateCreateInfo::default()
+            .vertex_binding_descriptions(&vertex_bindings)
+            .vertex_attribute_descriptions(if positions_only {
+                &all_attributes[..1]
+            } else {
+                &all_attributes[..]
+            }),
+    };
+    let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
+        .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+    let viewport = vk::PipelineViewportStateCreateInfo::default()
+        .viewport_count(1)
+        .scissor_count(1);
+    let mut raster = vk::PipelineRasterizationStateCreateInfo::default()
+        .polygon_mode(vk::PolygonMode::FILL)
+        .cull_mode(vk::CullModeFlags::NONE)
+        .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
+        .line_width(1.0);
+    if let Some((constant, slope)) = desc.depth_bias {
+        raster = raster
+            .depth_bias_enable(true)
+            .depth_bias_constant_factor(constant)
+            .depth_bias_slope_factor(slope);
+    }
+    let multisample = vk::PipelineMultisampleStateCreateInfo::default()
+        .rasterization_samples(vk::SampleCountFlags::TYPE_1);
+    let depth = vk::PipelineDepthStencilStateCreateInfo::default()
+        .depth_test_enable(desc.depth_compare.is_some())
+        .depth_write_enable(desc.depth_write)
+        .depth_compare_op(desc.depth_compare.unwrap_or(vk::CompareOp::ALWAYS));
+    let blend_attachment = match desc.blend {
+        Blend::Replace => vk::PipelineColorBlendAttachmentState::default()
+            .color_write_mask(vk::ColorComponentFlags::RGBA),
+        Blend::Additive => vk::PipelineColorBlendAttachmentState::default()
+            .blend_enable(true)
+            .src_color_blend_factor(vk::BlendFactor::ONE)
+            .dst_color_blend_factor(vk::BlendFactor::ONE)
+            .color_blend_op(vk::BlendOp::ADD)
+            .src_alpha_blend_factor(vk::BlendFactor::ONE)
+            .dst_alpha_blend_factor(vk::BlendFactor::ONE)
+            .alpha_blend_op(vk::BlendOp::ADD)
+            .color_write_mask(vk::ColorComponentFlags::RGBA),
+    };
+    let blend_attachments = vec![blend_attachment; desc.color_formats.len()];
+    let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
+    let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+    let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
+    let mut rendering = vk::PipelineRenderingCreateInfo::default()
+        .color_attachment_formats(desc.color_formats)
+        .depth_attachment_format(desc.depth_format.unwrap_or(vk::Format::UNDEFINED));
+
+    let info = vk::GraphicsPipelineCreateInfo::default()
+        .stages(&stages)
+        .vertex_input_state(&vertex_input)
+        .input_assembly_state(&input_assembly)
+        .viewport_state(&viewport)
+        .rasterization_state(&raster)
+        .multisample_state(&multisample)
+        .depth_stencil_state(&depth)
+        .color_blend_state(&blend)
+        .dynamic_state(&dynamic)
+        .layout(layout)
+        .push_next(&mut rendering);
+    let pipelines = unsafe {
+        ctx.device
+            .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
+            .map_err(|(_, e)| e)?
+    };
+    Ok(pipelines[0])
+}
+
+fn bytemuck_u32(words: &[u32]) -> &[u8] {
+    // SAFETY: u32 has no padding and any byte pattern is a valid u8.
+    unsafe { std::slice::from_raw_parts(words.as_ptr().cast(), std::mem::size_of_val(words)) }
+}
+
+/// A descriptor write for a push-descriptor set, built by the pass at record time.
+pub enum Descriptor {
+    Uniform(vk::Buffer),
+    Storage(vk::Buffer),
+    /// Combined image sampler in `READ_ONLY_OPTIMAL`.
+    Sampled(vk::ImageView, vk::Sampler),
+}
+
+/// Binds `pipeline` and pushes its descriptors, binding i = `descriptors[i]`.
+pub fn bind(
+    device: &ash::Device,
+    push: &ash::khr::push_descriptor::Device,
+    cmd: vk::CommandBuffer,
+    pipeline: &Pipeline,
+    descriptors: &[Descriptor],
+) {
+    let buffer_infos: Vec<_> = descriptors
+        .iter()
+        .map(|d| match d {
+            Descriptor::Uniform(b) | Descriptor::Storage(b) => [vk::DescriptorBufferInfo {
+                buffer: *b,
+                offset: 0,
+                range: vk::WHOLE_SIZE,
+            }],
+            Descriptor::Sampled(..) => [vk::DescriptorBufferInfo::default()],
+        })
+        .collect();
+    let image_infos: Vec<_> = descriptors
+        .iter()
+        .map(|d| match d {
+            Descriptor::Sampled(view, sampler) => [vk::DescriptorImageInfo {
+                sampler: *sampler,
+                image_view: *view,
+                image_layout: vk::ImageLayout::READ_ONLY_OPTIMAL,
+            }],
+            _ => [vk::DescriptorImageInfo::default()],
+        })
+        .collect();
+    let writes: Vec<_> = descriptors
+        .iter()
+        .enumerate()
+        .map(|(i, d)| {
+            let w = vk::WriteDescriptorSet::default().dst_binding(i as u32);
+            match d {
+                Descriptor::Uniform(_) => w
+                    .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                    .buffer_info(&buffer_infos[i]),
+                Descriptor::Storage(_) => w
+                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .buffer_info(&buffer_infos[i]),
+                Descriptor::Sampled(..) => w
+                    .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+                    .image_info(&image_infos[i]),
+            }
+        })
+        .collect();
+    unsafe {
+        device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline.pipeline);
+        push.cmd_push_descriptor_set(
+            cmd,
+            vk::PipelineBindPoint::GRAPHICS,
+            pipeline.layout,
+            0,
+            &writes,
+        );
+    }
+}
+
+/// Pushes `data` as the pipeline's push constants (vertex + fragment stages).
+pub fn push_constants<T: Copy>(device: &ash::Device, cmd: vk::CommandBuffer, pipeline: &Pipeline, data: &T) {
+    // SAFETY: T is plain data (Copy, repr(C) at the call sites); reading its bytes is sound.
+    let bytes = unsafe {
+        std::slice::from_raw_parts((data as *const T).cast::<u8>(), std::mem::size_of::<T>())
+    };
+    unsafe {
+        device.cmd_push_constants(
+            cmd,
+            pipeline.layout,
+            vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+            0,
+            bytes,
+        )
+    };
+}

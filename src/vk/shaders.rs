@@ -1,0 +1,36 @@
+//! Shader modules: the SPIR-V that `build.rs` compiled into the binary, or, when
+//! `PROBELIGHT_SHADER_DIR` points at a `shaders/` folder, a fresh compile from disk (the
+//! runtime path, for editing shaders without a rebuild).
+
+use std::path::Path;
+
+use anyhow::{anyhow, Result};
+use ash::vk;
+
+use super::context::Context;
+use super::shader_compiler::compile_glsl;
+
+include!(concat!(env!("OUT_DIR"), "/shaders.rs"));
+
+/// SPIR-V words of the shader file `name` (e.g. `"light_batch.frag"`).
+pub fn spirv(name: &str) -> Result<Vec<u32>> {
+    if let Ok(dir) = std::env::var("PROBELIGHT_SHADER_DIR") {
+        let dir = Path::new(&dir);
+        return compile_glsl(&dir.join(name), &dir.join("include")).map_err(|e| anyhow!(e));
+    }
+    BUILTIN_SHADERS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, words)| words.to_vec())
+        .ok_or_else(|| anyhow!("no built-in shader named {name}"))
+}
+
+pub fn create_module(ctx: &Context, name: &str) -> Result<vk::ShaderModule> {
+    let words = spirv(name)?;
+    let module = unsafe {
+        ctx.device
+            .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None)?
+    };
+    ctx.set_name(module, name);
+    Ok(module)
+}

@@ -1,0 +1,147 @@
+//! Shared helpers of the GPU tests: a validated renderer on lavapipe, rendering a scene to a
+//! linear image, and golden-image comparison.
+#![allow(dead_code)] // each test binary uses a different part of this module
+
+use std::path::PathBuf;
+use std::sync::Once;
+
+use probelight::frame::{self, Output};
+use probelight::job::{Job, Overrides};
+use probelight::metrics::{read_exr, write_exr, Image};
+use probelight::renderer::{Renderer, DEFAULT_HDR_FORMAT};
+use probelight::vk::ContextOptions;
+
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn scene_path(name: &str) -> PathBuf {
+    repo().join("tests/scenes").join(name)
+}
+
+/// The shared assets folder next to the repository, if present.
+pub fn shared_assets() -> Option<PathBuf> {
+    let dir = repo().join("../shared/assets");
+    dir.is_dir().then_some(dir)
+}
+
+static LAVAPIPE: Once = Once::new();
+
+/// Settings that make llvmpipe's results reproducible; set before the first Vulkan instance.
+fn fix_llvmpipe() {
+    LAVAPIPE.call_once(|| {
+        // SAFETY: set once, before any thread of ours reads the environment.
+        std::env::set_var("LP_NUM_THREADS", "2");
+        let _ = env_logger::builder().is_test(true).try_init();
+    });
+}
+
+/// A renderer with the validation layer (and synchronization validation) on.
+pub fn renderer() -> Renderer {
+    fix_llvmpipe();
+    let options = ContextOptions {
+        validation: true,
+        sync_validation: true,
+        device: std::env::var("PROBELIGHT_DEVICE").ok(),
+        surface_extensions: Vec::new(),
+    };
+    Renderer::new(&options, DEFAULT_HDR_FORMAT).expect("a Vulkan 1.3 device with the validation layer (run tools/setup.sh)")
+}
+
+/// Fails the test if the validation layer reported anything.
+pub fn assert_no_validation_messages(renderer: &Renderer) {
+    assert_eq!(renderer.ctx.validation_errors(), 0, "the validation layer reported messages (see the log)");
+}
+
+/// Renders `job` to its linear HDR image with `renderer`.
+pub fn render_job(renderer: &Renderer, job: &Job) -> Image {
+    let settings = job.settings(Output::Hdr).expect("settings");
+    render_with(renderer, job, &settings)
+}
+
+pub fn render_with(renderer: &Renderer, job: &Job, settings: &frame::FrameSettings) -> Image {
+    let mut scene = job.upload(renderer, settings).expect("upload");
+    let frame = frame::render(renderer, &scene, settings);
+    scene.destroy(&renderer.ctx);
+    let frame = frame.expect("render");
+    assert_no_validation_messages(renderer);
+    Image {
+        width: frame.width as usize,
+        height: frame.height as usize,
+        rgb: frame.hdr_rgb,
+    }
+}
+
+/// Loads a scene from `tests/scenes/` with overrides.
+pub fn job(scene: &str, overrides: &Overrides) -> Job {
+    Job::prepare(Some(&scene_path(scene)), overrides).expect("scene loads")
+}
+
+/// Per-pixel tolerance of golden comparisons: |x - r| <= abs + rel * |r| per channel.
+#[derive(Clone, Copy, Debug)]
+pub struct Tolerance {
+    pub abs: f32,
+    pub rel: f32,
+    /// Fraction of pixels allowed outside the tolerance.
+    pub max_bad_fraction: f64,
+}
+
+pub const GOLDEN: Tolerance = Tolerance { abs: 2e-3, rel: 1e-2, max_bad_fraction: 1e-3 };
+
+/// Counts the pixels of `x` outside `tol` of `r`; also returns a difference image.
+pub fn bad_pixels(x: &Image, r: &Image, tol: Tolerance) -> (usize, Image) {
+    assert_eq!((x.width, x.height), (r.width, r.height), "image sizes differ");
+    let mut diff = Image { width: x.width, height: x.height, rgb: Vec::with_capacity(x.rgb.len()) };
+    let mut bad = 0;
+    for (a, b) in x.rgb.iter().zip(&r.rgb) {
+        let d = [(a[0] - b[0]).abs(), (a[1] - b[1]).abs(), (a[2] - b[2]).abs()];
+        if (0..3).any(|c| !(d[c] <= tol.abs + tol.rel * b[c].abs())) {
+            bad += 1;
+        }
+        diff.rgb.push(d);
+    }
+    (bad, diff)
+}
+
+/// Compares `image` with `tests/golden/NAME.exr`. `PROBELIGHT_BLESS=1` rewrites the reference;
+/// a missing reference is written locally but fails under CI. On failure the actual and the
+/// difference image are written under `target/golden/`.
+pub fn assert_golden(name: &str, image: &Image, tol: Tolerance) {
+    let golden = repo().join("tests/golden").join(format!("{name}.exr"));
+    let bless = std::env::var("PROBELIGHT_BLESS").is_ok_and(|v| v == "1");
+    assert!(image.rgb.iter().flatten().all(|v| v.is_finite()), "{name}: the render has non-finite pixels");
+    if bless || !golden.exists() {
+        assert!(bless || std::env::var("CI").is_err(), "{name}: no golden image {} (bless locally with PROBELIGHT_BLESS=1)", golden.display());
+        write_exr(&golden, image).expect("write golden");
+        eprintln!("{name}: wrote golden image {}", golden.display());
+        return;
+    }
+    let reference = read_exr(&golden).expect("read golden");
+    let (bad, diff) = bad_pixels(image, &reference, tol);
+    let allowed = (tol.max_bad_fraction * image.rgb.len() as f64).floor() as usize;
+    if bad > allowed {
+        let out = repo().join("target/golden");
+        std::fs::create_dir_all(&out).expect("target/golden");
+        let actual = out.join(format!("{name}.actual.exr"));
+        let diff_path = out.join(format!("{name}.diff.exr"));
+        write_exr(&actual, image).expect("write actual");
+        write_exr(&diff_path, &diff).expect("write diff");
+        panic!(
+            "{name}: {bad} of {} pixels differ from {} beyond {tol:?} (allowed {allowed}); actual: {}, difference: {}",
+            image.rgb.len(),
+            golden.display(),
+            actual.display(),
+            diff_path.display()
+        );
+    }
+}
+
+pub fn mean(image: &Image) -> [f64; 3] {
+    let mut s = [0.0; 3];
+    for p in &image.rgb {
+        for c in 0..3 {
+            s[c] += p[c] as f64;
+        }
+    }
+    s.map(|v| v / image.rgb.len() as f64)
+}
