@@ -1,6 +1,7 @@
 #version 460
 // Fills the lean G-buffer: base colour + metallic (RGBA8), octahedral normal + roughness +
 // specular (RGBA16F), and depth. Position is reconstructed from depth by the lighting passes.
+// A negative specular (SHADOW_CATCHER = -1) marks the shadow-catcher ground.
 #include "common.glsl"
 
 layout(set = 0, binding = 1) uniform sampler2D base_color_texture;

@@ -15,6 +15,7 @@ layout(set = 0, binding = 2) uniform sampler2D albedo_metallic_texture;
 layout(set = 0, binding = 3) uniform sampler2D normal_roughness_texture;
 layout(set = 0, binding = 4) uniform sampler2DArrayShadow shadow_maps;
 layout(std430, set = 0, binding = 5) readonly buffer Lights { GpuLight lights[]; };
+layout(set = 0, binding = 6) uniform sampler2D environment;
 
 layout(push_constant) uniform Batch { uint first; uint count; } batch;
 
@@ -77,11 +78,30 @@ void main() {
     vec3 v = normalize(frame.camera_pos.xyz - s.position);
 
     vec3 sum = vec3(0.0);
-    for (uint i = batch.first; i < batch.first + batch.count; ++i) {
-        vec3 l = lights[i].direction.xyz;
-        vec3 term = shade_direction(s, v, l);
-        if (any(greaterThan(term, vec3(0.0)))) {
-            sum += term * lights[i].irradiance.rgb * visibility(i, s.position, s.normal);
+    if (s.specular < 0.0) {
+        // Shadow catcher (differential rendering, Debevec 1998): the photographed environment
+        // behind the ground, times this batch's share of shadowed over unshadowed irradiance.
+        // The batches add up to environment * (shadowed / unshadowed).
+        vec3 shadowed = vec3(0.0);
+        for (uint i = batch.first; i < batch.first + batch.count; ++i) {
+            float cos_l = max(lights[i].direction.y, 0.0);
+            if (cos_l > 0.0) {
+                shadowed += lights[i].irradiance.rgb * cos_l * visibility(i, s.position, s.normal);
+            }
+        }
+        vec3 behind = textureLod(environment, latlong_uv(-v), 0.0).rgb;
+        vec3 unshadowed = frame.catcher.rgb;
+        bool first_batch = batch.first == 0u;
+        vec3 ratio = mix(shadowed / max(unshadowed, vec3(1e-30)), vec3(first_batch ? 1.0 : 0.0),
+                         lessThanEqual(unshadowed, vec3(0.0)));
+        sum = behind * ratio;
+    } else {
+        for (uint i = batch.first; i < batch.first + batch.count; ++i) {
+            vec3 l = lights[i].direction.xyz;
+            vec3 term = shade_direction(s, v, l);
+            if (any(greaterThan(term, vec3(0.0)))) {
+                sum += term * lights[i].irradiance.rgb * visibility(i, s.position, s.normal);
+            }
         }
     }
     out_radiance = vec4(min(finite_or_zero(sum), vec3(HDR_MAX)), 0.0);

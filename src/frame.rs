@@ -71,7 +71,9 @@ pub fn declare(renderer: &Renderer, scene: &SceneGpu, settings: &FrameSettings) 
         hdr,
         settings.batch,
     );
+    // --- post-processing: SSAA resolve, glow, tone mapping ---
     let ldr = passes.tonemap.add(&mut graph, &bindings, &hdr, settings.exposure);
+    // --- end of post-processing ---
 
     let pixels = settings.width as u64 * settings.height as u64;
     let (image, readback_bytes) = match settings.output {

@@ -191,6 +191,7 @@ impl Job {
                 view_proj: scene.camera.view_projection(aspect, near, far),
                 camera_position: scene.camera.position,
                 ground_height: ground.enabled.then_some(ground.height),
+                shadow_catcher: ground.enabled && ground.shadow_catcher,
                 shadows: settings.shadows,
                 shadow_resolution: settings.shadow_resolution,
                 pcf_radius: 1,

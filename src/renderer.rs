@@ -215,6 +215,8 @@ pub struct SceneInputs<'a> {
     pub view_proj: Mat4,
     pub camera_position: Vec3,
     pub ground_height: Option<f32>,
+    /// The ground shows the environment behind it, darkened by shadows (differential rendering).
+    pub shadow_catcher: bool,
     pub shadows: bool,
     pub shadow_resolution: u32,
     pub pcf_radius: u32,
@@ -273,7 +275,11 @@ impl SceneGpu {
                     base_color: m.base_color,
                     roughness: m.roughness,
                     metallic: m.metallic,
-                    specular: 1.0,
+                    specular: if mesh.is_ground && inputs.shadow_catcher {
+                        crate::passes::SHADOW_CATCHER
+                    } else {
+                        m.specular
+                    },
                     has_texture: if m.base_color_texture.is_some() { 1.0 } else { 0.0 },
                 },
                 texture,
@@ -293,6 +299,7 @@ impl SceneGpu {
             ground: [inputs.ground_height.unwrap_or(0.0), inputs.ground_height.map_or(0.0, |_| 1.0), 0.0, 0.0],
             counts: [lights.len() as u32, inputs.shadows as u32, inputs.pcf_radius, 0],
             shadow: [1.5, inputs.shadow_resolution as f32, 0.0, 0.0],
+            catcher: upward_irradiance(inputs.lights),
         };
         self.frame.mapped_mut()[..std::mem::size_of::<FrameData>()].copy_from_slice(as_bytes(&[frame]));
         Ok(())
@@ -373,6 +380,18 @@ fn gpu_lights(inputs: &SceneInputs) -> Vec<GpuLight> {
             }
         })
         .collect()
+}
+
+/// `sum E_i max(0, l_i.y)`: the irradiance of an upward-facing, unshadowed surface.
+fn upward_irradiance(lights: &[Light]) -> [f32; 4] {
+    let mut sum = [0.0f64; 3];
+    for light in lights {
+        let cos = light.dir.normalize().y.max(0.0) as f64;
+        for c in 0..3 {
+            sum[c] += light.rgb[c] as f64 * cos;
+        }
+    }
+    [sum[0] as f32, sum[1] as f32, sum[2] as f32, 0.0]
 }
 
 fn light_space_bounds(view: &Mat4, bounds: &Aabb) -> (Vec3, Vec3) {

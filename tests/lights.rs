@@ -730,3 +730,73 @@ fn plot_writes_a_whole_png_or_nothing() {
     assert_eq!(leftovers.len(), 1, "temporary files left: {leftovers:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn mutated_files_never_panic() {
+    let dir = temp_dir("mutated");
+    let mut map = EnvMap::constant(40, 20, [1.0; 3]);
+    for (i, t) in map.texels.iter_mut().enumerate() {
+        *t = [(i % 7) as f32, (i % 13) as f32 * 0.1, (i % 5) as f32];
+    }
+    let originals = [(exr_bytes(&map, &dir), "m.exr"), (hdr_bytes(&map), "m.hdr")];
+    // xorshift64: a fixed, dependency-free sequence of mutations.
+    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    for i in 0..2000 {
+        let (original, name) = &originals[i % 2];
+        let mut bytes = original.clone();
+        for _ in 0..1 + next() % 8 {
+            let at = next() as usize % bytes.len();
+            match next() % 4 {
+                0 => bytes[at] = next() as u8,
+                1 => bytes[at] ^= 1 << (next() % 8),
+                2 => bytes.truncate(at.max(1)),
+                _ => bytes[at] = 0xff,
+            }
+        }
+        if let Ok((map, _)) = EnvMap::from_bytes(&bytes, name) {
+            assert!(map
+                .texels
+                .iter()
+                .flatten()
+                .all(|c| c.is_finite() && *c >= 0.0));
+            extract_lights(&map, 8, Method::VarianceMin, Hemisphere::Upper);
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_scene_numbers_do_not_poison_the_map() {
+    let map = EnvMap::constant(16, 8, [1.0; 3]);
+    assert!(map
+        .clone()
+        .scaled(f32::NAN)
+        .texels
+        .iter()
+        .flatten()
+        .all(|&c| c == 0.0));
+    assert!(map
+        .clone()
+        .scaled(-1.0)
+        .texels
+        .iter()
+        .flatten()
+        .all(|&c| c == 0.0));
+    assert!(map
+        .clone()
+        .scaled(f32::MAX)
+        .scaled(10.0)
+        .texels
+        .iter()
+        .flatten()
+        .all(|c| c.is_finite()));
+    assert_eq!(map.rotated_y(f32::INFINITY), map);
+    let capped = extract_lights(&map, usize::MAX, Method::Uniform, Hemisphere::Full);
+    assert!(capped.lights.len() <= probelight::env::MAX_LIGHTS);
+}

@@ -33,7 +33,13 @@ fn bytes_overlap(a_offset: u64, a_size: u64, b_offset: u64, b_size: u64) -> bool
 /// that is alive at the same time.
 pub(crate) fn place_aliased(intervals: &[Interval]) -> Placement {
     let mut by_size: Vec<usize> = (0..intervals.len()).collect();
-    by_size.sort_by_key(|&i| (std::cmp::Reverse(intervals[i].size), intervals[i].lifetime.0, i));
+    by_size.sort_by_key(|&i| {
+        (
+            std::cmp::Reverse(intervals[i].size),
+            intervals[i].lifetime.0,
+            i,
+        )
+    });
     let mut offsets = vec![0u64; intervals.len()];
     let mut placed: Vec<usize> = Vec::new();
     for &i in &by_size {
@@ -54,7 +60,10 @@ pub(crate) fn place_aliased(intervals: &[Interval]) -> Placement {
         offsets[i] = offset;
         placed.push(i);
     }
-    Placement { heap_bytes: heap_end(intervals, &offsets), offsets }
+    Placement {
+        heap_bytes: heap_end(intervals, &offsets),
+        offsets,
+    }
 }
 
 /// No sharing: one after the other, in input order.
@@ -68,11 +77,19 @@ pub(crate) fn place_consecutive(intervals: &[Interval]) -> Placement {
             offset
         })
         .collect();
-    Placement { heap_bytes: heap_end(intervals, &offsets), offsets }
+    Placement {
+        heap_bytes: heap_end(intervals, &offsets),
+        offsets,
+    }
 }
 
 fn heap_end(intervals: &[Interval], offsets: &[u64]) -> u64 {
-    intervals.iter().zip(offsets).map(|(item, offset)| offset + item.size).max().unwrap_or(0)
+    intervals
+        .iter()
+        .zip(offsets)
+        .map(|(item, offset)| offset + item.size)
+        .max()
+        .unwrap_or(0)
 }
 
 /// The intervals whose bytes `k` reuses: they overlap it in memory and end before it starts.
@@ -96,7 +113,11 @@ mod tests {
     use super::*;
 
     fn interval(first: usize, last: usize, size: u64) -> Interval {
-        Interval { lifetime: (first, last), size, alignment: 256 }
+        Interval {
+            lifetime: (first, last),
+            size,
+            alignment: 256,
+        }
     }
 
     #[test]
@@ -105,7 +126,10 @@ mod tests {
         let placement = place_aliased(&intervals);
         assert_eq!(placement.offsets, vec![0, 0]);
         assert_eq!(placement.heap_bytes, 1000);
-        assert_eq!(earlier_occupants(&intervals, &placement.offsets, 1), vec![0]);
+        assert_eq!(
+            earlier_occupants(&intervals, &placement.offsets, 1),
+            vec![0]
+        );
     }
 
     #[test]
@@ -119,7 +143,11 @@ mod tests {
     #[test]
     fn a_small_interval_fills_a_gap() {
         // 0 and 1 live together; 2 overlaps 1 only and fits where 0 was.
-        let intervals = [interval(0, 1, 1000), interval(1, 3, 1000), interval(2, 3, 500)];
+        let intervals = [
+            interval(0, 1, 1000),
+            interval(1, 3, 1000),
+            interval(2, 3, 500),
+        ];
         let placement = place_aliased(&intervals);
         assert_eq!(placement.offsets, vec![0, 1024, 0]);
     }

@@ -50,8 +50,15 @@ struct Track {
 impl Track {
     fn from_state(state: &ImageState) -> Track {
         let access = write_bits(state.access);
-        let scope = Scope { stage: state.stage, access, writes: !access.is_empty() };
-        Track { layout: state.layout, scope }
+        let scope = Scope {
+            stage: state.stage,
+            access,
+            writes: !access.is_empty(),
+        };
+        Track {
+            layout: state.layout,
+            scope,
+        }
     }
 }
 
@@ -69,16 +76,33 @@ struct Group {
 impl Group {
     fn track_after(&self) -> Track {
         let scope = if self.writes {
-            Scope { stage: self.stage, access: write_bits(self.access), writes: true }
+            Scope {
+                stage: self.stage,
+                access: write_bits(self.access),
+                writes: true,
+            }
         } else {
-            Scope { stage: self.stage, access: vk::AccessFlags2::NONE, writes: false }
+            Scope {
+                stage: self.stage,
+                access: vk::AccessFlags2::NONE,
+                writes: false,
+            }
         };
-        Track { layout: self.layout, scope }
+        Track {
+            layout: self.layout,
+            scope,
+        }
     }
 }
 
 /// One use: (schedule position, layout, stage, access, writes).
-type UseAt = (usize, vk::ImageLayout, vk::PipelineStageFlags2, vk::AccessFlags2, bool);
+type UseAt = (
+    usize,
+    vk::ImageLayout,
+    vk::PipelineStageFlags2,
+    vk::AccessFlags2,
+    bool,
+);
 
 fn groups(uses: &[UseAt]) -> Vec<Group> {
     let mut groups: Vec<Group> = Vec::new();
@@ -88,15 +112,25 @@ fn groups(uses: &[UseAt]) -> Vec<Group> {
                 group.stage |= stage;
                 group.access |= access;
             }
-            _ => groups.push(Group { first: at, layout, stage, access, writes }),
+            _ => groups.push(Group {
+                first: at,
+                layout,
+                stage,
+                access,
+                writes,
+            }),
         }
     }
     groups
 }
 
 /// (src stage, src access, dst stage, dst access), or `None` when no barrier is needed.
-type Dependency =
-    (vk::PipelineStageFlags2, vk::AccessFlags2, vk::PipelineStageFlags2, vk::AccessFlags2);
+type Dependency = (
+    vk::PipelineStageFlags2,
+    vk::AccessFlags2,
+    vk::PipelineStageFlags2,
+    vk::AccessFlags2,
+);
 
 fn dependency(
     previous: Scope,
@@ -158,11 +192,19 @@ fn derive_image_barriers(
     for (at, &pass) in schedule.iter().enumerate() {
         for u in &uses[pass].images {
             let sync = u.sync;
-            timelines[u.image.0 as usize].push((at, sync.layout, sync.stage, sync.access, u.writes));
+            timelines[u.image.0 as usize].push((
+                at,
+                sync.layout,
+                sync.stage,
+                sync.access,
+                u.writes,
+            ));
         }
     }
     // In order of first use, so an aliased image's earlier occupants are already tracked.
-    let mut by_first_use: Vec<usize> = (0..images.len()).filter(|&i| images[i].lifetime.is_some()).collect();
+    let mut by_first_use: Vec<usize> = (0..images.len())
+        .filter(|&i| images[i].lifetime.is_some())
+        .collect();
     by_first_use.sort_by_key(|&i| images[i].lifetime);
     let mut last: Vec<Option<Track>> = vec![None; images.len()];
     for i in by_first_use {
@@ -174,13 +216,26 @@ fn derive_image_barriers(
                     .iter()
                     .filter_map(|o| last[o.0 as usize].map(|t| t.scope))
                     .fold(Scope::NOTHING, Scope::union);
-                (Track { layout: vk::ImageLayout::UNDEFINED, scope }, image.previous_occupant)
+                (
+                    Track {
+                        layout: vk::ImageLayout::UNDEFINED,
+                        scope,
+                    },
+                    image.previous_occupant,
+                )
             }
         };
         for group in groups(&timelines[i]) {
             let transition = track.layout != group.layout;
-            if let Some(dep) = dependency(track.scope, group.stage, group.access, group.writes, transition) {
-                let barrier = image_barrier(image, dep, track.layout, group.layout, aliased_from.take());
+            if let Some(dep) = dependency(
+                track.scope,
+                group.stage,
+                group.access,
+                group.writes,
+                transition,
+            ) {
+                let barrier =
+                    image_barrier(image, dep, track.layout, group.layout, aliased_from.take());
                 barriers.passes[group.first].images.push(barrier);
             }
             track = group.track_after();
@@ -188,7 +243,9 @@ fn derive_image_barriers(
         last[i] = Some(track);
     }
     for (i, image) in images.iter().enumerate() {
-        let Some((initial, final_state)) = &declared.images[i].import else { continue };
+        let Some((initial, final_state)) = &declared.images[i].import else {
+            continue;
+        };
         let track = last[i].unwrap_or_else(|| Track::from_state(initial));
         // A final layout of UNDEFINED means "leave it as it is".
         let layout = match final_state.layout {
@@ -197,8 +254,16 @@ fn derive_image_barriers(
         };
         let writes = !write_bits(final_state.access).is_empty();
         let transition = track.layout != layout;
-        if let Some(dep) = dependency(track.scope, final_state.stage, final_state.access, writes, transition) {
-            barriers.final_images.push(image_barrier(image, dep, track.layout, layout, None));
+        if let Some(dep) = dependency(
+            track.scope,
+            final_state.stage,
+            final_state.access,
+            writes,
+            transition,
+        ) {
+            barriers
+                .final_images
+                .push(image_barrier(image, dep, track.layout, layout, None));
         }
     }
 }
@@ -236,7 +301,13 @@ fn derive_buffer_barriers(
         for u in &uses[pass].buffers {
             let usage = u.usage;
             let no_layout = vk::ImageLayout::UNDEFINED;
-            timelines[u.buffer.0 as usize].push((at, no_layout, usage.stages, usage.access, usage.writes));
+            timelines[u.buffer.0 as usize].push((
+                at,
+                no_layout,
+                usage.stages,
+                usage.access,
+                usage.writes,
+            ));
         }
     }
     for (b, timeline) in timelines.iter().enumerate() {
@@ -244,12 +315,19 @@ fn derive_buffer_barriers(
         let mut scope = Scope::NOTHING;
         for group in groups(timeline) {
             if let Some(dep) = dependency(scope, group.stage, group.access, group.writes, false) {
-                barriers.passes[group.first].buffers.push(buffer_barrier(buffer, dep));
+                barriers.passes[group.first]
+                    .buffers
+                    .push(buffer_barrier(buffer, dep));
             }
             scope = group.track_after().scope;
         }
         if declared.buffers[b].imported && scope.writes {
-            let dep = (scope.stage, scope.access, vk::PipelineStageFlags2::HOST, vk::AccessFlags2::HOST_READ);
+            let dep = (
+                scope.stage,
+                scope.access,
+                vk::PipelineStageFlags2::HOST,
+                vk::AccessFlags2::HOST_READ,
+            );
             barriers.final_buffers.push(buffer_barrier(buffer, dep));
         }
     }
@@ -259,5 +337,11 @@ fn buffer_barrier(
     buffer: ResourceId,
     (src_stage, src_access, dst_stage, dst_access): Dependency,
 ) -> BufferBarrier {
-    BufferBarrier { buffer, src_stage, src_access, dst_stage, dst_access }
+    BufferBarrier {
+        buffer,
+        src_stage,
+        src_access,
+        dst_stage,
+        dst_access,
+    }
 }

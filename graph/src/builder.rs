@@ -142,9 +142,10 @@ impl Declarations {
 
     pub fn is_imported(&self, key: ResourceKey) -> bool {
         match key {
-            ResourceKey::Image(id) => {
-                self.images.get(id.0 as usize).is_some_and(|i| i.import.is_some())
-            }
+            ResourceKey::Image(id) => self
+                .images
+                .get(id.0 as usize)
+                .is_some_and(|i| i.import.is_some()),
             ResourceKey::Buffer(id) => self.buffers.get(id.0 as usize).is_some_and(|b| b.imported),
         }
     }
@@ -171,12 +172,19 @@ impl<C> RenderGraph<C> {
             buffers: Vec::new(),
             passes: Vec::new(),
         };
-        Self { declared, callbacks: Vec::new() }
+        Self {
+            declared,
+            callbacks: Vec::new(),
+        }
     }
 
     /// A transient image: the graph decides its memory; contents live within the frame.
     pub fn create_image(&mut self, name: &str, desc: ImageDesc) -> ImageHandle {
-        self.add_image(ImageDecl { name: name.to_owned(), desc, import: None })
+        self.add_image(ImageDecl {
+            name: name.to_owned(),
+            desc,
+            import: None,
+        })
     }
 
     /// An image that lives outside the frame (swapchain image, history buffer, environment
@@ -188,23 +196,44 @@ impl<C> RenderGraph<C> {
         initial: ImageState,
         final_state: ImageState,
     ) -> ImageHandle {
-        self.add_image(ImageDecl { name: name.to_owned(), desc, import: Some((initial, final_state)) })
+        self.add_image(ImageDecl {
+            name: name.to_owned(),
+            desc,
+            import: Some((initial, final_state)),
+        })
     }
 
     /// A transient buffer.
     pub fn create_buffer(&mut self, name: &str, desc: BufferDesc) -> BufferHandle {
-        self.add_buffer(BufferDecl { name: name.to_owned(), desc, imported: false })
+        self.add_buffer(BufferDecl {
+            name: name.to_owned(),
+            desc,
+            imported: false,
+        })
     }
 
     /// A buffer that lives outside the frame, e.g. a readback target: a sink.
     pub fn import_buffer(&mut self, name: &str, desc: BufferDesc) -> BufferHandle {
-        self.add_buffer(BufferDecl { name: name.to_owned(), desc, imported: true })
+        self.add_buffer(BufferDecl {
+            name: name.to_owned(),
+            desc,
+            imported: true,
+        })
     }
 
     /// Declares a pass; it is registered when the builder is dropped or `execute` is called.
     pub fn add_pass(&mut self, name: &str, kind: PassKind) -> PassBuilder<'_, C> {
-        let pass = PassDecl { name: name.to_owned(), kind, accesses: Vec::new(), side_effect: false };
-        PassBuilder { graph: self, pass: Some(pass), record: None }
+        let pass = PassDecl {
+            name: name.to_owned(),
+            kind,
+            accesses: Vec::new(),
+            side_effect: false,
+        };
+        PassBuilder {
+            graph: self,
+            pass: Some(pass),
+            record: None,
+        }
     }
 
     /// Validates the frame and derives its plan; see the crate docs for the phases.
@@ -291,7 +320,14 @@ impl<C> PassBuilder<'_, C> {
         stages: vk::PipelineStageFlags2,
         access: vk::AccessFlags2,
     ) {
-        self.use_buffer(buffer, BufferUsage { stages, access, writes: false });
+        self.use_buffer(
+            buffer,
+            BufferUsage {
+                stages,
+                access,
+                writes: false,
+            },
+        );
     }
 
     pub fn write_buffer(
@@ -300,7 +336,14 @@ impl<C> PassBuilder<'_, C> {
         stages: vk::PipelineStageFlags2,
         access: vk::AccessFlags2,
     ) -> BufferHandle {
-        self.use_buffer(&buffer, BufferUsage { stages, access, writes: true });
+        self.use_buffer(
+            &buffer,
+            BufferUsage {
+                stages,
+                access,
+                writes: true,
+            },
+        );
         buffer.next_version()
     }
 
@@ -332,9 +375,20 @@ impl<C> PassBuilder<'_, C> {
         self.record_access(buffer.graph, resource, buffer.version, Usage::Buffer(usage));
     }
 
-    fn record_access(&mut self, graph: GraphTag, resource: ResourceKey, version: u32, usage: Usage) {
+    fn record_access(
+        &mut self,
+        graph: GraphTag,
+        resource: ResourceKey,
+        version: u32,
+        usage: Usage,
+    ) {
         if let Some(pass) = self.pass.as_mut() {
-            pass.accesses.push(Access { graph, resource, version, usage });
+            pass.accesses.push(Access {
+                graph,
+                resource,
+                version,
+                usage,
+            });
         }
     }
 }

@@ -33,7 +33,12 @@ pub struct CompileOptions<'a> {
 impl CompileOptions<'_> {
     /// Aliasing on, memory estimated.
     pub fn new(output_width: u32, output_height: u32) -> Self {
-        Self { output_width, output_height, image_memory: None, alias_transients: true }
+        Self {
+            output_width,
+            output_height,
+            image_memory: None,
+            alias_transients: true,
+        }
     }
 }
 
@@ -59,7 +64,16 @@ pub(crate) fn plan_frame(
     Ok(assemble_plan(
         declared,
         options,
-        PlanParts { versions, uses, live, schedule, lifetimes, images, memory, barriers },
+        PlanParts {
+            versions,
+            uses,
+            live,
+            schedule,
+            lifetimes,
+            images,
+            memory,
+            barriers,
+        },
     ))
 }
 
@@ -72,7 +86,10 @@ fn resolve_descriptions(
 ) -> Result<Vec<(u32, u32)>, GraphError> {
     let output = (options.output_width, options.output_height);
     if output.0 == 0 || output.1 == 0 {
-        return Err(GraphError::InvalidOutputSize { width: output.0, height: output.1 });
+        return Err(GraphError::InvalidOutputSize {
+            width: output.0,
+            height: output.1,
+        });
     }
     for buffer in &declared.buffers {
         if buffer.desc.size == 0 {
@@ -89,10 +106,16 @@ fn resolve_descriptions(
             }
             match desc.extent {
                 ImageExtent::Absolute { width, height } if width == 0 || height == 0 => {
-                    return Err(invalid(&image.name, format!("size {width}x{height} has a zero side")));
+                    return Err(invalid(
+                        &image.name,
+                        format!("size {width}x{height} has a zero side"),
+                    ));
                 }
                 ImageExtent::OutputRelative { scale } if !(scale.is_finite() && scale > 0.0) => {
-                    return Err(invalid(&image.name, format!("scale {scale} is not a positive number")));
+                    return Err(invalid(
+                        &image.name,
+                        format!("scale {scale} is not a positive number"),
+                    ));
                 }
                 _ => {}
             }
@@ -114,7 +137,10 @@ fn resolve_descriptions(
 }
 
 fn invalid(resource: &str, problem: String) -> GraphError {
-    GraphError::InvalidDescription { resource: resource.to_owned(), problem }
+    GraphError::InvalidDescription {
+        resource: resource.to_owned(),
+        problem,
+    }
 }
 
 // ---- Phase 2: versions -----------------------------------------------------------------
@@ -168,7 +194,10 @@ fn link_versions(declared: &Declarations) -> Result<VersionTable, GraphError> {
     for (pass, decl) in declared.passes.iter().enumerate() {
         if let Some(access) = decl.accesses.iter().find(|a| a.is_foreign(declared)) {
             let resource = ResourceId(access.resource.index() as u32);
-            return Err(GraphError::ForeignHandle { pass: decl.name.clone(), resource });
+            return Err(GraphError::ForeignHandle {
+                pass: decl.name.clone(),
+                resource,
+            });
         }
         // Writes first, so a read of the version this pass replaces is seen as its own.
         let (writes, reads): (Vec<&Access>, Vec<&Access>) =
@@ -195,7 +224,11 @@ fn link_write(
     let version = access.version as usize;
     let newest = versions.len() - 1;
     if version > newest {
-        return Err(GraphError::UnknownVersion { pass: name(pass), resource, version: access.version });
+        return Err(GraphError::UnknownVersion {
+            pass: name(pass),
+            resource,
+            version: access.version,
+        });
     }
     if version < newest {
         return match versions[version + 1].writer {
@@ -216,7 +249,10 @@ fn link_write(
         && versions[version].writer.is_none()
         && !declared.is_imported(access.resource)
     {
-        return Err(GraphError::LoadBeforeWrite { pass: name(pass), resource });
+        return Err(GraphError::LoadBeforeWrite {
+            pass: name(pass),
+            resource,
+        });
     }
     versions.push(Version {
         writer: Some(pass),
@@ -238,7 +274,11 @@ fn link_read(
     let version = access.version as usize;
     let newest = versions.len() - 1;
     if version > newest {
-        return Err(GraphError::UnknownVersion { pass: name(pass), resource, version: access.version });
+        return Err(GraphError::UnknownVersion {
+            pass: name(pass),
+            resource,
+            version: access.version,
+        });
     }
     if version < newest {
         let next = &mut versions[version + 1];
@@ -256,7 +296,10 @@ fn link_read(
         };
     }
     if versions[version].writer.is_none() && !declared.is_imported(access.resource) {
-        return Err(GraphError::ReadBeforeWrite { pass: name(pass), resource });
+        return Err(GraphError::ReadBeforeWrite {
+            pass: name(pass),
+            resource,
+        });
     }
     let readers = &mut versions[version].readers;
     if readers.last() != Some(&pass) {
@@ -281,14 +324,24 @@ fn find_dependencies(versions: &VersionTable) -> Vec<Dependency> {
     let mut dependencies = Vec::new();
     for resource in versions.all() {
         for (index, version) in resource.iter().enumerate() {
-            let next = resource.get(index + 1).and_then(|n| n.writer.map(|w| (w, n)));
+            let next = resource
+                .get(index + 1)
+                .and_then(|n| n.writer.map(|w| (w, n)));
             if let Some(writer) = version.writer {
                 for &reader in &version.readers {
-                    dependencies.push(Dependency { from: writer, to: reader, carries_data: true });
+                    dependencies.push(Dependency {
+                        from: writer,
+                        to: reader,
+                        carries_data: true,
+                    });
                 }
                 if let Some((next_writer, next)) = next {
                     let carries_data = next.writer_keeps_previous;
-                    dependencies.push(Dependency { from: writer, to: next_writer, carries_data });
+                    dependencies.push(Dependency {
+                        from: writer,
+                        to: next_writer,
+                        carries_data,
+                    });
                 }
             }
             if let Some((next_writer, _)) = next {
@@ -319,8 +372,10 @@ pub(crate) fn order_passes(
         successors[dependency.from].push(dependency.to);
         waiting_on[dependency.to] += 1;
     }
-    let mut ready: BinaryHeap<Reverse<usize>> =
-        (0..count).filter(|&p| waiting_on[p] == 0).map(Reverse).collect();
+    let mut ready: BinaryHeap<Reverse<usize>> = (0..count)
+        .filter(|&p| waiting_on[p] == 0)
+        .map(Reverse)
+        .collect();
     let mut order = Vec::with_capacity(count);
     while let Some(Reverse(pass)) = ready.pop() {
         order.push(pass);
@@ -333,7 +388,10 @@ pub(crate) fn order_passes(
     }
     if order.len() < count {
         let cycle = find_cycle(count, dependencies, &order);
-        let passes = cycle.into_iter().map(|p| declared.passes[p].name.clone()).collect();
+        let passes = cycle
+            .into_iter()
+            .map(|p| declared.passes[p].name.clone())
+            .collect();
         return Err(GraphError::Cycle { passes });
     }
     Ok(order)
@@ -347,7 +405,10 @@ fn find_cycle(count: usize, dependencies: &[Dependency], ordered: &[usize]) -> V
         done[pass] = true;
     }
     let waits_on = |pass: usize| {
-        dependencies.iter().find(|d| d.to == pass && !done[d.from]).map(|d| d.from)
+        dependencies
+            .iter()
+            .find(|d| d.to == pass && !done[d.from])
+            .map(|d| d.from)
     };
     let mut path: Vec<usize> = Vec::new();
     let mut current = (0..count).find(|&p| !done[p]);
@@ -409,7 +470,11 @@ fn merge_usages(
     declared: &Declarations,
     extents: &[(u32, u32)],
 ) -> Result<Vec<PassUses>, GraphError> {
-    declared.passes.iter().map(|pass| merge_pass_usages(declared, extents, pass)).collect()
+    declared
+        .passes
+        .iter()
+        .map(|pass| merge_pass_usages(declared, extents, pass))
+        .collect()
 }
 
 fn merge_pass_usages(
@@ -464,7 +529,10 @@ impl PassUses {
             }
         }
         if usage.named_stages().is_some_and(|stages| stages.is_empty()) {
-            return Err(incompatible(format!("no pipeline stage named for the {}", usage.describe())));
+            return Err(incompatible(format!(
+                "no pipeline stage named for the {}",
+                usage.describe()
+            )));
         }
         let sync = usage.sync();
         let is_attachment = usage.format_class().is_some();
@@ -503,7 +571,12 @@ impl PassUses {
             }),
         }
         self.presents |= matches!(usage, ImageUsage::Present);
-        let attachment = |load, read_only| AttachmentUse { image, load, read_only, version };
+        let attachment = |load, read_only| AttachmentUse {
+            image,
+            load,
+            read_only,
+            version,
+        };
         let depth = match *usage {
             ImageUsage::ColorAttachment { load } => {
                 self.color_attachments.push(attachment(load, false));
@@ -557,7 +630,11 @@ impl PassUses {
                 merged.usage.writes |= usage.writes;
                 merged.reads |= !usage.writes;
             }
-            None => self.buffers.push(MergedBufferUse { buffer, usage, reads: !usage.writes }),
+            None => self.buffers.push(MergedBufferUse {
+                buffer,
+                usage,
+                reads: !usage.writes,
+            }),
         }
         Ok(())
     }
@@ -575,7 +652,9 @@ fn attachment_extent(
     uses: &PassUses,
 ) -> Result<Option<(u32, u32)>, GraphError> {
     let mut attachments = uses.attachments().map(|a| a.image);
-    let Some(first) = attachments.next() else { return Ok(None) };
+    let Some(first) = attachments.next() else {
+        return Ok(None);
+    };
     let size = extents[first.0 as usize];
     for other in attachments {
         let other_size = extents[other.0 as usize];
@@ -611,14 +690,20 @@ fn cull_passes(
     let image_keys = (0..declared.images.len()).map(|i| ResourceKey::Image(ResourceId(i as u32)));
     let buffer_keys =
         (0..declared.buffers.len()).map(|b| ResourceKey::Buffer(ResourceId(b as u32)));
-    for key in image_keys.chain(buffer_keys).filter(|&key| declared.is_imported(key)) {
+    for key in image_keys
+        .chain(buffer_keys)
+        .filter(|&key| declared.is_imported(key))
+    {
         if let Some(writer) = versions.of(key).last().and_then(|v| v.writer) {
             live[writer] = true;
         }
     }
     let mut pending: Vec<usize> = (0..live.len()).filter(|&p| live[p]).collect();
     while let Some(pass) = pending.pop() {
-        for dependency in dependencies.iter().filter(|d| d.to == pass && d.carries_data) {
+        for dependency in dependencies
+            .iter()
+            .filter(|d| d.to == pass && d.carries_data)
+        {
             if !live[dependency.from] {
                 live[dependency.from] = true;
                 pending.push(dependency.from);
@@ -703,8 +788,9 @@ fn place_transients(
     images: &mut [PlannedImage],
     options: &CompileOptions,
 ) -> Result<(MemoryReport, Occupancy), GraphError> {
-    let transients: Vec<usize> =
-        (0..images.len()).filter(|&i| !images[i].imported && images[i].lifetime.is_some()).collect();
+    let transients: Vec<usize> = (0..images.len())
+        .filter(|&i| !images[i].imported && images[i].lifetime.is_some())
+        .collect();
     let intervals = transients
         .iter()
         .map(|&i| {
@@ -714,19 +800,30 @@ fn place_transients(
                 None => estimate_memory(image)?,
             };
             let lifetime = image.lifetime.unwrap_or_default();
-            Ok(Interval { lifetime, size, alignment: alignment.max(1) })
+            Ok(Interval {
+                lifetime,
+                size,
+                alignment: alignment.max(1),
+            })
         })
         .collect::<Result<Vec<_>, GraphError>>()?;
     let aliased = alias::place_aliased(&intervals);
     let unaliased = alias::place_consecutive(&intervals);
-    let chosen = if options.alias_transients { &aliased } else { &unaliased };
+    let chosen = if options.alias_transients {
+        &aliased
+    } else {
+        &unaliased
+    };
     let mut occupancy: Occupancy = vec![Vec::new(); images.len()];
     for (k, &i) in transients.iter().enumerate() {
         let earlier: Vec<ResourceId> = alias::earlier_occupants(&intervals, &chosen.offsets, k)
             .into_iter()
             .map(|other| images[transients[other]].id)
             .collect();
-        images[i].alias = Some(AliasSlot { offset: chosen.offsets[k], size: intervals[k].size });
+        images[i].alias = Some(AliasSlot {
+            offset: chosen.offsets[k],
+            size: intervals[k].size,
+        });
         images[i].previous_occupant = earlier.last().copied();
         occupancy[i] = earlier;
     }
@@ -770,8 +867,21 @@ struct PlanParts {
 }
 
 fn assemble_plan(declared: &Declarations, options: &CompileOptions, parts: PlanParts) -> Plan {
-    let PlanParts { versions, uses, live, schedule, lifetimes, images, memory, barriers } = parts;
-    let Barriers { mut passes, final_images, final_buffers } = barriers;
+    let PlanParts {
+        versions,
+        uses,
+        live,
+        schedule,
+        lifetimes,
+        images,
+        memory,
+        barriers,
+    } = parts;
+    let Barriers {
+        mut passes,
+        final_images,
+        final_buffers,
+    } = barriers;
     let planned = schedule
         .iter()
         .zip(passes.iter_mut())
@@ -810,9 +920,14 @@ fn assemble_plan(declared: &Declarations, options: &CompileOptions, parts: PlanP
         .filter(|&pass| !live[pass])
         .map(|pass| {
             let edges = Edges::of(&uses[pass]);
-            let image_names = edges.writes.iter().map(|id| declared.images[id.0 as usize].name.clone());
-            let buffer_names =
-                edges.buffer_writes.iter().map(|id| declared.buffers[id.0 as usize].name.clone());
+            let image_names = edges
+                .writes
+                .iter()
+                .map(|id| declared.images[id.0 as usize].name.clone());
+            let buffer_names = edges
+                .buffer_writes
+                .iter()
+                .map(|id| declared.buffers[id.0 as usize].name.clone());
             CulledPass {
                 id: PassId(pass as u32),
                 name: declared.passes[pass].name.clone(),
@@ -836,7 +951,9 @@ fn assemble_plan(declared: &Declarations, options: &CompileOptions, parts: PlanP
                 .iter()
                 .flat_map(|&pass| &uses[pass].buffers)
                 .filter(|u| u.buffer.0 as usize == index)
-                .fold(vk::BufferUsageFlags::empty(), |flags, u| flags | u.usage.usage_flags()),
+                .fold(vk::BufferUsageFlags::empty(), |flags, u| {
+                    flags | u.usage.usage_flags()
+                }),
             imported: decl.imported,
             lifetime: lifetimes.buffers[index],
         })
@@ -865,10 +982,18 @@ struct Edges {
 impl Edges {
     fn of(uses: &PassUses) -> Self {
         let ids = |keep: fn(&MergedImageUse) -> bool| {
-            uses.images.iter().filter(|u| keep(u)).map(|u| u.image).collect()
+            uses.images
+                .iter()
+                .filter(|u| keep(u))
+                .map(|u| u.image)
+                .collect()
         };
         let buffer_ids = |keep: fn(&MergedBufferUse) -> bool| {
-            uses.buffers.iter().filter(|u| keep(u)).map(|u| u.buffer).collect()
+            uses.buffers
+                .iter()
+                .filter(|u| keep(u))
+                .map(|u| u.buffer)
+                .collect()
         };
         Self {
             reads: ids(|u| u.reads),
@@ -892,7 +1017,8 @@ fn plan_attachment(
         let written = versions.of(key).get(attachment.version as usize + 1);
         let next = versions.of(key).get(attachment.version as usize + 2);
         let read_later = written.is_some_and(|v| v.readers.iter().any(|&r| live[r]));
-        let built_on = next.is_some_and(|n| n.writer_keeps_previous && n.writer.is_some_and(|w| live[w]));
+        let built_on =
+            next.is_some_and(|n| n.writer_keeps_previous && n.writer.is_some_and(|w| live[w]));
         read_later || built_on
     };
     let layout = if attachment.read_only {
@@ -931,7 +1057,11 @@ mod tests {
     }
 
     fn edge(from: usize, to: usize) -> Dependency {
-        Dependency { from, to, carries_data: true }
+        Dependency {
+            from,
+            to,
+            carries_data: true,
+        }
     }
 
     // Versioned handles make a cycle between passes impossible to declare (every dependency
@@ -941,8 +1071,16 @@ mod tests {
         let declared = passes(&["a", "b", "c", "d"]);
         let dependencies = [edge(0, 1), edge(1, 2), edge(2, 0), edge(3, 0)];
         let error = order_passes(&declared, &dependencies).unwrap_err();
-        assert_eq!(error, GraphError::Cycle { passes: vec!["b".into(), "c".into(), "a".into()] });
-        assert_eq!(error.to_string(), "dependency cycle: 'b' -> 'c' -> 'a' -> 'b'");
+        assert_eq!(
+            error,
+            GraphError::Cycle {
+                passes: vec!["b".into(), "c".into(), "a".into()]
+            }
+        );
+        assert_eq!(
+            error.to_string(),
+            "dependency cycle: 'b' -> 'c' -> 'a' -> 'b'"
+        );
     }
 
     #[test]
@@ -950,6 +1088,9 @@ mod tests {
         let declared = passes(&["a", "b", "c", "d"]);
         // d must run first; a, b, c are then free.
         let dependencies = [edge(3, 0), edge(3, 2)];
-        assert_eq!(order_passes(&declared, &dependencies).unwrap(), vec![1, 3, 0, 2]);
+        assert_eq!(
+            order_passes(&declared, &dependencies).unwrap(),
+            vec![1, 3, 0, 2]
+        );
     }
 }

@@ -38,7 +38,11 @@ impl Plan {
             );
         }
         for pass in &self.culled {
-            let label = format!("{}\nculled: nobody reads {}", pass.name, pass.unread_outputs.join(", "));
+            let label = format!(
+                "{}\nculled: nobody reads {}",
+                pass.name,
+                pass.unread_outputs.join(", ")
+            );
             let _ = writeln!(
                 dot,
                 "  p{} [shape=box, style=\"rounded,dashed\", color=grey, fontcolor=grey, label={}];",
@@ -116,11 +120,16 @@ impl Plan {
             label.push_str("\nunused");
         }
         let peripheries = if image.imported { 2 } else { 1 };
-        format!("shape=ellipse, peripheries={peripheries}, label={}", quote(&label))
+        format!(
+            "shape=ellipse, peripheries={peripheries}, label={}",
+            quote(&label)
+        )
     }
 
     fn image_name(&self, id: ResourceId) -> &str {
-        self.images.get(id.0 as usize).map_or("?", |i| i.name.as_str())
+        self.images
+            .get(id.0 as usize)
+            .map_or("?", |i| i.name.as_str())
     }
 
     /// The barrier (or layout) goes on the edge into the pass when the pass reads the
@@ -175,6 +184,9 @@ fn mib(bytes: u64) -> String {
 
 /// A DOT string literal.
 fn quote(text: &str) -> String {
-    let escaped = text.replace('\\', "\\\\").replace('"', "\\\"").replace('\n', "\\n");
+    let escaped = text
+        .replace('\\', "\\\\")
+        .replace('"', "\\\"")
+        .replace('\n', "\\n");
     format!("\"{escaped}\"")
 }

@@ -27,22 +27,40 @@ pub enum GraphError {
         "pass '{pass}' uses version {version} of '{resource}', which no registered pass produced \
          (was a PassBuilder forgotten?)"
     )]
-    UnknownVersion { pass: String, resource: String, version: u32 },
+    UnknownVersion {
+        pass: String,
+        resource: String,
+        version: u32,
+    },
 
     #[error(
         "pass '{pass}' uses version {version} of '{resource}', but pass '{superseded_by}' already \
          wrote a newer version (the handle is a stale clone)"
     )]
-    StaleVersion { pass: String, resource: String, version: u32, superseded_by: String },
+    StaleVersion {
+        pass: String,
+        resource: String,
+        version: u32,
+        superseded_by: String,
+    },
 
     #[error("passes '{first}' and '{second}' both write version {version} of '{resource}'")]
-    TwoWriters { resource: String, version: u32, first: String, second: String },
+    TwoWriters {
+        resource: String,
+        version: u32,
+        first: String,
+        second: String,
+    },
 
     #[error("dependency cycle: {}", cycle_text(.passes))]
     Cycle { passes: Vec<String> },
 
     #[error("pass '{pass}' uses '{resource}' incompatibly: {problem}")]
-    IncompatibleUsage { pass: String, resource: String, problem: String },
+    IncompatibleUsage {
+        pass: String,
+        resource: String,
+        problem: String,
+    },
 
     #[error(
         "pass '{pass}' uses '{resource}' as {usage}, which needs a {expected} format, \
@@ -69,7 +87,11 @@ pub enum GraphError {
     },
 
     #[error("pass '{pass}' has two depth attachments, '{first}' and '{second}'")]
-    TwoDepthAttachments { pass: String, first: String, second: String },
+    TwoDepthAttachments {
+        pass: String,
+        first: String,
+        second: String,
+    },
 
     #[error(
         "image '{image}': no memory estimate for format {format}; \

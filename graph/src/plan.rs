@@ -204,7 +204,9 @@ impl<C> CompiledGraph<C> {
 
 impl<C> Debug for CompiledGraph<C> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("CompiledGraph").field("plan", &self.plan).finish_non_exhaustive()
+        f.debug_struct("CompiledGraph")
+            .field("plan", &self.plan)
+            .finish_non_exhaustive()
     }
 }
 

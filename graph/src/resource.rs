@@ -20,10 +20,15 @@ pub struct PassId(pub u32);
 /// How big an image is: fixed, or a fraction (or multiple) of the output.
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub enum ImageExtent {
-    Absolute { width: u32, height: u32 },
+    Absolute {
+        width: u32,
+        height: u32,
+    },
     /// `max(1, round(output * scale))` per axis: SSAA targets use `scale = s`, glow levels
     /// 0.5, 0.25, ...
-    OutputRelative { scale: f32 },
+    OutputRelative {
+        scale: f32,
+    },
 }
 
 impl ImageExtent {
@@ -50,12 +55,22 @@ pub struct ImageDesc {
 impl ImageDesc {
     /// One layer, one mip level, sized relative to the output.
     pub fn output_relative(format: vk::Format, scale: f32) -> Self {
-        Self { format, extent: ImageExtent::OutputRelative { scale }, layers: 1, mip_levels: 1 }
+        Self {
+            format,
+            extent: ImageExtent::OutputRelative { scale },
+            layers: 1,
+            mip_levels: 1,
+        }
     }
 
     /// One layer, one mip level, of a fixed size.
     pub fn absolute(format: vk::Format, width: u32, height: u32) -> Self {
-        Self { format, extent: ImageExtent::Absolute { width, height }, layers: 1, mip_levels: 1 }
+        Self {
+            format,
+            extent: ImageExtent::Absolute { width, height },
+            layers: 1,
+            mip_levels: 1,
+        }
     }
 }
 
@@ -116,7 +131,12 @@ pub type BufferHandle = Handle<Buffer>;
 
 impl<Kind> Handle<Kind> {
     pub(crate) fn first(graph: GraphTag, id: ResourceId) -> Self {
-        Self { graph, id, version: 0, kind: PhantomData }
+        Self {
+            graph,
+            id,
+            version: 0,
+            kind: PhantomData,
+        }
     }
 
     pub fn id(&self) -> ResourceId {
@@ -128,6 +148,9 @@ impl<Kind> Handle<Kind> {
     }
 
     pub(crate) fn next_version(self) -> Self {
-        Self { version: self.version + 1, ..self }
+        Self {
+            version: self.version + 1,
+            ..self
+        }
     }
 }

@@ -9,13 +9,23 @@ use crate::builder::LoadOp;
 /// How a pass uses an image (one call on the `PassBuilder`).
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) enum ImageUsage {
-    ColorAttachment { load: LoadOp },
-    DepthAttachment { load: LoadOp },
+    ColorAttachment {
+        load: LoadOp,
+    },
+    DepthAttachment {
+        load: LoadOp,
+    },
     /// Depth test without depth writes; can be sampled in the same pass.
     ReadOnlyDepth,
-    Sampled { stages: vk::PipelineStageFlags2 },
-    StorageRead { stages: vk::PipelineStageFlags2 },
-    StorageWrite { stages: vk::PipelineStageFlags2 },
+    Sampled {
+        stages: vk::PipelineStageFlags2,
+    },
+    StorageRead {
+        stages: vk::PipelineStageFlags2,
+    },
+    StorageWrite {
+        stages: vk::PipelineStageFlags2,
+    },
     TransferRead,
     TransferWrite,
     Present,
@@ -70,7 +80,10 @@ impl ImageUsage {
     /// plus storage and transfer writes, which may cover only part of the image.
     pub fn keeps_contents(&self) -> bool {
         self.needs_contents()
-            || matches!(self, ImageUsage::StorageWrite { .. } | ImageUsage::TransferWrite)
+            || matches!(
+                self,
+                ImageUsage::StorageWrite { .. } | ImageUsage::TransferWrite
+            )
     }
 
     pub fn sync(&self) -> ImageSync {
@@ -86,7 +99,12 @@ impl ImageUsage {
                     LoadOp::Load => A::COLOR_ATTACHMENT_READ | A::COLOR_ATTACHMENT_WRITE,
                     _ => A::COLOR_ATTACHMENT_WRITE,
                 };
-                (S::COLOR_ATTACHMENT_OUTPUT, access, L::ATTACHMENT_OPTIMAL, U::COLOR_ATTACHMENT)
+                (
+                    S::COLOR_ATTACHMENT_OUTPUT,
+                    access,
+                    L::ATTACHMENT_OPTIMAL,
+                    U::COLOR_ATTACHMENT,
+                )
             }
             ImageUsage::DepthAttachment { .. } => (
                 FRAGMENT_TESTS,
@@ -100,25 +118,39 @@ impl ImageUsage {
                 L::READ_ONLY_OPTIMAL,
                 U::DEPTH_STENCIL_ATTACHMENT,
             ),
-            ImageUsage::Sampled { stages } => {
-                (stages, A::SHADER_SAMPLED_READ, L::READ_ONLY_OPTIMAL, U::SAMPLED)
-            }
+            ImageUsage::Sampled { stages } => (
+                stages,
+                A::SHADER_SAMPLED_READ,
+                L::READ_ONLY_OPTIMAL,
+                U::SAMPLED,
+            ),
             ImageUsage::StorageRead { stages } => {
                 (stages, A::SHADER_STORAGE_READ, L::GENERAL, U::STORAGE)
             }
             ImageUsage::StorageWrite { stages } => {
                 (stages, A::SHADER_STORAGE_WRITE, L::GENERAL, U::STORAGE)
             }
-            ImageUsage::TransferRead => {
-                (S::ALL_TRANSFER, A::TRANSFER_READ, L::TRANSFER_SRC_OPTIMAL, U::TRANSFER_SRC)
-            }
-            ImageUsage::TransferWrite => {
-                (S::ALL_TRANSFER, A::TRANSFER_WRITE, L::TRANSFER_DST_OPTIMAL, U::TRANSFER_DST)
-            }
+            ImageUsage::TransferRead => (
+                S::ALL_TRANSFER,
+                A::TRANSFER_READ,
+                L::TRANSFER_SRC_OPTIMAL,
+                U::TRANSFER_SRC,
+            ),
+            ImageUsage::TransferWrite => (
+                S::ALL_TRANSFER,
+                A::TRANSFER_WRITE,
+                L::TRANSFER_DST_OPTIMAL,
+                U::TRANSFER_DST,
+            ),
             // Presentation waits on a semaphore, not on a stage: the barrier only transitions.
             ImageUsage::Present => (S::NONE, A::NONE, L::PRESENT_SRC_KHR, U::empty()),
         };
-        ImageSync { stage, access, layout, usage }
+        ImageSync {
+            stage,
+            access,
+            layout,
+            usage,
+        }
     }
 
     /// The pipeline stages the caller named, where the usage takes them.

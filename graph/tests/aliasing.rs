@@ -29,7 +29,10 @@ fn chain(alias_transients: bool) -> Plan {
     last.read_sampled(&c, FRAGMENT);
     last.write_color(out, clear_color());
     drop(last);
-    let options = CompileOptions { alias_transients, ..options() };
+    let options = CompileOptions {
+        alias_transients,
+        ..options()
+    };
     graph.compile(&options).expect("valid").plan
 }
 
@@ -40,11 +43,20 @@ fn images_with_disjoint_lifetimes_share_memory() {
     let size = 1280 * 720 * 4;
     assert_eq!(a.alias, Some(AliasSlot { offset: 0, size }));
     assert_eq!(c.alias, a.alias);
-    assert_eq!(b.alias.unwrap().offset, size.next_multiple_of(ESTIMATE_ALIGNMENT));
+    assert_eq!(
+        b.alias.unwrap().offset,
+        size.next_multiple_of(ESTIMATE_ALIGNMENT)
+    );
     assert_eq!(c.previous_occupant, Some(a.id));
     assert_eq!((a.previous_occupant, b.previous_occupant), (None, None));
-    assert_eq!(plan.memory.aliased_bytes, size.next_multiple_of(ESTIMATE_ALIGNMENT) + size);
-    assert_eq!(plan.memory.unaliased_bytes, 2 * size.next_multiple_of(ESTIMATE_ALIGNMENT) + size);
+    assert_eq!(
+        plan.memory.aliased_bytes,
+        size.next_multiple_of(ESTIMATE_ALIGNMENT) + size
+    );
+    assert_eq!(
+        plan.memory.unaliased_bytes,
+        2 * size.next_multiple_of(ESTIMATE_ALIGNMENT) + size
+    );
     assert_eq!(plan.memory.heap_bytes, plan.memory.aliased_bytes);
     assert_eq!(plan.memory.transient_images, 3);
 
@@ -62,7 +74,10 @@ fn images_with_disjoint_lifetimes_share_memory() {
 #[test]
 fn aliasing_off_gives_every_transient_its_own_bytes() {
     let plan = chain(false);
-    let offsets: Vec<u64> = plan.images[..3].iter().map(|i| i.alias.unwrap().offset).collect();
+    let offsets: Vec<u64> = plan.images[..3]
+        .iter()
+        .map(|i| i.alias.unwrap().offset)
+        .collect();
     let step = (1280 * 720 * 4u64).next_multiple_of(ESTIMATE_ALIGNMENT);
     assert_eq!(offsets, [0, step, 2 * step]);
     assert!(plan.images.iter().all(|i| i.previous_occupant.is_none()));
@@ -74,7 +89,10 @@ fn aliasing_off_gives_every_transient_its_own_bytes() {
 fn the_device_sizes_memory_when_asked() {
     let ask = |image: &PlannedImage| (u64::from(image.width) * 10, 65536);
     let mut graph = RenderGraph::<()>::new();
-    let t = graph.create_image("t", ImageDesc::absolute(vk::Format::BC7_UNORM_BLOCK, 100, 100));
+    let t = graph.create_image(
+        "t",
+        ImageDesc::absolute(vk::Format::BC7_UNORM_BLOCK, 100, 100),
+    );
     let out = graph.import_image("out", rgba8(), ImageState::UNDEFINED, ImageState::UNDEFINED);
     let mut p = graph.add_pass("p", PassKind::Transfer);
     let t = p.write_transfer(t);
@@ -83,9 +101,18 @@ fn the_device_sizes_memory_when_asked() {
     q.read_transfer(&t);
     q.write_transfer(out);
     drop(q);
-    let options = CompileOptions { image_memory: Some(&ask), ..options() };
+    let options = CompileOptions {
+        image_memory: Some(&ask),
+        ..options()
+    };
     let plan = graph.compile(&options).unwrap().plan;
-    assert_eq!(plan.images[0].alias, Some(AliasSlot { offset: 0, size: 1000 }));
+    assert_eq!(
+        plan.images[0].alias,
+        Some(AliasSlot {
+            offset: 0,
+            size: 1000
+        })
+    );
     assert_eq!(plan.memory.heap_alignment, 65536);
 }
 
@@ -134,11 +161,21 @@ fn random_graph(passes: &[RandomPass]) -> Plan {
                 graph.create_image(&format!("t{index}_{w}"), desc)
             })
             .collect();
-        let written: Vec<usize> = spec.overwrite.filter(|_| !images.is_empty()).map(|o| o % images.len()).into_iter().collect();
+        let written: Vec<usize> = spec
+            .overwrite
+            .filter(|_| !images.is_empty())
+            .map(|o| o % images.len())
+            .into_iter()
+            .collect();
         let reads: Vec<usize> = if images.is_empty() {
             Vec::new()
         } else {
-            let mut reads: Vec<usize> = spec.reads.iter().map(|r| r % images.len()).filter(|r| !written.contains(r)).collect();
+            let mut reads: Vec<usize> = spec
+                .reads
+                .iter()
+                .map(|r| r % images.len())
+                .filter(|r| !written.contains(r))
+                .collect();
             reads.dedup();
             reads
         };
@@ -160,7 +197,10 @@ fn random_graph(passes: &[RandomPass]) -> Plan {
             pass.side_effect();
         }
     }
-    graph.compile(&options()).expect("random graphs are valid").plan
+    graph
+        .compile(&options())
+        .expect("random graphs are valid")
+        .plan
 }
 
 fn overlaps(a: (u64, u64), b: (u64, u64)) -> bool {

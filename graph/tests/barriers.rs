@@ -73,15 +73,24 @@ fn write_after_read_is_an_execution_dependency_only() {
     // Read after write, same layout (GENERAL): a memory barrier, no transition.
     let raw = barrier_for(pass(&plan, "read"), id).unwrap();
     assert_eq!((raw.old_layout, raw.new_layout), (L::GENERAL, L::GENERAL));
-    assert_eq!((raw.src_access, raw.dst_access), (A::SHADER_STORAGE_WRITE, A::SHADER_STORAGE_READ));
+    assert_eq!(
+        (raw.src_access, raw.dst_access),
+        (A::SHADER_STORAGE_WRITE, A::SHADER_STORAGE_READ)
+    );
     // Write after read: wait for the reads, nothing to make available.
     let war = barrier_for(pass(&plan, "overwrite"), id).unwrap();
-    assert_eq!((war.src_stage, war.src_access), (S::COMPUTE_SHADER, A::NONE));
+    assert_eq!(
+        (war.src_stage, war.src_access),
+        (S::COMPUTE_SHADER, A::NONE)
+    );
     assert_eq!(war.dst_access, A::SHADER_STORAGE_WRITE);
     // Read-modify-write of `out` merges into one use: read and write access together.
     let rmw = barrier_for(pass(&plan, "write_again"), ResourceId(1)).unwrap();
     assert_eq!(rmw.src_access, A::SHADER_STORAGE_WRITE);
-    assert_eq!(rmw.dst_access, A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE);
+    assert_eq!(
+        rmw.dst_access,
+        A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE
+    );
 }
 
 #[test]
@@ -96,9 +105,15 @@ fn write_after_write_is_a_memory_barrier() {
     drop(second);
     let plan = compile(graph);
     let waw = barrier_for(pass(&plan, "second"), ResourceId(0)).unwrap();
-    assert_eq!((waw.old_layout, waw.new_layout), (L::ATTACHMENT_OPTIMAL, L::ATTACHMENT_OPTIMAL));
+    assert_eq!(
+        (waw.old_layout, waw.new_layout),
+        (L::ATTACHMENT_OPTIMAL, L::ATTACHMENT_OPTIMAL)
+    );
     assert_eq!(waw.src_access, A::COLOR_ATTACHMENT_WRITE);
-    assert_eq!(waw.dst_access, A::COLOR_ATTACHMENT_READ | A::COLOR_ATTACHMENT_WRITE);
+    assert_eq!(
+        waw.dst_access,
+        A::COLOR_ATTACHMENT_READ | A::COLOR_ATTACHMENT_WRITE
+    );
 }
 
 #[test]
@@ -121,14 +136,29 @@ fn imported_images_start_in_their_initial_state_and_end_in_their_final_one() {
     // Already readable: sampling the environment needs nothing.
     assert!(barrier_for(accumulate, ResourceId(1)).is_none());
     let before = barrier_for(accumulate, ResourceId(0)).unwrap();
-    assert_eq!((before.old_layout, before.new_layout), (L::READ_ONLY_OPTIMAL, L::ATTACHMENT_OPTIMAL));
-    assert_eq!((before.src_stage, before.src_access), (S::FRAGMENT_SHADER, A::NONE));
+    assert_eq!(
+        (before.old_layout, before.new_layout),
+        (L::READ_ONLY_OPTIMAL, L::ATTACHMENT_OPTIMAL)
+    );
+    assert_eq!(
+        (before.src_stage, before.src_access),
+        (S::FRAGMENT_SHADER, A::NONE)
+    );
     assert_eq!(plan.final_barriers.len(), 1);
     let after = &plan.final_barriers[0];
     assert_eq!(after.image, ResourceId(0));
-    assert_eq!((after.old_layout, after.new_layout), (L::ATTACHMENT_OPTIMAL, L::READ_ONLY_OPTIMAL));
-    assert_eq!((after.src_stage, after.src_access), (S::COLOR_ATTACHMENT_OUTPUT, A::COLOR_ATTACHMENT_WRITE));
-    assert_eq!((after.dst_stage, after.dst_access), (S::FRAGMENT_SHADER, A::SHADER_SAMPLED_READ));
+    assert_eq!(
+        (after.old_layout, after.new_layout),
+        (L::ATTACHMENT_OPTIMAL, L::READ_ONLY_OPTIMAL)
+    );
+    assert_eq!(
+        (after.src_stage, after.src_access),
+        (S::COLOR_ATTACHMENT_OUTPUT, A::COLOR_ATTACHMENT_WRITE)
+    );
+    assert_eq!(
+        (after.dst_stage, after.dst_access),
+        (S::FRAGMENT_SHADER, A::SHADER_SAMPLED_READ)
+    );
 }
 
 #[test]
@@ -136,7 +166,12 @@ fn buffers_get_memory_barriers_and_readback_is_made_visible_to_the_host() {
     let mut graph = RenderGraph::<()>::new();
     let image = graph.create_image("image", rgba8());
     let lights = graph.create_buffer("lights", BufferDesc { size: 1024 });
-    let readback = graph.import_buffer("readback", BufferDesc { size: 1280 * 720 * 4 });
+    let readback = graph.import_buffer(
+        "readback",
+        BufferDesc {
+            size: 1280 * 720 * 4,
+        },
+    );
     let mut upload = graph.add_pass("upload", PassKind::Transfer);
     let lights = upload.write_buffer(lights, S::ALL_TRANSFER, A::TRANSFER_WRITE);
     drop(upload);
@@ -154,12 +189,21 @@ fn buffers_get_memory_barriers_and_readback_is_made_visible_to_the_host() {
     let shade = pass(&plan, "shade");
     assert_eq!(shade.buffer_barriers.len(), 1);
     let b = shade.buffer_barriers[0];
-    assert_eq!((b.src_stage, b.src_access), (S::ALL_TRANSFER, A::TRANSFER_WRITE));
-    assert_eq!((b.dst_stage, b.dst_access), (S::FRAGMENT_SHADER, A::UNIFORM_READ));
+    assert_eq!(
+        (b.src_stage, b.src_access),
+        (S::ALL_TRANSFER, A::TRANSFER_WRITE)
+    );
+    assert_eq!(
+        (b.dst_stage, b.dst_access),
+        (S::FRAGMENT_SHADER, A::UNIFORM_READ)
+    );
     assert!(pass(&plan, "copy").buffer_barriers.is_empty());
     assert_eq!(plan.final_buffer_barriers.len(), 1);
     let host = plan.final_buffer_barriers[0];
-    assert_eq!((host.buffer, host.dst_stage, host.dst_access), (ResourceId(1), S::HOST, A::HOST_READ));
+    assert_eq!(
+        (host.buffer, host.dst_stage, host.dst_access),
+        (ResourceId(1), S::HOST, A::HOST_READ)
+    );
     use vk::BufferUsageFlags as U;
     assert_eq!(plan.buffers[0].usage, U::TRANSFER_DST | U::UNIFORM_BUFFER);
     assert_eq!(plan.buffers[1].usage, U::TRANSFER_DST);

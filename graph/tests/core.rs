@@ -26,7 +26,12 @@ fn small_frame() -> (RenderGraph<Vec<String>>, Frame) {
     let depth = graph.create_image("depth", full(vk::Format::D32_SFLOAT));
     let hdr = graph.create_image("hdr", full(vk::Format::R16G16B16A16_SFLOAT));
     let swapchain = import_swapchain(&mut graph);
-    let ids = Frame { albedo: albedo.id(), depth: depth.id(), hdr: hdr.id(), swapchain: swapchain.id() };
+    let ids = Frame {
+        albedo: albedo.id(),
+        depth: depth.id(),
+        hdr: hdr.id(),
+        swapchain: swapchain.id(),
+    };
 
     let mut gbuffer = graph.add_pass("gbuffer", PassKind::Graphics);
     let albedo = gbuffer.write_color(albedo, clear_color());
@@ -45,7 +50,9 @@ fn small_frame() -> (RenderGraph<Vec<String>>, Frame) {
     let swapchain = tonemap.write_color(swapchain, LoadOp::DontCare);
     tonemap.execute(|log: &mut Vec<String>| log.push("tonemap".into()));
 
-    graph.add_pass("present", PassKind::Graphics).present(swapchain);
+    graph
+        .add_pass("present", PassKind::Graphics)
+        .present(swapchain);
     (graph, ids)
 }
 
@@ -58,9 +65,24 @@ fn expect_barrier(
 ) {
     let barrier = barrier_for(pass, image)
         .unwrap_or_else(|| panic!("pass '{}' has no barrier for image {image:?}", pass.name));
-    assert_eq!((barrier.old_layout, barrier.new_layout), (old_layout, new_layout), "{}", pass.name);
-    assert_eq!((barrier.src_stage, barrier.src_access), (src_stage, src_access), "{}", pass.name);
-    assert_eq!((barrier.dst_stage, barrier.dst_access), (dst_stage, dst_access), "{}", pass.name);
+    assert_eq!(
+        (barrier.old_layout, barrier.new_layout),
+        (old_layout, new_layout),
+        "{}",
+        pass.name
+    );
+    assert_eq!(
+        (barrier.src_stage, barrier.src_access),
+        (src_stage, src_access),
+        "{}",
+        pass.name
+    );
+    assert_eq!(
+        (barrier.dst_stage, barrier.dst_access),
+        (dst_stage, dst_access),
+        "{}",
+        pass.name
+    );
 }
 
 #[test]
@@ -81,27 +103,66 @@ fn small_frame_barriers_and_layouts() {
 
     let gbuffer = pass(&plan, "gbuffer");
     assert_eq!(gbuffer.image_barriers.len(), 2);
-    expect_barrier(gbuffer, f.albedo, (L::UNDEFINED, L::ATTACHMENT_OPTIMAL), nothing, colour_write);
+    expect_barrier(
+        gbuffer,
+        f.albedo,
+        (L::UNDEFINED, L::ATTACHMENT_OPTIMAL),
+        nothing,
+        colour_write,
+    );
     let depth_rw = A::DEPTH_STENCIL_ATTACHMENT_READ | A::DEPTH_STENCIL_ATTACHMENT_WRITE;
-    expect_barrier(gbuffer, f.depth, (L::UNDEFINED, L::ATTACHMENT_OPTIMAL), nothing, (TESTS, depth_rw));
-    assert_eq!(barrier_for(gbuffer, f.depth).unwrap().aspect, vk::ImageAspectFlags::DEPTH);
-    assert_eq!(barrier_for(gbuffer, f.albedo).unwrap().aspect, vk::ImageAspectFlags::COLOR);
+    expect_barrier(
+        gbuffer,
+        f.depth,
+        (L::UNDEFINED, L::ATTACHMENT_OPTIMAL),
+        nothing,
+        (TESTS, depth_rw),
+    );
+    assert_eq!(
+        barrier_for(gbuffer, f.depth).unwrap().aspect,
+        vk::ImageAspectFlags::DEPTH
+    );
+    assert_eq!(
+        barrier_for(gbuffer, f.albedo).unwrap().aspect,
+        vk::ImageAspectFlags::COLOR
+    );
 
     let lighting = pass(&plan, "lighting");
     assert_eq!(lighting.image_barriers.len(), 3);
-    expect_barrier(lighting, f.albedo, (L::ATTACHMENT_OPTIMAL, L::READ_ONLY_OPTIMAL), colour_write, sampled);
+    expect_barrier(
+        lighting,
+        f.albedo,
+        (L::ATTACHMENT_OPTIMAL, L::READ_ONLY_OPTIMAL),
+        colour_write,
+        sampled,
+    );
     expect_barrier(
         lighting,
         f.depth,
         (L::ATTACHMENT_OPTIMAL, L::READ_ONLY_OPTIMAL),
         (TESTS, A::DEPTH_STENCIL_ATTACHMENT_WRITE),
-        (TESTS | S::FRAGMENT_SHADER, A::DEPTH_STENCIL_ATTACHMENT_READ | A::SHADER_SAMPLED_READ),
+        (
+            TESTS | S::FRAGMENT_SHADER,
+            A::DEPTH_STENCIL_ATTACHMENT_READ | A::SHADER_SAMPLED_READ,
+        ),
     );
-    expect_barrier(lighting, f.hdr, (L::UNDEFINED, L::ATTACHMENT_OPTIMAL), nothing, colour_write);
+    expect_barrier(
+        lighting,
+        f.hdr,
+        (L::UNDEFINED, L::ATTACHMENT_OPTIMAL),
+        nothing,
+        colour_write,
+    );
 
     let tonemap = pass(&plan, "tonemap");
     assert_eq!(tonemap.image_barriers.len(), 2);
-    expect_barrier(tonemap, f.hdr, (L::ATTACHMENT_OPTIMAL, L::READ_ONLY_OPTIMAL), colour_write, sampled);
+    expect_barrier(
+        tonemap,
+        f.hdr,
+        (L::ATTACHMENT_OPTIMAL, L::READ_ONLY_OPTIMAL),
+        colour_write,
+        sampled,
+    );
     // The acquire semaphore waits at colour output: chain the transition to it.
     expect_barrier(
         tonemap,
@@ -113,7 +174,13 @@ fn small_frame_barriers_and_layouts() {
 
     let present = pass(&plan, "present");
     assert_eq!(present.image_barriers.len(), 1);
-    expect_barrier(present, f.swapchain, (L::ATTACHMENT_OPTIMAL, L::PRESENT_SRC_KHR), colour_write, nothing);
+    expect_barrier(
+        present,
+        f.swapchain,
+        (L::ATTACHMENT_OPTIMAL, L::PRESENT_SRC_KHR),
+        colour_write,
+        nothing,
+    );
     // Already in the final state: nothing after the last pass.
     assert!(plan.final_barriers.is_empty());
     assert!(plan.passes.iter().all(|p| p.buffer_barriers.is_empty()));
@@ -127,20 +194,36 @@ fn small_frame_attachments() {
     assert_eq!(gbuffer.render_extent, Some((1280, 720)));
     assert_eq!(gbuffer.color_attachments.len(), 1);
     let albedo = &gbuffer.color_attachments[0];
-    assert_eq!((albedo.image, albedo.layout, albedo.store), (f.albedo, L::ATTACHMENT_OPTIMAL, true));
+    assert_eq!(
+        (albedo.image, albedo.layout, albedo.store),
+        (f.albedo, L::ATTACHMENT_OPTIMAL, true)
+    );
     let depth = gbuffer.depth_attachment.as_ref().unwrap();
-    assert_eq!((depth.image, depth.store, depth.read_only), (f.depth, true, false));
+    assert_eq!(
+        (depth.image, depth.store, depth.read_only),
+        (f.depth, true, false)
+    );
     assert_eq!(depth.load, clear_depth());
 
     let lighting = pass(&plan, "lighting");
     let depth = lighting.depth_attachment.as_ref().unwrap();
-    assert_eq!((depth.layout, depth.load, depth.read_only), (L::READ_ONLY_OPTIMAL, LoadOp::Load, true));
-    let sampled_depth = lighting.image_uses.iter().find(|u| u.image == f.depth).unwrap();
+    assert_eq!(
+        (depth.layout, depth.load, depth.read_only),
+        (L::READ_ONLY_OPTIMAL, LoadOp::Load, true)
+    );
+    let sampled_depth = lighting
+        .image_uses
+        .iter()
+        .find(|u| u.image == f.depth)
+        .unwrap();
     assert_eq!(sampled_depth.layout, L::READ_ONLY_OPTIMAL);
 
     let tonemap = pass(&plan, "tonemap");
     let swapchain = &tonemap.color_attachments[0];
-    assert_eq!((swapchain.image, swapchain.store, swapchain.load), (f.swapchain, true, LoadOp::DontCare));
+    assert_eq!(
+        (swapchain.image, swapchain.store, swapchain.load),
+        (f.swapchain, true, LoadOp::DontCare)
+    );
 }
 
 #[test]
@@ -154,7 +237,10 @@ fn small_frame_images_lifetimes_and_usage() {
     assert_eq!(image(f.swapchain).lifetime, Some((2, 3)));
     use vk::ImageUsageFlags as U;
     assert_eq!(image(f.albedo).usage, U::COLOR_ATTACHMENT | U::SAMPLED);
-    assert_eq!(image(f.depth).usage, U::DEPTH_STENCIL_ATTACHMENT | U::SAMPLED);
+    assert_eq!(
+        image(f.depth).usage,
+        U::DEPTH_STENCIL_ATTACHMENT | U::SAMPLED
+    );
     assert_eq!(image(f.swapchain).usage, U::COLOR_ATTACHMENT);
     assert!(image(f.swapchain).imported && image(f.swapchain).alias.is_none());
     assert_eq!((image(f.hdr).width, image(f.hdr).height), (1280, 720));
@@ -183,7 +269,10 @@ fn record_pass_runs_the_callbacks_in_plan_order() {
 fn depth_written_then_sampled_is_transitioned() {
     for (format, aspect) in [
         (vk::Format::D32_SFLOAT, vk::ImageAspectFlags::DEPTH),
-        (vk::Format::D24_UNORM_S8_UINT, vk::ImageAspectFlags::DEPTH | vk::ImageAspectFlags::STENCIL),
+        (
+            vk::Format::D24_UNORM_S8_UINT,
+            vk::ImageAspectFlags::DEPTH | vk::ImageAspectFlags::STENCIL,
+        ),
     ] {
         let mut graph = RenderGraph::<()>::new();
         let depth = graph.create_image("shadow_map", ImageDesc::absolute(format, 1024, 1024));
@@ -199,7 +288,10 @@ fn depth_written_then_sampled_is_transitioned() {
 
         let shadow = pass(&plan, "shadow");
         assert_eq!(shadow.render_extent, Some((1024, 1024)));
-        assert!(shadow.depth_attachment.as_ref().unwrap().store, "the depth is read later");
+        assert!(
+            shadow.depth_attachment.as_ref().unwrap().store,
+            "the depth is read later"
+        );
         let shade = pass(&plan, "shade");
         let barrier = barrier_for(shade, depth.id()).expect("a barrier before sampling");
         assert_eq!(barrier.old_layout, L::ATTACHMENT_OPTIMAL);
@@ -209,7 +301,9 @@ fn depth_written_then_sampled_is_transitioned() {
         assert_eq!(barrier.dst_stage, S::FRAGMENT_SHADER);
         assert_eq!(barrier.dst_access, A::SHADER_SAMPLED_READ);
         assert_eq!(barrier.aspect, aspect);
-        assert_eq!(plan.images[depth.id().0 as usize].usage,
-            vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::SAMPLED);
+        assert_eq!(
+            plan.images[depth.id().0 as usize].usage,
+            vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::SAMPLED
+        );
     }
 }

@@ -32,11 +32,17 @@ fn passes_nobody_reads_are_culled_transitively() {
 
     let plan = compile(graph);
     assert_eq!(names(&plan), ["draw", "blit"]);
-    let culled: Vec<(&str, Vec<String>)> =
-        plan.culled.iter().map(|c| (c.name.as_str(), c.unread_outputs.clone())).collect();
+    let culled: Vec<(&str, Vec<String>)> = plan
+        .culled
+        .iter()
+        .map(|c| (c.name.as_str(), c.unread_outputs.clone()))
+        .collect();
     assert_eq!(
         culled,
-        [("prepare_debug", vec!["debug_input".to_owned()]), ("debug", vec!["debug_view".to_owned()])]
+        [
+            ("prepare_debug", vec!["debug_input".to_owned()]),
+            ("debug", vec!["debug_view".to_owned()])
+        ]
     );
     // Culled passes keep their declared edges for DOT.
     let debug = &plan.culled[1];
@@ -47,7 +53,10 @@ fn passes_nobody_reads_are_culled_transitively() {
     assert_eq!((unused.lifetime, unused.alias), (None, None));
     assert!(unused.usage.is_empty());
     // scene's sampled use by the culled pass does not count.
-    assert_eq!(plan.images[1].usage, vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC);
+    assert_eq!(
+        plan.images[1].usage,
+        vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC
+    );
 }
 
 #[test]
@@ -63,7 +72,9 @@ fn side_effects_and_presents_are_sinks() {
     let mut draw = graph.add_pass("draw", PassKind::Graphics);
     let swapchain = draw.write_color(swapchain, clear_color());
     drop(draw);
-    graph.add_pass("present", PassKind::Graphics).present(swapchain);
+    graph
+        .add_pass("present", PassKind::Graphics)
+        .present(swapchain);
 
     let plan = compile(graph);
     assert_eq!(names(&plan), ["gpu_query", "draw", "present"]);
@@ -108,5 +119,8 @@ fn attachments_read_only_by_culled_passes_are_not_stored() {
     let plan = compile(graph);
     let draw = pass(&plan, "draw");
     assert!(draw.color_attachments[0].store, "imported: always stored");
-    assert!(!draw.depth_attachment.as_ref().unwrap().store, "only a culled pass reads it");
+    assert!(
+        !draw.depth_attachment.as_ref().unwrap().store,
+        "only a culled pass reads it"
+    );
 }

@@ -16,17 +16,44 @@ fn output<C>(graph: &mut RenderGraph<C>) -> ImageHandle {
 #[test]
 fn zero_output_size() {
     let error = graph().compile(&CompileOptions::new(0, 720)).unwrap_err();
-    assert_eq!(error, GraphError::InvalidOutputSize { width: 0, height: 720 });
+    assert_eq!(
+        error,
+        GraphError::InvalidOutputSize {
+            width: 0,
+            height: 720
+        }
+    );
 }
 
 #[test]
 fn invalid_descriptions_name_the_resource() {
     let cases: [(ImageDesc, &str); 5] = [
-        (ImageDesc::absolute(vk::Format::R8G8B8A8_UNORM, 0, 4), "size 0x4 has a zero side"),
-        (ImageDesc::output_relative(vk::Format::R8G8B8A8_UNORM, -1.0), "scale -1 is not a positive number"),
-        (ImageDesc::output_relative(vk::Format::UNDEFINED, 1.0), "format is UNDEFINED"),
-        (ImageDesc { layers: 0, ..rgba8() }, "layers must be at least 1"),
-        (ImageDesc { mip_levels: 12, ..rgba8() }, "mip_levels 12 is outside 1..=11 for 1280x720"),
+        (
+            ImageDesc::absolute(vk::Format::R8G8B8A8_UNORM, 0, 4),
+            "size 0x4 has a zero side",
+        ),
+        (
+            ImageDesc::output_relative(vk::Format::R8G8B8A8_UNORM, -1.0),
+            "scale -1 is not a positive number",
+        ),
+        (
+            ImageDesc::output_relative(vk::Format::UNDEFINED, 1.0),
+            "format is UNDEFINED",
+        ),
+        (
+            ImageDesc {
+                layers: 0,
+                ..rgba8()
+            },
+            "layers must be at least 1",
+        ),
+        (
+            ImageDesc {
+                mip_levels: 12,
+                ..rgba8()
+            },
+            "mip_levels 12 is outside 1..=11 for 1280x720",
+        ),
     ];
     for (desc, problem) in cases {
         let mut g = graph();
@@ -36,7 +63,10 @@ fn invalid_descriptions_name_the_resource() {
     }
     let mut g = graph();
     g.create_buffer("empty", BufferDesc { size: 0 });
-    assert_eq!(compile_error(g).to_string(), "resource 'empty': size must be at least 1 byte");
+    assert_eq!(
+        compile_error(g).to_string(),
+        "resource 'empty': size must be at least 1 byte"
+    );
 }
 
 #[test]
@@ -50,7 +80,10 @@ fn a_handle_from_another_graph() {
     p.write_transfer(out);
     drop(p);
     let error = compile_error(g);
-    assert!(matches!(&error, GraphError::ForeignHandle { pass, .. } if pass == "blit"), "{error}");
+    assert!(
+        matches!(&error, GraphError::ForeignHandle { pass, .. } if pass == "blit"),
+        "{error}"
+    );
     assert!(error.to_string().contains("another render graph"));
 }
 
@@ -63,7 +96,10 @@ fn reading_what_nobody_wrote() {
     p.read_sampled(&hdr, FRAGMENT);
     p.write_color(out, clear_color());
     drop(p);
-    assert_eq!(compile_error(g).to_string(), "pass 'tonemap' reads 'hdr', but no pass wrote it");
+    assert_eq!(
+        compile_error(g).to_string(),
+        "pass 'tonemap' reads 'hdr', but no pass wrote it"
+    );
 }
 
 #[test]
@@ -74,14 +110,18 @@ fn loading_what_nobody_wrote() {
     p.write_color(hdr, LoadOp::Load);
     p.side_effect();
     drop(p);
-    assert_eq!(compile_error(g).to_string(), "pass 'X' loads 'hdr', but no pass wrote it");
+    assert_eq!(
+        compile_error(g).to_string(),
+        "pass 'X' loads 'hdr', but no pass wrote it"
+    );
 }
 
 #[test]
 fn loading_an_imported_image_is_fine() {
     let mut g = graph();
     let out = output(&mut g);
-    g.add_pass("blend", PassKind::Graphics).write_color(out, LoadOp::Load);
+    g.add_pass("blend", PassKind::Graphics)
+        .write_color(out, LoadOp::Load);
     assert_eq!(names(&compile(g)), ["blend"]);
 }
 
@@ -120,8 +160,10 @@ fn two_writers_of_one_version() {
     let mut g = graph();
     let out = output(&mut g);
     let copy = out.clone();
-    g.add_pass("first", PassKind::Graphics).write_color(out, clear_color());
-    g.add_pass("second", PassKind::Graphics).write_color(copy, clear_color());
+    g.add_pass("first", PassKind::Graphics)
+        .write_color(out, clear_color());
+    g.add_pass("second", PassKind::Graphics)
+        .write_color(copy, clear_color());
     assert_eq!(
         compile_error(g).to_string(),
         "passes 'first' and 'second' both write version 1 of 'out'"
@@ -138,7 +180,12 @@ fn a_pass_reading_its_own_output_is_a_cycle() {
     p.side_effect();
     drop(p);
     let error = compile_error(g);
-    assert_eq!(error, GraphError::Cycle { passes: vec!["loop".into()] });
+    assert_eq!(
+        error,
+        GraphError::Cycle {
+            passes: vec!["loop".into()]
+        }
+    );
     assert_eq!(error.to_string(), "dependency cycle: 'loop' -> 'loop'");
 }
 
@@ -154,7 +201,9 @@ fn a_forgotten_builder_leaves_an_unknown_version() {
     p.read_sampled(&image, FRAGMENT);
     p.write_color(out, clear_color());
     drop(p);
-    assert!(matches!(compile_error(g), GraphError::UnknownVersion { pass, version: 1, .. } if pass == "reader"));
+    assert!(
+        matches!(compile_error(g), GraphError::UnknownVersion { pass, version: 1, .. } if pass == "reader")
+    );
 }
 
 #[test]
@@ -227,7 +276,8 @@ fn buffer_access_must_match_read_or_write() {
 fn a_usage_without_stages() {
     let mut g = graph();
     let out = output(&mut g);
-    g.add_pass("clear", PassKind::Compute).write_storage(out, vk::PipelineStageFlags2::NONE);
+    g.add_pass("clear", PassKind::Compute)
+        .write_storage(out, vk::PipelineStageFlags2::NONE);
     assert_eq!(
         compile_error(g).to_string(),
         "pass 'clear' uses 'out' incompatibly: no pipeline stage named for the storage image (write)"
@@ -254,14 +304,20 @@ fn colour_usage_of_a_depth_format_and_back() {
     p.side_effect();
     drop(p);
     let error = compile_error(g);
-    assert!(matches!(&error, GraphError::FormatMismatch { expected: "depth", resource, .. } if resource == "albedo"), "{error}");
+    assert!(
+        matches!(&error, GraphError::FormatMismatch { expected: "depth", resource, .. } if resource == "albedo"),
+        "{error}"
+    );
 }
 
 #[test]
 fn attachments_of_different_sizes() {
     let mut g = graph();
     let colour = g.create_image("hdr", rgba8());
-    let depth = g.create_image("half_depth", ImageDesc::output_relative(vk::Format::D32_SFLOAT, 0.5));
+    let depth = g.create_image(
+        "half_depth",
+        ImageDesc::output_relative(vk::Format::D32_SFLOAT, 0.5),
+    );
     let mut p = g.add_pass("draw", PassKind::Graphics);
     p.write_color(colour, clear_color());
     p.write_depth(depth, clear_depth());
@@ -299,7 +355,10 @@ fn one_image_as_two_attachments() {
     p.read_depth(&copy);
     drop(p);
     // read_depth of a colour image fails on the format first.
-    assert!(matches!(compile_error(g), GraphError::FormatMismatch { .. }));
+    assert!(matches!(
+        compile_error(g),
+        GraphError::FormatMismatch { .. }
+    ));
 
     let mut g = graph();
     let depth = g.create_image("depth", full(vk::Format::D32_SFLOAT));
@@ -318,11 +377,17 @@ fn one_image_as_two_attachments() {
 #[test]
 fn no_memory_estimate_for_compressed_formats() {
     let mut g = graph();
-    let t = g.create_image("bc7", ImageDesc::absolute(vk::Format::BC7_UNORM_BLOCK, 64, 64));
+    let t = g.create_image(
+        "bc7",
+        ImageDesc::absolute(vk::Format::BC7_UNORM_BLOCK, 64, 64),
+    );
     let mut p = g.add_pass("upload", PassKind::Transfer);
     p.write_transfer(t);
     p.side_effect();
     drop(p);
     let error = compile_error(g);
-    assert!(matches!(&error, GraphError::UnknownFormatSize { image, .. } if image == "bc7"), "{error}");
+    assert!(
+        matches!(&error, GraphError::UnknownFormatSize { image, .. } if image == "bc7"),
+        "{error}"
+    );
 }

@@ -47,11 +47,17 @@ fn dot_shows_passes_resources_barriers_aliases_and_culling() {
     assert!(dot.starts_with("digraph render_graph {"));
     assert!(dot.trim_end().ends_with('}'));
     for name in ["gbuffer", "lighting", "glow", "tonemap", "present"] {
-        assert!(dot.contains(&format!(": {name}\\n")), "pass {name} in\n{dot}");
+        assert!(
+            dot.contains(&format!(": {name}\\n")),
+            "pass {name} in\n{dot}"
+        );
     }
     assert!(dot.contains("GPU 1.250 ms"), "{dot}");
     // The culled pass and its edges are grey and dashed; the label says why.
-    assert!(dot.contains("debug_albedo\\nculled: nobody reads debug \\\"view\\\""), "{dot}");
+    assert!(
+        dot.contains("debug_albedo\\nculled: nobody reads debug \\\"view\\\""),
+        "{dot}"
+    );
     assert!(dot.contains("color=grey"));
     // Edges carry the derived transition.
     assert!(dot.contains("ATTACHMENT_OPTIMAL -> READ_ONLY_OPTIMAL\\nCOLOR_ATTACHMENT_OUTPUT / COLOR_ATTACHMENT_WRITE\\n-> FRAGMENT_SHADER / SHADER_SAMPLED_READ"), "{dot}");
@@ -71,22 +77,37 @@ fn dot_shows_passes_resources_barriers_aliases_and_culling() {
 fn json_has_the_plan_in_order_with_memory_report() {
     let plan = plan();
     let json = plan.to_json();
-    let passes: Vec<&str> =
-        json["passes"].as_array().unwrap().iter().map(|p| p["name"].as_str().unwrap()).collect();
-    assert_eq!(passes, ["gbuffer", "lighting", "glow", "tonemap", "present"]);
+    let passes: Vec<&str> = json["passes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        passes,
+        ["gbuffer", "lighting", "glow", "tonemap", "present"]
+    );
     assert_eq!(json["culled"][0]["name"], "debug_albedo");
     let memory = &json["memory"];
-    assert!(memory["aliased_bytes"].as_u64().unwrap() < memory["unaliased_bytes"].as_u64().unwrap());
+    assert!(
+        memory["aliased_bytes"].as_u64().unwrap() < memory["unaliased_bytes"].as_u64().unwrap()
+    );
     let barrier = &json["passes"][1]["image_barriers"][0];
     assert_eq!(barrier["src_stage"], "COLOR_ATTACHMENT_OUTPUT");
     assert_eq!(barrier["old_layout"], "ATTACHMENT_OPTIMAL");
     assert_eq!(barrier["new_layout"], "READ_ONLY_OPTIMAL");
     assert_eq!(json["passes"][0]["image_barriers"][0]["src_access"], "NONE");
     assert_eq!(json["images"][0]["lifetime"], serde_json::json!([0, 1]));
-    assert_eq!(json["images"][2]["alias"]["offset"], json["images"][0]["alias"]["offset"]);
+    assert_eq!(
+        json["images"][2]["alias"]["offset"],
+        json["images"][0]["alias"]["offset"]
+    );
     assert_eq!(json["images"][2]["previous_occupant"], 0);
     assert_eq!(json["images"][0]["format"], "R8G8B8A8_UNORM");
     assert_eq!(json["images"][0]["usage"], "SAMPLED | COLOR_ATTACHMENT");
-    assert_eq!(json["passes"][0]["color_attachments"][0]["load"], serde_json::json!({"Clear": {"Color": [0.0, 0.0, 0.0, 0.0]}}));
+    assert_eq!(
+        json["passes"][0]["color_attachments"][0]["load"],
+        serde_json::json!({"Clear": {"Color": [0.0, 0.0, 0.0, 0.0]}})
+    );
     assert_eq!(json["passes"][0]["kind"], "Graphics");
 }

@@ -1,6 +1,7 @@
 // The contract's material model: Lambertian diffuse base_color*(1-metallic)/pi plus GGX
 // (Trowbridge-Reitz) specular, alpha = roughness^2, Smith height-correlated visibility, Schlick
-// Fresnel with F0 = mix(0.04 * specular, base_color, metallic).
+// Fresnel with F0 = mix(0.04, base_color, metallic). The dielectric layer's Fresnel is scaled
+// by `specular` (as in KHR_materials_specular), so specular = 0 is purely Lambertian.
 
 float ggx_distribution(float n_dot_h, float alpha) {
     float a2 = alpha * alpha;
@@ -41,9 +42,10 @@ vec3 shade_direction(Surface s, vec3 v, vec3 l) {
     // alpha is kept above 1e-3 so that a mirror does not turn a directional light into a
     // division by zero; such surfaces get their sharp reflection from the environment instead.
     float alpha = max(s.roughness * s.roughness, 1e-3);
-    vec3 f0 = mix(vec3(0.04 * s.specular), s.base_color, s.metallic);
+    float v_dot_h = max(dot(v, h), 0.0);
+    vec3 fresnel = mix(s.specular * fresnel_schlick(vec3(0.04), v_dot_h),
+                       fresnel_schlick(s.base_color, v_dot_h), s.metallic);
     vec3 specular = ggx_distribution(max(dot(s.normal, h), 0.0), alpha)
-        * smith_visibility(n_dot_l, n_dot_v, alpha)
-        * fresnel_schlick(f0, max(dot(v, h), 0.0));
+        * smith_visibility(n_dot_l, n_dot_v, alpha) * fresnel;
     return (diffuse + specular) * n_dot_l;
 }

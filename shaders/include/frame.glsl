@@ -6,4 +6,5 @@ struct FrameData {
     vec4 ground;          // x = height, y = 1 when the ground is enabled
     uvec4 counts;         // x = light count, y = shadows enabled, z = PCF radius in texels
     vec4 shadow;          // x = normal offset in shadow texels, y = shadow map resolution
+    vec4 catcher;         // rgb: unshadowed irradiance of an upward surface, sum E_i max(0, l_i.y)
 };

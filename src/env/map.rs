@@ -109,11 +109,21 @@ impl EnvMap {
         }
     }
 
-    /// The map with every texel multiplied by `intensity` (`environment.intensity`).
+    /// The map with every texel multiplied by `intensity` (`environment.intensity`). An
+    /// intensity that is negative or not finite would bring back what sanitising removed: it
+    /// is warned about and gives a black map. Products beyond `f32::MAX` saturate there.
     pub fn scaled(mut self, intensity: f32) -> EnvMap {
+        let intensity = if intensity.is_finite() && intensity >= 0.0 {
+            intensity
+        } else {
+            log::warn!(
+                "environment intensity {intensity} is not a finite non-negative number; using 0"
+            );
+            0.0
+        };
         for texel in &mut self.texels {
             for c in texel.iter_mut() {
-                *c *= intensity;
+                *c = (*c * intensity).min(f32::MAX);
             }
         }
         self
@@ -123,8 +133,15 @@ impl EnvMap {
     /// `rotate([0, 1, 0], deg)` on the emitter: the result looked up at a world direction `d`
     /// gives what this map holds at `R(-deg) d`. A rotation about +Y only shifts columns, so
     /// each row is resampled with linear interpolation (wrapping around); that keeps each
-    /// row's sum, and so the map's integral, exactly.
+    /// row's sum, and so the map's integral, exactly. A non-finite angle is warned about and
+    /// taken as 0.
     pub fn rotated_y(&self, deg: f32) -> EnvMap {
+        let deg = if deg.is_finite() {
+            deg
+        } else {
+            log::warn!("environment rotation {deg} degrees is not finite; using 0");
+            0.0
+        };
         // R(-deg) adds deg to the azimuth phi = 2 pi u: out(u) = self(u + deg / 360).
         let shift = (deg as f64 / 360.0).rem_euclid(1.0) * self.width as f64;
         let whole = shift.floor();

@@ -41,7 +41,9 @@ mod write;
 pub use error::EnvError;
 pub use irradiance::{irradiance_error, IrradianceProbe};
 pub use lights::uniform::grid as uniform_grid;
-pub use lights::{extract_lights, extract_lights_with, ExtractOptions, Light, LightSet, Method};
+pub use lights::{
+    extract_lights, extract_lights_with, ExtractOptions, Light, LightSet, Method, MAX_LIGHTS,
+};
 pub use load::MAX_PIXELS;
 pub use map::{direction_from_uv, luminance, uv_from_direction, EnvMap, Hemisphere};
 pub use plot::plot_lights;

@@ -46,7 +46,11 @@ pub fn plot_lights(map: &EnvMap, set: &LightSet, path: &Path) -> Result<(), EnvE
 /// lamps darken all the rest) at Reinhard's middle grey 0.18, then sRGB-encoded.
 fn tone_mapped(map: &EnvMap, width: u32, height: u32) -> RgbImage {
     const DELTA: f64 = 1e-4;
-    let log_sum: f64 = map.texels.iter().map(|&t| (DELTA + luminance(t)).ln()).sum();
+    let log_sum: f64 = map
+        .texels
+        .iter()
+        .map(|&t| (DELTA + luminance(t)).ln())
+        .sum();
     let log_average = (log_sum / map.texels.len() as f64).exp();
     // 1 - exp(-E * average) = 0.18.
     let exposure = (-(0.82f64.ln()) / log_average) as f32;

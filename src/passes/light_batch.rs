@@ -41,6 +41,7 @@ impl LightBatchPass {
                         sampled,
                         sampled,
                         (vk::DescriptorType::STORAGE_BUFFER, vk::ShaderStageFlags::FRAGMENT),
+                        sampled,
                     ],
                     push_constant_bytes: std::mem::size_of::<BatchConstants>() as u32,
                     vertex_input: VertexInput::None,
@@ -118,6 +119,7 @@ impl LightBatchPass {
                         Descriptor::Sampled(rec.view(ids.2), nearest),
                         Descriptor::Sampled(shadow_view, bindings.samplers.shadow),
                         Descriptor::Storage(bindings.lights),
+                        Descriptor::Sampled(bindings.environment, bindings.samplers.linear),
                     ],
                 );
                 push_constants(&rec.device, rec.cmd, &pipeline, &BatchConstants { first, count });

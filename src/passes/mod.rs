@@ -42,9 +42,13 @@ pub struct MaterialConstants {
     pub base_color: [f32; 4],
     pub roughness: f32,
     pub metallic: f32,
+    /// Scale of the dielectric specular layer; `SHADOW_CATCHER` marks the catcher ground.
     pub specular: f32,
     pub has_texture: f32,
 }
+
+/// `MaterialConstants::specular` of a shadow-catcher ground (`shaders/gbuffer.frag`).
+pub const SHADOW_CATCHER: f32 = -1.0;
 
 /// The frame's constant inputs that live outside the render graph (uploaded before it runs).
 #[derive(Clone, Copy, Debug)]
@@ -81,6 +85,9 @@ pub struct FrameData {
     pub counts: [u32; 4],
     /// x = normal offset in shadow texels, y = shadow-map resolution.
     pub shadow: [f32; 4],
+    /// rgb: the unshadowed irradiance of an upward-facing surface (`sum E_i max(0, l_i.y)`),
+    /// the denominator of the shadow catcher's shadowed/unshadowed ratio.
+    pub catcher: [f32; 4],
 }
 
 /// `GpuLight` of `shaders/include/lights.glsl` (std430).

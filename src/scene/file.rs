@@ -13,7 +13,7 @@ use serde::Deserialize;
 use super::error::{one_line, SceneError};
 
 /// Prefix of a path that names an asset embedded in the binary instead of a file, e.g.
-/// `"builtin:spot.glb"`. See [`super::embedded`] for the names.
+/// `"builtin:spot.glb"`. See [`super::embedded_asset`] for the names.
 pub const BUILTIN_PREFIX: &str = "builtin:";
 
 /// A whole scene file. Each table may be left out; it then takes the defaults documented on
@@ -136,6 +136,10 @@ pub struct MaterialDesc {
     pub roughness: f32,
     /// Metallic (reflectivity). Default 0.0; in [0, 1].
     pub metallic: f32,
+    /// Weight of the dielectric specular layer (Schlick Fresnel with F0 = 0.04, times this, as
+    /// glTF's KHR_materials_specular). Default 1.0; in [0, 1]; 0 makes a purely Lambertian
+    /// surface.
+    pub specular: f32,
 }
 
 impl Default for MaterialDesc {
@@ -144,6 +148,7 @@ impl Default for MaterialDesc {
             base_color: [0.8, 0.8, 0.8],
             roughness: 1.0,
             metallic: 0.0,
+            specular: 1.0,
         }
     }
 }
@@ -332,6 +337,7 @@ impl SceneFile {
                 check.unit_rgb(&field("material.base_color"), material.base_color)?;
                 check.unit(&field("material.roughness"), material.roughness)?;
                 check.unit(&field("material.metallic"), material.metallic)?;
+                check.unit(&field("material.specular"), material.specular)?;
             }
         }
 

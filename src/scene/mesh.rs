@@ -70,8 +70,9 @@ pub enum WrapMode {
 }
 
 /// A decoded texture: `width * height` texels of RGBA8, row 0 at the top (as stored in the
-/// image file). Base-colour textures are sRGB-encoded, as glTF requires: upload them with an
-/// `_SRGB` format.
+/// image file). glTF puts texture coordinate (0, 0) at that top-left texel, as Vulkan does, so
+/// upload the rows as they are. Base-colour textures are sRGB-encoded, as glTF requires:
+/// upload them with an `_SRGB` format.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Texture {
     pub width: u32,
@@ -91,6 +92,8 @@ pub struct Material {
     pub base_color: [f32; 4],
     pub roughness: f32,
     pub metallic: f32,
+    /// Weight of the dielectric specular layer (see [`super::MaterialDesc::specular`]).
+    pub specular: f32,
     pub base_color_texture: Option<Texture>,
 }
 
@@ -110,6 +113,7 @@ impl From<MaterialDesc> for Material {
             base_color: [r, g, b, 1.0],
             roughness: desc.roughness,
             metallic: desc.metallic,
+            specular: desc.specular,
             base_color_texture: None,
         }
     }
@@ -217,6 +221,8 @@ pub fn ground_mesh(ground: &GroundDesc) -> Mesh {
             base_color: ground.albedo,
             roughness: 1.0,
             metallic: 0.0,
+            // The ground is a diffuse albedo, as in the reference renders.
+            specular: 0.0,
         }),
         // A plane under everything has nothing to shadow.
         casts_shadow: false,

@@ -410,6 +410,7 @@ fn read_material(
         base_color: base_color.map(|c| c.clamp(0.0, 1.0)),
         roughness: roughness.clamp(0.0, 1.0),
         metallic: metallic.clamp(0.0, 1.0),
+        specular: 1.0,
         base_color_texture,
     })
 }

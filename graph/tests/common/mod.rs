@@ -60,7 +60,10 @@ pub fn compile_error<C>(graph: RenderGraph<C>) -> GraphError {
 }
 
 pub fn pass<'p>(plan: &'p Plan, name: &str) -> &'p PlannedPass {
-    plan.passes.iter().find(|p| p.name == name).unwrap_or_else(|| panic!("no pass '{name}'"))
+    plan.passes
+        .iter()
+        .find(|p| p.name == name)
+        .unwrap_or_else(|| panic!("no pass '{name}'"))
 }
 
 pub fn barrier_for(pass: &PlannedPass, image: ResourceId) -> Option<&ImageBarrier> {

@@ -108,7 +108,12 @@ pub fn extract_lights(map: &EnvMap, n: usize, method: Method, hemisphere: Hemisp
     extract_lights_with(map, n, method, hemisphere, &ExtractOptions::default())
 }
 
-/// Places (at most) `n` lights on `map` by `method` over `hemisphere`; `n = 0` is taken as 1.
+/// The most lights [`extract_lights`] places; more are warned about and capped. (Each light
+/// is a shadow map: far fewer are useful.)
+pub const MAX_LIGHTS: usize = 1 << 16;
+
+/// Places (at most) `n` lights on `map` by `method` over `hemisphere`; `n = 0` is taken as 1
+/// and `n` above [`MAX_LIGHTS`] as [`MAX_LIGHTS`].
 pub fn extract_lights_with(
     map: &EnvMap,
     n: usize,
@@ -116,7 +121,10 @@ pub fn extract_lights_with(
     hemisphere: Hemisphere,
     options: &ExtractOptions,
 ) -> LightSet {
-    let n = n.max(1);
+    if n > MAX_LIGHTS {
+        log::warn!("{n} lights requested; placing at most {MAX_LIGHTS}");
+    }
+    let n = n.clamp(1, MAX_LIGHTS);
     let raw = match method {
         Method::Uniform => uniform::lights(map, n, hemisphere),
         Method::MedianCut => median_cut::lights(map, n, hemisphere),

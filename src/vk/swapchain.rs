@@ -1,0 +1,271 @@
+//! A window surface and its swapchain: creation, recreation on resize, acquire and present.
+//!
+//! Synchronisation: [`crate::vk::execute`] submits a frame and waits for it on the host, so
+//! there is one frame in flight. The image is acquired with a fence that is waited before
+//! the frame is recorded, and presented without wait semaphores: by then the GPU work that
+//! wrote it has completed (the executor's fence), so nothing is left to wait for.
+
+use anyhow::{anyhow, bail, Context as _, Result};
+use ash::vk;
+use raw_window_handle::{RawDisplayHandle, RawWindowHandle};
+
+use super::context::Context;
+
+/// How long to wait for the presentation engine to hand out an image before giving up.
+const ACQUIRE_TIMEOUT_NS: u64 = 10_000_000_000;
+
+/// The instance extensions a surface on `display` needs (for [`crate::vk::ContextOptions`]).
+pub fn required_instance_extensions(display: RawDisplayHandle) -> Result<Vec<*const std::ffi::c_char>> {
+    let extensions = ash_window::enumerate_required_extensions(display)
+        .context("this window system has no Vulkan surface extension")?;
+    Ok(extensions.to_vec())
+}
+
+/// A `VkSurfaceKHR` of one window.
+pub struct Surface {
+    loader: ash::khr::surface::Instance,
+    surface: vk::SurfaceKHR,
+}
+
+impl Surface {
+    /// Creates the surface of a window and checks that the context's queue can present to it.
+    ///
+    /// # Safety
+    /// The window and display behind the handles must outlive the surface (destroy it first).
+    pub unsafe fn new(ctx: &Context, display: RawDisplayHandle, window: RawWindowHandle) -> Result<Self> {
+        let surface = ash_window::create_surface(&ctx.entry, &ctx.instance, display, window, None)
+            .context("cannot create a Vulkan surface for the window")?;
+        let loader = ash::khr::surface::Instance::new(&ctx.entry, &ctx.instance);
+        let surface = Surface { loader, surface };
+        let supported = surface
+            .loader
+            .get_physical_device_surface_support(ctx.physical_device, ctx.queue_family, surface.surface);
+        match supported {
+            Ok(true) => Ok(surface),
+            Ok(false) => {
+                surface.destroy();
+                bail!("{} cannot present to this window", ctx.device_name)
+            }
+            Err(e) => {
+                surface.destroy();
+                Err(anyhow!("querying presentation support: {e}"))
+            }
+        }
+    }
+
+    pub fn destroy(self) {
+        unsafe { self.loader.destroy_surface(self.surface, None) };
+    }
+}
+
+/// What [`Swapchain::acquire`] got.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Acquired {
+    /// The index of an image that is ready to be rendered into.
+    Image(u32),
+    /// The swapchain no longer matches the surface (resized): recreate it and try again.
+    OutOfDate,
+}
+
+/// The swapchain of a [`Surface`], its images, and the fence that acquires them.
+pub struct Swapchain {
+    loader: ash::khr::swapchain::Device,
+    swapchain: vk::SwapchainKHR,
+    pub images: Vec<vk::Image>,
+    pub format: vk::Format,
+    pub extent: vk::Extent2D,
+    acquired: vk::Fence,
+    /// See [`Swapchain::is_stale`].
+    stale: bool,
+}
+
+impl Swapchain {
+    /// A swapchain of about `extent` (the window's size; the surface may impose its own) whose
+    /// images can be blitted into (`TRANSFER_DST`). It is stale (no images) while the surface
+    /// has no area, e.g. a minimised window.
+    pub fn new(ctx: &Context, surface: &Surface, extent: vk::Extent2D) -> Result<Self> {
+        let loader = ash::khr::swapchain::Device::new(&ctx.instance, &ctx.device);
+        let acquired = unsafe { ctx.device.create_fence(&vk::FenceCreateInfo::default(), None)? };
+        let mut swapchain = Swapchain {
+            loader,
+            swapchain: vk::SwapchainKHR::null(),
+            images: Vec::new(),
+            format: vk::Format::UNDEFINED,
+            extent: vk::Extent2D::default(),
+            acquired,
+            stale: true,
+        };
+        if let Err(e) = swapchain.rebuild(ctx, surface, extent) {
+            swapchain.destroy(ctx);
+            return Err(e);
+        }
+        Ok(swapchain)
+    }
+
+    /// Whether it must be rebuilt before the next frame: presenting reported it suboptimal or
+    /// out of date, or the surface had no area at the last rebuild.
+    pub fn is_stale(&self) -> bool {
+        self.stale
+    }
+
+    /// Replaces the swapchain with one of the surface's current size (after a resize or an
+    /// out-of-date report). Waits for the device first: the old images may still be in use.
+    /// When the surface has no area the swapchain stays stale, with no images.
+    pub fn rebuild(&mut self, ctx: &Context, surface: &Surface, extent: vk::Extent2D) -> Result<()> {
+        unsafe { ctx.device.device_wait_idle()? };
+        let pd = ctx.physical_device;
+        let caps = unsafe { surface.loader.get_physical_device_surface_capabilities(pd, surface.surface)? };
+        let extent = choose_extent(&caps, extent);
+        if extent.width == 0 || extent.height == 0 {
+            self.retire();
+            self.stale = true;
+            return Ok(());
+        }
+        if !caps.supported_usage_flags.contains(vk::ImageUsageFlags::TRANSFER_DST) {
+            bail!("the window surface does not accept copies into its images (TRANSFER_DST)");
+        }
+        let formats = unsafe { surface.loader.get_physical_device_surface_formats(pd, surface.surface)? };
+        let format = choose_format(ctx, &formats)?;
+        let composite_alpha = [
+            vk::CompositeAlphaFlagsKHR::OPAQUE,
+            vk::CompositeAlphaFlagsKHR::INHERIT,
+            vk::CompositeAlphaFlagsKHR::PRE_MULTIPLIED,
+            vk::CompositeAlphaFlagsKHR::POST_MULTIPLIED,
+        ]
+        .into_iter()
+        .find(|&mode| caps.supported_composite_alpha.contains(mode))
+        .unwrap_or(vk::CompositeAlphaFlagsKHR::OPAQUE);
+        let mut image_count = caps.min_image_count + 1;
+        if caps.max_image_count != 0 {
+            image_count = image_count.min(caps.max_image_count);
+        }
+        let info = vk::SwapchainCreateInfoKHR::default()
+            .surface(surface.surface)
+            .min_image_count(image_count)
+            .image_format(format.format)
+            .image_color_space(format.color_space)
+            .image_extent(extent)
+            .image_array_layers(1)
+            .image_usage(vk::ImageUsageFlags::TRANSFER_DST)
+            .image_sharing_mode(vk::SharingMode::EXCLUSIVE)
+            .pre_transform(caps.current_transform)
+            .composite_alpha(composite_alpha)
+            // FIFO: the only mode every driver has; it also paces an interactive window.
+            .present_mode(vk::PresentModeKHR::FIFO)
+            .clipped(true)
+            .old_swapchain(self.swapchain);
+        let created = unsafe { self.loader.create_swapchain(&info, None) }
+            .context("cannot create the swapchain");
+        // The old swapchain is retired by the create call, whether it succeeded or not.
+        self.retire();
+        self.swapchain = created?;
+        self.images = unsafe { self.loader.get_swapchain_images(self.swapchain)? };
+        for (i, &image) in self.images.iter().enumerate() {
+            ctx.set_name(image, &format!("swapchain image {i}"));
+        }
+        self.format = format.format;
+        self.extent = extent;
+        self.stale = false;
+        log::debug!(
+            "swapchain: {} images {:?} {}x{}",
+            self.images.len(),
+            self.format,
+            extent.width,
+            extent.height
+        );
+        Ok(())
+    }
+
+    /// Waits for the next image (at most ten seconds).
+    pub fn acquire(&mut self, ctx: &Context) -> Result<Acquired> {
+        let result = unsafe {
+            self.loader
+                .acquire_next_image(self.swapchain, ACQUIRE_TIMEOUT_NS, vk::Semaphore::null(), self.acquired)
+        };
+        let index = match result {
+            Ok((index, suboptimal)) => {
+                self.stale |= suboptimal;
+                index
+            }
+            Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => return Ok(Acquired::OutOfDate),
+            Err(vk::Result::TIMEOUT | vk::Result::NOT_READY) => {
+                bail!("the window system handed out no swapchain image for 10 s")
+            }
+            Err(e) => return Err(anyhow!("vkAcquireNextImageKHR failed: {e}")),
+        };
+        unsafe {
+            ctx.device
+                .wait_for_fences(&[self.acquired], true, ACQUIRE_TIMEOUT_NS)
+                .context("waiting for a swapchain image")?;
+            ctx.device.reset_fences(&[self.acquired])?;
+        }
+        Ok(Acquired::Image(index))
+    }
+
+    /// Queues image `index` for presentation; it must be in `PRESENT_SRC_KHR` and the work that
+    /// wrote it complete.
+    pub fn present(&mut self, ctx: &Context, index: u32) -> Result<()> {
+        let swapchains = [self.swapchain];
+        let indices = [index];
+        let info = vk::PresentInfoKHR::default().swapchains(&swapchains).image_indices(&indices);
+        match unsafe { self.loader.queue_present(ctx.queue, &info) } {
+            Ok(suboptimal) => self.stale |= suboptimal,
+            Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => self.stale = true,
+            Err(e) => bail!("vkQueuePresentKHR failed: {e}"),
+        }
+        Ok(())
+    }
+
+    pub fn destroy(&mut self, ctx: &Context) {
+        unsafe {
+            let _ = ctx.device.device_wait_idle();
+            ctx.device.destroy_fence(self.acquired, None);
+        }
+        self.acquired = vk::Fence::null();
+        self.retire();
+    }
+
+    fn retire(&mut self) {
+        if self.swapchain != vk::SwapchainKHR::null() {
+            unsafe { self.loader.destroy_swapchain(self.swapchain, None) };
+        }
+        self.swapchain = vk::SwapchainKHR::null();
+        self.images.clear();
+    }
+}
+
+/// The surface's fixed size if it has one, else the window's size within the allowed range.
+fn choose_extent(caps: &vk::SurfaceCapabilitiesKHR, window: vk::Extent2D) -> vk::Extent2D {
+    if caps.current_extent.width != u32::MAX {
+        return caps.current_extent;
+    }
+    vk::Extent2D {
+        width: window.width.clamp(caps.min_image_extent.width, caps.max_image_extent.width),
+        height: window.height.clamp(caps.min_image_extent.height, caps.max_image_extent.height),
+    }
+}
+
+/// An 8-bit sRGB format if the surface has one (the tone-mapped image is sRGB-encoded by the
+/// blit), else the first format that can be blitted into, with a warning: colours will be off.
+fn choose_format(ctx: &Context, formats: &[vk::SurfaceFormatKHR]) -> Result<vk::SurfaceFormatKHR> {
+    let blittable = |f: &&vk::SurfaceFormatKHR| {
+        let props = unsafe {
+            ctx.instance
+                .get_physical_device_format_properties(ctx.physical_device, f.format)
+        };
+        props.optimal_tiling_features.contains(vk::FormatFeatureFlags::BLIT_DST)
+    };
+    let srgb = [vk::Format::B8G8R8A8_SRGB, vk::Format::R8G8B8A8_SRGB];
+    let preferred = formats.iter().filter(blittable).find(|f| {
+        srgb.contains(&f.format) && f.color_space == vk::ColorSpaceKHR::SRGB_NONLINEAR
+    });
+    if let Some(format) = preferred {
+        return Ok(*format);
+    }
+    let fallback = formats
+        .iter()
+        .find(blittable)
+        .ok_or_else(|| anyhow!("the window surface offers no format that can be blitted into"))?;
+    log::warn!("the window surface has no 8-bit sRGB format; using {:?}, colours will be off", fallback.format);
+    Ok(*fallback)
+}
