@@ -11,6 +11,7 @@ use anyhow::{Context as _, Result};
 use ash::vk;
 use probelight_graph::{CompileOptions, CompiledGraph, Plan, RenderGraph};
 
+use crate::passes::glow::GlowSettings;
 use crate::passes::readback;
 use crate::renderer::{Renderer, SceneGpu};
 use crate::vk::{execute, executor, Buffer, ExecuteOptions, FrameTimings, Imports, RecordCtx};
@@ -33,6 +34,11 @@ pub struct FrameSettings {
     pub shadows: bool,
     pub shadow_resolution: u32,
     pub exposure: f32,
+    /// Supersampling factor per axis: the scene is shaded at `ssaa` times the output size and
+    /// box-filtered down (1 = off, no resolve pass).
+    pub ssaa: u32,
+    /// `None`: no glow passes in the graph.
+    pub glow: Option<GlowSettings>,
     pub output: Output,
     pub alias_transients: bool,
     pub poison_transients: bool,
@@ -50,7 +56,7 @@ pub fn declare(renderer: &Renderer, scene: &SceneGpu, settings: &FrameSettings) 
     let mut graph = RenderGraph::new();
     let bindings = scene.bindings(renderer);
     let passes = &renderer.passes;
-    let scale = 1.0;
+    let scale = settings.ssaa as f32;
 
     let shadows = settings.shadows && scene.draws.iter().any(|d| d.casts_shadow) && scene.light_count > 0;
     let shadow_maps = shadows.then(|| {
@@ -72,6 +78,11 @@ pub fn declare(renderer: &Renderer, scene: &SceneGpu, settings: &FrameSettings) 
         settings.batch,
     );
     // --- post-processing: SSAA resolve, glow, tone mapping ---
+    let hdr = if settings.ssaa > 1 { passes.resolve.add(&mut graph, &bindings, &hdr) } else { hdr };
+    let hdr = match &settings.glow {
+        Some(glow) => passes.glow.add(&mut graph, &bindings, &passes.resolve, &hdr, glow),
+        None => hdr,
+    };
     let ldr = passes.tonemap.add(&mut graph, &bindings, &hdr, settings.exposure);
     // --- end of post-processing ---
 
@@ -200,4 +211,141 @@ pub fn chrome_trace(timings: &FrameTimings) -> serde_json::Value {
         "ts": 0.0, "dur": timings.cpu_record_ms * 1e3,
     }));
     serde_json::json!({ "traceEvents": events, "displayTimeUnit": "ms" })
+}
+
+// --- The frame in a window (`probelight view`). ---
+// TODO(lead): `declare` and `compile` above can be `declare_shaded` + the readback pass and
+// `compile_graph` + the readback ids; until then the pass chain is written twice.
+
+use probelight_graph::{ImageDesc, ImageHandle, ImageState, PassKind, ResourceId};
+
+/// Declares every pass up to tone mapping; returns the graph, the HDR image as it enters tone
+/// mapping and the tone-mapped image.
+pub fn declare_shaded(
+    renderer: &Renderer,
+    scene: &SceneGpu,
+    settings: &FrameSettings,
+) -> (RenderGraph<RecordCtx>, ImageHandle, ImageHandle) {
+    let mut graph = RenderGraph::new();
+    let bindings = scene.bindings(renderer);
+    let passes = &renderer.passes;
+    let scale = settings.ssaa as f32;
+
+    let shadows = settings.shadows && scene.draws.iter().any(|d| d.casts_shadow) && scene.light_count > 0;
+    let shadow_maps = shadows.then(|| {
+        passes
+            .shadow
+            .add(&mut graph, &bindings, &scene.draws, settings.shadow_resolution)
+    });
+    let gbuffer = passes.gbuffer.add(&mut graph, &bindings, &scene.draws, scale);
+    let hdr = passes
+        .background
+        .add(&mut graph, &bindings, &gbuffer.depth, renderer.hdr_format, scale);
+    let hdr = passes.light_batch.add(
+        &mut graph,
+        &bindings,
+        &gbuffer,
+        shadow_maps.as_ref(),
+        renderer.fallback_shadow_map.view,
+        hdr,
+        settings.batch,
+    );
+    // --- post-processing: SSAA resolve, glow, tone mapping ---
+    let hdr = if settings.ssaa > 1 { passes.resolve.add(&mut graph, &bindings, &hdr) } else { hdr };
+    let hdr = match &settings.glow {
+        Some(glow) => passes.glow.add(&mut graph, &bindings, &passes.resolve, &hdr, glow),
+        None => hdr,
+    };
+    let ldr = passes.tonemap.add(&mut graph, &bindings, &hdr, settings.exposure);
+    // --- end of post-processing ---
+    (graph, hdr, ldr)
+}
+
+/// Declares the frame for a window: [`declare_shaded`], then a blit of the tone-mapped image
+/// into an imported swapchain image of `swapchain_format`, which the graph leaves in
+/// `PRESENT_SRC_KHR`. Returns the graph and the id to import the swapchain image under.
+pub fn declare_presented(
+    renderer: &Renderer,
+    scene: &SceneGpu,
+    settings: &FrameSettings,
+    swapchain_format: vk::Format,
+) -> (RenderGraph<RecordCtx>, ResourceId) {
+    let (mut graph, _hdr, ldr) = declare_shaded(renderer, scene, settings);
+    // The image was acquired with a fence the host waited on: nothing to wait for, and its old
+    // contents are overwritten.
+    let swapchain = graph.import_image(
+        "swapchain",
+        ImageDesc::output_relative(swapchain_format, 1.0),
+        ImageState::UNDEFINED,
+        ImageState {
+            layout: vk::ImageLayout::PRESENT_SRC_KHR,
+            stage: vk::PipelineStageFlags2::NONE,
+            access: vk::AccessFlags2::NONE,
+        },
+    );
+    let swapchain_id = swapchain.id();
+    let swapchain = add_blit(&mut graph, &ldr, swapchain);
+    graph.add_pass("present", PassKind::Graphics).present(swapchain);
+    (graph, swapchain_id)
+}
+
+/// Copies `source` into `target` (same size; formats may differ in channel order and
+/// encoding, which a blit converts).
+fn add_blit(graph: &mut RenderGraph<RecordCtx>, source: &ImageHandle, target: ImageHandle) -> ImageHandle {
+    let mut pass = graph.add_pass("blit to swapchain", PassKind::Transfer);
+    pass.read_transfer(source);
+    let source_id = source.id();
+    let target_id = target.id();
+    let target = pass.write_transfer(target);
+    pass.execute(move |rec: &mut RecordCtx| {
+        let extent = rec.image_extent(target_id);
+        let corner = vk::Offset3D {
+            x: extent.width as i32,
+            y: extent.height as i32,
+            z: 1,
+        };
+        let layers = vk::ImageSubresourceLayers {
+            aspect_mask: vk::ImageAspectFlags::COLOR,
+            mip_level: 0,
+            base_array_layer: 0,
+            layer_count: 1,
+        };
+        let region = vk::ImageBlit::default()
+            .src_subresource(layers)
+            .src_offsets([vk::Offset3D::default(), corner])
+            .dst_subresource(layers)
+            .dst_offsets([vk::Offset3D::default(), corner]);
+        unsafe {
+            rec.device.cmd_blit_image(
+                rec.cmd,
+                rec.image(source_id),
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                rec.image(target_id),
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &[region],
+                vk::Filter::NEAREST,
+            )
+        };
+    });
+    target
+}
+
+/// Compiles a declared graph against the device's real image sizes, for the output size of
+/// `settings`.
+pub fn compile_graph(
+    renderer: &Renderer,
+    graph: RenderGraph<RecordCtx>,
+    settings: &FrameSettings,
+) -> Result<CompiledGraph<RecordCtx>> {
+    let sizes = |image: &probelight_graph::PlannedImage| {
+        let r = executor::image_memory_requirements(&renderer.ctx, image);
+        (r.size, r.alignment)
+    };
+    let options = CompileOptions {
+        output_width: settings.width,
+        output_height: settings.height,
+        image_memory: Some(&sizes),
+        alias_transients: settings.alias_transients,
+    };
+    graph.compile(&options).context("compiling the frame graph")
 }

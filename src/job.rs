@@ -4,10 +4,11 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{anyhow, bail, Result};
+use anyhow::{anyhow, Result};
 
 use crate::env::{extract_lights, EnvMap, Hemisphere, LightSet, Method};
 use crate::frame::{FrameSettings, Output};
+use crate::passes::glow::GlowSettings;
 use crate::renderer::{Renderer, SceneGpu, SceneInputs};
 use crate::scene::{EnvironmentSource, ObjectDesc, Scene, SceneFile};
 
@@ -159,9 +160,6 @@ impl Job {
     /// The frame settings of this job, for `output`.
     pub fn settings(&self, output: Output) -> Result<FrameSettings> {
         let r = &self.scene.file.render;
-        if r.ssaa != 1 {
-            bail!("--ssaa {} is not supported yet (only 1)", r.ssaa);
-        }
         let light_count = self.lights.lights.len() as u32;
         Ok(FrameSettings {
             width: r.width,
@@ -170,6 +168,8 @@ impl Job {
             shadows: r.shadows,
             shadow_resolution: r.shadow_res,
             exposure: r.exposure,
+            ssaa: r.ssaa,
+            glow: r.glow.then(GlowSettings::default),
             output,
             alias_transients: true,
             poison_transients: false,

@@ -14,4 +14,5 @@ pub mod output;
 pub mod passes;
 pub mod renderer;
 pub mod scene;
+pub mod view;
 pub mod vk;

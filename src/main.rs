@@ -29,6 +29,8 @@ struct Cli {
 enum Command {
     /// Render a scene headless to an .exr (linear HDR) or .png (tone-mapped) file.
     Render(RenderArgs),
+    /// Show a scene in a window: drag to orbit, wheel to zoom, S/G shadows/glow, +/- exposure, Esc quits.
+    View(probelight::view::ViewArgs),
     /// Extract lights from an environment map; print, plot or write them.
     Lights(LightsArgs),
     /// Write the compiled render graph of a scene as Graphviz DOT or JSON.
@@ -133,6 +135,7 @@ fn context_options(device: Option<String>) -> ContextOptions {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Render(args) => render(args, cli.device),
+        Command::View(args) => probelight::view::run(&args, context_options(cli.device)),
         Command::Lights(args) => lights(args),
         Command::Graph(args) => graph(args, cli.device),
         Command::Bench(args) => bench::run(args, context_options(cli.device)),
@@ -199,7 +202,7 @@ fn lights(args: LightsArgs) -> Result<()> {
     log::info!("{}: {report:?}", args.env.display());
     let map = map.scaled(args.intensity).rotated_y(args.rotation_deg);
     if let Some(path) = &args.write_map {
-        write_atomically(path, |tmp| Ok(map.write_exr(tmp)?))?;
+        map.write_exr(path)?;
     }
     let set = extract_lights(&map, args.lights, method, hemisphere);
     if let Some(plot) = &args.plot {

@@ -9,7 +9,8 @@ use glam::{Mat4, Vec3};
 use crate::env::{EnvMap, Light};
 use crate::passes::{
     as_bytes, background::BackgroundPass, formats, gbuffer::GBufferPass,
-    light_batch::LightBatchPass, shadow::ShadowPass, tonemap::TonemapPass, FrameBindings,
+    glow::GlowPass, light_batch::LightBatchPass, resolve::ResolvePass, shadow::ShadowPass,
+    tonemap::TonemapPass, FrameBindings,
     FrameData, GpuLight, MaterialConstants, MeshDraw, Samplers,
 };
 use crate::scene::{Aabb, Mesh};
@@ -24,6 +25,8 @@ pub struct Passes {
     pub gbuffer: GBufferPass,
     pub background: BackgroundPass,
     pub light_batch: LightBatchPass,
+    pub resolve: ResolvePass,
+    pub glow: GlowPass,
     pub tonemap: TonemapPass,
 }
 
@@ -56,6 +59,8 @@ impl Renderer {
             gbuffer: GBufferPass::new(&ctx)?,
             background: BackgroundPass::new(&ctx, hdr_format, formats::DEPTH)?,
             light_batch: LightBatchPass::new(&ctx, hdr_format)?,
+            resolve: ResolvePass::new(&ctx, hdr_format)?,
+            glow: GlowPass::new(&ctx, hdr_format)?,
             tonemap: TonemapPass::new(&ctx)?,
         };
         Ok(Renderer {
@@ -83,6 +88,8 @@ impl Drop for Renderer {
         self.passes.gbuffer.destroy(ctx);
         self.passes.background.destroy(ctx);
         self.passes.light_batch.destroy(ctx);
+        self.passes.resolve.destroy(ctx);
+        self.passes.glow.destroy(ctx);
         self.passes.tonemap.destroy(ctx);
         self.white_texture.destroy(ctx);
         self.fallback_shadow_map.destroy(ctx);

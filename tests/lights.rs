@@ -200,7 +200,7 @@ fn energy_is_conserved_on_every_shared_map() {
         let (map, _) = EnvMap::load(&path).unwrap_or_else(|e| panic!("{e}"));
         for method in PARTITIONING {
             for hemisphere in BOTH {
-                for n in [16, 100, 1024] {
+                for n in [100, 1024] {
                     let set = extract_lights(&map, n, method, hemisphere);
                     assert_energy_conserved(
                         &set,

@@ -8,12 +8,14 @@
 //!    history). Each pass says how it uses them: colour/depth attachment, sampled, storage,
 //!    transfer, present. Handles are versioned: a write consumes the handle and returns the
 //!    next version, so a pass can only name a superseded version through `clone()`.
-//! 2. **Compile** (`compile.rs`, one function per phase, in this order):
+//! 2. **Compile** (`compile/`, one function per phase, in this order):
 //!    1. *descriptions* — resolve every image's size for the output; reject nonsense.
 //!    2. *versions* — follow the handles: who wrote and who read each version. Stale clones,
 //!       two writers of one version and reads of never-written contents are errors.
 //!    3. *dependencies* — read-after-write, write-after-write, write-after-read between passes.
-//!    4. *order* — topological, declaration order breaking ties; a cycle is an error.
+//!    4. *order* — topological, declaration order breaking ties; a cycle is an error. (With
+//!       versioned handles every dependency points forward in declaration order; the one
+//!       cycle a frame can declare is a pass that reads its own output.)
 //!    5. *usages* — merge each pass's uses of one resource (a depth buffer may be a read-only
 //!       attachment and sampled at once); conflicting layouts, wrong formats and attachment
 //!       sizes are errors.
@@ -22,7 +24,7 @@
 //!    7. *lifetimes* — first and last schedule position of every resource.
 //!    8. *image usage flags* — the union of each image's live uses.
 //!    9. *aliasing* — transients whose lifetimes do not overlap share one allocation.
-//!    10. *barriers* (`barriers.rs`) — synchronization2 barriers and layout transitions before
+//!    10. *barriers* — synchronization2 barriers and layout transitions before
 //!        each pass, aliasing barriers, and final transitions of imported images.
 //! 3. **Record**: the renderer walks [`Plan::passes`], records each pass's barriers and then
 //!    [`CompiledGraph::record_pass`]. [`Plan::to_dot`] and [`Plan::to_json`] show the plan.
@@ -82,8 +84,6 @@
 //! println!("{}", plan.to_dot(None));
 //! ```
 
-mod alias;
-mod barriers;
 mod builder;
 mod compile;
 mod dot;
@@ -95,7 +95,7 @@ mod usage;
 pub use ash::vk;
 
 pub use builder::{ClearValue, LoadOp, PassBuilder, PassKind, RenderGraph};
-pub use compile::{CompileOptions, ESTIMATE_ALIGNMENT};
+pub use compile::{CompileOptions, ImageMemory, ESTIMATE_ALIGNMENT};
 pub use error::GraphError;
 pub use plan::{
     AliasSlot, Attachment, BufferBarrier, CompiledGraph, CulledPass, ImageBarrier, ImageUse,

@@ -190,11 +190,17 @@ pub struct CompiledGraph<C> {
 }
 
 impl<C> CompiledGraph<C> {
-    pub(crate) fn new(plan: Plan, callbacks: Vec<Option<Callback<C>>>) -> Self {
+    /// Culled passes lose their callbacks: they must never record.
+    pub(crate) fn new(plan: Plan, mut callbacks: Vec<Option<Callback<C>>>) -> Self {
+        for culled in &plan.culled {
+            if let Some(callback) = callbacks.get_mut(culled.id.0 as usize) {
+                *callback = None;
+            }
+        }
         Self { plan, callbacks }
     }
 
-    /// Runs the callback of one planned pass (no-op for a pass without one).
+    /// Runs the callback of one planned pass (no-op for a pass without one, or culled).
     pub fn record_pass(&mut self, pass: PassId, ctx: &mut C) {
         if let Some(Some(record)) = self.callbacks.get_mut(pass.0 as usize) {
             record(ctx);

@@ -60,6 +60,24 @@ fn passes_nobody_reads_are_culled_transitively() {
 }
 
 #[test]
+fn culled_passes_never_record() {
+    let mut graph = RenderGraph::<Vec<&'static str>>::new();
+    let unused = graph.create_image("unused", rgba8());
+    let out = graph.import_image("out", rgba8(), ImageState::UNDEFINED, ImageState::UNDEFINED);
+    let mut dead = graph.add_pass("dead", PassKind::Graphics);
+    dead.write_color(unused, clear_color());
+    dead.execute(|log| log.push("dead"));
+    let mut live = graph.add_pass("live", PassKind::Graphics);
+    live.write_color(out, clear_color());
+    live.execute(|log| log.push("live"));
+    let mut compiled = graph.compile(&options()).unwrap();
+    let mut log = Vec::new();
+    compiled.record_pass(PassId(0), &mut log);
+    compiled.record_pass(PassId(1), &mut log);
+    assert_eq!(log, ["live"]);
+}
+
+#[test]
 fn side_effects_and_presents_are_sinks() {
     let mut graph = RenderGraph::<()>::new();
     let counters = graph.create_buffer("counters", BufferDesc { size: 256 });

@@ -391,3 +391,33 @@ fn no_memory_estimate_for_compressed_formats() {
         "{error}"
     );
 }
+
+#[test]
+fn presenting_a_transient_image() {
+    let mut g = graph();
+    let image = g.create_image("offscreen", rgba8());
+    let mut p = g.add_pass("draw", PassKind::Graphics);
+    let image = p.write_color(image, clear_color());
+    drop(p);
+    g.add_pass("present", PassKind::Graphics).present(image);
+    assert_eq!(
+        compile_error(g).to_string(),
+        "pass 'present' uses 'offscreen' incompatibly: only an imported (swapchain) image can be presented"
+    );
+}
+
+#[test]
+fn absurd_sizes_do_not_panic() {
+    let mut g = graph();
+    let huge = g.create_image(
+        "huge",
+        ImageDesc::output_relative(vk::Format::R32G32B32A32_SFLOAT, 1e30),
+    );
+    let mut p = g.add_pass("fill", PassKind::Transfer);
+    p.write_transfer(huge);
+    p.side_effect();
+    drop(p);
+    let plan = compile(g);
+    assert_eq!(plan.images[0].width, u32::MAX);
+    assert_eq!(plan.memory.aliased_bytes, u64::MAX);
+}

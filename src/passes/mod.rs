@@ -7,8 +7,10 @@
 
 pub mod background;
 pub mod gbuffer;
+pub mod glow;
 pub mod light_batch;
 pub mod readback;
+pub mod resolve;
 pub mod shadow;
 pub mod tonemap;
 

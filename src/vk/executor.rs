@@ -322,7 +322,10 @@ fn record_and_submit(
             };
             end_label(ctx, cmd);
         }
+        // After the last pass: imported images to their final layouts, and imported buffers
+        // made visible to the host (readback).
         issue_barriers(ctx, &rec, &plan, &plan.final_barriers, &ExecuteOptions::default());
+        issue_buffer_barriers(ctx, &rec, &plan.final_buffer_barriers);
     });
     let cpu_record_ms = cpu.elapsed().as_secs_f64() * 1e3;
 
@@ -526,10 +529,11 @@ fn attachment_info<'a>(rec: &RecordCtx, attachment: &Attachment) -> vk::Renderin
         .image_view(rec.view(attachment.image))
         .image_layout(attachment.layout)
         .load_op(load_op)
-        .store_op(if attachment.store {
-            vk::AttachmentStoreOp::STORE
-        } else {
-            vk::AttachmentStoreOp::DONT_CARE
+        // A read-only attachment keeps its contents without a write (STORE would be one).
+        .store_op(match (attachment.read_only, attachment.store) {
+            (true, _) => vk::AttachmentStoreOp::NONE,
+            (false, true) => vk::AttachmentStoreOp::STORE,
+            (false, false) => vk::AttachmentStoreOp::DONT_CARE,
         })
         .clear_value(clear)
 }

@@ -7,6 +7,7 @@ pub mod memory;
 pub mod pipeline;
 pub mod shader_compiler;
 pub mod shaders;
+pub mod swapchain;
 
 pub use context::{Context, ContextOptions};
 pub use executor::{execute, ExecuteOptions, FrameTimings, Imports, RecordCtx};

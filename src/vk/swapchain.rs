@@ -15,7 +15,9 @@ use super::context::Context;
 const ACQUIRE_TIMEOUT_NS: u64 = 10_000_000_000;
 
 /// The instance extensions a surface on `display` needs (for [`crate::vk::ContextOptions`]).
-pub fn required_instance_extensions(display: RawDisplayHandle) -> Result<Vec<*const std::ffi::c_char>> {
+pub fn required_instance_extensions(
+    display: RawDisplayHandle,
+) -> Result<Vec<*const std::ffi::c_char>> {
     let extensions = ash_window::enumerate_required_extensions(display)
         .context("this window system has no Vulkan surface extension")?;
     Ok(extensions.to_vec())
@@ -32,14 +34,20 @@ impl Surface {
     ///
     /// # Safety
     /// The window and display behind the handles must outlive the surface (destroy it first).
-    pub unsafe fn new(ctx: &Context, display: RawDisplayHandle, window: RawWindowHandle) -> Result<Self> {
+    pub unsafe fn new(
+        ctx: &Context,
+        display: RawDisplayHandle,
+        window: RawWindowHandle,
+    ) -> Result<Self> {
         let surface = ash_window::create_surface(&ctx.entry, &ctx.instance, display, window, None)
             .context("cannot create a Vulkan surface for the window")?;
         let loader = ash::khr::surface::Instance::new(&ctx.entry, &ctx.instance);
         let surface = Surface { loader, surface };
-        let supported = surface
-            .loader
-            .get_physical_device_surface_support(ctx.physical_device, ctx.queue_family, surface.surface);
+        let supported = surface.loader.get_physical_device_surface_support(
+            ctx.physical_device,
+            ctx.queue_family,
+            surface.surface,
+        );
         match supported {
             Ok(true) => Ok(surface),
             Ok(false) => {
@@ -63,7 +71,8 @@ impl Surface {
 pub enum Acquired {
     /// The index of an image that is ready to be rendered into.
     Image(u32),
-    /// The swapchain no longer matches the surface (resized): recreate it and try again.
+    /// The swapchain no longer matches the surface (resized): it is now stale; rebuild it and
+    /// try again.
     OutOfDate,
 }
 
@@ -85,7 +94,10 @@ impl Swapchain {
     /// has no area, e.g. a minimised window.
     pub fn new(ctx: &Context, surface: &Surface, extent: vk::Extent2D) -> Result<Self> {
         let loader = ash::khr::swapchain::Device::new(&ctx.instance, &ctx.device);
-        let acquired = unsafe { ctx.device.create_fence(&vk::FenceCreateInfo::default(), None)? };
+        let acquired = unsafe {
+            ctx.device
+                .create_fence(&vk::FenceCreateInfo::default(), None)?
+        };
         let mut swapchain = Swapchain {
             loader,
             swapchain: vk::SwapchainKHR::null(),
@@ -111,20 +123,36 @@ impl Swapchain {
     /// Replaces the swapchain with one of the surface's current size (after a resize or an
     /// out-of-date report). Waits for the device first: the old images may still be in use.
     /// When the surface has no area the swapchain stays stale, with no images.
-    pub fn rebuild(&mut self, ctx: &Context, surface: &Surface, extent: vk::Extent2D) -> Result<()> {
+    pub fn rebuild(
+        &mut self,
+        ctx: &Context,
+        surface: &Surface,
+        extent: vk::Extent2D,
+    ) -> Result<()> {
         unsafe { ctx.device.device_wait_idle()? };
         let pd = ctx.physical_device;
-        let caps = unsafe { surface.loader.get_physical_device_surface_capabilities(pd, surface.surface)? };
+        let caps = unsafe {
+            surface
+                .loader
+                .get_physical_device_surface_capabilities(pd, surface.surface)?
+        };
         let extent = choose_extent(&caps, extent);
         if extent.width == 0 || extent.height == 0 {
             self.retire();
             self.stale = true;
             return Ok(());
         }
-        if !caps.supported_usage_flags.contains(vk::ImageUsageFlags::TRANSFER_DST) {
+        if !caps
+            .supported_usage_flags
+            .contains(vk::ImageUsageFlags::TRANSFER_DST)
+        {
             bail!("the window surface does not accept copies into its images (TRANSFER_DST)");
         }
-        let formats = unsafe { surface.loader.get_physical_device_surface_formats(pd, surface.surface)? };
+        let formats = unsafe {
+            surface
+                .loader
+                .get_physical_device_surface_formats(pd, surface.surface)?
+        };
         let format = choose_format(ctx, &formats)?;
         let composite_alpha = [
             vk::CompositeAlphaFlagsKHR::OPAQUE,
@@ -179,15 +207,22 @@ impl Swapchain {
     /// Waits for the next image (at most ten seconds).
     pub fn acquire(&mut self, ctx: &Context) -> Result<Acquired> {
         let result = unsafe {
-            self.loader
-                .acquire_next_image(self.swapchain, ACQUIRE_TIMEOUT_NS, vk::Semaphore::null(), self.acquired)
+            self.loader.acquire_next_image(
+                self.swapchain,
+                ACQUIRE_TIMEOUT_NS,
+                vk::Semaphore::null(),
+                self.acquired,
+            )
         };
         let index = match result {
             Ok((index, suboptimal)) => {
                 self.stale |= suboptimal;
                 index
             }
-            Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => return Ok(Acquired::OutOfDate),
+            Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => {
+                self.stale = true;
+                return Ok(Acquired::OutOfDate);
+            }
             Err(vk::Result::TIMEOUT | vk::Result::NOT_READY) => {
                 bail!("the window system handed out no swapchain image for 10 s")
             }
@@ -207,7 +242,9 @@ impl Swapchain {
     pub fn present(&mut self, ctx: &Context, index: u32) -> Result<()> {
         let swapchains = [self.swapchain];
         let indices = [index];
-        let info = vk::PresentInfoKHR::default().swapchains(&swapchains).image_indices(&indices);
+        let info = vk::PresentInfoKHR::default()
+            .swapchains(&swapchains)
+            .image_indices(&indices);
         match unsafe { self.loader.queue_present(ctx.queue, &info) } {
             Ok(suboptimal) => self.stale |= suboptimal,
             Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => self.stale = true,
@@ -240,8 +277,12 @@ fn choose_extent(caps: &vk::SurfaceCapabilitiesKHR, window: vk::Extent2D) -> vk:
         return caps.current_extent;
     }
     vk::Extent2D {
-        width: window.width.clamp(caps.min_image_extent.width, caps.max_image_extent.width),
-        height: window.height.clamp(caps.min_image_extent.height, caps.max_image_extent.height),
+        width: window
+            .width
+            .clamp(caps.min_image_extent.width, caps.max_image_extent.width),
+        height: window
+            .height
+            .clamp(caps.min_image_extent.height, caps.max_image_extent.height),
     }
 }
 
@@ -253,12 +294,15 @@ fn choose_format(ctx: &Context, formats: &[vk::SurfaceFormatKHR]) -> Result<vk::
             ctx.instance
                 .get_physical_device_format_properties(ctx.physical_device, f.format)
         };
-        props.optimal_tiling_features.contains(vk::FormatFeatureFlags::BLIT_DST)
+        props
+            .optimal_tiling_features
+            .contains(vk::FormatFeatureFlags::BLIT_DST)
     };
     let srgb = [vk::Format::B8G8R8A8_SRGB, vk::Format::R8G8B8A8_SRGB];
-    let preferred = formats.iter().filter(blittable).find(|f| {
-        srgb.contains(&f.format) && f.color_space == vk::ColorSpaceKHR::SRGB_NONLINEAR
-    });
+    let preferred = formats
+        .iter()
+        .filter(blittable)
+        .find(|f| srgb.contains(&f.format) && f.color_space == vk::ColorSpaceKHR::SRGB_NONLINEAR);
     if let Some(format) = preferred {
         return Ok(*format);
     }
@@ -266,6 +310,9 @@ fn choose_format(ctx: &Context, formats: &[vk::SurfaceFormatKHR]) -> Result<vk::
         .iter()
         .find(blittable)
         .ok_or_else(|| anyhow!("the window surface offers no format that can be blitted into"))?;
-    log::warn!("the window surface has no 8-bit sRGB format; using {:?}, colours will be off", fallback.format);
+    log::warn!(
+        "the window surface has no 8-bit sRGB format; using {:?}, colours will be off",
+        fallback.format
+    );
     Ok(*fallback)
 }

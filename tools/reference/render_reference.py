@@ -23,7 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from glb import ModelError, glb_to_ply
-from scene import Material, Scene, SceneError, load_scene
+from scene import Environment, Material, Scene, SceneError, load_scene
 
 # Two passes with different seeds: their average is the reference and their difference
 # estimates its noise.
@@ -39,13 +39,25 @@ def relative_mse(x: np.ndarray, reference: np.ndarray) -> float:
     return float(np.mean((x - reference) ** 2 / (reference**2 + 0.01)))
 
 
-def cleaned_map(probelight: Path, env_map: Path, out: Path) -> Path:
-    """Has probelight write the map exactly as its renderer sees it (NaN/Inf/negatives removed).
+def renderer_map(probelight: Path, environment: Environment, out: Path) -> Path:
+    """Has probelight write the map exactly as its renderer uses it: NaN/Inf/negative texels
+    cleaned, scaled by `intensity` and rotated by `rotation_deg`, so the emitter needs neither.
 
     The reference must light the scene with the renderer's map, or a comparison would measure
     the cleaning rather than the rendering (see shared assets README, "Negative pixels").
     """
-    command = [str(probelight), "lights", "--env", str(env_map), "--write-map", str(out)]
+    command = [
+        str(probelight),
+        "lights",
+        "--env",
+        str(environment.path),
+        "--intensity",
+        repr(environment.intensity),
+        "--rotation-deg",
+        repr(environment.rotation_deg),
+        "--write-map",
+        str(out),
+    ]
     try:
         result = subprocess.run(command, check=False, capture_output=True, text=True)
     except OSError as error:
@@ -59,8 +71,7 @@ def cleaned_map(probelight: Path, env_map: Path, out: Path) -> Path:
 
 
 def sphere_integral(mi, env_map: Path) -> list[float]:
-    """sum over pixels of L(p) * dw(p): the contract's total `E` of the map over the full sphere
-    (before the scene's `intensity`).
+    """sum over pixels of L(p) * dw(p): the contract's total `E` of the map over the full sphere.
 
     Recorded so that a test can check that the renderer's cleaned map is the one the reference
     saw (`probelight lights --hemisphere full --json` reports it as `map_integral_rgb`).
@@ -146,9 +157,8 @@ def mitsuba_scene(mi, scene: Scene, env_map: Path, work: Path, settings: Setting
         },
         "environment": {
             "type": "envmap",
+            # Already scaled and rotated by `probelight lights --write-map`.
             "filename": str(env_map),
-            "scale": scene.environment.intensity,
-            "to_world": transform().rotate([0, 1, 0], scene.environment.rotation_deg),
         },
     }
     for index, obj in enumerate(scene.objects):
@@ -202,7 +212,7 @@ def render_reference(mi, settings: Settings, scene_file: Path, out_dir: Path) ->
 
     with tempfile.TemporaryDirectory(prefix="probelight-reference-") as tmp:
         work = Path(tmp)
-        env_map = cleaned_map(settings.probelight, scene.environment.path, work / "environment.exr")
+        env_map = renderer_map(settings.probelight, scene.environment, work / "environment.exr")
         env_integral = sphere_integral(mi, env_map)
         loaded = mi.load_dict(mitsuba_scene(mi, scene, env_map, work, settings))
         passes = []
@@ -245,8 +255,10 @@ def render_reference(mi, settings: Settings, scene_file: Path, out_dir: Path) ->
         },
         "environment": {
             "path": os.path.relpath(scene.environment.path, scene_file.resolve().parent),
-            "cleaned_by": f"{settings.probelight.name} lights --write-map",
-            "cleaned_integral_rgb": [round(c, 6) for c in env_integral],
+            "intensity": scene.environment.intensity,
+            "rotation_deg": scene.environment.rotation_deg,
+            "cleaned_by": "probelight lights --write-map",
+            "integral_rgb": [round(c, 6) for c in env_integral],
         },
     }
     (out_dir / f"{name}.json").write_text(json.dumps(record, indent=2) + "\n")

@@ -11,7 +11,9 @@
 //! [`ExtractOptions::dim_fraction`] of the mean light are merged into their nearest
 //! neighbour (see [`merge`]), so fewer than `N` lights may come back, never more, and never
 //! zero: a black map gives one light of zero energy pointing up, so a renderer always has a
-//! light to bind and never divides by a light count of zero.
+//! light to bind and never divides by a light count of zero. Merging also thins the
+//! `uniform` grid where the map is dark; `dim_fraction: 0.0` keeps the paper's full grid
+//! (only exactly black lights are still merged).
 
 mod median_cut;
 mod merge;

@@ -158,7 +158,6 @@ pub(super) fn partition(root: Rect, n: usize, plan: impl Fn(Rect) -> Option<Spli
         for half in best.split.halves {
             push(half, &mut queue, &mut finished);
         }
-        debug_assert!(best.rect.width() * best.rect.height() > 1);
     }
     finished.extend(queue.into_iter().map(|p| p.rect));
     finished

@@ -9,8 +9,9 @@
 
 use ash::vk;
 
+use super::alias::Occupancy;
+use super::PassUses;
 use crate::builder::Declarations;
-use crate::compile::{Occupancy, PassUses};
 use crate::plan::{BufferBarrier, ImageBarrier, PlannedImage};
 use crate::resource::{ImageState, ResourceId};
 use crate::usage::{format_aspect, write_bits};

@@ -1,5 +1,91 @@
-//! Placing transient images in one allocation. Two images may share bytes only when their
-//! lifetimes (first to last schedule position, inclusive) do not overlap.
+//! Phase 9 of `compile()`: placing transient images in one allocation. Two images may share
+//! bytes only when their lifetimes (first to last schedule position, inclusive) do not
+//! overlap.
+
+use super::{CompileOptions, ESTIMATE_ALIGNMENT};
+use crate::error::GraphError;
+use crate::plan::{AliasSlot, MemoryReport, PlannedImage};
+use crate::resource::ResourceId;
+use crate::usage::texel_bytes;
+
+/// For each image, the transients that used its memory earlier in the frame (latest last).
+pub(crate) type Occupancy = Vec<Vec<ResourceId>>;
+
+/// Places the used transients in one allocation, sharing memory where lifetimes allow (if
+/// enabled), and reports the bytes with and without aliasing.
+pub(crate) fn place_transients(
+    images: &mut [PlannedImage],
+    options: &CompileOptions,
+) -> Result<(MemoryReport, Occupancy), GraphError> {
+    let transients: Vec<usize> = (0..images.len())
+        .filter(|&i| !images[i].imported && images[i].lifetime.is_some())
+        .collect();
+    let intervals = transients
+        .iter()
+        .map(|&i| {
+            let image = &images[i];
+            let (size, alignment) = match options.image_memory {
+                Some(ask_device) => ask_device(image),
+                None => estimate_memory(image)?,
+            };
+            let lifetime = image.lifetime.unwrap_or_default();
+            Ok(Interval {
+                lifetime,
+                size,
+                alignment: alignment.max(1),
+            })
+        })
+        .collect::<Result<Vec<_>, GraphError>>()?;
+    let aliased = place_aliased(&intervals);
+    let unaliased = place_consecutive(&intervals);
+    let chosen = if options.alias_transients {
+        &aliased
+    } else {
+        &unaliased
+    };
+    let mut occupancy: Occupancy = vec![Vec::new(); images.len()];
+    for (k, &i) in transients.iter().enumerate() {
+        let earlier: Vec<ResourceId> = earlier_occupants(&intervals, &chosen.offsets, k)
+            .into_iter()
+            .map(|other| images[transients[other]].id)
+            .collect();
+        images[i].alias = Some(AliasSlot {
+            offset: chosen.offsets[k],
+            size: intervals[k].size,
+        });
+        images[i].previous_occupant = earlier.last().copied();
+        occupancy[i] = earlier;
+    }
+    let memory = MemoryReport {
+        aliasing: options.alias_transients,
+        aliased_bytes: aliased.heap_bytes,
+        unaliased_bytes: unaliased.heap_bytes,
+        heap_bytes: chosen.heap_bytes,
+        heap_alignment: intervals.iter().map(|i| i.alignment).max().unwrap_or(1),
+        transient_images: transients.len(),
+    };
+    Ok((memory, occupancy))
+}
+
+/// Texel size times texels over all mips and layers; alignment [`ESTIMATE_ALIGNMENT`].
+fn estimate_memory(image: &PlannedImage) -> Result<(u64, u64), GraphError> {
+    let texel = texel_bytes(image.format).ok_or_else(|| GraphError::UnknownFormatSize {
+        image: image.name.clone(),
+        format: format!("{:?}", image.format),
+    })?;
+    let texels: u64 = (0..image.mip_levels)
+        .map(|level| {
+            let side = |s: u32| u64::from((s >> level).max(1));
+            side(image.width).saturating_mul(side(image.height))
+        })
+        .fold(0, u64::saturating_add);
+    Ok((
+        texel
+            .saturating_mul(texels)
+            .saturating_mul(u64::from(image.layers)),
+        ESTIMATE_ALIGNMENT,
+    ))
+}
 
 /// One transient to place.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -18,7 +104,7 @@ pub(crate) struct Placement {
 }
 
 fn align_up(offset: u64, alignment: u64) -> u64 {
-    offset.div_ceil(alignment) * alignment
+    offset.div_ceil(alignment).saturating_mul(alignment)
 }
 
 pub(crate) fn lifetimes_overlap(a: (usize, usize), b: (usize, usize)) -> bool {
@@ -26,7 +112,7 @@ pub(crate) fn lifetimes_overlap(a: (usize, usize), b: (usize, usize)) -> bool {
 }
 
 fn bytes_overlap(a_offset: u64, a_size: u64, b_offset: u64, b_size: u64) -> bool {
-    a_offset < b_offset + b_size && b_offset < a_offset + a_size
+    a_offset < b_offset.saturating_add(b_size) && b_offset < a_offset.saturating_add(a_size)
 }
 
 /// Greedy: largest first, each at the lowest aligned offset clear of every placed interval
@@ -50,12 +136,13 @@ pub(crate) fn place_aliased(intervals: &[Interval]) -> Placement {
             .filter(|&p| lifetimes_overlap(intervals[p].lifetime, item.lifetime))
             .collect();
         conflicts.sort_by_key(|&p| offsets[p]);
-        let mut offset = 0;
+        let mut offset = 0u64;
         for &p in &conflicts {
-            if offset + item.size <= offsets[p] {
+            if offset.saturating_add(item.size) <= offsets[p] {
                 break; // fits in the gap below `p`; everything after starts higher still
             }
-            offset = offset.max(align_up(offsets[p] + intervals[p].size, item.alignment));
+            let end = offsets[p].saturating_add(intervals[p].size);
+            offset = offset.max(align_up(end, item.alignment));
         }
         offsets[i] = offset;
         placed.push(i);
@@ -73,7 +160,7 @@ pub(crate) fn place_consecutive(intervals: &[Interval]) -> Placement {
         .iter()
         .map(|item| {
             let offset = align_up(end, item.alignment);
-            end = offset + item.size;
+            end = offset.saturating_add(item.size);
             offset
         })
         .collect();
@@ -87,7 +174,7 @@ fn heap_end(intervals: &[Interval], offsets: &[u64]) -> u64 {
     intervals
         .iter()
         .zip(offsets)
-        .map(|(item, offset)| offset + item.size)
+        .map(|(item, offset)| offset.saturating_add(item.size))
         .max()
         .unwrap_or(0)
 }

@@ -1,0 +1,494 @@
+//! `probelight view`: the frame in a window. Every redraw declares the frame as a render graph
+//! that ends in the window's swapchain image (`frame::declare_presented`), compiles, executes
+//! and presents it.
+//!
+//! Controls: drag with the left mouse button to orbit around the camera target, the wheel to
+//! zoom, `S` and `G` to toggle shadows and glow, `+`/`-` to change the exposure, `Esc` or `Q` to
+//! quit. The title shows the time a frame takes.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{anyhow, bail, Context as _, Result};
+use ash::vk;
+use glam::Vec3;
+use raw_window_handle::{HasDisplayHandle, HasWindowHandle, RawDisplayHandle};
+use winit::application::ApplicationHandler;
+use winit::dpi::{PhysicalPosition, PhysicalSize};
+use winit::event::{ElementState, KeyEvent, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, EventLoop};
+use winit::keyboard::{Key, NamedKey};
+use winit::window::{Window, WindowId};
+
+use crate::frame::{self, FrameSettings, Output};
+use crate::job::{Job, Overrides};
+use crate::passes::glow::GlowSettings;
+use crate::renderer::{Renderer, SceneGpu, DEFAULT_HDR_FORMAT};
+use crate::scene::Camera;
+use crate::vk::swapchain::{self, Acquired, Surface, Swapchain};
+use crate::vk::{execute, ContextOptions, ExecuteOptions, Imports};
+
+/// Each `+` or `-` multiplies or divides the exposure by this (half a stop).
+const EXPOSURE_STEP: f32 = std::f32::consts::SQRT_2;
+
+/// The options of `probelight view`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct ViewArgs {
+    /// Scene file (TOML); default: the built-in scene.
+    pub scene: Option<PathBuf>,
+    #[command(flatten)]
+    pub overrides: Overrides,
+    /// Render this many frames, print their mean time and exit (tests, profiling).
+    #[arg(long, value_name = "N")]
+    pub frames: Option<u32>,
+}
+
+/// Opens the window and runs until it is closed (or `--frames` were rendered).
+pub fn run(args: &ViewArgs, mut context: ContextOptions) -> Result<()> {
+    let event_loop = open_display()?;
+    let job = Job::prepare(args.scene.as_deref(), &args.overrides)?;
+    let settings = job.settings(Output::Ldr)?;
+    let display = event_loop
+        .display_handle()
+        .map_err(|e| anyhow!("no display handle: {e}"))?
+        .as_raw();
+    context.surface_extensions = swapchain::required_instance_extensions(display)?;
+    let renderer = Renderer::new(&context, DEFAULT_HDR_FORMAT)?;
+    let mut app = App::new(job, renderer, settings, display, args.frames);
+    let result = event_loop.run_app(&mut app);
+    let stats = app.finish();
+    result.map_err(|e| anyhow!("window event loop: {e}"))?;
+    let stats = stats?;
+    if let Some(mean) = stats.mean_ms() {
+        eprintln!(
+            "view: {} frames, {mean:.1} ms per frame on average",
+            stats.frames
+        );
+    }
+    Ok(())
+}
+
+/// The event loop, or a one-line reason why there is no display to open a window on.
+fn open_display() -> Result<EventLoop<()>> {
+    let set = |name: &str| std::env::var_os(name).is_some_and(|v| !v.is_empty());
+    if !set("DISPLAY") && !set("WAYLAND_DISPLAY") && !set("WAYLAND_SOCKET") {
+        bail!("view needs a display, but neither DISPLAY nor WAYLAND_DISPLAY is set (for a virtual one: xvfb-run -a probelight view)");
+    }
+    EventLoop::new().map_err(|e| anyhow!("cannot connect to the display: {e}"))
+}
+
+/// A camera on a sphere around its target, +Y up: yaw about +Y, pitch above the horizon.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Orbit {
+    pub target: Vec3,
+    pub distance: f32,
+    /// Radians about +Y; 0 puts the camera on the target's +Z side.
+    pub yaw: f32,
+    /// Radians above the horizontal plane through the target.
+    pub pitch: f32,
+}
+
+impl Orbit {
+    /// Radians of rotation per pixel dragged.
+    const RADIANS_PER_PIXEL: f32 = 0.01;
+    /// Short of straight up or down, where yaw and the view's up vector degenerate.
+    const MAX_PITCH: f32 = 89.0 * std::f32::consts::PI / 180.0;
+    /// Each wheel step moves the camera this fraction of the way to the target.
+    const ZOOM_STEP: f32 = 0.1;
+    const MIN_DISTANCE: f32 = 1e-2;
+
+    pub fn from_camera(camera: &Camera) -> Self {
+        let offset = camera.position - camera.target;
+        let distance = offset.length().max(Self::MIN_DISTANCE);
+        Orbit {
+            target: camera.target,
+            distance,
+            yaw: offset.x.atan2(offset.z),
+            pitch: (offset.y / distance)
+                .clamp(-1.0, 1.0)
+                .asin()
+                .clamp(-Self::MAX_PITCH, Self::MAX_PITCH),
+        }
+    }
+
+    pub fn position(&self) -> Vec3 {
+        let (sin_yaw, cos_yaw) = self.yaw.sin_cos();
+        let (sin_pitch, cos_pitch) = self.pitch.sin_cos();
+        self.target + self.distance * Vec3::new(cos_pitch * sin_yaw, sin_pitch, cos_pitch * cos_yaw)
+    }
+
+    /// Dragging right turns the camera to the left around the target (the scene turns right);
+    /// dragging down raises it.
+    pub fn drag(&mut self, dx_pixels: f32, dy_pixels: f32) {
+        self.yaw -= dx_pixels * Self::RADIANS_PER_PIXEL;
+        self.pitch = (self.pitch + dy_pixels * Self::RADIANS_PER_PIXEL)
+            .clamp(-Self::MAX_PITCH, Self::MAX_PITCH);
+    }
+
+    /// Positive steps move closer.
+    pub fn zoom(&mut self, steps: f32) {
+        self.distance =
+            (self.distance * (1.0 - Self::ZOOM_STEP).powf(steps)).max(Self::MIN_DISTANCE);
+    }
+}
+
+/// Frame times of a run.
+#[derive(Clone, Copy, Debug, Default)]
+struct FrameStats {
+    frames: u32,
+    total_ms: f64,
+}
+
+impl FrameStats {
+    fn mean_ms(&self) -> Option<f64> {
+        (self.frames > 0).then(|| self.total_ms / self.frames as f64)
+    }
+}
+
+/// The window and what presents into it. Declared in destruction order.
+struct WindowTarget {
+    swapchain: Swapchain,
+    surface: Surface,
+    window: Window,
+}
+
+struct App {
+    job: Job,
+    renderer: Renderer,
+    settings: FrameSettings,
+    /// What `G` switches glow back on with.
+    glow: GlowSettings,
+    display: RawDisplayHandle,
+    /// Stop after this many frames.
+    frame_limit: Option<u32>,
+    target: Option<WindowTarget>,
+    scene: Option<SceneGpu>,
+    /// The camera, the output size or the shadow setting changed since `scene` was uploaded.
+    scene_stale: bool,
+    orbit: Orbit,
+    /// Where the cursor was at the last event while the left button is held.
+    drag_from: Option<PhysicalPosition<f64>>,
+    cursor: PhysicalPosition<f64>,
+    resized: bool,
+    stats: FrameStats,
+    error: Option<anyhow::Error>,
+}
+
+impl App {
+    fn new(
+        job: Job,
+        renderer: Renderer,
+        settings: FrameSettings,
+        display: RawDisplayHandle,
+        frame_limit: Option<u32>,
+    ) -> Self {
+        let orbit = Orbit::from_camera(&job.scene.camera);
+        App {
+            job,
+            renderer,
+            glow: settings.glow.unwrap_or_default(),
+            settings,
+            display,
+            frame_limit,
+            target: None,
+            scene: None,
+            scene_stale: true,
+            orbit,
+            drag_from: None,
+            cursor: PhysicalPosition::default(),
+            resized: false,
+            stats: FrameStats::default(),
+            error: None,
+        }
+    }
+
+    /// Destroys every Vulkan object (the renderer last), then reports the first error, or the
+    /// validation layer's complaints, or the frame times.
+    fn finish(mut self) -> Result<FrameStats> {
+        let ctx = &self.renderer.ctx;
+        if let Some(mut scene) = self.scene.take() {
+            scene.destroy(ctx);
+        }
+        if let Some(WindowTarget {
+            mut swapchain,
+            surface,
+            window,
+        }) = self.target.take()
+        {
+            swapchain.destroy(ctx);
+            surface.destroy();
+            drop(window);
+        }
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        match ctx.validation_errors() {
+            0 => Ok(self.stats),
+            n => bail!("the Vulkan validation layer reported {n} message(s) (see the log above)"),
+        }
+    }
+
+    fn fail(&mut self, event_loop: &ActiveEventLoop, error: anyhow::Error) {
+        self.error.get_or_insert(error);
+        event_loop.exit();
+    }
+
+    fn open_window(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {
+        let attributes = Window::default_attributes()
+            .with_title("probelight")
+            .with_inner_size(PhysicalSize::new(self.settings.width, self.settings.height));
+        let window = event_loop
+            .create_window(attributes)
+            .context("cannot create the window")?;
+        let handle = window
+            .window_handle()
+            .map_err(|e| anyhow!("no window handle: {e}"))?
+            .as_raw();
+        let ctx = &self.renderer.ctx;
+        // SAFETY: the surface is destroyed before the window (`WindowTarget`, `finish`), and the
+        // display connection lives as long as the event loop, which outlives `App`'s use.
+        let surface = unsafe { Surface::new(ctx, self.display, handle)? };
+        let swapchain = match Swapchain::new(ctx, &surface, extent_of(window.inner_size())) {
+            Ok(swapchain) => swapchain,
+            Err(e) => {
+                surface.destroy();
+                return Err(e);
+            }
+        };
+        self.target = Some(WindowTarget {
+            swapchain,
+            surface,
+            window,
+        });
+        Ok(())
+    }
+
+    /// Renders and presents one frame; returns whether one was presented.
+    fn draw(&mut self) -> Result<bool> {
+        let Some(target) = self.target.as_mut() else {
+            return Ok(false);
+        };
+        let ctx = &self.renderer.ctx;
+        if self.resized || target.swapchain.is_stale() {
+            target.swapchain.rebuild(
+                ctx,
+                &target.surface,
+                extent_of(target.window.inner_size()),
+            )?;
+            self.resized = false;
+            if target.swapchain.is_stale() {
+                return Ok(false); // no area to draw into (minimised)
+            }
+            let extent = target.swapchain.extent;
+            if (extent.width, extent.height) != (self.settings.width, self.settings.height) {
+                self.settings.width = extent.width;
+                self.settings.height = extent.height;
+                self.scene_stale = true;
+            }
+        }
+        let started = Instant::now();
+        if self.scene_stale {
+            // The executor waited for the GPU after the last frame: nothing uses the old scene.
+            if let Some(mut old) = self.scene.take() {
+                old.destroy(ctx);
+            }
+            self.job.scene.camera.position = self.orbit.position();
+            self.scene = Some(self.job.upload(&self.renderer, &self.settings)?);
+            self.scene_stale = false;
+        }
+        let Some(scene) = self.scene.as_ref() else {
+            return Ok(false);
+        };
+        let index = match target.swapchain.acquire(ctx)? {
+            Acquired::Image(index) => index,
+            Acquired::OutOfDate => return Ok(false),
+        };
+        let (graph, swapchain_id) = frame::declare_presented(
+            &self.renderer,
+            scene,
+            &self.settings,
+            target.swapchain.format,
+        );
+        let mut compiled = frame::compile_graph(&self.renderer, graph, &self.settings)?;
+        let imports = Imports {
+            images: vec![(
+                swapchain_id,
+                target.swapchain.images[index as usize],
+                vk::ImageView::null(),
+            )],
+            buffers: Vec::new(),
+        };
+        let options = ExecuteOptions {
+            poison_transients: self.settings.poison_transients,
+        };
+        let timings = execute(ctx, &mut compiled, &imports, &options)?;
+        target.swapchain.present(ctx, index)?;
+        let ms = started.elapsed().as_secs_f64() * 1e3;
+        self.stats.frames += 1;
+        self.stats.total_ms += ms;
+        target.window.set_title(&format!(
+            "probelight — {}x{}, {} lights, shadows {}, glow {}, exposure {:.2} — {ms:.1} ms/frame (GPU {:.1} ms)",
+            self.settings.width,
+            self.settings.height,
+            scene.light_count,
+            on_off(self.settings.shadows),
+            on_off(self.settings.glow.is_some()),
+            self.settings.exposure,
+            timings.gpu_total_ms,
+        ));
+        Ok(true)
+    }
+
+    fn request_redraw(&self) {
+        if let Some(target) = &self.target {
+            target.window.request_redraw();
+        }
+    }
+
+    fn key(&mut self, event_loop: &ActiveEventLoop, event: &KeyEvent) {
+        if event.state != ElementState::Pressed {
+            return;
+        }
+        match event.logical_key.as_ref() {
+            Key::Named(NamedKey::Escape) | Key::Character("q" | "Q") => event_loop.exit(),
+            Key::Character("s" | "S") => {
+                self.settings.shadows = !self.settings.shadows;
+                self.scene_stale = true;
+            }
+            Key::Character("g" | "G") => {
+                self.settings.glow = match self.settings.glow {
+                    Some(_) => None,
+                    None => Some(self.glow),
+                };
+            }
+            Key::Character("+" | "=") => self.settings.exposure *= EXPOSURE_STEP,
+            Key::Character("-" | "_") => self.settings.exposure /= EXPOSURE_STEP,
+            _ => {}
+        }
+    }
+
+    fn cursor_moved(&mut self, position: PhysicalPosition<f64>) {
+        self.cursor = position;
+        if let Some(from) = self.drag_from.replace(position) {
+            self.orbit
+                .drag((position.x - from.x) as f32, (position.y - from.y) as f32);
+            self.scene_stale = true;
+        }
+    }
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.target.is_none() {
+            if let Err(e) = self.open_window(event_loop) {
+                self.fail(event_loop, e);
+            }
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        match event {
+            WindowEvent::CloseRequested => event_loop.exit(),
+            WindowEvent::Resized(_) => {
+                self.resized = true;
+                self.request_redraw();
+            }
+            WindowEvent::KeyboardInput { event, .. } => self.key(event_loop, &event),
+            WindowEvent::MouseInput {
+                state,
+                button: MouseButton::Left,
+                ..
+            } => {
+                self.drag_from = (state == ElementState::Pressed).then_some(self.cursor);
+            }
+            WindowEvent::CursorMoved { position, .. } => self.cursor_moved(position),
+            WindowEvent::MouseWheel { delta, .. } => {
+                let steps = match delta {
+                    MouseScrollDelta::LineDelta(_, y) => y,
+                    MouseScrollDelta::PixelDelta(p) => p.y as f32 / 40.0,
+                };
+                self.orbit.zoom(steps);
+                self.scene_stale = true;
+            }
+            WindowEvent::RedrawRequested => match self.draw() {
+                Ok(presented) => {
+                    let done =
+                        presented && self.frame_limit.is_some_and(|n| self.stats.frames >= n);
+                    if done {
+                        event_loop.exit();
+                    } else {
+                        self.request_redraw();
+                    }
+                }
+                Err(e) => self.fail(event_loop, e),
+            },
+            _ => {}
+        }
+    }
+}
+
+fn on_off(on: bool) -> &'static str {
+    if on {
+        "on"
+    } else {
+        "off"
+    }
+}
+
+fn extent_of(size: PhysicalSize<u32>) -> vk::Extent2D {
+    vk::Extent2D {
+        width: size.width,
+        height: size.height,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn camera() -> Camera {
+        Camera {
+            position: Vec3::new(0.3, 0.6, 1.6),
+            target: Vec3::new(0.0, 0.35, 0.0),
+            up: Vec3::Y,
+            fov_y_deg: 40.0,
+        }
+    }
+
+    #[test]
+    fn orbit_starts_at_the_camera() {
+        let camera = camera();
+        let orbit = Orbit::from_camera(&camera);
+        assert!(
+            (orbit.position() - camera.position).length() < 1e-5,
+            "{:?}",
+            orbit.position()
+        );
+    }
+
+    #[test]
+    fn dragging_keeps_the_distance_and_stops_short_of_the_pole() {
+        let mut orbit = Orbit::from_camera(&camera());
+        let distance = orbit.distance;
+        orbit.drag(123.0, -10_000.0);
+        let offset = orbit.position() - orbit.target;
+        assert!((offset.length() - distance).abs() < 1e-4);
+        assert!(offset.y < 0.0, "dragging up lowers the camera: {offset:?}");
+        assert!(
+            offset.x.abs() + offset.z.abs() > 1e-3,
+            "stopped short of straight down: {offset:?}"
+        );
+    }
+
+    #[test]
+    fn zooming_in_moves_closer_but_never_onto_the_target() {
+        let mut orbit = Orbit::from_camera(&camera());
+        let before = orbit.distance;
+        orbit.zoom(1.0);
+        assert!(orbit.distance < before);
+        orbit.zoom(1e4);
+        assert!(orbit.distance >= Orbit::MIN_DISTANCE);
+        orbit.zoom(-2.0);
+        assert!(orbit.distance > Orbit::MIN_DISTANCE);
+    }
+}

@@ -1,0 +1,169 @@
+//! Post-processing on lavapipe with the validation layer on: the SSAA resolve, the glow and
+//! tone mapping (`src/passes/{resolve,glow,tonemap}.rs`).
+
+mod common;
+
+use std::path::PathBuf;
+
+use common::{job, renderer, render_with};
+use probelight::frame::{self, FrameSettings, Output};
+use probelight::job::{Job, Overrides};
+use probelight::metrics::{rmse, tone_map_srgb8, write_exr, Image};
+use probelight::passes::glow::GlowSettings;
+use probelight::passes::resolve::check_supersampled_size;
+
+/// A scene with no geometry in its own temporary folder: the camera at the origin looks toward
+/// +X, the map's texel (u, v) = (0.25, 0.5), so every pixel is the environment behind it.
+fn environment_only(name: &str, map: &Image, overrides: &Overrides) -> Job {
+    let dir = std::env::temp_dir().join(format!("probelight-post-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    write_exr(dir.join("map.exr"), map).unwrap();
+    let scene = r#"
+[environment]
+path = "map.exr"
+[camera]
+position = [0.0, 0.0, 0.0]
+target = [1.0, 0.0, 0.0]
+fov_y_deg = 40.0
+[ground]
+enabled = false
+[render]
+width = 96
+height = 64
+lights = 8
+"#;
+    let path: PathBuf = dir.join("scene.toml");
+    std::fs::write(&path, scene).unwrap();
+    Job::prepare(Some(&path), overrides).unwrap()
+}
+
+/// A black 256 x 128 map with a `side` x `side` square of `radiance` where the camera of
+/// [`environment_only`] looks.
+fn bright_square(side: usize, radiance: f32) -> Image {
+    let mut map = Image::filled(256, 128, [0.0; 3]);
+    for y in 64 - side / 2..64 + side.div_ceil(2) {
+        for x in 64 - side / 2..64 + side.div_ceil(2) {
+            map.rgb[y * 256 + x] = [radiance; 3];
+        }
+    }
+    map
+}
+
+fn with_glow(job: &Job, glow: Option<GlowSettings>) -> FrameSettings {
+    FrameSettings { glow, ..job.settings(Output::Hdr).unwrap() }
+}
+
+fn pass_names(job: &Job, settings: &FrameSettings) -> Vec<String> {
+    let r = renderer();
+    let mut scene = job.upload(&r, settings).unwrap();
+    let frame = frame::render(&r, &scene, settings);
+    scene.destroy(&r.ctx);
+    frame.unwrap().plan.passes.iter().map(|p| p.name.clone()).collect()
+}
+
+#[test]
+fn glow_keeps_a_constant_image_constant() {
+    let r = renderer();
+    let job = environment_only("constant", &Image::filled(64, 32, [0.75, 0.5, 0.25]), &Overrides::default());
+    // Strength 1: the output is the glow alone, every level, blur and upsampling on view.
+    let glow = GlowSettings { strength: 1.0, ..GlowSettings::default() };
+    let image = render_with(&r, &job, &with_glow(&job, Some(glow)));
+    let worst = image
+        .rgb
+        .iter()
+        .map(|p| (0..3).map(|c| (p[c] - [0.75, 0.5, 0.25][c]).abs()).fold(0.0f32, f32::max))
+        .fold(0.0f32, f32::max);
+    // fp16 targets: a few rounding steps of 2^-11 relative.
+    assert!(worst <= 2e-3, "a constant image changed by up to {worst} through the glow");
+}
+
+#[test]
+fn glow_moves_energy_and_creates_none() {
+    let r = renderer();
+    let job = environment_only("square", &bright_square(4, 100.0), &Overrides::default());
+    let sharp = render_with(&r, &job, &with_glow(&job, None));
+    let glow = GlowSettings { strength: 0.3, ..GlowSettings::default() };
+    let glowing = render_with(&r, &job, &with_glow(&job, Some(glow)));
+    let (before, after) = (common::mean(&sharp)[0], common::mean(&glowing)[0]);
+    assert!(before > 0.1, "the bright square is in view (mean {before})");
+    assert!((after - before).abs() <= 0.01 * before, "glow changed the image's energy: mean {before} -> {after}");
+    // It did move some: the peak drops by about the strength, and black pixels around light up.
+    let peak = |image: &Image| image.rgb.iter().map(|p| p[0]).fold(0.0f32, f32::max);
+    assert!(peak(&glowing) < 0.8 * peak(&sharp), "peak {} -> {}", peak(&sharp), peak(&glowing));
+    let lit = |image: &Image| image.rgb.iter().filter(|p| p[0] > 1e-3).count();
+    assert!(lit(&glowing) > 4 * lit(&sharp), "glow spread to {} pixels from {}", lit(&glowing), lit(&sharp));
+    assert!(glowing.rgb.iter().flatten().all(|v| v.is_finite() && *v >= 0.0));
+}
+
+#[test]
+fn no_glow_and_ssaa_1_leave_their_passes_out_of_the_graph() {
+    let job = environment_only("culling", &bright_square(4, 100.0), &Overrides::default());
+    let plain = FrameSettings { ssaa: 1, ..with_glow(&job, None) };
+    let names = pass_names(&job, &plain);
+    assert!(!names.iter().any(|n| n.starts_with("glow") || n == "resolve"), "{names:?}");
+
+    let full = FrameSettings { ssaa: 2, ..with_glow(&job, Some(GlowSettings { levels: 3, ..Default::default() })) };
+    let names = pass_names(&job, &full);
+    for expected in ["resolve", "glow_down_1", "glow_blur_v_3", "glow_blur_h_3", "glow_up_1", "glow_composite"] {
+        assert!(names.iter().any(|n| n == expected), "no pass {expected} in {names:?}");
+    }
+    // `--out x.exr` reads the image as it leaves the glow; tone mapping is then culled.
+    assert_eq!(&names[names.len() - 2..], ["glow_composite", "readback"], "{names:?}");
+}
+
+#[test]
+fn ssaa_box_filter_keeps_a_constant_image_constant() {
+    let r = renderer();
+    let overrides = Overrides { ssaa: Some(3), no_glow: true, ..Default::default() };
+    let job = environment_only("ssaa-constant", &Image::filled(64, 32, [2.0, 1.0, 0.5]), &overrides);
+    let image = common::render_job(&r, &job);
+    assert_eq!((image.width, image.height), (96, 64), "the resolve writes the output size");
+    let worst = image.rgb.iter().map(|p| (p[0] - 2.0).abs().max((p[1] - 1.0).abs()).max((p[2] - 0.5).abs())).fold(0.0f32, f32::max);
+    assert!(worst <= 2e-3, "SSAA 3 of a constant image is off by {worst}");
+}
+
+/// The spot model's silhouette against the studio map: hard edges. SSAA 2 must be closer to
+/// SSAA 4 (the best estimate of the box-filtered pixel) than no supersampling is.
+#[test]
+fn ssaa_2_is_closer_to_ssaa_4_than_ssaa_1() {
+    let r = renderer();
+    let render = |ssaa| common::render_job(&r, &job("spot_studio.toml", &Overrides { ssaa: Some(ssaa), ..Default::default() }));
+    let (s1, s2, s4) = (render(1), render(2), render(4));
+    let (e1, e2) = (rmse(&s1, &s4).unwrap(), rmse(&s2, &s4).unwrap());
+    eprintln!("RMSE against SSAA 4: SSAA 1 {e1:.5}, SSAA 2 {e2:.5}");
+    assert!(e2 < 0.7 * e1, "SSAA 2 (RMSE {e2}) is not clearly closer to SSAA 4 than SSAA 1 (RMSE {e1})");
+}
+
+#[test]
+fn supersampling_beyond_the_device_limit_is_refused_by_name() {
+    let r = renderer();
+    let limits = r.ctx.properties.limits;
+    let side = limits.max_image_dimension2_d;
+    assert!(check_supersampled_size(&limits, side, side / 2, 1).is_ok());
+    assert!(check_supersampled_size(&limits, side / 4, side / 4, 4).is_ok());
+    let error = check_supersampled_size(&limits, side / 2 + 1, 16, 2).unwrap_err().to_string();
+    assert!(error.contains("maxImageDimension2D") && error.contains(&side.to_string()), "{error}");
+}
+
+/// The LDR image is `1 - exp(-E * C)`, sRGB-encoded, to one 8-bit step, from E = 1e-4 to 1e4.
+#[test]
+fn tone_mapping_matches_the_exposure_function() {
+    let r = renderer();
+    let radiance = [0.5, 4.0, 60000.0];
+    let job = environment_only("tonemap", &Image::filled(64, 32, radiance), &Overrides { no_glow: true, ..Default::default() });
+    for exposure in [1e-4, 0.1, 1.0, 3.0, 1e4] {
+        let settings = FrameSettings { exposure, ..job.settings(Output::Ldr).unwrap() };
+        let mut scene = job.upload(&r, &settings).unwrap();
+        let frame = frame::render(&r, &scene, &settings);
+        scene.destroy(&r.ctx);
+        let frame = frame.unwrap();
+        common::assert_no_validation_messages(&r);
+        let expected = tone_map_srgb8(&Image::filled(1, 1, radiance), exposure).unwrap();
+        for pixel in frame.ldr_rgba.chunks_exact(4) {
+            for c in 0..3 {
+                let d = (pixel[c] as i32 - expected[c] as i32).abs();
+                assert!(d <= 1, "exposure {exposure}: channel {c} is {} instead of {}", pixel[c], expected[c]);
+            }
+        }
+    }
+}

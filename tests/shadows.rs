@@ -1,0 +1,174 @@
+//! Shadow-map quality on lavapipe: no acne on a flat caster under many grazing lights, no acne
+//! on a convex caster, and a contact shadow that reaches the contact point (no peter-panning).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use probelight::env::EnvMap;
+use probelight::job::{Job, Overrides};
+use probelight::metrics::Image;
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("probelight-shadows-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn write_scene(dir: &Path, body: &str) -> PathBuf {
+    let path = dir.join("scene.toml");
+    std::fs::write(&path, body).unwrap();
+    path
+}
+
+/// A square of side `size` at y = 0, as a caster (unlike the ground plane, which never casts).
+fn write_quad(path: &Path, size: f32) {
+    let h = size / 2.0;
+    let positions = [[-h, 0.0, -h], [-h, 0.0, h], [h, 0.0, h], [h, 0.0, -h]];
+    common::write_gltf(path, &positions, &[[0.0, 1.0, 0.0]; 4], &[0, 1, 2, 0, 2, 3]);
+}
+
+fn render(scene: &Path, overrides: &Overrides) -> Image {
+    let r = common::renderer();
+    let job = Job::prepare(Some(scene), overrides).unwrap();
+    common::render_job(&r, &job)
+}
+
+/// A flat caster lit by the studio map's 64 lights (many near the horizon) looks exactly the
+/// same with and without shadows: no light shadows the plane it lights.
+#[test]
+fn plane_without_occluder_has_no_shadowed_pixel() {
+    let dir = temp_dir("plane");
+    write_quad(&dir.join("quad.gltf"), 3.0);
+    let studio = common::repo().join("assets/studio.exr");
+    let scene = write_scene(
+        &dir,
+        &format!(
+            r#"
+[environment]
+path = "{}"
+[camera]
+position = [0.0, 1.2, 2.0]
+target = [0.0, 0.0, 0.0]
+[[object]]
+path = "quad.gltf"
+[object.material]
+base_color = [0.8, 0.8, 0.8]
+specular = 0.0
+[ground]
+enabled = false
+[render]
+width = 96
+height = 96
+lights = 64
+hemisphere = "upper"
+glow = false
+"#,
+            studio.display()
+        ),
+    );
+    let shadowed = render(&scene, &Overrides::default());
+    let unshadowed = render(&scene, &Overrides { no_shadows: true, ..Default::default() });
+    let tol = common::Tolerance { abs: 1e-4, rel: 2e-3, max_bad_fraction: 0.0 };
+    let (bad, _) = common::bad_pixels(&shadowed, &unshadowed, tol);
+    assert_eq!(bad, 0, "{bad} pixels of an unoccluded plane are shadowed (acne)");
+}
+
+/// A map that is black but for a small bright patch around `dir`: one light in effect.
+fn write_sun_map(path: &Path, dir: Vec3) {
+    let (w, h) = (256, 128);
+    let mut map = EnvMap::constant(w, h, [0.0; 3]);
+    let u = (dir.x.atan2(-dir.z) / (2.0 * std::f32::consts::PI)).rem_euclid(1.0);
+    let v = dir.y.clamp(-1.0, 1.0).acos() / std::f32::consts::PI;
+    let (cx, cy) = ((u * w as f32) as usize, (v * h as f32) as usize);
+    for y in cy - 1..=cy + 1 {
+        for x in cx - 1..=cx + 1 {
+            map.texels[y * w + x] = [1000.0; 3];
+        }
+    }
+    map.write_exr(path).unwrap();
+}
+
+/// Pixel of a world point for the scene's camera.
+fn pixel_of(job: &Job, p: Vec3, width: u32, height: u32) -> (usize, usize) {
+    let (near, far) = job.scene.depth_range();
+    let clip = job.scene.camera.view_projection(width as f32 / height as f32, near, far) * p.extend(1.0);
+    let ndc = clip.truncate() / clip.w;
+    (((ndc.x * 0.5 + 0.5) * width as f32) as usize, ((ndc.y * 0.5 + 0.5) * height as f32) as usize)
+}
+
+/// A sphere on the ground under one light from 45 degrees: the sphere itself is acne-free (it is
+/// convex, so shadows change none of its pixels), and the ground's shadow reaches the exact
+/// tangent point in front of the sphere, z = R (sqrt 2 - 1), to a couple of pixels.
+#[test]
+fn sphere_contact_shadow_touches_without_acne() {
+    let dir = temp_dir("sphere");
+    let radius = 0.25;
+    common::write_sphere_gltf(&dir.join("sphere.gltf"), radius, [0.0, radius, 0.0], 64, 128);
+    let light = Vec3::new(0.0, 1.0, 1.0).normalize();
+    write_sun_map(&dir.join("sun.exr"), light);
+    let (width, height) = (256, 256);
+    let scene = write_scene(
+        &dir,
+        &format!(
+            r#"
+[environment]
+path = "sun.exr"
+[camera]
+position = [0.0, 0.45, 1.4]
+target = [0.0, 0.08, 0.0]
+fov_y_deg = 30.0
+[[object]]
+path = "sphere.gltf"
+[object.material]
+specular = 0.0
+[ground]
+enabled = true
+size = 6.0
+[render]
+width = {width}
+height = {height}
+lights = 16
+shadow_res = 2048
+glow = false
+"#
+        ),
+    );
+    let shadowed = render(&scene, &Overrides::default());
+    let unshadowed = render(&scene, &Overrides { no_shadows: true, ..Default::default() });
+    let job = Job::prepare(Some(&scene), &Overrides::default()).unwrap();
+
+    // The sphere's own pixels: identical with and without shadows.
+    let sphere_pixels: Vec<usize> = (0..shadowed.rgb.len())
+        .filter(|&i| {
+            let (x, y) = ((i % width as usize) as f32 + 0.5, (i / width as usize) as f32 + 0.5);
+            let (origin, ray) = job.scene.camera.pixel_ray(x, y, width, height);
+            let to_center = Vec3::new(0.0, radius, 0.0) - origin;
+            let t = to_center.dot(ray);
+            (to_center - ray * t).length() < radius * 0.97
+        })
+        .collect();
+    assert!(sphere_pixels.len() > 1000, "the sphere covers {} pixels", sphere_pixels.len());
+    let acne = sphere_pixels
+        .iter()
+        .filter(|&&i| (0..3).any(|c| (shadowed.rgb[i][c] - unshadowed.rgb[i][c]).abs() > 2e-3 * unshadowed.rgb[i][c].abs() + 1e-4))
+        .count();
+    assert_eq!(acne, 0, "{acne} sphere pixels are darkened by their own shadow");
+
+    // Along the ground line x = 0 toward the light: shadowed up to the tangent point, lit after.
+    let tangent = radius * (2f32.sqrt() - 1.0);
+    let lum = |(x, y): (usize, usize)| {
+        let p = shadowed.rgb[y * width as usize + x];
+        (p[0] + p[1] + p[2]) / 3.0
+    };
+    let lit = lum(pixel_of(&job, Vec3::new(0.0, 0.0, 0.5), width, height));
+    assert!(lit > 0.1, "the open ground is lit ({lit})");
+    let margin = 0.02; // about two pixels at this distance
+    for z in [tangent - margin, tangent * 0.5] {
+        let v = lum(pixel_of(&job, Vec3::new(0.0, 0.0, z), width, height));
+        assert!(v < 0.05 * lit, "ground at z = {z:.3} (inside the contact shadow) has {v}, open ground {lit}");
+    }
+    let v = lum(pixel_of(&job, Vec3::new(0.0, 0.0, tangent + margin), width, height));
+    assert!(v > 0.9 * lit, "ground at z = {:.3} (just outside the shadow) has {v}, open ground {lit}", tangent + margin);
+}
