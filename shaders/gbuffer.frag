@@ -1,10 +1,15 @@
 #version 460
 // Fills the lean G-buffer: base colour + metallic (RGBA8), octahedral normal + roughness +
-// specular (RGBA16F), and depth. Position is reconstructed from depth by the lighting passes.
-// A negative specular (SHADOW_CATCHER = -1) marks the shadow-catcher ground.
+// specular (RGBA16F), depth, and the environment's reflection (RGBA16F, the paper's fourth
+// target). Position is reconstructed from depth by the lighting passes. A negative specular
+// (SHADOW_CATCHER = -1) marks the shadow-catcher ground.
 #include "common.glsl"
+#include "frame.glsl"
+#include "brdf.glsl"
 
+layout(set = 0, binding = 0) uniform Frame { FrameData frame; };
 layout(set = 0, binding = 1) uniform sampler2D base_color_texture;
+layout(set = 0, binding = 2) uniform sampler2D environment;
 
 layout(push_constant) uniform Material {
     vec4 base_color;
@@ -16,9 +21,11 @@ layout(push_constant) uniform Material {
 
 layout(location = 0) in vec3 in_normal;
 layout(location = 1) in vec2 in_texcoord;
+layout(location = 2) in vec3 in_position;
 
 layout(location = 0) out vec4 out_albedo_metallic;
 layout(location = 1) out vec4 out_normal_roughness;
+layout(location = 2) out vec4 out_reflection;
 
 vec2 octahedral_encode(vec3 n) {
     n /= abs(n.x) + abs(n.y) + abs(n.z);
@@ -29,12 +36,35 @@ vec2 octahedral_encode(vec3 n) {
     return e;
 }
 
+// The environment reflected by the part of the specular lobe the lights cannot carry
+// (`reflection_weight`), from the environment's mip chain: level k is blurred over about
+// pi 2^k / H radians, matched to the reflected lobe's width of about 2 alpha. Unshadowed; with
+// a ground plane, directions below the horizon see the ground, which a direct-lighting
+// renderer does not count.
+vec3 environment_reflection(vec3 n, vec3 v, vec3 base, float roughness, float metallic, float specular) {
+    float weight = reflection_weight(roughness, frame.reflection.x);
+    vec3 r = reflect(-v, n);
+    if (weight <= 0.0 || specular < 0.0 || (frame.ground.y > 0.5 && r.y < 0.0)) {
+        return vec3(0.0);
+    }
+    float alpha = roughness * roughness;
+    float lod = clamp(log2(max(2.0 * alpha * frame.reflection.z / PI, 1.0)), 0.0, frame.reflection.y - 1.0);
+    vec3 radiance = textureLod(environment, latlong_uv(r), lod).rgb;
+    float n_dot_v = max(dot(n, v), 1e-4);
+    vec3 albedo = mix(specular * environment_brdf(vec3(0.04), roughness, n_dot_v),
+                      environment_brdf(base, roughness, n_dot_v), metallic);
+    return weight * radiance * albedo;
+}
+
 void main() {
     vec3 base = material.base_color.rgb;
     if (material.has_texture > 0.5) {
         base *= texture(base_color_texture, in_texcoord).rgb;
     }
     vec3 n = normalize(in_normal);
+    vec3 v = normalize(frame.camera_pos.xyz - in_position);
     out_albedo_metallic = vec4(base, material.metallic);
     out_normal_roughness = vec4(octahedral_encode(n), material.roughness, material.specular);
+    vec3 reflection = environment_reflection(n, v, base, material.roughness, material.metallic, material.specular);
+    out_reflection = vec4(min(finite_or_zero(reflection), vec3(HDR_MAX)), 0.0);
 }

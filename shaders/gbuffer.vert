@@ -9,9 +9,11 @@ layout(location = 2) in vec2 in_texcoord;
 
 layout(location = 0) out vec3 out_normal;
 layout(location = 1) out vec2 out_texcoord;
+layout(location = 2) out vec3 out_position;
 
 void main() {
     out_normal = in_normal;
     out_texcoord = in_texcoord;
+    out_position = in_position;
     gl_Position = frame.view_proj * vec4(in_position, 1.0);
 }

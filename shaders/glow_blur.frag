@@ -1,7 +1,9 @@
 #version 460
 // One direction of the glow's separable Gaussian blur (vertical, then horizontal). The weights
-// are divided by their sum, so a constant image stays constant; taps beyond the border repeat
-// the edge texel.
+// are divided by their sum, so a constant image stays constant. Taps beyond the border mirror
+// back into the image (half-texel symmetric extension): the border reflects the light that
+// would scatter out of the frame, which makes the blur's matrix symmetric, so it keeps the
+// image's energy too (clamping to the edge texel would lose the energy of the kernel's tails).
 layout(set = 0, binding = 0) uniform sampler2D source;
 layout(push_constant) uniform Blur {
     ivec2 direction;  // (0, 1) vertical, (1, 0) horizontal
@@ -11,14 +13,23 @@ layout(push_constant) uniform Blur {
 
 layout(location = 0) out vec4 out_radiance;
 
+// x mirrored into [0, n): ... 1 0 | 0 1 ... n-1 | n-1 n-2 ..., for any distance from the image.
+int mirror(int x, int n) {
+    int m = ((x % (2 * n)) + 2 * n) % (2 * n);
+    return m < n ? m : 2 * n - 1 - m;
+}
+
 void main() {
     ivec2 pixel = ivec2(gl_FragCoord.xy);
-    ivec2 last = textureSize(source, 0) - 1;
+    ivec2 size = textureSize(source, 0);
+    int axis = blur.direction.x != 0 ? 0 : 1;
     vec3 sum = vec3(0.0);
     float weight_sum = 0.0;
     for (int i = -blur.radius; i <= blur.radius; ++i) {
         float w = exp(-0.5 * float(i * i) / (blur.sigma * blur.sigma));
-        sum += w * texelFetch(source, clamp(pixel + i * blur.direction, ivec2(0), last), 0).rgb;
+        ivec2 tap = pixel;
+        tap[axis] = mirror(pixel[axis] + i, size[axis]);
+        sum += w * texelFetch(source, tap, 0).rgb;
         weight_sum += w;
     }
     out_radiance = vec4(sum / weight_sum, 0.0);

@@ -75,6 +75,7 @@ void main() {
     s.metallic = albedo_metallic.a;
     s.roughness = normal_roughness.z;
     s.specular = normal_roughness.w;
+    s.light_specular = 1.0 - reflection_weight(s.roughness, frame.reflection.x);
     vec3 v = normalize(frame.camera_pos.xyz - s.position);
 
     vec3 sum = vec3(0.0);

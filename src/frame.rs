@@ -4,7 +4,7 @@
 //!
 //! ```text
 //! shadow_maps ─┐
-//! gbuffer ─────┼─> background ─> light_batch_0 ─> ... ─> light_batch_k ─> [hdr] ─> tonemap ─> readback
+//! gbuffer ─────┼─> environment ─> light_batch_0 ─> ... ─> light_batch_k ─> [hdr] ─> tonemap ─> readback
 //! ```
 
 use anyhow::{Context as _, Result};
@@ -66,8 +66,8 @@ pub fn declare(renderer: &Renderer, scene: &SceneGpu, settings: &FrameSettings) 
     });
     let gbuffer = passes.gbuffer.add(&mut graph, &bindings, &scene.draws, scale);
     let hdr = passes
-        .background
-        .add(&mut graph, &bindings, &gbuffer.depth, renderer.hdr_format, scale);
+        .environment
+        .add(&mut graph, &bindings, &gbuffer, renderer.hdr_format, scale);
     let hdr = passes.light_batch.add(
         &mut graph,
         &bindings,
@@ -239,8 +239,8 @@ pub fn declare_shaded(
     });
     let gbuffer = passes.gbuffer.add(&mut graph, &bindings, &scene.draws, scale);
     let hdr = passes
-        .background
-        .add(&mut graph, &bindings, &gbuffer.depth, renderer.hdr_format, scale);
+        .environment
+        .add(&mut graph, &bindings, &gbuffer, renderer.hdr_format, scale);
     let hdr = passes.light_batch.add(
         &mut graph,
         &bindings,

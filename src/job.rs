@@ -192,6 +192,10 @@ impl Job {
                 camera_position: scene.camera.position,
                 ground_height: ground.enabled.then_some(ground.height),
                 shadow_catcher: ground.enabled && ground.shadow_catcher,
+                hemisphere_solid_angle: match self.hemisphere {
+                    Hemisphere::Upper => 2.0 * std::f32::consts::PI,
+                    Hemisphere::Full => 4.0 * std::f32::consts::PI,
+                },
                 shadows: settings.shadows,
                 shadow_resolution: settings.shadow_resolution,
                 pcf_radius: 1,

@@ -8,7 +8,7 @@ use glam::{Mat4, Vec3};
 
 use crate::env::{EnvMap, Light};
 use crate::passes::{
-    as_bytes, background::BackgroundPass, formats, gbuffer::GBufferPass,
+    as_bytes, environment::EnvironmentPass, formats, gbuffer::GBufferPass,
     glow::GlowPass, light_batch::LightBatchPass, resolve::ResolvePass, shadow::ShadowPass,
     tonemap::TonemapPass, FrameBindings,
     FrameData, GpuLight, MaterialConstants, MeshDraw, Samplers,
@@ -23,7 +23,7 @@ pub const DEFAULT_HDR_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 pub struct Passes {
     pub shadow: ShadowPass,
     pub gbuffer: GBufferPass,
-    pub background: BackgroundPass,
+    pub environment: EnvironmentPass,
     pub light_batch: LightBatchPass,
     pub resolve: ResolvePass,
     pub glow: GlowPass,
@@ -57,7 +57,7 @@ impl Renderer {
         let passes = Passes {
             shadow: ShadowPass::new(&ctx)?,
             gbuffer: GBufferPass::new(&ctx)?,
-            background: BackgroundPass::new(&ctx, hdr_format, formats::DEPTH)?,
+            environment: EnvironmentPass::new(&ctx, hdr_format)?,
             light_batch: LightBatchPass::new(&ctx, hdr_format)?,
             resolve: ResolvePass::new(&ctx, hdr_format)?,
             glow: GlowPass::new(&ctx, hdr_format)?,
@@ -86,7 +86,7 @@ impl Drop for Renderer {
         }
         self.passes.shadow.destroy(ctx);
         self.passes.gbuffer.destroy(ctx);
-        self.passes.background.destroy(ctx);
+        self.passes.environment.destroy(ctx);
         self.passes.light_batch.destroy(ctx);
         self.passes.resolve.destroy(ctx);
         self.passes.glow.destroy(ctx);
@@ -106,6 +106,8 @@ fn create_samplers(ctx: &Context) -> Result<Samplers> {
         .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
         .max_lod(0.0);
     let linear = base
+        .mipmap_mode(vk::SamplerMipmapMode::LINEAR)
+        .max_lod(vk::LOD_CLAMP_NONE)
         .mag_filter(vk::Filter::LINEAR)
         .min_filter(vk::Filter::LINEAR)
         .address_mode_u(vk::SamplerAddressMode::REPEAT)
@@ -224,6 +226,8 @@ pub struct SceneInputs<'a> {
     pub ground_height: Option<f32>,
     /// The ground shows the environment behind it, darkened by shadows (differential rendering).
     pub shadow_catcher: bool,
+    /// Solid angle the lights were spread over (2 pi for the upper hemisphere, 4 pi for all).
+    pub hemisphere_solid_angle: f32,
     pub shadows: bool,
     pub shadow_resolution: u32,
     pub pcf_radius: u32,
@@ -307,6 +311,12 @@ impl SceneGpu {
             counts: [lights.len() as u32, inputs.shadows as u32, inputs.pcf_radius, 0],
             shadow: [1.5, inputs.shadow_resolution as f32, 0.0, 0.0],
             catcher: upward_irradiance(inputs.lights),
+            reflection: [
+                light_spacing(inputs.lights.len(), inputs.hemisphere_solid_angle),
+                inputs.environment.mip_chain_len() as f32,
+                inputs.environment.height as f32,
+                0.0,
+            ],
         };
         self.frame.mapped_mut()[..std::mem::size_of::<FrameData>()].copy_from_slice(as_bytes(&[frame]));
         Ok(())
@@ -346,15 +356,21 @@ fn interleave(mesh: &Mesh) -> Vec<[f32; 8]> {
         .collect()
 }
 
-/// The lat-long map as an RGBA32F texture (the map is already rotated and scaled).
+/// The lat-long map and its mip chain (for glossy reflections) as an RGBA32F texture; the map
+/// is already rotated and scaled.
 fn upload_environment(ctx: &Context, map: &EnvMap) -> Result<Image> {
-    let texels: Vec<[f32; 4]> = map.texels.iter().map(|t| [t[0], t[1], t[2], 1.0]).collect();
-    Image::with_data(
+    let levels: Vec<Vec<[f32; 4]>> = map
+        .mip_chain()
+        .iter()
+        .map(|level| level.texels.iter().map(|t| [t[0], t[1], t[2], 1.0]).collect())
+        .collect();
+    let bytes: Vec<&[u8]> = levels.iter().map(|l| as_bytes(l)).collect();
+    Image::with_mips(
         ctx,
         "environment",
         vk::Format::R32G32B32A32_SFLOAT,
         vk::Extent2D { width: map.width as u32, height: map.height as u32 },
-        as_bytes(&texels),
+        &bytes,
     )
 }
 
@@ -387,6 +403,12 @@ fn gpu_lights(inputs: &SceneInputs) -> Vec<GpuLight> {
             }
         })
         .collect()
+}
+
+/// Angular spacing of `n` lights spread over `solid_angle`: the side of the patch each stands
+/// for, `sqrt(solid_angle / n)` radians.
+fn light_spacing(n: usize, solid_angle: f32) -> f32 {
+    (solid_angle / n.max(1) as f32).sqrt()
 }
 
 /// `sum E_i max(0, l_i.y)`: the irradiance of an upward-facing, unshadowed surface.

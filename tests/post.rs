@@ -37,13 +37,13 @@ lights = 8
     Job::prepare(Some(&path), overrides).unwrap()
 }
 
-/// A black 256 x 128 map with a `side` x `side` square of `radiance` where the camera of
-/// [`environment_only`] looks.
-fn bright_square(side: usize, radiance: f32) -> Image {
+/// A black 256 x 128 map with a 4 x 4 square of radiance 100 at column `x` of the middle row
+/// (column 64 is where the camera of [`environment_only`] looks; 46 is at the image's left edge).
+fn bright_square(x: usize) -> Image {
     let mut map = Image::filled(256, 128, [0.0; 3]);
-    for y in 64 - side / 2..64 + side.div_ceil(2) {
-        for x in 64 - side / 2..64 + side.div_ceil(2) {
-            map.rgb[y * 256 + x] = [radiance; 3];
+    for row in 62..66 {
+        for column in x - 2..x + 2 {
+            map.rgb[row * 256 + column] = [100.0; 3];
         }
     }
     map
@@ -77,27 +77,31 @@ fn glow_keeps_a_constant_image_constant() {
     assert!(worst <= 2e-3, "a constant image changed by up to {worst} through the glow");
 }
 
+/// Glow moves energy and creates none, also where the blur reaches past the image's border.
 #[test]
 fn glow_moves_energy_and_creates_none() {
     let r = renderer();
-    let job = environment_only("square", &bright_square(4, 100.0), &Overrides::default());
-    let sharp = render_with(&r, &job, &with_glow(&job, None));
-    let glow = GlowSettings { strength: 0.3, ..GlowSettings::default() };
-    let glowing = render_with(&r, &job, &with_glow(&job, Some(glow)));
-    let (before, after) = (common::mean(&sharp)[0], common::mean(&glowing)[0]);
-    assert!(before > 0.1, "the bright square is in view (mean {before})");
-    assert!((after - before).abs() <= 0.01 * before, "glow changed the image's energy: mean {before} -> {after}");
-    // It did move some: the peak drops by about the strength, and black pixels around light up.
-    let peak = |image: &Image| image.rgb.iter().map(|p| p[0]).fold(0.0f32, f32::max);
-    assert!(peak(&glowing) < 0.8 * peak(&sharp), "peak {} -> {}", peak(&sharp), peak(&glowing));
-    let lit = |image: &Image| image.rgb.iter().filter(|p| p[0] > 1e-3).count();
-    assert!(lit(&glowing) > 4 * lit(&sharp), "glow spread to {} pixels from {}", lit(&glowing), lit(&sharp));
-    assert!(glowing.rgb.iter().flatten().all(|v| v.is_finite() && *v >= 0.0));
+    for column in [64, 46] {
+        let job = environment_only(&format!("square-{column}"), &bright_square(column), &Overrides::default());
+        let sharp = render_with(&r, &job, &with_glow(&job, None));
+        let glow = GlowSettings { strength: 0.3, ..GlowSettings::default() };
+        let glowing = render_with(&r, &job, &with_glow(&job, Some(glow)));
+        let (before, after) = (common::mean(&sharp)[0], common::mean(&glowing)[0]);
+        eprintln!("square at column {column}: mean radiance without glow {before:.6}, with glow {after:.6}");
+        assert!(before > 0.1, "the bright square is in view (mean {before})");
+        assert!((after - before).abs() <= 0.005 * before, "glow changed the image's energy: mean {before} -> {after}");
+        // It did move some: the peak drops by about the strength, and black pixels light up.
+        let peak = |image: &Image| image.rgb.iter().map(|p| p[0]).fold(0.0f32, f32::max);
+        assert!(peak(&glowing) < 0.8 * peak(&sharp), "peak {} -> {}", peak(&sharp), peak(&glowing));
+        let lit = |image: &Image| image.rgb.iter().filter(|p| p[0] > 1e-3).count();
+        assert!(lit(&glowing) > 4 * lit(&sharp), "glow spread to {} pixels from {}", lit(&glowing), lit(&sharp));
+        assert!(glowing.rgb.iter().flatten().all(|v| v.is_finite() && *v >= 0.0));
+    }
 }
 
 #[test]
 fn no_glow_and_ssaa_1_leave_their_passes_out_of_the_graph() {
-    let job = environment_only("culling", &bright_square(4, 100.0), &Overrides::default());
+    let job = environment_only("culling", &bright_square(64), &Overrides::default());
     let plain = FrameSettings { ssaa: 1, ..with_glow(&job, None) };
     let names = pass_names(&job, &plain);
     assert!(!names.iter().any(|n| n.starts_with("glow") || n == "resolve"), "{names:?}");

@@ -28,7 +28,27 @@ struct Surface {
     float roughness;
     float metallic;
     float specular;
+    // Share of the specular lobe the lights carry; the rest is the environment reflection.
+    float light_specular;
 };
+
+// N lights cannot draw a lobe narrower than their spacing: a mirror would show N dots. The
+// environment reflection takes over the specular lobe while it (about alpha radians wide) is
+// narrower than the lights' angular spacing, and hands it back once it is twice as wide.
+float reflection_weight(float roughness, float light_spacing) {
+    float alpha = roughness * roughness;
+    return 1.0 - smoothstep(light_spacing, 2.0 * light_spacing, alpha);
+}
+
+// Directional albedo of the GGX lobe, F0 * A + B (Karis 2014's fit of the split-sum table).
+vec3 environment_brdf(vec3 f0, float roughness, float n_dot_v) {
+    const vec4 c0 = vec4(-1.0, -0.0275, -0.572, 0.022);
+    const vec4 c1 = vec4(1.0, 0.0425, 1.04, -0.04);
+    vec4 r = roughness * c0 + c1;
+    float a004 = min(r.x * r.x, exp2(-9.28 * n_dot_v)) * r.x + r.y;
+    vec2 ab = vec2(-1.04, 1.04) * a004 + r.zw;
+    return f0 * ab.x + ab.y;
+}
 
 // f_r(l, v) * (n . l): the contribution of unit irradiance from direction l.
 vec3 shade_direction(Surface s, vec3 v, vec3 l) {
@@ -46,6 +66,6 @@ vec3 shade_direction(Surface s, vec3 v, vec3 l) {
     vec3 fresnel = mix(s.specular * fresnel_schlick(vec3(0.04), v_dot_h),
                        fresnel_schlick(s.base_color, v_dot_h), s.metallic);
     vec3 specular = ggx_distribution(max(dot(s.normal, h), 0.0), alpha)
-        * smith_visibility(n_dot_l, n_dot_v, alpha) * fresnel;
+        * smith_visibility(n_dot_l, n_dot_v, alpha) * fresnel * s.light_specular;
     return (diffuse + specular) * n_dot_l;
 }

@@ -7,4 +7,6 @@ struct FrameData {
     uvec4 counts;         // x = light count, y = shadows enabled, z = PCF radius in texels
     vec4 shadow;          // x = normal offset in shadow texels, y = shadow map resolution
     vec4 catcher;         // rgb: unshadowed irradiance of an upward surface, sum E_i max(0, l_i.y)
+    vec4 reflection;      // x = angular spacing of the lights (rad), y = environment mip levels,
+                          // z = environment map height (texels)
 };

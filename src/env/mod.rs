@@ -34,6 +34,7 @@ mod irradiance;
 mod lights;
 mod load;
 mod map;
+mod mip_chain;
 mod plot;
 pub mod sanitize;
 mod write;

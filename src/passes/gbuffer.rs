@@ -1,7 +1,8 @@
 //! The G-buffer pass: draws every mesh once and stores what lighting needs per pixel. The lean
 //! layout (the paper's outlook: depth instead of positions, compact normals, 8 bits where they
 //! suffice) is base colour + metallic (RGBA8), octahedral normal + roughness + specular
-//! (RGBA16F) and a 32-bit depth buffer.
+//! (RGBA16F) and a 32-bit depth buffer, plus the paper's "environment" target: the reflection
+//! of the environment in glossy surfaces (RGBA16F), added once by the environment pass.
 
 use anyhow::Result;
 use ash::vk;
@@ -16,6 +17,7 @@ pub struct GBuffer {
     pub depth: ImageHandle,
     pub albedo_metallic: ImageHandle,
     pub normal_roughness: ImageHandle,
+    pub reflection: ImageHandle,
 }
 
 #[derive(Clone, Copy)]
@@ -32,12 +34,16 @@ impl GBufferPass {
                 vertex_shader: "gbuffer.vert",
                 fragment_shader: Some("gbuffer.frag"),
                 bindings: &[
-                    (vk::DescriptorType::UNIFORM_BUFFER, vk::ShaderStageFlags::VERTEX),
+                    (
+                        vk::DescriptorType::UNIFORM_BUFFER,
+                        vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+                    ),
+                    (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT),
                     (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT),
                 ],
                 push_constant_bytes: std::mem::size_of::<super::MaterialConstants>() as u32,
                 vertex_input: VertexInput::Mesh { positions_only: false },
-                color_formats: &[formats::ALBEDO_METALLIC, formats::NORMAL_ROUGHNESS],
+                color_formats: &[formats::ALBEDO_METALLIC, formats::NORMAL_ROUGHNESS, formats::REFLECTION],
                 depth_format: Some(formats::DEPTH),
                 depth_compare: Some(vk::CompareOp::LESS),
                 depth_write: true,
@@ -75,11 +81,13 @@ impl GBufferPass {
         let depth = image(graph, "depth", formats::DEPTH);
         let albedo = image(graph, "albedo_metallic", formats::ALBEDO_METALLIC);
         let normal = image(graph, "normal_roughness", formats::NORMAL_ROUGHNESS);
+        let reflection = image(graph, "reflection", formats::REFLECTION);
 
         let mut pass = graph.add_pass("gbuffer", PassKind::Graphics);
         let clear = LoadOp::Clear(ClearValue::Color([0.0; 4]));
         let albedo_metallic = pass.write_color(albedo, clear.clone());
-        let normal_roughness = pass.write_color(normal, clear);
+        let normal_roughness = pass.write_color(normal, clear.clone());
+        let reflection = pass.write_color(reflection, clear);
         let depth = pass.write_depth(depth, LoadOp::Clear(ClearValue::Depth(1.0)));
         let pipeline = self.pipeline;
         let meshes = meshes.to_vec();
@@ -95,6 +103,7 @@ impl GBufferPass {
                     &[
                         Descriptor::Uniform(bindings.frame),
                         Descriptor::Sampled(mesh.texture, bindings.samplers.linear),
+                        Descriptor::Sampled(bindings.environment, bindings.samplers.linear),
                     ],
                 );
                 push_constants(&rec.device, rec.cmd, &pipeline, &mesh.material);
@@ -109,6 +118,7 @@ impl GBufferPass {
             depth,
             albedo_metallic,
             normal_roughness,
+            reflection,
         }
     }
 }

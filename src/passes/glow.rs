@@ -11,7 +11,7 @@
 //!
 //! Every step keeps the mean of the image (box downsampling, normalised blur weights, the level
 //! average's weights sum to 1), so a constant image stays constant and the image's energy is
-//! unchanged up to the blur's clamp-to-edge border. There is no threshold: the whole image
+//! unchanged (the blur mirrors at the border; see `glow_blur.frag`). There is no threshold: the whole image
 //! glows, and a small strength makes the halo visible only around very bright pixels after
 //! tone mapping (a threshold would make the glow's energy depend on where it is cut).
 //!

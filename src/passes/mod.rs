@@ -5,7 +5,7 @@
 //! draws. The callbacks capture only plain Vulkan handles (`Copy`), so a compiled graph does not
 //! borrow the renderer.
 
-pub mod background;
+pub mod environment;
 pub mod gbuffer;
 pub mod glow;
 pub mod light_batch;
@@ -23,6 +23,7 @@ pub mod formats {
     pub const SHADOW: vk::Format = vk::Format::D16_UNORM;
     pub const ALBEDO_METALLIC: vk::Format = vk::Format::R8G8B8A8_UNORM;
     pub const NORMAL_ROUGHNESS: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
+    pub const REFLECTION: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
     pub const LDR: vk::Format = vk::Format::R8G8B8A8_SRGB;
 }
 
@@ -66,7 +67,7 @@ pub struct FrameBindings {
 
 #[derive(Clone, Copy, Debug)]
 pub struct Samplers {
-    /// Bilinear, repeat in u and clamp in v: lat-long environment lookups and textures.
+    /// Trilinear, repeat in u and clamp in v: lat-long environment lookups and textures.
     pub linear: vk::Sampler,
     /// Point sampling, clamped: G-buffer reads.
     pub nearest: vk::Sampler,
@@ -90,6 +91,9 @@ pub struct FrameData {
     /// rgb: the unshadowed irradiance of an upward-facing surface (`sum E_i max(0, l_i.y)`),
     /// the denominator of the shadow catcher's shadowed/unshadowed ratio.
     pub catcher: [f32; 4],
+    /// x = angular spacing of the lights in radians (`sqrt(solid angle / N)`), y = mip levels
+    /// of the environment texture, z = its height in texels.
+    pub reflection: [f32; 4],
 }
 
 /// `GpuLight` of `shaders/include/lights.glsl` (std430).

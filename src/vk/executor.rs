@@ -198,7 +198,7 @@ impl Transients {
                 )?
             };
             let image = &plan.images[id.0 as usize];
-            let view = create_view(ctx, handle, image.format, image.layers)?;
+            let view = create_view(ctx, handle, image.format, image.layers, image.mip_levels)?;
             ctx.set_name(view, &image.name);
             self.images[i].2 = view;
         }

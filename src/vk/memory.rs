@@ -109,7 +109,19 @@ impl Image {
         layers: u32,
         usage: vk::ImageUsageFlags,
     ) -> Result<Self> {
-        let info = image_create_info(format, extent, layers, usage);
+        Image::with_mip_levels(ctx, name, format, extent, layers, 1, usage)
+    }
+
+    fn with_mip_levels(
+        ctx: &Context,
+        name: &str,
+        format: vk::Format,
+        extent: vk::Extent2D,
+        layers: u32,
+        mip_levels: u32,
+        usage: vk::ImageUsageFlags,
+    ) -> Result<Self> {
+        let info = image_create_info(format, extent, layers, usage).mip_levels(mip_levels);
         let image = unsafe { ctx.device.create_image(&info, None)? };
         let requirements = unsafe { ctx.device.get_image_memory_requirements(image) };
         let allocation = ctx
@@ -128,7 +140,7 @@ impl Image {
             ctx.device
                 .bind_image_memory(image, allocation.memory(), allocation.offset())?
         };
-        let view = create_view(ctx, image, format, layers)?;
+        let view = create_view(ctx, image, format, layers, mip_levels)?;
         ctx.set_name(image, name);
         ctx.set_name(view, name);
         Ok(Image {
@@ -149,22 +161,38 @@ impl Image {
         extent: vk::Extent2D,
         texels: &[u8],
     ) -> Result<Self> {
-        let image = Image::new(
+        Image::with_mips(ctx, name, format, extent, &[texels])
+    }
+
+    /// Like [`Image::with_data`] with a whole mip chain: `levels[i]` holds mip level i
+    /// (`extent >> i`, at least 1 x 1).
+    pub fn with_mips(
+        ctx: &Context,
+        name: &str,
+        format: vk::Format,
+        extent: vk::Extent2D,
+        levels: &[&[u8]],
+    ) -> Result<Self> {
+        let image = Image::with_mip_levels(
             ctx,
             name,
             format,
             extent,
             1,
+            levels.len() as u32,
             vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
         )?;
         let mut staging = Buffer::with_data(
             ctx,
             &format!("{name} (staging)"),
-            texels,
+            &levels.concat(),
             vk::BufferUsageFlags::TRANSFER_SRC,
         )?;
         let result = ctx.run_commands(|cmd| unsafe {
-            let range = color_range(1);
+            let range = vk::ImageSubresourceRange {
+                level_count: levels.len() as u32,
+                ..color_range(1)
+            };
             let to_transfer = [vk::ImageMemoryBarrier2::default()
                 .src_stage_mask(vk::PipelineStageFlags2::NONE)
                 .dst_stage_mask(vk::PipelineStageFlags2::COPY)
@@ -177,24 +205,34 @@ impl Image {
                 cmd,
                 &vk::DependencyInfo::default().image_memory_barriers(&to_transfer),
             );
-            let region = vk::BufferImageCopy::default()
-                .image_subresource(vk::ImageSubresourceLayers {
-                    aspect_mask: vk::ImageAspectFlags::COLOR,
-                    mip_level: 0,
-                    base_array_layer: 0,
-                    layer_count: 1,
+            let mut offset = 0;
+            let regions: Vec<_> = levels
+                .iter()
+                .enumerate()
+                .map(|(level, bytes)| {
+                    let region = vk::BufferImageCopy::default()
+                        .buffer_offset(offset)
+                        .image_subresource(vk::ImageSubresourceLayers {
+                            aspect_mask: vk::ImageAspectFlags::COLOR,
+                            mip_level: level as u32,
+                            base_array_layer: 0,
+                            layer_count: 1,
+                        })
+                        .image_extent(vk::Extent3D {
+                            width: (extent.width >> level).max(1),
+                            height: (extent.height >> level).max(1),
+                            depth: 1,
+                        });
+                    offset += bytes.len() as u64;
+                    region
                 })
-                .image_extent(vk::Extent3D {
-                    width: extent.width,
-                    height: extent.height,
-                    depth: 1,
-                });
+                .collect();
             ctx.device.cmd_copy_buffer_to_image(
                 cmd,
                 staging.buffer,
                 image.image,
                 vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                &[region],
+                &regions,
             );
             let to_read = [vk::ImageMemoryBarrier2::default()
                 .src_stage_mask(vk::PipelineStageFlags2::COPY)
@@ -277,12 +315,13 @@ fn color_range(layers: u32) -> vk::ImageSubresourceRange {
     }
 }
 
-/// A view of all layers: `TYPE_2D` for one layer, `TYPE_2D_ARRAY` for several.
+/// A view of all layers and mips: `TYPE_2D` for one layer, `TYPE_2D_ARRAY` for several.
 pub fn create_view(
     ctx: &Context,
     image: vk::Image,
     format: vk::Format,
     layers: u32,
+    mip_levels: u32,
 ) -> Result<vk::ImageView> {
     let view_type = if layers > 1 {
         vk::ImageViewType::TYPE_2D_ARRAY
@@ -296,7 +335,7 @@ pub fn create_view(
         .subresource_range(vk::ImageSubresourceRange {
             aspect_mask: aspect_of(format),
             base_mip_level: 0,
-            level_count: 1,
+            level_count: mip_levels,
             base_array_layer: 0,
             layer_count: layers,
         });

@@ -1,56 +1,61 @@
-//! The environment behind the scene, drawn only where the G-buffer has no geometry and never
-//! lit. It is the first writer of the HDR target, which it clears.
+//! The environment pass: writes every pixel of the HDR target once, before the lights add to
+//! it. Background pixels (no geometry in the G-buffer) get the map itself; geometry pixels get
+//! the environment's reflection the G-buffer pass computed for glossy surfaces. Neither is lit
+//! again (the paper's fourth G-buffer target).
 
 use anyhow::Result;
 use ash::vk;
-use probelight_graph::{ClearValue, ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph};
+use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph};
 
-use super::{FrameBindings};
+use super::gbuffer::GBuffer;
+use super::FrameBindings;
 use crate::vk::pipeline::{bind, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput};
 use crate::vk::{Context, RecordCtx};
 
 #[derive(Clone, Copy)]
-pub struct BackgroundPass {
+pub struct EnvironmentPass {
     pipeline: Pipeline,
 }
 
-impl BackgroundPass {
-    pub fn new(ctx: &Context, hdr_format: vk::Format, depth_format: vk::Format) -> Result<Self> {
+impl EnvironmentPass {
+    pub fn new(ctx: &Context, hdr_format: vk::Format) -> Result<Self> {
+        let sampled = (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT);
         let pipeline = Pipeline::new(
             ctx,
             &PipelineDesc {
-                name: "background",
+                name: "environment",
                 vertex_shader: "fullscreen.vert",
-                fragment_shader: Some("background.frag"),
+                fragment_shader: Some("environment.frag"),
                 bindings: &[
                     (vk::DescriptorType::UNIFORM_BUFFER, vk::ShaderStageFlags::FRAGMENT),
-                    (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT),
+                    sampled,
+                    sampled,
+                    sampled,
                 ],
                 push_constant_bytes: 0,
                 vertex_input: VertexInput::None,
                 color_formats: &[hdr_format],
-                depth_format: Some(depth_format),
-                // The triangle lies on the far plane: it passes only where depth is still clear.
-                depth_compare: Some(vk::CompareOp::LESS_OR_EQUAL),
+                depth_format: None,
+                depth_compare: None,
                 depth_write: false,
                 blend: Blend::Replace,
                 depth_bias: None,
                 specialization: &[],
             },
         )?;
-        Ok(BackgroundPass { pipeline })
+        Ok(EnvironmentPass { pipeline })
     }
 
     pub fn destroy(&self, ctx: &Context) {
         self.pipeline.destroy(ctx);
     }
 
-    /// Creates the HDR target (same size as `depth`) and draws the environment into it.
+    /// Creates the HDR target (`scale` times the output, as the G-buffer) and fills it.
     pub fn add(
         &self,
         graph: &mut RenderGraph<RecordCtx>,
         bindings: &FrameBindings,
-        depth: &ImageHandle,
+        gbuffer: &GBuffer,
         hdr_format: vk::Format,
         scale: f32,
     ) -> ImageHandle {
@@ -63,13 +68,18 @@ impl BackgroundPass {
                 mip_levels: 1,
             },
         );
-        let mut pass = graph.add_pass("background", PassKind::Graphics);
-        pass.read_depth(depth);
-        let hdr = pass.write_color(hdr, LoadOp::Clear(ClearValue::Color([0.0; 4])));
+        let mut pass = graph.add_pass("environment", PassKind::Graphics);
+        let fragment = vk::PipelineStageFlags2::FRAGMENT_SHADER;
+        pass.read_sampled(&gbuffer.depth, fragment);
+        pass.read_sampled(&gbuffer.reflection, fragment);
+        // Every pixel is written, so the old contents do not matter.
+        let hdr = pass.write_color(hdr, LoadOp::DontCare);
         let pipeline = self.pipeline;
         let bindings = *bindings;
+        let (depth, reflection) = (gbuffer.depth.id(), gbuffer.reflection.id());
         pass.execute(move |rec: &mut RecordCtx| {
             rec.set_full_viewport();
+            let nearest = bindings.samplers.nearest;
             bind(
                 &rec.device,
                 &rec.push_descriptor,
@@ -78,6 +88,8 @@ impl BackgroundPass {
                 &[
                     Descriptor::Uniform(bindings.frame),
                     Descriptor::Sampled(bindings.environment, bindings.samplers.linear),
+                    Descriptor::Sampled(rec.view(depth), nearest),
+                    Descriptor::Sampled(rec.view(reflection), nearest),
                 ],
             );
             unsafe { rec.device.cmd_draw(rec.cmd, 3, 1, 0, 0) };
