@@ -1,11 +1,14 @@
 #version 460
-// Fills the lean G-buffer: base colour + metallic (RGBA8), octahedral normal + roughness +
-// specular (RGBA16F), depth, and the environment's reflection (RGBA16F, the paper's fourth
-// target). Position is reconstructed from depth by the lighting passes. A negative specular
-// (SHADOW_CATCHER = -1) marks the shadow-catcher ground.
+// Fills the G-buffer. Lean layout: base colour + metallic (RGBA8), octahedral normal + roughness
+// + specular (RGBA16F), depth, and the environment's reflection (RGBA16F, the paper's fourth
+// target); the lighting passes reconstruct positions from depth. Paper layout (PAPER_LAYOUT):
+// colour + reflectivity, normal + glossiness, environment, position + specular, all RGBA16F.
+// A negative specular (SHADOW_CATCHER = -1) marks the shadow-catcher ground.
 #include "common.glsl"
 #include "frame.glsl"
 #include "brdf.glsl"
+
+layout(constant_id = 1) const bool PAPER_LAYOUT = false;
 
 layout(set = 0, binding = 0) uniform Frame { FrameData frame; };
 layout(set = 0, binding = 1) uniform sampler2D base_color_texture;
@@ -26,6 +29,7 @@ layout(location = 2) in vec3 in_position;
 layout(location = 0) out vec4 out_albedo_metallic;
 layout(location = 1) out vec4 out_normal_roughness;
 layout(location = 2) out vec4 out_reflection;
+layout(location = 3) out vec4 out_position;   // paper layout only
 
 vec2 octahedral_encode(vec3 n) {
     n /= abs(n.x) + abs(n.y) + abs(n.z);
@@ -64,7 +68,12 @@ void main() {
     vec3 n = normalize(in_normal);
     vec3 v = normalize(frame.camera_pos.xyz - in_position);
     out_albedo_metallic = vec4(base, material.metallic);
-    out_normal_roughness = vec4(octahedral_encode(n), material.roughness, material.specular);
+    if (PAPER_LAYOUT) {
+        out_normal_roughness = vec4(n, 1.0 - material.roughness);
+        out_position = vec4(in_position, material.specular);
+    } else {
+        out_normal_roughness = vec4(octahedral_encode(n), material.roughness, material.specular);
+    }
     vec3 reflection = environment_reflection(n, v, base, material.roughness, material.metallic, material.specular);
     out_reflection = vec4(min(finite_or_zero(reflection), vec3(HDR_MAX)), 0.0);
 }

@@ -8,6 +8,7 @@
 #include "lights.glsl"
 
 layout(constant_id = 0) const bool SHADOWS = true;
+layout(constant_id = 1) const bool PAPER_LAYOUT = false;
 
 layout(set = 0, binding = 0) uniform Frame { FrameData frame; };
 layout(set = 0, binding = 1) uniform sampler2D depth_texture;
@@ -16,6 +17,7 @@ layout(set = 0, binding = 3) uniform sampler2D normal_roughness_texture;
 layout(set = 0, binding = 4) uniform sampler2DArrayShadow shadow_maps;
 layout(std430, set = 0, binding = 5) readonly buffer Lights { GpuLight lights[]; };
 layout(set = 0, binding = 6) uniform sampler2D environment;
+layout(set = 0, binding = 7) uniform sampler2D position_texture;   // paper layout only
 
 layout(push_constant) uniform Batch { uint first; uint count; } batch;
 
@@ -69,12 +71,20 @@ void main() {
     vec4 albedo_metallic = texelFetch(albedo_metallic_texture, pixel, 0);
     vec4 normal_roughness = texelFetch(normal_roughness_texture, pixel, 0);
     Surface s;
-    s.position = world.xyz / world.w;
-    s.normal = octahedral_decode(normal_roughness.xy);
+    if (PAPER_LAYOUT) {
+        vec4 position = texelFetch(position_texture, pixel, 0);
+        s.position = position.xyz;
+        s.normal = normalize(normal_roughness.xyz);
+        s.roughness = 1.0 - normal_roughness.w;
+        s.specular = position.w;
+    } else {
+        s.position = world.xyz / world.w;
+        s.normal = octahedral_decode(normal_roughness.xy);
+        s.roughness = normal_roughness.z;
+        s.specular = normal_roughness.w;
+    }
     s.base_color = albedo_metallic.rgb;
     s.metallic = albedo_metallic.a;
-    s.roughness = normal_roughness.z;
-    s.specular = normal_roughness.w;
     s.light_specular = 1.0 - reflection_weight(s.roughness, frame.reflection.x);
     vec3 v = normalize(frame.camera_pos.xyz - s.position);
 

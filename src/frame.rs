@@ -12,6 +12,7 @@ use ash::vk;
 use probelight_graph::{CompileOptions, CompiledGraph, Plan, RenderGraph};
 
 use crate::passes::glow::GlowSettings;
+use crate::passes::gbuffer::GBufferLayout;
 use crate::passes::readback;
 use crate::renderer::{Renderer, SceneGpu};
 use crate::vk::{execute, executor, Buffer, ExecuteOptions, FrameTimings, Imports, RecordCtx};
@@ -31,6 +32,7 @@ pub struct FrameSettings {
     pub width: u32,
     pub height: u32,
     pub batch: u32,
+    pub gbuffer: GBufferLayout,
     pub shadows: bool,
     pub shadow_resolution: u32,
     pub exposure: f32,
@@ -64,7 +66,7 @@ pub fn declare(renderer: &Renderer, scene: &SceneGpu, settings: &FrameSettings) 
             .shadow
             .add(&mut graph, &bindings, &scene.draws, settings.shadow_resolution)
     });
-    let gbuffer = passes.gbuffer.add(&mut graph, &bindings, &scene.draws, scale);
+    let gbuffer = passes.gbuffer.add(&mut graph, &bindings, &scene.draws, scale, settings.gbuffer);
     let hdr = passes
         .environment
         .add(&mut graph, &bindings, &gbuffer, renderer.hdr_format, scale);
@@ -84,6 +86,14 @@ pub fn declare(renderer: &Renderer, scene: &SceneGpu, settings: &FrameSettings) 
         None => hdr,
     };
     let ldr = passes.tonemap.add(&mut graph, &bindings, &hdr, settings.exposure);
+    // Resolve, glow and tone mapping sanitise what they read (NaN -> 0, +Inf -> HDR_MAX). When
+    // none of them reads the scene's image, a 1:1 box filter guards the EXR: blending many
+    // light batches into fp16 can overflow to +Inf on drivers that do not saturate.
+    let hdr = if settings.output == Output::Hdr && settings.ssaa == 1 && settings.glow.is_none() {
+        passes.resolve.add_box_filter(&mut graph, &bindings, "sanitize", &hdr, 1.0)
+    } else {
+        hdr
+    };
     // --- end of post-processing ---
 
     let pixels = settings.width as u64 * settings.height as u64;
@@ -237,7 +247,7 @@ pub fn declare_shaded(
             .shadow
             .add(&mut graph, &bindings, &scene.draws, settings.shadow_resolution)
     });
-    let gbuffer = passes.gbuffer.add(&mut graph, &bindings, &scene.draws, scale);
+    let gbuffer = passes.gbuffer.add(&mut graph, &bindings, &scene.draws, scale, settings.gbuffer);
     let hdr = passes
         .environment
         .add(&mut graph, &bindings, &gbuffer, renderer.hdr_format, scale);

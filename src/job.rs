@@ -7,6 +7,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, Result};
 
 use crate::env::{extract_lights, EnvMap, Hemisphere, LightSet, Method};
+use clap::ValueEnum as _;
+
+use crate::passes::gbuffer::GBufferLayout;
 use crate::frame::{FrameSettings, Output};
 use crate::passes::glow::GlowSettings;
 use crate::renderer::{Renderer, SceneGpu, SceneInputs};
@@ -33,6 +36,9 @@ pub struct Overrides {
     /// Lights per light-batch pass (the paper used 4; default: all in one pass).
     #[arg(long)]
     pub batch: Option<u32>,
+    /// G-buffer layout: lean (default) or paper (the paper's four RGBA16F targets).
+    #[arg(long)]
+    pub gbuffer: Option<String>,
     /// Shadow-map size in texels.
     #[arg(long = "shadow-res")]
     pub shadow_res: Option<u32>,
@@ -77,6 +83,9 @@ impl Overrides {
         }
         if let Some(v) = self.batch {
             r.batch = Some(v);
+        }
+        if let Some(v) = &self.gbuffer {
+            r.gbuffer = v.clone();
         }
         if let Some(v) = self.shadow_res {
             r.shadow_res = v;
@@ -161,7 +170,11 @@ impl Job {
     pub fn settings(&self, output: Output) -> Result<FrameSettings> {
         let r = &self.scene.file.render;
         let light_count = self.lights.lights.len() as u32;
+        let gbuffer = GBufferLayout::from_str(&r.gbuffer, true).map_err(|_| {
+            anyhow!("{}: render.gbuffer: expected lean or paper, got '{}'", self.scene.file.origin.display(), r.gbuffer)
+        })?;
         Ok(FrameSettings {
+            gbuffer,
             width: r.width,
             height: r.height,
             batch: r.batch.unwrap_or(light_count.max(1)),

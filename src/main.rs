@@ -53,6 +53,9 @@ struct RenderArgs {
     /// Per-pass GPU and CPU timings as Chrome trace / Perfetto JSON.
     #[arg(long, value_name = "FILE.json")]
     trace: Option<PathBuf>,
+    /// The frame's compiled render graph as Graphviz DOT, each pass labelled with its GPU time.
+    #[arg(long, value_name = "FILE.dot")]
+    dot: Option<PathBuf>,
     /// Print a machine-readable summary on stdout.
     #[arg(long)]
     json: bool,
@@ -160,6 +163,11 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
     if let Some(trace) = &args.trace {
         let json = probelight::frame::chrome_trace(&frame.timings);
         write_atomically(trace, |tmp| Ok(std::fs::write(tmp, json.to_string())?))?;
+    }
+    if let Some(dot) = &args.dot {
+        let gpu_ms: std::collections::HashMap<String, f64> = frame.timings.passes.iter().cloned().collect();
+        let text = frame.plan.to_dot(Some(&gpu_ms));
+        write_atomically(dot, |tmp| Ok(std::fs::write(tmp, text)?))?;
     }
     if args.json {
         let summary = serde_json::json!({

@@ -62,3 +62,18 @@ fn batch_sizes_agree() {
         assert_eq!(bad, 0, "batch {batch}: {bad} pixels differ from one pass of all lights");
     }
 }
+
+/// The paper's G-buffer (four RGBA16F targets, fp16 positions) and the lean one (depth,
+/// octahedral normals) shade the same scene alike. Measured relMSE 6e-5; the bound keeps an
+/// 8x margin.
+#[test]
+fn gbuffer_layouts_agree() {
+    let r = renderer();
+    let render = |layout: &str| {
+        let overrides = Overrides { gbuffer: Some(layout.into()), ..Default::default() };
+        render_job(&r, &job("spot_studio.toml", &overrides))
+    };
+    let (lean, paper) = (render("lean"), render("paper"));
+    let error = probelight::metrics::rel_mse(&paper, &lean).unwrap();
+    assert!(error < 5e-4, "paper vs lean G-buffer: relMSE {error}");
+}

@@ -102,9 +102,14 @@ fn glow_moves_energy_and_creates_none() {
 #[test]
 fn no_glow_and_ssaa_1_leave_their_passes_out_of_the_graph() {
     let job = environment_only("culling", &bright_square(64), &Overrides::default());
-    let plain = FrameSettings { ssaa: 1, ..with_glow(&job, None) };
+    let post = |n: &String| n.starts_with("glow") || n == "resolve" || n == "sanitize";
+    let plain = FrameSettings { ssaa: 1, output: Output::Ldr, ..with_glow(&job, None) };
     let names = pass_names(&job, &plain);
-    assert!(!names.iter().any(|n| n.starts_with("glow") || n == "resolve"), "{names:?}");
+    assert!(!names.iter().any(post), "{names:?}");
+    assert_eq!(&names[names.len() - 2..], ["tonemap", "readback"], "{names:?}");
+    // The EXR of the raw scene image goes through the 1:1 guard, as nothing else sanitised it.
+    let names = pass_names(&job, &FrameSettings { output: Output::Hdr, ..plain });
+    assert_eq!(&names[names.len() - 2..], ["sanitize", "readback"], "{names:?}");
 
     let full = FrameSettings { ssaa: 2, ..with_glow(&job, Some(GlowSettings { levels: 3, ..Default::default() })) };
     let names = pass_names(&job, &full);

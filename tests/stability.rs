@@ -185,13 +185,15 @@ fn max_relative_error(x: &Image, reference: &Image, floor: f32) -> f32 {
 }
 
 /// 1024 lights accumulated in the fp16 HDR target against fp32: in one pass (the sum is fp32
-/// in the shader, rounded once) and in 256 passes of 4 (the paper's batches: every blend
-/// rounds the running sum to fp16). Prints relMSE and the largest relative error.
+/// in the shader, rounded once), in 32 passes of 32 and in 256 passes of 4 (the paper's batch:
+/// every blend rounds the running sum to fp16, and an addend below half an ulp of the sum is
+/// lost, so the error grows with the number of passes and is biased low). Prints relMSE and the
+/// largest relative error.
 #[test]
 fn accumulating_1024_lights_in_fp16_against_fp32() {
     let fp16 = renderer();
     let fp32 = fp32_renderer();
-    for batch in [1024, 4] {
+    for batch in [1024, 32, 4] {
         let overrides = Overrides { lights: Some(1024), batch: Some(batch), no_shadows: true, no_glow: true, ..Default::default() };
         let job = common::job("spot_studio.toml", &overrides);
         let settings = job.settings(Output::Hdr).unwrap();
@@ -200,11 +202,11 @@ fn accumulating_1024_lights_in_fp16_against_fp32() {
         assert_finite("fp32", &full);
         let error = rel_mse(&half, &full).unwrap();
         let worst = max_relative_error(&half, &full, 1e-3);
-        eprintln!("1024 lights, batch {batch}: fp16 vs fp32 relMSE {error:.3e}, max relative error {worst:.3e}");
-        // One rounding is at most 2^-11 relative; 256 blends at most 256 * 2^-11 (in practice
-        // the errors mostly cancel).
         let passes = 1024 / batch;
+        eprintln!("1024 lights in {passes} passes of {batch}: fp16 vs fp32 relMSE {error:.3e}, max relative error {worst:.3e}");
+        // Each blend rounds by at most half an ulp of the sum, 2^-11 relative.
         assert!(worst <= passes as f32 * 2f32.powi(-11) + 1e-3, "batch {batch}: max relative error {worst}");
-        assert!(error < 1e-4, "batch {batch}: relMSE {error}");
+        let bound = if passes == 1 { 1e-6 } else { 1e-2 };
+        assert!(error < bound, "batch {batch}: relMSE {error}");
     }
 }

@@ -1,8 +1,8 @@
-//! The G-buffer pass: draws every mesh once and stores what lighting needs per pixel. The lean
-//! layout (the paper's outlook: depth instead of positions, compact normals, 8 bits where they
-//! suffice) is base colour + metallic (RGBA8), octahedral normal + roughness + specular
-//! (RGBA16F) and a 32-bit depth buffer, plus the paper's "environment" target: the reflection
-//! of the environment in glossy surfaces (RGBA16F), added once by the environment pass.
+//! The G-buffer pass: draws every mesh once and stores what lighting needs per pixel, in one
+//! of two layouts ([`GBufferLayout`]). Both keep a 32-bit depth buffer (the lighting passes
+//! depth-test against it to skip background pixels) and the paper's fourth "environment"
+//! target: the environment's reflection in glossy surfaces (RGBA16F), added once by the
+//! environment pass.
 
 use anyhow::Result;
 use ash::vk;
@@ -12,51 +12,88 @@ use super::{formats, FrameBindings, MeshDraw};
 use crate::vk::pipeline::{bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput};
 use crate::vk::{Context, RecordCtx};
 
+/// What the G-buffer stores.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum GBufferLayout {
+    /// The paper's outlook: depth instead of positions, an octahedral normal, 8 bits where
+    /// they suffice. Base colour + metallic (RGBA8), normal + roughness + specular (RGBA16F).
+    #[default]
+    Lean,
+    /// The paper's four RGBA16F targets: colour + reflectivity, normal + glossiness,
+    /// environment, position (+ specular weight).
+    Paper,
+}
+
+impl GBufferLayout {
+    /// Formats of the colour targets, in shader output order (`gbuffer.frag`).
+    fn color_formats(self) -> &'static [vk::Format] {
+        match self {
+            GBufferLayout::Lean => &[formats::ALBEDO_METALLIC, formats::NORMAL_ROUGHNESS, formats::REFLECTION],
+            GBufferLayout::Paper => &[formats::PAPER; 4],
+        }
+    }
+}
+
 /// The G-buffer images a pass wrote.
 pub struct GBuffer {
+    pub layout: GBufferLayout,
     pub depth: ImageHandle,
+    /// Base colour + metallic ("colour + reflectivity").
     pub albedo_metallic: ImageHandle,
+    /// Lean: octahedral normal, roughness, specular. Paper: normal, glossiness.
     pub normal_roughness: ImageHandle,
     pub reflection: ImageHandle,
+    /// Paper layout only: world position and specular weight.
+    pub position: Option<ImageHandle>,
 }
 
 #[derive(Clone, Copy)]
 pub struct GBufferPass {
-    pipeline: Pipeline,
+    lean: Pipeline,
+    paper: Pipeline,
 }
 
 impl GBufferPass {
     pub fn new(ctx: &Context) -> Result<Self> {
-        let pipeline = Pipeline::new(
-            ctx,
-            &PipelineDesc {
-                name: "gbuffer",
-                vertex_shader: "gbuffer.vert",
-                fragment_shader: Some("gbuffer.frag"),
-                bindings: &[
-                    (
-                        vk::DescriptorType::UNIFORM_BUFFER,
-                        vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
-                    ),
-                    (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT),
-                    (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT),
-                ],
-                push_constant_bytes: std::mem::size_of::<super::MaterialConstants>() as u32,
-                vertex_input: VertexInput::Mesh { positions_only: false },
-                color_formats: &[formats::ALBEDO_METALLIC, formats::NORMAL_ROUGHNESS, formats::REFLECTION],
-                depth_format: Some(formats::DEPTH),
-                depth_compare: Some(vk::CompareOp::LESS),
-                depth_write: true,
-                blend: Blend::Replace,
-                depth_bias: None,
-                specialization: &[],
-            },
-        )?;
-        Ok(GBufferPass { pipeline })
+        let variant = |layout: GBufferLayout| {
+            Pipeline::new(
+                ctx,
+                &PipelineDesc {
+                    name: match layout {
+                        GBufferLayout::Lean => "gbuffer (lean)",
+                        GBufferLayout::Paper => "gbuffer (paper)",
+                    },
+                    vertex_shader: "gbuffer.vert",
+                    fragment_shader: Some("gbuffer.frag"),
+                    bindings: &[
+                        (
+                            vk::DescriptorType::UNIFORM_BUFFER,
+                            vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+                        ),
+                        (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT),
+                        (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT),
+                    ],
+                    push_constant_bytes: std::mem::size_of::<super::MaterialConstants>() as u32,
+                    vertex_input: VertexInput::Mesh { positions_only: false },
+                    color_formats: layout.color_formats(),
+                    depth_format: Some(formats::DEPTH),
+                    depth_compare: Some(vk::CompareOp::LESS),
+                    depth_write: true,
+                    blend: Blend::Replace,
+                    depth_bias: None,
+                    specialization: &[(1, layout == GBufferLayout::Paper)],
+                },
+            )
+        };
+        Ok(GBufferPass {
+            lean: variant(GBufferLayout::Lean)?,
+            paper: variant(GBufferLayout::Paper)?,
+        })
     }
 
     pub fn destroy(&self, ctx: &Context) {
-        self.pipeline.destroy(ctx);
+        self.lean.destroy(ctx);
+        self.paper.destroy(ctx);
     }
 
     /// Declares the G-buffer pass at `scale` times the output size (the SSAA factor).
@@ -66,6 +103,7 @@ impl GBufferPass {
         bindings: &FrameBindings,
         meshes: &[MeshDraw],
         scale: f32,
+        layout: GBufferLayout,
     ) -> GBuffer {
         let image = |graph: &mut RenderGraph<RecordCtx>, name: &str, format| {
             graph.create_image(
@@ -78,18 +116,24 @@ impl GBufferPass {
                 },
             )
         };
+        let color_formats = layout.color_formats();
         let depth = image(graph, "depth", formats::DEPTH);
-        let albedo = image(graph, "albedo_metallic", formats::ALBEDO_METALLIC);
-        let normal = image(graph, "normal_roughness", formats::NORMAL_ROUGHNESS);
-        let reflection = image(graph, "reflection", formats::REFLECTION);
+        let albedo = image(graph, "albedo_metallic", color_formats[0]);
+        let normal = image(graph, "normal_roughness", color_formats[1]);
+        let reflection = image(graph, "reflection", color_formats[2]);
+        let position = (layout == GBufferLayout::Paper).then(|| image(graph, "position", color_formats[3]));
 
         let mut pass = graph.add_pass("gbuffer", PassKind::Graphics);
         let clear = LoadOp::Clear(ClearValue::Color([0.0; 4]));
         let albedo_metallic = pass.write_color(albedo, clear.clone());
         let normal_roughness = pass.write_color(normal, clear.clone());
-        let reflection = pass.write_color(reflection, clear);
+        let reflection = pass.write_color(reflection, clear.clone());
+        let position = position.map(|p| pass.write_color(p, clear));
         let depth = pass.write_depth(depth, LoadOp::Clear(ClearValue::Depth(1.0)));
-        let pipeline = self.pipeline;
+        let pipeline = match layout {
+            GBufferLayout::Lean => self.lean,
+            GBufferLayout::Paper => self.paper,
+        };
         let meshes = meshes.to_vec();
         let bindings = *bindings;
         pass.execute(move |rec: &mut RecordCtx| {
@@ -115,10 +159,12 @@ impl GBufferPass {
             }
         });
         GBuffer {
+            layout,
             depth,
             albedo_metallic,
             normal_roughness,
             reflection,
+            position,
         }
     }
 }

@@ -6,7 +6,7 @@ use anyhow::Result;
 use ash::vk;
 use probelight_graph::{ImageHandle, LoadOp, PassKind, RenderGraph};
 
-use super::gbuffer::GBuffer;
+use super::gbuffer::{GBuffer, GBufferLayout};
 use super::{formats, FrameBindings};
 use crate::vk::pipeline::{bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput};
 use crate::vk::{Context, RecordCtx};
@@ -18,20 +18,24 @@ struct BatchConstants {
     count: u32,
 }
 
+/// One pipeline per (shadows on/off) x (G-buffer layout), from specialization constants.
 #[derive(Clone, Copy)]
 pub struct LightBatchPass {
-    shadowed: Pipeline,
-    unshadowed: Pipeline,
+    variants: [Pipeline; 4],
+}
+
+fn variant_index(shadows: bool, layout: GBufferLayout) -> usize {
+    shadows as usize * 2 + (layout == GBufferLayout::Paper) as usize
 }
 
 impl LightBatchPass {
     pub fn new(ctx: &Context, hdr_format: vk::Format) -> Result<Self> {
         let sampled = (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT);
-        let variant = |shadows: bool| {
+        let variant = |shadows: bool, layout: GBufferLayout| {
             Pipeline::new(
                 ctx,
                 &PipelineDesc {
-                    name: if shadows { "light_batch" } else { "light_batch (no shadows)" },
+                    name: &format!("light_batch (shadows {shadows}, {layout:?} G-buffer)"),
                     vertex_shader: "fullscreen.vert",
                     fragment_shader: Some("light_batch.frag"),
                     bindings: &[
@@ -42,6 +46,7 @@ impl LightBatchPass {
                         sampled,
                         (vk::DescriptorType::STORAGE_BUFFER, vk::ShaderStageFlags::FRAGMENT),
                         sampled,
+                        sampled,
                     ],
                     push_constant_bytes: std::mem::size_of::<BatchConstants>() as u32,
                     vertex_input: VertexInput::None,
@@ -51,24 +56,26 @@ impl LightBatchPass {
                     depth_write: false,
                     blend: Blend::Additive,
                     depth_bias: None,
-                    specialization: &[(0, shadows)],
+                    specialization: &[(0, shadows), (1, layout == GBufferLayout::Paper)],
                 },
             )
         };
+        let (lean, paper) = (GBufferLayout::Lean, GBufferLayout::Paper);
         Ok(LightBatchPass {
-            shadowed: variant(true)?,
-            unshadowed: variant(false)?,
+            variants: [variant(false, lean)?, variant(false, paper)?, variant(true, lean)?, variant(true, paper)?],
         })
     }
 
     pub fn destroy(&self, ctx: &Context) {
-        self.shadowed.destroy(ctx);
-        self.unshadowed.destroy(ctx);
+        for pipeline in &self.variants {
+            pipeline.destroy(ctx);
+        }
     }
 
     /// Declares ceil(light_count / batch) passes adding into `hdr`. `shadow_maps` is the shadow
     /// pass's output, or, with shadows off, `fallback_shadow_map` (a constant image that is never
     /// sampled but keeps the descriptor valid).
+    #[allow(clippy::too_many_arguments)]
     pub fn add(
         &self,
         graph: &mut RenderGraph<RecordCtx>,
@@ -81,31 +88,29 @@ impl LightBatchPass {
     ) -> ImageHandle {
         let batch = batch.max(1);
         let passes = bindings.light_count.div_ceil(batch);
+        let pipeline = self.variants[variant_index(shadow_maps.is_some(), gbuffer.layout)];
         for index in 0..passes {
             let first = index * batch;
             let count = batch.min(bindings.light_count - first);
-            let name = format!("light_batch_{index}");
-            let mut pass = graph.add_pass(&name, PassKind::Graphics);
+            let mut pass = graph.add_pass(&format!("light_batch_{index}"), PassKind::Graphics);
             pass.read_depth(&gbuffer.depth);
             let fragment = vk::PipelineStageFlags2::FRAGMENT_SHADER;
-            pass.read_sampled(&gbuffer.depth, fragment);
-            pass.read_sampled(&gbuffer.albedo_metallic, fragment);
-            pass.read_sampled(&gbuffer.normal_roughness, fragment);
-            if let Some(maps) = shadow_maps {
-                pass.read_sampled(maps, fragment);
+            let reads = [Some(&gbuffer.depth), Some(&gbuffer.albedo_metallic), Some(&gbuffer.normal_roughness), shadow_maps, gbuffer.position.as_ref()];
+            for image in reads.into_iter().flatten() {
+                pass.read_sampled(image, fragment);
             }
             hdr = pass.write_color(hdr, LoadOp::Load);
-            let ids = (
-                gbuffer.depth.id(),
-                gbuffer.albedo_metallic.id(),
-                gbuffer.normal_roughness.id(),
-                shadow_maps.map(|m| m.id()),
-            );
-            let pipeline = if shadow_maps.is_some() { self.shadowed } else { self.unshadowed };
+            let depth = gbuffer.depth.id();
+            let albedo = gbuffer.albedo_metallic.id();
+            let normal = gbuffer.normal_roughness.id();
+            let shadows = shadow_maps.map(|m| m.id());
+            // The lean layout has no position target; binding 7 then gets the depth image,
+            // which the shader (PAPER_LAYOUT = false) never reads.
+            let position = gbuffer.position.as_ref().map_or(depth, |p| p.id());
             let bindings = *bindings;
             pass.execute(move |rec: &mut RecordCtx| {
                 let nearest = bindings.samplers.nearest;
-                let shadow_view = ids.3.map_or(fallback_shadow_map, |id| rec.view(id));
+                let shadow_view = shadows.map_or(fallback_shadow_map, |id| rec.view(id));
                 rec.set_full_viewport();
                 bind(
                     &rec.device,
@@ -114,12 +119,13 @@ impl LightBatchPass {
                     &pipeline,
                     &[
                         Descriptor::Uniform(bindings.frame),
-                        Descriptor::Sampled(rec.view(ids.0), nearest),
-                        Descriptor::Sampled(rec.view(ids.1), nearest),
-                        Descriptor::Sampled(rec.view(ids.2), nearest),
+                        Descriptor::Sampled(rec.view(depth), nearest),
+                        Descriptor::Sampled(rec.view(albedo), nearest),
+                        Descriptor::Sampled(rec.view(normal), nearest),
                         Descriptor::Sampled(shadow_view, bindings.samplers.shadow),
                         Descriptor::Storage(bindings.lights),
                         Descriptor::Sampled(bindings.environment, bindings.samplers.linear),
+                        Descriptor::Sampled(rec.view(position), nearest),
                     ],
                 );
                 push_constants(&rec.device, rec.cmd, &pipeline, &BatchConstants { first, count });

@@ -211,6 +211,9 @@ pub struct RenderDesc {
     pub glow: bool,
     /// Shadow maps on. Default true.
     pub shadows: bool,
+    /// G-buffer layout, `"lean"` (depth, octahedral normals, RGBA8 colour) or `"paper"` (the
+    /// paper's four RGBA16F targets), checked by the renderer. Default `"lean"`.
+    pub gbuffer: String,
 }
 
 impl Default for RenderDesc {
@@ -227,6 +230,7 @@ impl Default for RenderDesc {
             exposure: 1.0,
             glow: true,
             shadows: true,
+            gbuffer: "lean".to_owned(),
         }
     }
 }
