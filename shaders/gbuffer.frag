@@ -12,7 +12,7 @@ layout(constant_id = 1) const bool PAPER_LAYOUT = false;
 
 layout(set = 0, binding = 0) uniform Frame { FrameData frame; };
 layout(set = 0, binding = 1) uniform sampler2D base_color_texture;
-layout(set = 0, binding = 2) uniform sampler2D environment;
+layout(set = 0, binding = 2) uniform sampler2D reflected_environment;
 
 layout(push_constant) uniform Material {
     vec4 base_color;
@@ -42,18 +42,18 @@ vec2 octahedral_encode(vec3 n) {
 
 // The environment reflected by the part of the specular lobe the lights cannot carry
 // (`reflection_weight`), from the environment's mip chain: level k is blurred over about
-// pi 2^k / H radians, matched to the reflected lobe's width of about 2 alpha. Unshadowed; with
-// a ground plane, directions below the horizon see the ground, which a direct-lighting
-// renderer does not count.
+// pi 2^k / H radians, matched to the reflected lobe's width of about 4 alpha. Unshadowed; with
+// a ground plane the chain was made from the map with its lower hemisphere black, as the
+// ground hides it (and a direct-lighting renderer does not count light the ground reflects).
 vec3 environment_reflection(vec3 n, vec3 v, vec3 base, float roughness, float metallic, float specular) {
     float weight = reflection_weight(roughness, frame.reflection.x);
     vec3 r = reflect(-v, n);
-    if (weight <= 0.0 || specular < 0.0 || (frame.ground.y > 0.5 && r.y < 0.0)) {
+    if (weight <= 0.0 || specular < 0.0) {
         return vec3(0.0);
     }
     float alpha = roughness * roughness;
-    float lod = clamp(log2(max(2.0 * alpha * frame.reflection.z / PI, 1.0)), 0.0, frame.reflection.y - 1.0);
-    vec3 radiance = textureLod(environment, latlong_uv(r), lod).rgb;
+    float lod = clamp(log2(max(4.0 * alpha * frame.reflection.z / PI, 1.0)), 0.0, frame.reflection.y - 1.0);
+    vec3 radiance = textureLod(reflected_environment, latlong_uv(r), lod).rgb;
     float n_dot_v = max(dot(n, v), 1e-4);
     vec3 albedo = mix(specular * environment_brdf(vec3(0.04), roughness, n_dot_v),
                       environment_brdf(base, roughness, n_dot_v), metallic);

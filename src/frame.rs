@@ -41,6 +41,9 @@ pub struct FrameSettings {
     pub ssaa: u32,
     /// `None`: no glow passes in the graph.
     pub glow: Option<GlowSettings>,
+    /// Multiply `exposure` by `-ln(0.82) / L_avg` (`L_avg`: the log-average luminance of the
+    /// image entering tone mapping), which maps `L_avg` to 18% grey.
+    pub auto_exposure: bool,
     pub output: Output,
     pub alias_transients: bool,
     pub poison_transients: bool,
@@ -85,7 +88,8 @@ pub fn declare(renderer: &Renderer, scene: &SceneGpu, settings: &FrameSettings) 
         Some(glow) => passes.glow.add(&mut graph, &bindings, &passes.resolve, &hdr, glow),
         None => hdr,
     };
-    let ldr = passes.tonemap.add(&mut graph, &bindings, &hdr, settings.exposure);
+    let mean_log_luminance = settings.auto_exposure.then(|| passes.resolve.add_mean_log_luminance(&mut graph, &bindings, &hdr));
+    let ldr = passes.tonemap.add(&mut graph, &bindings, &hdr, settings.exposure, mean_log_luminance.as_ref());
     // Resolve, glow and tone mapping sanitise what they read (NaN -> 0, +Inf -> HDR_MAX). When
     // none of them reads the scene's image, a 1:1 box filter guards the EXR: blending many
     // light batches into fp16 can overflow to +Inf on drivers that do not saturate.
@@ -119,6 +123,7 @@ fn texel_bytes(format: vk::Format) -> u64 {
 /// Compiles a declared frame against the device's real image sizes.
 pub fn compile(renderer: &Renderer, frame: FrameGraph, settings: &FrameSettings) -> Result<(CompiledGraph<RecordCtx>, probelight_graph::ResourceId, u64)> {
     let ctx = &renderer.ctx;
+    crate::passes::resolve::check_supersampled_size(&ctx.properties.limits, settings.width, settings.height, settings.ssaa)?;
     let sizes = |image: &probelight_graph::PlannedImage| {
         let r = executor::image_memory_requirements(ctx, image);
         (r.size, r.alignment)
@@ -266,7 +271,8 @@ pub fn declare_shaded(
         Some(glow) => passes.glow.add(&mut graph, &bindings, &passes.resolve, &hdr, glow),
         None => hdr,
     };
-    let ldr = passes.tonemap.add(&mut graph, &bindings, &hdr, settings.exposure);
+    let mean_log_luminance = settings.auto_exposure.then(|| passes.resolve.add_mean_log_luminance(&mut graph, &bindings, &hdr));
+    let ldr = passes.tonemap.add(&mut graph, &bindings, &hdr, settings.exposure, mean_log_luminance.as_ref());
     // --- end of post-processing ---
     (graph, hdr, ldr)
 }

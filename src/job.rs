@@ -52,6 +52,15 @@ pub struct Overrides {
     /// Exposure E of the tone mapping C = 1 - exp(-E * C0).
     #[arg(long)]
     pub exposure: Option<f32>,
+    /// Share of the image the glow redistributes (0..1).
+    #[arg(long)]
+    pub glow_strength: Option<f32>,
+    /// Number of glow levels (1..8).
+    #[arg(long)]
+    pub glow_levels: Option<u32>,
+    /// Exposure from the image's log-average luminance, scaled by --exposure.
+    #[arg(long)]
+    pub auto_exposure: bool,
     /// Switch glow off (its passes are then not in the graph).
     #[arg(long = "no-glow")]
     pub no_glow: bool,
@@ -102,6 +111,15 @@ impl Overrides {
         if let Some(v) = self.exposure {
             r.exposure = v;
         }
+        if let Some(v) = self.glow_strength {
+            r.glow_strength = v;
+        }
+        if let Some(v) = self.glow_levels {
+            r.glow_levels = v;
+        }
+        if self.auto_exposure {
+            r.auto_exposure = true;
+        }
         if self.no_glow {
             r.glow = false;
         }
@@ -144,11 +162,11 @@ impl Job {
             .method
             .parse()
             .map_err(|e| anyhow!("{origin}: render.method: {e}"))?;
-        let hemisphere = match render.hemisphere.as_deref() {
-            Some(h) => h.parse().map_err(|e| anyhow!("{origin}: render.hemisphere: {e}"))?,
-            None if scene.file.ground.enabled => Hemisphere::Upper,
-            None => Hemisphere::Full,
-        };
+        let hemisphere: Hemisphere = scene
+            .file
+            .hemisphere()
+            .parse()
+            .map_err(|e| anyhow!("{origin}: render.hemisphere: {e}"))?;
         let (map, report) = match &scene.environment {
             EnvironmentSource::File(path) => EnvMap::load(path)?,
             EnvironmentSource::Embedded { name, bytes } => EnvMap::from_bytes(bytes, name)?,
@@ -182,7 +200,12 @@ impl Job {
             shadow_resolution: r.shadow_res,
             exposure: r.exposure,
             ssaa: r.ssaa,
-            glow: r.glow.then(GlowSettings::default),
+            glow: r.glow.then(|| GlowSettings {
+                strength: r.glow_strength,
+                levels: r.glow_levels,
+                ..GlowSettings::default()
+            }),
+            auto_exposure: r.auto_exposure,
             output,
             alias_transients: true,
             poison_transients: false,

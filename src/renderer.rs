@@ -210,6 +210,7 @@ pub struct SceneGpu {
     buffers: Vec<Buffer>,
     textures: Vec<Image>,
     environment: Image,
+    reflected_environment: Image,
     frame: Buffer,
     lights: Buffer,
     pub draws: Vec<MeshDraw>,
@@ -242,7 +243,16 @@ impl SceneGpu {
         let mut gpu = SceneGpu {
             buffers: Vec::new(),
             textures: Vec::new(),
-            environment: upload_environment(ctx, inputs.environment)?,
+            environment: upload_environment(ctx, "environment", &[inputs.environment.clone()])?,
+            reflected_environment: upload_environment(
+                ctx,
+                "reflected environment",
+                &match inputs.ground_height {
+                    Some(_) => inputs.environment.without_lower_hemisphere(),
+                    None => inputs.environment.clone(),
+                }
+                .mip_chain(),
+            )?,
             frame: Buffer::with_data(ctx, "frame", &[0; std::mem::size_of::<FrameData>()], vk::BufferUsageFlags::UNIFORM_BUFFER)?,
             lights: Buffer::with_data(ctx, "lights", &[0; 16], vk::BufferUsageFlags::STORAGE_BUFFER)?,
             draws: Vec::new(),
@@ -328,6 +338,7 @@ impl SceneGpu {
             lights: self.lights.buffer,
             light_count: self.light_count,
             environment: self.environment.view,
+            reflected_environment: self.reflected_environment.view,
             samplers: renderer.samplers,
         }
     }
@@ -340,6 +351,7 @@ impl SceneGpu {
             t.destroy(ctx);
         }
         self.environment.destroy(ctx);
+        self.reflected_environment.destroy(ctx);
         self.frame.destroy(ctx);
         self.lights.destroy(ctx);
     }
@@ -356,18 +368,18 @@ fn interleave(mesh: &Mesh) -> Vec<[f32; 8]> {
         .collect()
 }
 
-/// The lat-long map and its mip chain (for glossy reflections) as an RGBA32F texture; the map
-/// is already rotated and scaled.
-fn upload_environment(ctx: &Context, map: &EnvMap) -> Result<Image> {
-    let levels: Vec<Vec<[f32; 4]>> = map
-        .mip_chain()
+/// A lat-long map with its mip levels (`levels[0]` the map itself, already rotated and scaled)
+/// as an RGBA32F texture.
+fn upload_environment(ctx: &Context, name: &str, levels: &[EnvMap]) -> Result<Image> {
+    let map = &levels[0];
+    let levels: Vec<Vec<[f32; 4]>> = levels
         .iter()
         .map(|level| level.texels.iter().map(|t| [t[0], t[1], t[2], 1.0]).collect())
         .collect();
     let bytes: Vec<&[u8]> = levels.iter().map(|l| as_bytes(l)).collect();
     Image::with_mips(
         ctx,
-        "environment",
+        name,
         vk::Format::R32G32B32A32_SFLOAT,
         vk::Extent2D { width: map.width as u32, height: map.height as u32 },
         &bytes,

@@ -145,6 +145,15 @@ impl FrameStats {
     }
 }
 
+/// What a redraw did.
+enum Drawn {
+    Presented,
+    /// The swapchain was out of date: it is rebuilt on the next try.
+    Retry,
+    /// The window has no area (minimised): nothing to draw until it is resized.
+    Hidden,
+}
+
 /// The window and what presents into it. Declared in destruction order.
 struct WindowTarget {
     swapchain: Swapchain,
@@ -166,9 +175,11 @@ struct App {
     /// The camera, the output size or the shadow setting changed since `scene` was uploaded.
     scene_stale: bool,
     orbit: Orbit,
-    /// Where the cursor was at the last event while the left button is held.
+    /// The left button is held.
+    dragging: bool,
+    /// Where the cursor was at the last event of this drag. Not taken from before the press:
+    /// a motion event can arrive after the press it preceded, and the camera would jump.
     drag_from: Option<PhysicalPosition<f64>>,
-    cursor: PhysicalPosition<f64>,
     resized: bool,
     stats: FrameStats,
     error: Option<anyhow::Error>,
@@ -194,8 +205,8 @@ impl App {
             scene: None,
             scene_stale: true,
             orbit,
+            dragging: false,
             drag_from: None,
-            cursor: PhysicalPosition::default(),
             resized: false,
             stats: FrameStats::default(),
             error: None,
@@ -205,19 +216,10 @@ impl App {
     /// Destroys every Vulkan object (the renderer last), then reports the first error, or the
     /// validation layer's complaints, or the frame times.
     fn finish(mut self) -> Result<FrameStats> {
+        self.close_window();
         let ctx = &self.renderer.ctx;
         if let Some(mut scene) = self.scene.take() {
             scene.destroy(ctx);
-        }
-        if let Some(WindowTarget {
-            mut swapchain,
-            surface,
-            window,
-        }) = self.target.take()
-        {
-            swapchain.destroy(ctx);
-            surface.destroy();
-            drop(window);
         }
         if let Some(e) = self.error.take() {
             return Err(e);
@@ -225,6 +227,21 @@ impl App {
         match ctx.validation_errors() {
             0 => Ok(self.stats),
             n => bail!("the Vulkan validation layer reported {n} message(s) (see the log above)"),
+        }
+    }
+
+    /// Destroys the swapchain and the surface, then the window. Called while the event loop
+    /// (and with it the display connection) still exists.
+    fn close_window(&mut self) {
+        if let Some(WindowTarget {
+            mut swapchain,
+            surface,
+            window,
+        }) = self.target.take()
+        {
+            swapchain.destroy(&self.renderer.ctx);
+            surface.destroy();
+            drop(window);
         }
     }
 
@@ -245,8 +262,8 @@ impl App {
             .map_err(|e| anyhow!("no window handle: {e}"))?
             .as_raw();
         let ctx = &self.renderer.ctx;
-        // SAFETY: the surface is destroyed before the window (`WindowTarget`, `finish`), and the
-        // display connection lives as long as the event loop, which outlives `App`'s use.
+        // SAFETY: `close_window` destroys the surface before the window, from `exiting`, while
+        // the event loop still holds the display connection.
         let surface = unsafe { Surface::new(ctx, self.display, handle)? };
         let swapchain = match Swapchain::new(ctx, &surface, extent_of(window.inner_size())) {
             Ok(swapchain) => swapchain,
@@ -263,10 +280,10 @@ impl App {
         Ok(())
     }
 
-    /// Renders and presents one frame; returns whether one was presented.
-    fn draw(&mut self) -> Result<bool> {
+    /// Renders and presents one frame, if the window can show one.
+    fn draw(&mut self) -> Result<Drawn> {
         let Some(target) = self.target.as_mut() else {
-            return Ok(false);
+            return Ok(Drawn::Hidden);
         };
         let ctx = &self.renderer.ctx;
         if self.resized || target.swapchain.is_stale() {
@@ -277,7 +294,7 @@ impl App {
             )?;
             self.resized = false;
             if target.swapchain.is_stale() {
-                return Ok(false); // no area to draw into (minimised)
+                return Ok(Drawn::Hidden);
             }
             let extent = target.swapchain.extent;
             if (extent.width, extent.height) != (self.settings.width, self.settings.height) {
@@ -293,15 +310,16 @@ impl App {
                 old.destroy(ctx);
             }
             self.job.scene.camera.position = self.orbit.position();
+            log::debug!("camera at {}", self.job.scene.camera.position);
             self.scene = Some(self.job.upload(&self.renderer, &self.settings)?);
             self.scene_stale = false;
         }
         let Some(scene) = self.scene.as_ref() else {
-            return Ok(false);
+            return Ok(Drawn::Hidden);
         };
         let index = match target.swapchain.acquire(ctx)? {
             Acquired::Image(index) => index,
-            Acquired::OutOfDate => return Ok(false),
+            Acquired::OutOfDate => return Ok(Drawn::Retry),
         };
         let (graph, swapchain_id) = frame::declare_presented(
             &self.renderer,
@@ -310,6 +328,7 @@ impl App {
             target.swapchain.format,
         );
         let mut compiled = frame::compile_graph(&self.renderer, graph, &self.settings)?;
+        // No image view: the graph only blits into the swapchain image.
         let imports = Imports {
             images: vec![(
                 swapchain_id,
@@ -336,7 +355,7 @@ impl App {
             self.settings.exposure,
             timings.gpu_total_ms,
         ));
-        Ok(true)
+        Ok(Drawn::Presented)
     }
 
     fn request_redraw(&self) {
@@ -368,7 +387,9 @@ impl App {
     }
 
     fn cursor_moved(&mut self, position: PhysicalPosition<f64>) {
-        self.cursor = position;
+        if !self.dragging {
+            return;
+        }
         if let Some(from) = self.drag_from.replace(position) {
             self.orbit
                 .drag((position.x - from.x) as f32, (position.y - from.y) as f32);
@@ -386,6 +407,10 @@ impl ApplicationHandler for App {
         }
     }
 
+    fn exiting(&mut self, _event_loop: &ActiveEventLoop) {
+        self.close_window();
+    }
+
     fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
         match event {
             WindowEvent::CloseRequested => event_loop.exit(),
@@ -399,7 +424,8 @@ impl ApplicationHandler for App {
                 button: MouseButton::Left,
                 ..
             } => {
-                self.drag_from = (state == ElementState::Pressed).then_some(self.cursor);
+                self.dragging = state == ElementState::Pressed;
+                self.drag_from = None;
             }
             WindowEvent::CursorMoved { position, .. } => self.cursor_moved(position),
             WindowEvent::MouseWheel { delta, .. } => {
@@ -411,15 +437,14 @@ impl ApplicationHandler for App {
                 self.scene_stale = true;
             }
             WindowEvent::RedrawRequested => match self.draw() {
-                Ok(presented) => {
-                    let done =
-                        presented && self.frame_limit.is_some_and(|n| self.stats.frames >= n);
-                    if done {
-                        event_loop.exit();
-                    } else {
-                        self.request_redraw();
-                    }
+                Ok(Drawn::Presented)
+                    if self.frame_limit.is_some_and(|n| self.stats.frames >= n) =>
+                {
+                    event_loop.exit()
                 }
+                Ok(Drawn::Presented | Drawn::Retry) => self.request_redraw(),
+                // The next `Resized` asks for a redraw.
+                Ok(Drawn::Hidden) => {}
                 Err(e) => self.fail(event_loop, e),
             },
             _ => {}

@@ -5,7 +5,7 @@ mod common;
 
 use std::path::PathBuf;
 
-use common::{job, renderer, render_with};
+use common::{job, render_with, renderer};
 use probelight::frame::{self, FrameSettings, Output};
 use probelight::job::{Job, Overrides};
 use probelight::metrics::{rmse, tone_map_srgb8, write_exr, Image};
@@ -50,7 +50,10 @@ fn bright_square(x: usize) -> Image {
 }
 
 fn with_glow(job: &Job, glow: Option<GlowSettings>) -> FrameSettings {
-    FrameSettings { glow, ..job.settings(Output::Hdr).unwrap() }
+    FrameSettings {
+        glow,
+        ..job.settings(Output::Hdr).unwrap()
+    }
 }
 
 fn pass_names(job: &Job, settings: &FrameSettings) -> Vec<String> {
@@ -58,23 +61,43 @@ fn pass_names(job: &Job, settings: &FrameSettings) -> Vec<String> {
     let mut scene = job.upload(&r, settings).unwrap();
     let frame = frame::render(&r, &scene, settings);
     scene.destroy(&r.ctx);
-    frame.unwrap().plan.passes.iter().map(|p| p.name.clone()).collect()
+    frame
+        .unwrap()
+        .plan
+        .passes
+        .iter()
+        .map(|p| p.name.clone())
+        .collect()
 }
 
 #[test]
 fn glow_keeps_a_constant_image_constant() {
     let r = renderer();
-    let job = environment_only("constant", &Image::filled(64, 32, [0.75, 0.5, 0.25]), &Overrides::default());
+    let job = environment_only(
+        "constant",
+        &Image::filled(64, 32, [0.75, 0.5, 0.25]),
+        &Overrides::default(),
+    );
     // Strength 1: the output is the glow alone, every level, blur and upsampling on view.
-    let glow = GlowSettings { strength: 1.0, ..GlowSettings::default() };
+    let glow = GlowSettings {
+        strength: 1.0,
+        ..GlowSettings::default()
+    };
     let image = render_with(&r, &job, &with_glow(&job, Some(glow)));
     let worst = image
         .rgb
         .iter()
-        .map(|p| (0..3).map(|c| (p[c] - [0.75, 0.5, 0.25][c]).abs()).fold(0.0f32, f32::max))
+        .map(|p| {
+            (0..3)
+                .map(|c| (p[c] - [0.75, 0.5, 0.25][c]).abs())
+                .fold(0.0f32, f32::max)
+        })
         .fold(0.0f32, f32::max);
     // fp16 targets: a few rounding steps of 2^-11 relative.
-    assert!(worst <= 2e-3, "a constant image changed by up to {worst} through the glow");
+    assert!(
+        worst <= 2e-3,
+        "a constant image changed by up to {worst} through the glow"
+    );
 }
 
 /// Glow moves energy and creates none, also where the blur reaches past the image's border.
@@ -82,20 +105,44 @@ fn glow_keeps_a_constant_image_constant() {
 fn glow_moves_energy_and_creates_none() {
     let r = renderer();
     for column in [64, 46] {
-        let job = environment_only(&format!("square-{column}"), &bright_square(column), &Overrides::default());
+        let job = environment_only(
+            &format!("square-{column}"),
+            &bright_square(column),
+            &Overrides::default(),
+        );
         let sharp = render_with(&r, &job, &with_glow(&job, None));
-        let glow = GlowSettings { strength: 0.3, ..GlowSettings::default() };
+        let glow = GlowSettings {
+            strength: 0.3,
+            ..GlowSettings::default()
+        };
         let glowing = render_with(&r, &job, &with_glow(&job, Some(glow)));
         let (before, after) = (common::mean(&sharp)[0], common::mean(&glowing)[0]);
         eprintln!("square at column {column}: mean radiance without glow {before:.6}, with glow {after:.6}");
         assert!(before > 0.1, "the bright square is in view (mean {before})");
-        assert!((after - before).abs() <= 0.005 * before, "glow changed the image's energy: mean {before} -> {after}");
+        assert!(
+            (after - before).abs() <= 0.005 * before,
+            "glow changed the image's energy: mean {before} -> {after}"
+        );
         // It did move some: the peak drops by about the strength, and black pixels light up.
         let peak = |image: &Image| image.rgb.iter().map(|p| p[0]).fold(0.0f32, f32::max);
-        assert!(peak(&glowing) < 0.8 * peak(&sharp), "peak {} -> {}", peak(&sharp), peak(&glowing));
+        assert!(
+            peak(&glowing) < 0.8 * peak(&sharp),
+            "peak {} -> {}",
+            peak(&sharp),
+            peak(&glowing)
+        );
         let lit = |image: &Image| image.rgb.iter().filter(|p| p[0] > 1e-3).count();
-        assert!(lit(&glowing) > 4 * lit(&sharp), "glow spread to {} pixels from {}", lit(&glowing), lit(&sharp));
-        assert!(glowing.rgb.iter().flatten().all(|v| v.is_finite() && *v >= 0.0));
+        assert!(
+            lit(&glowing) > 4 * lit(&sharp),
+            "glow spread to {} pixels from {}",
+            lit(&glowing),
+            lit(&sharp)
+        );
+        assert!(glowing
+            .rgb
+            .iter()
+            .flatten()
+            .all(|v| v.is_finite() && *v >= 0.0));
     }
 }
 
@@ -103,32 +150,97 @@ fn glow_moves_energy_and_creates_none() {
 fn no_glow_and_ssaa_1_leave_their_passes_out_of_the_graph() {
     let job = environment_only("culling", &bright_square(64), &Overrides::default());
     let post = |n: &String| n.starts_with("glow") || n == "resolve" || n == "sanitize";
-    let plain = FrameSettings { ssaa: 1, output: Output::Ldr, ..with_glow(&job, None) };
+    let plain = FrameSettings {
+        ssaa: 1,
+        output: Output::Ldr,
+        ..with_glow(&job, None)
+    };
     let names = pass_names(&job, &plain);
     assert!(!names.iter().any(post), "{names:?}");
-    assert_eq!(&names[names.len() - 2..], ["tonemap", "readback"], "{names:?}");
+    assert_eq!(
+        &names[names.len() - 2..],
+        ["tonemap", "readback"],
+        "{names:?}"
+    );
     // The EXR of the raw scene image goes through the 1:1 guard, as nothing else sanitised it.
-    let names = pass_names(&job, &FrameSettings { output: Output::Hdr, ..plain });
-    assert_eq!(&names[names.len() - 2..], ["sanitize", "readback"], "{names:?}");
+    let names = pass_names(
+        &job,
+        &FrameSettings {
+            output: Output::Hdr,
+            ..plain
+        },
+    );
+    assert_eq!(
+        &names[names.len() - 2..],
+        ["sanitize", "readback"],
+        "{names:?}"
+    );
 
-    let full = FrameSettings { ssaa: 2, ..with_glow(&job, Some(GlowSettings { levels: 3, ..Default::default() })) };
+    let full = FrameSettings {
+        ssaa: 2,
+        ..with_glow(
+            &job,
+            Some(GlowSettings {
+                levels: 3,
+                ..Default::default()
+            }),
+        )
+    };
     let names = pass_names(&job, &full);
-    for expected in ["resolve", "glow_down_1", "glow_blur_v_3", "glow_blur_h_3", "glow_up_1", "glow_composite"] {
-        assert!(names.iter().any(|n| n == expected), "no pass {expected} in {names:?}");
+    for expected in [
+        "resolve",
+        "glow_down_1",
+        "glow_blur_v_3",
+        "glow_blur_h_3",
+        "glow_up_1",
+        "glow_composite",
+    ] {
+        assert!(
+            names.iter().any(|n| n == expected),
+            "no pass {expected} in {names:?}"
+        );
     }
     // `--out x.exr` reads the image as it leaves the glow; tone mapping is then culled.
-    assert_eq!(&names[names.len() - 2..], ["glow_composite", "readback"], "{names:?}");
+    assert_eq!(
+        &names[names.len() - 2..],
+        ["glow_composite", "readback"],
+        "{names:?}"
+    );
 }
 
 #[test]
 fn ssaa_box_filter_keeps_a_constant_image_constant() {
     let r = renderer();
-    let overrides = Overrides { ssaa: Some(3), no_glow: true, ..Default::default() };
-    let job = environment_only("ssaa-constant", &Image::filled(64, 32, [2.0, 1.0, 0.5]), &overrides);
+    let overrides = Overrides {
+        ssaa: Some(3),
+        no_glow: true,
+        ..Default::default()
+    };
+    let job = environment_only(
+        "ssaa-constant",
+        &Image::filled(64, 32, [2.0, 1.0, 0.5]),
+        &overrides,
+    );
     let image = common::render_job(&r, &job);
-    assert_eq!((image.width, image.height), (96, 64), "the resolve writes the output size");
-    let worst = image.rgb.iter().map(|p| (p[0] - 2.0).abs().max((p[1] - 1.0).abs()).max((p[2] - 0.5).abs())).fold(0.0f32, f32::max);
-    assert!(worst <= 2e-3, "SSAA 3 of a constant image is off by {worst}");
+    assert_eq!(
+        (image.width, image.height),
+        (96, 64),
+        "the resolve writes the output size"
+    );
+    let worst = image
+        .rgb
+        .iter()
+        .map(|p| {
+            (p[0] - 2.0)
+                .abs()
+                .max((p[1] - 1.0).abs())
+                .max((p[2] - 0.5).abs())
+        })
+        .fold(0.0f32, f32::max);
+    assert!(
+        worst <= 2e-3,
+        "SSAA 3 of a constant image is off by {worst}"
+    );
 }
 
 /// The spot model's silhouette against the studio map: hard edges. SSAA 2 must be closer to
@@ -136,11 +248,25 @@ fn ssaa_box_filter_keeps_a_constant_image_constant() {
 #[test]
 fn ssaa_2_is_closer_to_ssaa_4_than_ssaa_1() {
     let r = renderer();
-    let render = |ssaa| common::render_job(&r, &job("spot_studio.toml", &Overrides { ssaa: Some(ssaa), ..Default::default() }));
+    let render = |ssaa| {
+        common::render_job(
+            &r,
+            &job(
+                "spot_studio.toml",
+                &Overrides {
+                    ssaa: Some(ssaa),
+                    ..Default::default()
+                },
+            ),
+        )
+    };
     let (s1, s2, s4) = (render(1), render(2), render(4));
     let (e1, e2) = (rmse(&s1, &s4).unwrap(), rmse(&s2, &s4).unwrap());
     eprintln!("RMSE against SSAA 4: SSAA 1 {e1:.5}, SSAA 2 {e2:.5}");
-    assert!(e2 < 0.7 * e1, "SSAA 2 (RMSE {e2}) is not clearly closer to SSAA 4 than SSAA 1 (RMSE {e1})");
+    assert!(
+        e2 < 0.7 * e1,
+        "SSAA 2 (RMSE {e2}) is not clearly closer to SSAA 4 than SSAA 1 (RMSE {e1})"
+    );
 }
 
 #[test]
@@ -150,8 +276,13 @@ fn supersampling_beyond_the_device_limit_is_refused_by_name() {
     let side = limits.max_image_dimension2_d;
     assert!(check_supersampled_size(&limits, side, side / 2, 1).is_ok());
     assert!(check_supersampled_size(&limits, side / 4, side / 4, 4).is_ok());
-    let error = check_supersampled_size(&limits, side / 2 + 1, 16, 2).unwrap_err().to_string();
-    assert!(error.contains("maxImageDimension2D") && error.contains(&side.to_string()), "{error}");
+    let error = check_supersampled_size(&limits, side / 2 + 1, 16, 2)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("maxImageDimension2D") && error.contains(&side.to_string()),
+        "{error}"
+    );
 }
 
 /// The LDR image is `1 - exp(-E * C)`, sRGB-encoded, to one 8-bit step, from E = 1e-4 to 1e4.
@@ -159,9 +290,19 @@ fn supersampling_beyond_the_device_limit_is_refused_by_name() {
 fn tone_mapping_matches_the_exposure_function() {
     let r = renderer();
     let radiance = [0.5, 4.0, 60000.0];
-    let job = environment_only("tonemap", &Image::filled(64, 32, radiance), &Overrides { no_glow: true, ..Default::default() });
+    let job = environment_only(
+        "tonemap",
+        &Image::filled(64, 32, radiance),
+        &Overrides {
+            no_glow: true,
+            ..Default::default()
+        },
+    );
     for exposure in [1e-4, 0.1, 1.0, 3.0, 1e4] {
-        let settings = FrameSettings { exposure, ..job.settings(Output::Ldr).unwrap() };
+        let settings = FrameSettings {
+            exposure,
+            ..job.settings(Output::Ldr).unwrap()
+        };
         let mut scene = job.upload(&r, &settings).unwrap();
         let frame = frame::render(&r, &scene, &settings);
         scene.destroy(&r.ctx);
@@ -171,8 +312,52 @@ fn tone_mapping_matches_the_exposure_function() {
         for pixel in frame.ldr_rgba.chunks_exact(4) {
             for c in 0..3 {
                 let d = (pixel[c] as i32 - expected[c] as i32).abs();
-                assert!(d <= 1, "exposure {exposure}: channel {c} is {} instead of {}", pixel[c], expected[c]);
+                assert!(
+                    d <= 1,
+                    "exposure {exposure}: channel {c} is {} instead of {}",
+                    pixel[c],
+                    expected[c]
+                );
             }
+        }
+    }
+}
+
+/// Automatic exposure maps the log-average luminance to 18% grey, whatever the map's scale.
+#[test]
+fn automatic_exposure_maps_the_log_average_to_mid_grey() {
+    let r = renderer();
+    for luminance in [1e-2, 1.0, 100.0] {
+        let overrides = Overrides {
+            no_glow: true,
+            ..Default::default()
+        };
+        let job = environment_only(
+            &format!("auto-{luminance}"),
+            &Image::filled(64, 32, [luminance; 3]),
+            &overrides,
+        );
+        let settings = FrameSettings {
+            auto_exposure: true,
+            ..job.settings(Output::Ldr).unwrap()
+        };
+        let mut scene = job.upload(&r, &settings).unwrap();
+        let frame = frame::render(&r, &scene, &settings);
+        scene.destroy(&r.ctx);
+        let frame = frame.unwrap();
+        common::assert_no_validation_messages(&r);
+        // 1 - exp(-E * L) = 0.18 for E = -ln(0.82) / L.
+        let grey = tone_map_srgb8(
+            &Image::filled(1, 1, [luminance; 3]),
+            -(0.82f32.ln()) / luminance,
+        )
+        .unwrap()[0];
+        for pixel in frame.ldr_rgba.chunks_exact(4) {
+            assert!(
+                (pixel[0] as i32 - grey as i32).abs() <= 1,
+                "luminance {luminance}: {} instead of {grey}",
+                pixel[0]
+            );
         }
     }
 }

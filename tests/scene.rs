@@ -367,7 +367,8 @@ fn empty_file_takes_every_default() {
 
 #[test]
 fn hemisphere_defaults_follow_the_ground() {
-    assert_eq!(parse("").unwrap().hemisphere(), "upper");
+    assert_eq!(parse("").unwrap().hemisphere(), "full");
+    assert_eq!(parse("[ground]").unwrap().hemisphere(), "upper");
     assert_eq!(
         parse("[ground]\nenabled = false").unwrap().hemisphere(),
         "full"

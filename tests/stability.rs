@@ -7,7 +7,7 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use ash::vk;
-use common::{renderer, render_with};
+use common::{render_with, renderer};
 use probelight::frame::{self, FrameSettings, Output};
 use probelight::job::{Job, Overrides};
 use probelight::metrics::{rel_mse, write_exr, Image};
@@ -16,7 +16,10 @@ use probelight::vk::ContextOptions;
 
 /// The spot model on a ground plane under the environment map `map_path`, 64 x 64 pixels.
 fn spot_under(name: &str, map_path: &Path, overrides: &Overrides) -> Job {
-    let dir = std::env::temp_dir().join(format!("probelight-stability-{name}-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!(
+        "probelight-stability-{name}-{}",
+        std::process::id()
+    ));
     std::fs::create_dir_all(&dir).unwrap();
     let spot = common::repo().join("assets/spot.glb");
     let scene = format!(
@@ -36,7 +39,6 @@ width = 64
 height = 64
 lights = 32
 shadow_res = 256
-shadows = false
 "#,
         map = map_path.display().to_string(),
         spot = spot.display().to_string(),
@@ -48,7 +50,8 @@ shadows = false
 
 /// Writes `map` as `NAME.exr` in a temporary folder.
 fn synthetic_map(name: &str, map: &Image) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("probelight-stability-maps-{}", std::process::id()));
+    let dir =
+        std::env::temp_dir().join(format!("probelight-stability-maps-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join(format!("{name}.exr"));
     write_exr(&path, map).unwrap();
@@ -65,8 +68,14 @@ fn one_bright_texel(peak: [f32; 3]) -> Image {
 /// The maps the issue names: the shared sun-like maps and synthetic extremes.
 fn pathological_maps() -> Vec<(String, PathBuf)> {
     let mut maps = vec![
-        ("sunrise".to_owned(), common::repo().join("tests/assets/sunrise.exr")),
-        ("studio".to_owned(), common::repo().join("assets/studio.exr")),
+        (
+            "sunrise".to_owned(),
+            common::repo().join("tests/assets/sunrise.exr"),
+        ),
+        (
+            "studio".to_owned(),
+            common::repo().join("assets/studio.exr"),
+        ),
     ];
     if let Some(shared) = common::shared_assets() {
         for name in ["sunrise", "studio"] {
@@ -76,13 +85,18 @@ fn pathological_maps() -> Vec<(String, PathBuf)> {
             }
         }
     } else {
-        eprintln!("../shared/assets is absent: only the repository's sunrise and studio maps are tested");
+        eprintln!(
+            "../shared/assets is absent: only the repository's sunrise and studio maps are tested"
+        );
     }
     let synthetic = [
         ("texel-60000", one_bright_texel([60000.0; 3])),
         ("texel-1e6", one_bright_texel([1e6; 3])),
         ("texel-3e38", one_bright_texel([3e38; 3])),
-        ("non-finite", one_bright_texel([f32::NAN, f32::INFINITY, f32::NEG_INFINITY])),
+        (
+            "non-finite",
+            one_bright_texel([f32::NAN, f32::INFINITY, f32::NEG_INFINITY]),
+        ),
         ("black", Image::filled(512, 256, [0.0; 3])),
         ("1x1", Image::filled(1, 1, [1.0, 0.5, 0.25])),
         ("constant-1e6", Image::filled(64, 32, [1e6; 3])),
@@ -102,8 +116,16 @@ fn render_ldr(r: &Renderer, job: &Job, settings: &FrameSettings) -> Vec<u8> {
 }
 
 fn assert_finite(what: &str, image: &Image) {
-    let bad = image.rgb.iter().flatten().filter(|v| !(v.is_finite() && **v >= 0.0)).count();
-    assert_eq!(bad, 0, "{what}: {bad} channel values are not finite and non-negative");
+    let bad = image
+        .rgb
+        .iter()
+        .flatten()
+        .filter(|v| !(v.is_finite() && **v >= 0.0))
+        .count();
+    assert_eq!(
+        bad, 0,
+        "{what}: {bad} channel values are not finite and non-negative"
+    );
 }
 
 /// Every pathological map renders a finite, non-negative HDR image in each configuration that
@@ -113,26 +135,58 @@ fn assert_finite(what: &str, image: &Image) {
 fn pathological_maps_render_finite() {
     let r = renderer();
     let configurations = [
-        ("plain", Overrides { no_glow: true, ..Default::default() }),
-        ("ssaa 2 + glow", Overrides { ssaa: Some(2), ..Default::default() }),
-        ("batch 1", Overrides { batch: Some(1), no_glow: true, ..Default::default() }),
+        (
+            "plain",
+            Overrides {
+                no_glow: true,
+                ..Default::default()
+            },
+        ),
+        (
+            "ssaa 2 + glow",
+            Overrides {
+                ssaa: Some(2),
+                ..Default::default()
+            },
+        ),
+        (
+            "batch 1",
+            Overrides {
+                batch: Some(1),
+                no_glow: true,
+                ..Default::default()
+            },
+        ),
     ];
     for (name, map) in pathological_maps() {
         for (configuration, overrides) in &configurations {
             let job = spot_under(&name, &map, overrides);
             let image = common::render_job(&r, &job);
             let peak = image.rgb.iter().flatten().fold(0.0f32, |a, &b| a.max(b));
-            eprintln!("{name}, {configuration}: {} lights, peak {peak}", job.lights.lights.len());
+            eprintln!(
+                "{name}, {configuration}: {} lights, peak {peak}",
+                job.lights.lights.len()
+            );
             assert_finite(&format!("{name}, {configuration}"), &image);
             if name == "black" {
-                assert!(image.rgb.iter().flatten().all(|v| *v == 0.0), "a black map renders black");
+                assert!(
+                    image.rgb.iter().flatten().all(|v| *v == 0.0),
+                    "a black map renders black"
+                );
             }
         }
         let job = spot_under(&name, &map, &Overrides::default());
         for exposure in [1e-4, 1e4] {
-            let settings = FrameSettings { exposure, ..job.settings(Output::Ldr).unwrap() };
+            let settings = FrameSettings {
+                exposure,
+                ..job.settings(Output::Ldr).unwrap()
+            };
             let ldr = render_ldr(&r, &job, &settings);
-            assert_eq!(ldr.len(), 64 * 64 * 4, "{name}: exposure {exposure} gives a whole image");
+            assert_eq!(
+                ldr.len(),
+                64 * 64 * 4,
+                "{name}: exposure {exposure} gives a whole image"
+            );
         }
     }
 }
@@ -194,7 +248,13 @@ fn accumulating_1024_lights_in_fp16_against_fp32() {
     let fp16 = renderer();
     let fp32 = fp32_renderer();
     for batch in [1024, 32, 4] {
-        let overrides = Overrides { lights: Some(1024), batch: Some(batch), no_shadows: true, no_glow: true, ..Default::default() };
+        let overrides = Overrides {
+            lights: Some(1024),
+            batch: Some(batch),
+            no_shadows: true,
+            no_glow: true,
+            ..Default::default()
+        };
         let job = common::job("spot_studio.toml", &overrides);
         let settings = job.settings(Output::Hdr).unwrap();
         let half = render_with(&fp16, &job, &settings);
@@ -205,7 +265,10 @@ fn accumulating_1024_lights_in_fp16_against_fp32() {
         let passes = 1024 / batch;
         eprintln!("1024 lights in {passes} passes of {batch}: fp16 vs fp32 relMSE {error:.3e}, max relative error {worst:.3e}");
         // Each blend rounds by at most half an ulp of the sum, 2^-11 relative.
-        assert!(worst <= passes as f32 * 2f32.powi(-11) + 1e-3, "batch {batch}: max relative error {worst}");
+        assert!(
+            worst <= passes as f32 * 2f32.powi(-11) + 1e-3,
+            "batch {batch}: max relative error {worst}"
+        );
         let bound = if passes == 1 { 1e-6 } else { 1e-2 };
         assert!(error < bound, "batch {batch}: relMSE {error}");
     }

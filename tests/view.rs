@@ -1,10 +1,15 @@
-//! `probelight view` through the real binary: a few frames in a window on a virtual X display
-//! (Xvfb) with the validation layer on, and a clean one-line failure without a display.
+//! `probelight view` through the real binary: frames in a window on a virtual X display (Xvfb)
+//! with the validation layer on, a session driven by synthetic input (xdotool), and a clean
+//! one-line failure without a display.
 
 use std::path::Path;
 use std::process::{Command, Output};
+use std::sync::Mutex;
 
 const PROBELIGHT: &str = env!("CARGO_BIN_EXE_probelight");
+
+/// Held while an `xvfb-run -a` runs: two started at once can pick the same display.
+static XVFB: Mutex<()> = Mutex::new(());
 
 /// `program` with the validation layer on and llvmpipe on two threads (as the other GPU tests).
 fn validated(program: &str) -> Command {
@@ -13,6 +18,30 @@ fn validated(program: &str) -> Command {
         .env("PROBELIGHT_VALIDATION", "1")
         .env("LP_NUM_THREADS", "2");
     command
+}
+
+/// Runs `xvfb-run -a ARGS` (validated), one at a time; checks that it succeeded with no panic
+/// and no validation message, and returns its stderr.
+fn xvfb_run(args: &[&str], extra_env: &[(&str, &str)]) -> String {
+    let _one_at_a_time = XVFB.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let output = validated("xvfb-run")
+        .args(["-a", "-s", "-screen 0 640x480x24"])
+        .args(args)
+        .envs(extra_env.iter().copied())
+        .output()
+        .expect("run xvfb-run");
+    let stderr = stderr_of(&output);
+    assert!(
+        output.status.success(),
+        "{args:?} failed ({:?}): {stderr}",
+        output.status
+    );
+    assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+    assert!(
+        !stderr.contains("vulkan validation"),
+        "{args:?}: validation messages: {stderr}"
+    );
+    stderr
 }
 
 fn stderr_of(output: &Output) -> String {
@@ -53,68 +82,87 @@ fn without_a_display_view_fails_with_one_line() {
     );
 }
 
-/// Renders `--frames 3` under `xvfb-run -a` with `args` and checks that it succeeded cleanly.
-fn three_frames(args: &[&str]) {
-    let output = validated("xvfb-run")
-        .args([
-            "-a",
-            "-s",
-            "-screen 0 640x480x24",
-            PROBELIGHT,
-            "view",
-            "--frames",
-            "3",
-        ])
-        .args(args)
-        .output()
-        .expect("run xvfb-run");
-    let stderr = stderr_of(&output);
-    assert!(
-        output.status.success(),
-        "view {args:?} failed ({:?}): {stderr}",
-        output.status
-    );
-    assert!(
-        !stderr.contains("panicked"),
-        "view {args:?} panicked: {stderr}"
-    );
-    assert!(
-        !stderr.contains("vulkan validation"),
-        "view {args:?}: validation messages: {stderr}"
-    );
-    assert!(
-        stderr.contains("view: 3 frames"),
-        "view {args:?} did not report its frames: {stderr}"
-    );
-}
-
 #[test]
 fn three_frames_in_a_virtual_window() {
     if !on_path("xvfb-run") {
         eprintln!("skipped: xvfb-run is not installed (Debian packages xvfb and xauth)");
         return;
     }
-    // One after the other: two `xvfb-run -a` started at once can pick the same display.
-    three_frames(&[
-        "--width",
-        "96",
-        "--height",
-        "64",
-        "--lights",
-        "8",
-        "--shadow-res",
-        "256",
-    ]);
-    three_frames(&[
-        "--width",
-        "80",
-        "--height",
-        "48",
-        "--lights",
-        "4",
-        "--ssaa",
-        "2",
-        "--no-glow",
-        "--no-shadows",
-    ]);
+    for args in [
+        &[
+            "--width",
+            "96",
+            "--height",
+            "64",
+            "--lights",
+            "8",
+            "--shadow-res",
+            "256",
+        ][..],
+        &[
+            "--width",
+            "80",
+            "--height",
+            "48",
+            "--lights",
+            "4",
+            "--ssaa",
+            "2",
+            "--no-glow",
+            "--no-shadows",
+        ],
+    ] {
+        let stderr = xvfb_run(
+            &[&[PROBELIGHT, "view", "--frames", "3"], args].concat(),
+            &[],
+        );
+        assert!(
+            stderr.contains("view: 3 frames"),
+            "{args:?}: no frame report: {stderr}"
+        );
+    }
+}
+
+/// Drives a window with synthetic input: drag, wheel, the S/G/+/- keys, a resize (the
+/// swapchain must be rebuilt at the new size), then Esc. `$0` is the binary.
+const SESSION: &str = r#"
+timeout 120 "$0" view --width 96 --height 64 --lights 4 --shadow-res 256 & pid=$!
+for i in $(seq 100); do
+  wid=$(xdotool search --name '^probelight' 2>/dev/null | head -1)
+  [ -n "$wid" ] && break
+  sleep 0.2
+done
+[ -n "$wid" ] || { kill $pid; echo "no window appeared" >&2; exit 90; }
+sleep 1
+xdotool mousemove --window $wid 40 30 mousedown 1
+for i in 1 2 3; do xdotool mousemove_relative -- 10 4; sleep 0.1; done
+xdotool mouseup 1 click 4 click 5
+xdotool windowfocus --sync $wid key s key g key plus key minus
+xdotool windowsize --sync $wid 120 90
+sleep 2
+xdotool key Escape
+wait $pid
+"#;
+
+#[test]
+fn interactive_session_in_a_virtual_window() {
+    if !on_path("xvfb-run") || !on_path("xdotool") {
+        eprintln!(
+            "skipped: xvfb-run or xdotool is not installed (Debian packages xvfb, xauth, xdotool)"
+        );
+        return;
+    }
+    let stderr = xvfb_run(
+        &["sh", "-c", SESSION, PROBELIGHT],
+        &[("RUST_LOG", "warn,probelight::vk::swapchain=debug")],
+    );
+    assert!(
+        stderr.contains("SRGB 96x64"),
+        "the first swapchain has the scene's size: {stderr}"
+    );
+    assert!(
+        stderr.contains("SRGB 120x90"),
+        "the swapchain was not rebuilt at the new size: {stderr}"
+    );
+    assert!(stderr.contains(" frames, "), "no frame report: {stderr}");
 }

@@ -15,6 +15,16 @@ impl EnvMap {
         levels
     }
 
+    /// The map with every row below the horizon black: what a ground plane leaves visible.
+    pub fn without_lower_hemisphere(&self) -> EnvMap {
+        let mut map = self.clone();
+        let upper_rows = crate::env::Hemisphere::Upper.rows(self.height);
+        for texel in &mut map.texels[upper_rows * self.width..] {
+            *texel = [0.0; 3];
+        }
+        map
+    }
+
     /// Number of levels [`EnvMap::mip_chain`] returns, without building them.
     pub fn mip_chain_len(&self) -> usize {
         let (mut w, mut h, mut levels) = (self.width, self.height, 1);

@@ -147,7 +147,7 @@ impl GBufferPass {
                     &[
                         Descriptor::Uniform(bindings.frame),
                         Descriptor::Sampled(mesh.texture, bindings.samplers.linear),
-                        Descriptor::Sampled(bindings.environment, bindings.samplers.linear),
+                        Descriptor::Sampled(bindings.reflected_environment, bindings.samplers.linear),
                     ],
                 );
                 push_constants(&rec.device, rec.cmd, &pipeline, &mesh.material);

@@ -25,11 +25,15 @@
 
 use anyhow::Result;
 use ash::vk;
-use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph, ResourceId};
+use probelight_graph::{
+    ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph, ResourceId,
+};
 
 use super::resolve::ResolvePass;
 use super::FrameBindings;
-use crate::vk::pipeline::{bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::pipeline::{
+    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+};
 use crate::vk::{Context, RecordCtx};
 
 /// Most glow levels (the coarsest is then 1/256 of the output).
@@ -60,9 +64,17 @@ impl GlowSettings {
     /// These settings with every field brought into its range (with a warning).
     fn clamped(&self) -> GlowSettings {
         let clamped = GlowSettings {
-            strength: if self.strength.is_nan() { 0.0 } else { self.strength.clamp(0.0, 1.0) },
+            strength: if self.strength.is_nan() {
+                0.0
+            } else {
+                self.strength.clamp(0.0, 1.0)
+            },
             levels: self.levels.clamp(1, MAX_GLOW_LEVELS),
-            sigma: if self.sigma.is_nan() { 2.0 } else { self.sigma.clamp(0.5, 8.0) },
+            sigma: if self.sigma.is_nan() {
+                2.0
+            } else {
+                self.sigma.clamp(0.5, 8.0)
+            },
         };
         if clamped != *self {
             log::warn!("glow settings {self:?} are out of range; using {clamped:?}");
@@ -92,7 +104,10 @@ pub struct GlowPass {
 impl GlowPass {
     /// The glow's pipelines, writing `format` (the HDR format).
     pub fn new(ctx: &Context, format: vk::Format) -> Result<Self> {
-        let sampled = (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT);
+        let sampled = (
+            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            vk::ShaderStageFlags::FRAGMENT,
+        );
         let pipeline = |name, shader, inputs: usize, push_constant_bytes| {
             Pipeline::new(
                 ctx,
@@ -113,7 +128,12 @@ impl GlowPass {
                 },
             )
         };
-        let blur = pipeline("glow_blur", "glow_blur.frag", 1, std::mem::size_of::<BlurConstants>() as u32)?;
+        let blur = pipeline(
+            "glow_blur",
+            "glow_blur.frag",
+            1,
+            std::mem::size_of::<BlurConstants>() as u32,
+        )?;
         let combine = pipeline("glow_combine", "glow_combine.frag", 2, 4);
         let combine = match combine {
             Ok(combine) => combine,
@@ -175,11 +195,31 @@ impl GlowPass {
         for level in 1..=settings.levels {
             let scale = level_scale(level);
             let source = down.as_ref().unwrap_or(hdr);
-            let next = downsampler.add_box_filter(graph, bindings, &format!("glow_down_{level}"), source, scale);
+            let next = downsampler.add_box_filter(
+                graph,
+                bindings,
+                &format!("glow_down_{level}"),
+                source,
+                scale,
+            );
             let inputs = [(&next, nearest)];
-            let vertical = self.fullscreen(graph, &format!("glow_blur_v_{level}"), &self.blur, &inputs, scale, blur_constants([0, 1]));
+            let vertical = self.fullscreen(
+                graph,
+                &format!("glow_blur_v_{level}"),
+                &self.blur,
+                &inputs,
+                scale,
+                blur_constants([0, 1]),
+            );
             let inputs = [(&vertical, nearest)];
-            blurred.push(self.fullscreen(graph, &format!("glow_blur_h_{level}"), &self.blur, &inputs, scale, blur_constants([1, 0])));
+            blurred.push(self.fullscreen(
+                graph,
+                &format!("glow_blur_h_{level}"),
+                &self.blur,
+                &inputs,
+                scale,
+                blur_constants([1, 0]),
+            ));
             down = Some(next);
         }
 
@@ -193,14 +233,28 @@ impl GlowPass {
                     let folded = (settings.levels - level) as f32;
                     let inputs = [(&image, nearest), (&coarser, self.upsampler)];
                     let weight = folded / (folded + 1.0);
-                    self.fullscreen(graph, &format!("glow_up_{level}"), &self.combine, &inputs, level_scale(level), weight)
+                    self.fullscreen(
+                        graph,
+                        &format!("glow_up_{level}"),
+                        &self.combine,
+                        &inputs,
+                        level_scale(level),
+                        weight,
+                    )
                 }
             });
         }
         match glow {
             Some(glow) => {
                 let inputs = [(hdr, nearest), (&glow, self.upsampler)];
-                self.fullscreen(graph, "glow_composite", &self.combine, &inputs, 1.0, settings.strength)
+                self.fullscreen(
+                    graph,
+                    "glow_composite",
+                    &self.combine,
+                    &inputs,
+                    1.0,
+                    settings.strength,
+                )
             }
             None => hdr.clone(),
         }
@@ -231,12 +285,24 @@ impl GlowPass {
             pass.read_sampled(image, vk::PipelineStageFlags2::FRAGMENT_SHADER);
         }
         let target = pass.write_color(target, LoadOp::DontCare);
-        let inputs: Vec<(ResourceId, vk::Sampler)> = inputs.iter().map(|(image, sampler)| (image.id(), *sampler)).collect();
+        let inputs: Vec<(ResourceId, vk::Sampler)> = inputs
+            .iter()
+            .map(|(image, sampler)| (image.id(), *sampler))
+            .collect();
         let pipeline = *pipeline;
         pass.execute(move |rec: &mut RecordCtx| {
             rec.set_full_viewport();
-            let descriptors: Vec<Descriptor> = inputs.iter().map(|&(id, sampler)| Descriptor::Sampled(rec.view(id), sampler)).collect();
-            bind(&rec.device, &rec.push_descriptor, rec.cmd, &pipeline, &descriptors);
+            let descriptors: Vec<Descriptor> = inputs
+                .iter()
+                .map(|&(id, sampler)| Descriptor::Sampled(rec.view(id), sampler))
+                .collect();
+            bind(
+                &rec.device,
+                &rec.push_descriptor,
+                rec.cmd,
+                &pipeline,
+                &descriptors,
+            );
             push_constants(&rec.device, rec.cmd, &pipeline, &constants);
             unsafe { rec.device.cmd_draw(rec.cmd, 3, 1, 0, 0) };
         });

@@ -110,7 +110,7 @@ impl LightBatchPass {
             let bindings = *bindings;
             pass.execute(move |rec: &mut RecordCtx| {
                 let nearest = bindings.samplers.nearest;
-                let shadow_view = shadows.map_or(fallback_shadow_map, |id| rec.view(id));
+                let shadow_view = shadows.map_or(fallback_shadow_map, |id| rec.array_view(id));
                 rec.set_full_viewport();
                 bind(
                     &rec.device,

@@ -63,7 +63,11 @@ pub struct FrameBindings {
     /// `GpuLight` storage buffer (`shaders/include/lights.glsl`).
     pub lights: vk::Buffer,
     pub light_count: u32,
+    /// The map as the background shows it (one mip level).
     pub environment: vk::ImageView,
+    /// The map as glossy surfaces reflect it: a mip chain, with the lower hemisphere black when
+    /// a ground plane hides it.
+    pub reflected_environment: vk::ImageView,
     pub samplers: Samplers,
 }
 

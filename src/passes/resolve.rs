@@ -8,7 +8,9 @@ use ash::vk;
 use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph};
 
 use super::FrameBindings;
-use crate::vk::pipeline::{bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::pipeline::{
+    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+};
 use crate::vk::{Context, RecordCtx};
 
 /// Why a supersampled frame cannot be rendered on this device.
@@ -19,7 +21,12 @@ pub enum ResolveError {
          maxImageDimension2D of {limit}; lower --ssaa or the output size",
         .width * .ssaa, .height * .ssaa
     )]
-    ImageTooLarge { ssaa: u32, width: u32, height: u32, limit: u32 },
+    ImageTooLarge {
+        ssaa: u32,
+        width: u32,
+        height: u32,
+        limit: u32,
+    },
 }
 
 /// Refuses supersampled sizes the device cannot allocate (the frame does not split the image
@@ -33,47 +40,76 @@ pub fn check_supersampled_size(
     let limit = limits.max_image_dimension2_d;
     let largest = u64::from(width.max(height)) * u64::from(ssaa);
     if largest > u64::from(limit) {
-        return Err(ResolveError::ImageTooLarge { ssaa, width, height, limit });
+        return Err(ResolveError::ImageTooLarge {
+            ssaa,
+            width,
+            height,
+            limit,
+        });
     }
     Ok(())
 }
 
 #[derive(Clone, Copy)]
 pub struct ResolvePass {
-    pipeline: Pipeline,
+    average: Pipeline,
+    /// The same box filter averaging `log_luminance()` (`post.glsl`) instead of colour.
+    log_luminance: Pipeline,
     format: vk::Format,
 }
 
 impl ResolvePass {
     /// A box filter writing `format` (the HDR format).
     pub fn new(ctx: &Context, format: vk::Format) -> Result<Self> {
-        let pipeline = Pipeline::new(
-            ctx,
-            &PipelineDesc {
-                name: "resolve",
-                vertex_shader: "fullscreen.vert",
-                fragment_shader: Some("resolve.frag"),
-                bindings: &[(vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT)],
-                push_constant_bytes: std::mem::size_of::<[u32; 2]>() as u32,
-                vertex_input: VertexInput::None,
-                color_formats: &[format],
-                depth_format: None,
-                depth_compare: None,
-                depth_write: false,
-                blend: Blend::Replace,
-                depth_bias: None,
-                specialization: &[],
-            },
-        )?;
-        Ok(ResolvePass { pipeline, format })
+        let variant = |name, log_luminance: bool| {
+            Pipeline::new(
+                ctx,
+                &PipelineDesc {
+                    name,
+                    vertex_shader: "fullscreen.vert",
+                    fragment_shader: Some("resolve.frag"),
+                    bindings: &[(
+                        vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+                        vk::ShaderStageFlags::FRAGMENT,
+                    )],
+                    push_constant_bytes: std::mem::size_of::<[u32; 2]>() as u32,
+                    vertex_input: VertexInput::None,
+                    color_formats: &[format],
+                    depth_format: None,
+                    depth_compare: None,
+                    depth_write: false,
+                    blend: Blend::Replace,
+                    depth_bias: None,
+                    specialization: &[(0, log_luminance)],
+                },
+            )
+        };
+        let average = variant("resolve", false)?;
+        match variant("log luminance", true) {
+            Ok(log_luminance) => Ok(ResolvePass {
+                average,
+                log_luminance,
+                format,
+            }),
+            Err(e) => {
+                average.destroy(ctx);
+                Err(e)
+            }
+        }
     }
 
     pub fn destroy(&self, ctx: &Context) {
-        self.pipeline.destroy(ctx);
+        self.average.destroy(ctx);
+        self.log_luminance.destroy(ctx);
     }
 
     /// Resolves the supersampled `hdr` into a new output-sized image.
-    pub fn add(&self, graph: &mut RenderGraph<RecordCtx>, bindings: &FrameBindings, hdr: &ImageHandle) -> ImageHandle {
+    pub fn add(
+        &self,
+        graph: &mut RenderGraph<RecordCtx>,
+        bindings: &FrameBindings,
+        hdr: &ImageHandle,
+    ) -> ImageHandle {
         self.add_box_filter(graph, bindings, "resolve", hdr, 1.0)
     }
 
@@ -87,11 +123,71 @@ impl ResolvePass {
         source: &ImageHandle,
         scale: f32,
     ) -> ImageHandle {
+        self.declare(
+            graph,
+            bindings,
+            name,
+            self.average,
+            source,
+            ImageExtent::OutputRelative { scale },
+        )
+    }
+
+    /// Declares the mean of `log_luminance()` over `hdr` (output size) into a new 1x1 image, for
+    /// automatic exposure: logs at 1/8 of the output, then averages down to 1/64 and to 1x1, so
+    /// that no pixel sums more than a few thousand texels.
+    pub fn add_mean_log_luminance(
+        &self,
+        graph: &mut RenderGraph<RecordCtx>,
+        bindings: &FrameBindings,
+        hdr: &ImageHandle,
+    ) -> ImageHandle {
+        let relative = |scale| ImageExtent::OutputRelative { scale };
+        let logs = self.declare(
+            graph,
+            bindings,
+            "exposure_log",
+            self.log_luminance,
+            hdr,
+            relative(1.0 / 8.0),
+        );
+        let coarse = self.declare(
+            graph,
+            bindings,
+            "exposure_mean_64",
+            self.average,
+            &logs,
+            relative(1.0 / 64.0),
+        );
+        let single = ImageExtent::Absolute {
+            width: 1,
+            height: 1,
+        };
+        self.declare(
+            graph,
+            bindings,
+            "exposure_mean",
+            self.average,
+            &coarse,
+            single,
+        )
+    }
+
+    /// Declares pass `name`: `pipeline` box-filters `source` into a new image of `extent`.
+    fn declare(
+        &self,
+        graph: &mut RenderGraph<RecordCtx>,
+        bindings: &FrameBindings,
+        name: &str,
+        pipeline: Pipeline,
+        source: &ImageHandle,
+        extent: ImageExtent,
+    ) -> ImageHandle {
         let target = graph.create_image(
             name,
             ImageDesc {
                 format: self.format,
-                extent: ImageExtent::OutputRelative { scale },
+                extent,
                 layers: 1,
                 mip_levels: 1,
             },
@@ -99,12 +195,17 @@ impl ResolvePass {
         let mut pass = graph.add_pass(name, PassKind::Graphics);
         pass.read_sampled(source, vk::PipelineStageFlags2::FRAGMENT_SHADER);
         let target = pass.write_color(target, LoadOp::DontCare);
-        let pipeline = self.pipeline;
         let source_id = source.id();
         let sampler = bindings.samplers.nearest;
         pass.execute(move |rec: &mut RecordCtx| {
             rec.set_full_viewport();
-            bind(&rec.device, &rec.push_descriptor, rec.cmd, &pipeline, &[Descriptor::Sampled(rec.view(source_id), sampler)]);
+            bind(
+                &rec.device,
+                &rec.push_descriptor,
+                rec.cmd,
+                &pipeline,
+                &[Descriptor::Sampled(rec.view(source_id), sampler)],
+            );
             let target_size = [rec.render_extent.width, rec.render_extent.height];
             push_constants(&rec.device, rec.cmd, &pipeline, &target_size);
             unsafe { rec.device.cmd_draw(rec.cmd, 3, 1, 0, 0) };

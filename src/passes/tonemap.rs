@@ -1,53 +1,79 @@
 //! Tone mapping with the paper's exposure function `C = 1 - exp(-E * C0)` into an 8-bit sRGB
-//! image (the attachment's sRGB format does the encoding).
+//! image (the attachment's sRGB format does the encoding). Optionally with automatic exposure
+//! from the image's log-average luminance ([`ResolvePass::add_mean_log_luminance`]).
+//!
+//! [`ResolvePass::add_mean_log_luminance`]: super::resolve::ResolvePass::add_mean_log_luminance
 
 use anyhow::Result;
 use ash::vk;
 use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph};
 
 use super::{formats, FrameBindings};
-use crate::vk::pipeline::{bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::pipeline::{
+    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+};
 use crate::vk::{Context, RecordCtx};
 
 #[derive(Clone, Copy)]
 pub struct TonemapPass {
-    pipeline: Pipeline,
+    fixed: Pipeline,
+    automatic: Pipeline,
 }
 
 impl TonemapPass {
     pub fn new(ctx: &Context) -> Result<Self> {
-        let pipeline = Pipeline::new(
-            ctx,
-            &PipelineDesc {
-                name: "tonemap",
-                vertex_shader: "fullscreen.vert",
-                fragment_shader: Some("tonemap.frag"),
-                bindings: &[(vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT)],
-                push_constant_bytes: 4,
-                vertex_input: VertexInput::None,
-                color_formats: &[formats::LDR],
-                depth_format: None,
-                depth_compare: None,
-                depth_write: false,
-                blend: Blend::Replace,
-                depth_bias: None,
-                specialization: &[],
-            },
-        )?;
-        Ok(TonemapPass { pipeline })
+        let sampled = (
+            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            vk::ShaderStageFlags::FRAGMENT,
+        );
+        let variant = |automatic: bool| {
+            Pipeline::new(
+                ctx,
+                &PipelineDesc {
+                    name: if automatic {
+                        "tonemap (auto exposure)"
+                    } else {
+                        "tonemap"
+                    },
+                    vertex_shader: "fullscreen.vert",
+                    fragment_shader: Some("tonemap.frag"),
+                    bindings: &[sampled, sampled],
+                    push_constant_bytes: 4,
+                    vertex_input: VertexInput::None,
+                    color_formats: &[formats::LDR],
+                    depth_format: None,
+                    depth_compare: None,
+                    depth_write: false,
+                    blend: Blend::Replace,
+                    depth_bias: None,
+                    specialization: &[(0, automatic)],
+                },
+            )
+        };
+        let fixed = variant(false)?;
+        match variant(true) {
+            Ok(automatic) => Ok(TonemapPass { fixed, automatic }),
+            Err(e) => {
+                fixed.destroy(ctx);
+                Err(e)
+            }
+        }
     }
 
     pub fn destroy(&self, ctx: &Context) {
-        self.pipeline.destroy(ctx);
+        self.fixed.destroy(ctx);
+        self.automatic.destroy(ctx);
     }
 
-    /// Tone-maps `hdr` (output size) into a new LDR image.
+    /// Tone-maps `hdr` (output size) into a new LDR image with `exposure`, multiplied by the
+    /// automatic exposure when `mean_log_luminance` (a 1x1 image) is given.
     pub fn add(
         &self,
         graph: &mut RenderGraph<RecordCtx>,
         bindings: &FrameBindings,
         hdr: &ImageHandle,
         exposure: f32,
+        mean_log_luminance: Option<&ImageHandle>,
     ) -> ImageHandle {
         let ldr = graph.create_image(
             "ldr",
@@ -60,13 +86,32 @@ impl TonemapPass {
         );
         let mut pass = graph.add_pass("tonemap", PassKind::Graphics);
         pass.read_sampled(hdr, vk::PipelineStageFlags2::FRAGMENT_SHADER);
+        if let Some(mean) = mean_log_luminance {
+            pass.read_sampled(mean, vk::PipelineStageFlags2::FRAGMENT_SHADER);
+        }
         let ldr = pass.write_color(ldr, LoadOp::DontCare);
-        let pipeline = self.pipeline;
+        let pipeline = if mean_log_luminance.is_some() {
+            self.automatic
+        } else {
+            self.fixed
+        };
         let hdr_id = hdr.id();
+        // Without automatic exposure binding 1 is never read; the HDR image fills it.
+        let mean_id = mean_log_luminance.map_or(hdr_id, |mean| mean.id());
         let sampler = bindings.samplers.nearest;
         pass.execute(move |rec: &mut RecordCtx| {
             rec.set_full_viewport();
-            bind(&rec.device, &rec.push_descriptor, rec.cmd, &pipeline, &[Descriptor::Sampled(rec.view(hdr_id), sampler)]);
+            let descriptors = [
+                Descriptor::Sampled(rec.view(hdr_id), sampler),
+                Descriptor::Sampled(rec.view(mean_id), sampler),
+            ];
+            bind(
+                &rec.device,
+                &rec.push_descriptor,
+                rec.cmd,
+                &pipeline,
+                &descriptors,
+            );
             push_constants(&rec.device, rec.cmd, &pipeline, &exposure);
             unsafe { rec.device.cmd_draw(rec.cmd, 3, 1, 0, 0) };
         });

@@ -28,7 +28,8 @@ pub struct SceneFile {
     /// `[[object]]` tables; default: none.
     #[serde(default, rename = "object")]
     pub objects: Vec<ObjectDesc>,
-    #[serde(default)]
+    /// A scene without a `[ground]` table has no ground ([`GroundDesc::absent`]).
+    #[serde(default = "GroundDesc::absent")]
     pub ground: GroundDesc,
     #[serde(default)]
     pub render: RenderDesc,
@@ -157,7 +158,7 @@ impl Default for MaterialDesc {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GroundDesc {
-    /// Default true.
+    /// Default true once the table is there; a file without `[ground]` has none.
     pub enabled: bool,
     /// Height of the plane in metres. Default 0.0; finite.
     pub height: f32,
@@ -168,6 +169,16 @@ pub struct GroundDesc {
     /// true: show the environment behind the plane, darkened by the objects' shadows.
     /// Default false.
     pub shadow_catcher: bool,
+}
+
+impl GroundDesc {
+    /// What a scene file without a `[ground]` table gets: no ground.
+    pub fn absent() -> Self {
+        GroundDesc {
+            enabled: false,
+            ..GroundDesc::default()
+        }
+    }
 }
 
 impl Default for GroundDesc {
@@ -211,6 +222,12 @@ pub struct RenderDesc {
     pub glow: bool,
     /// Shadow maps on. Default true.
     pub shadows: bool,
+    /// Share of the image the glow redistributes, `(1 - s) hdr + s glow`. Default 0.1; in [0, 1].
+    pub glow_strength: f32,
+    /// Number of glow levels (each half the size of the one before). Default 5; in [1, 8].
+    pub glow_levels: u32,
+    /// Exposure from the image's log-average luminance (`exposure` then scales it). Default false.
+    pub auto_exposure: bool,
     /// G-buffer layout, `"lean"` (depth, octahedral normals, RGBA8 colour) or `"paper"` (the
     /// paper's four RGBA16F targets), checked by the renderer. Default `"lean"`.
     pub gbuffer: String,
@@ -230,6 +247,9 @@ impl Default for RenderDesc {
             exposure: 1.0,
             glow: true,
             shadows: true,
+            glow_strength: 0.1,
+            glow_levels: 5,
+            auto_exposure: false,
             gbuffer: "lean".to_owned(),
         }
     }
@@ -256,7 +276,7 @@ impl Default for SceneFile {
             environment: EnvironmentDesc::default(),
             camera: CameraDesc::default(),
             objects: Vec::new(),
-            ground: GroundDesc::default(),
+            ground: GroundDesc::absent(),
             render: RenderDesc::default(),
             origin: PathBuf::from("<no file>"),
         }
@@ -367,6 +387,8 @@ impl SceneFile {
             ));
         }
         check.positive("render.exposure", render.exposure)?;
+        check.unit("render.glow_strength", render.glow_strength)?;
+        check.count("render.glow_levels", render.glow_levels, 1, 8)?;
         if render.method.trim().is_empty() {
             return Err(check.fail("render.method", "must not be empty"));
         }

@@ -15,7 +15,7 @@ use probelight_graph::{
 };
 
 use super::context::Context;
-use super::memory::{create_view, image_create_info, is_depth_format};
+use super::memory::{create_array_view, create_view, image_create_info, is_depth_format};
 
 /// What a pass callback records with: the command buffer and the physical resources of the
 /// plan, looked up by the ids the pass declared.
@@ -23,21 +23,38 @@ pub struct RecordCtx {
     pub device: ash::Device,
     pub push_descriptor: ash::khr::push_descriptor::Device,
     pub cmd: vk::CommandBuffer,
-    images: Vec<Option<(vk::Image, vk::ImageView, vk::Extent2D)>>,
+    images: Vec<Option<BoundImage>>,
     buffers: Vec<Option<vk::Buffer>>,
     /// Size of the current pass's attachments.
     pub render_extent: vk::Extent2D,
 }
 
+/// A plan image with its memory: its views and size.
+#[derive(Clone, Copy, Debug)]
+struct BoundImage {
+    image: vk::Image,
+    /// `TYPE_2D` for one layer, `TYPE_2D_ARRAY` for several.
+    view: vk::ImageView,
+    /// Always `TYPE_2D_ARRAY`, for shaders that sample an array of any length (shadow maps).
+    array_view: vk::ImageView,
+    extent: vk::Extent2D,
+}
+
 impl RecordCtx {
+    fn bound(&self, id: ResourceId) -> BoundImage {
+        self.images[id.0 as usize].expect("image declared by the pass")
+    }
     pub fn view(&self, id: ResourceId) -> vk::ImageView {
-        self.images[id.0 as usize].expect("image declared by the pass").1
+        self.bound(id).view
+    }
+    pub fn array_view(&self, id: ResourceId) -> vk::ImageView {
+        self.bound(id).array_view
     }
     pub fn image(&self, id: ResourceId) -> vk::Image {
-        self.images[id.0 as usize].expect("image declared by the pass").0
+        self.bound(id).image
     }
     pub fn image_extent(&self, id: ResourceId) -> vk::Extent2D {
-        self.images[id.0 as usize].expect("image declared by the pass").2
+        self.bound(id).extent
     }
     pub fn buffer(&self, id: ResourceId) -> vk::Buffer {
         self.buffers[id.0 as usize].expect("buffer declared by the pass")
@@ -112,7 +129,8 @@ pub fn image_memory_requirements(ctx: &Context, image: &PlannedImage) -> vk::Mem
 
 /// The transient images of one plan, bound into one shared allocation.
 struct Transients {
-    images: Vec<(ResourceId, vk::Image, vk::ImageView)>,
+    /// Image, default view, array view.
+    images: Vec<(ResourceId, vk::Image, vk::ImageView, vk::ImageView)>,
     allocation: Option<Allocation>,
 }
 
@@ -162,7 +180,7 @@ impl Transients {
             type_bits &= req.memory_type_bits;
             alignment = alignment.max(req.alignment);
             placed.push((image.id, handle, slot.offset));
-            self.images.push((image.id, handle, vk::ImageView::null()));
+            self.images.push((image.id, handle, vk::ImageView::null(), vk::ImageView::null()));
         }
         if placed.is_empty() {
             return Ok(());
@@ -201,6 +219,8 @@ impl Transients {
             let view = create_view(ctx, handle, image.format, image.layers, image.mip_levels)?;
             ctx.set_name(view, &image.name);
             self.images[i].2 = view;
+            let array_view = create_array_view(ctx, handle, image.format, image.layers, image.mip_levels)?;
+            self.images[i].3 = array_view;
         }
         self.allocation = Some(allocation);
         Ok(())
@@ -208,9 +228,11 @@ impl Transients {
 
     fn destroy(&mut self, ctx: &Context) {
         unsafe {
-            for (_, image, view) in self.images.drain(..) {
-                if view != vk::ImageView::null() {
-                    ctx.device.destroy_image_view(view, None);
+            for (_, image, view, array_view) in self.images.drain(..) {
+                for v in [view, array_view] {
+                    if v != vk::ImageView::null() {
+                        ctx.device.destroy_image_view(v, None);
+                    }
                 }
                 ctx.device.destroy_image(image, None);
             }
@@ -247,13 +269,14 @@ fn record_and_submit(
 ) -> Result<FrameTimings> {
     let plan = graph.plan.clone();
     let mut images = vec![None; plan.images.len()];
-    for (id, image, view) in transients.images.iter().chain(imports.images.iter()) {
+    let imported = imports.images.iter().map(|&(id, image, view)| (id, image, view, view));
+    for (id, image, view, array_view) in transients.images.iter().copied().chain(imported) {
         let p = &plan.images[id.0 as usize];
         let extent = vk::Extent2D {
             width: p.width,
             height: p.height,
         };
-        images[id.0 as usize] = Some((*image, *view, extent));
+        images[id.0 as usize] = Some(BoundImage { image, view, array_view, extent });
     }
     let mut buffers = vec![None; plan.buffers.len()];
     for (id, buffer) in &imports.buffers {

@@ -328,6 +328,28 @@ pub fn create_view(
     } else {
         vk::ImageViewType::TYPE_2D
     };
+    create_typed_view(ctx, image, format, layers, mip_levels, view_type)
+}
+
+/// A `TYPE_2D_ARRAY` view of all layers and mips, also for a single layer.
+pub fn create_array_view(
+    ctx: &Context,
+    image: vk::Image,
+    format: vk::Format,
+    layers: u32,
+    mip_levels: u32,
+) -> Result<vk::ImageView> {
+    create_typed_view(ctx, image, format, layers, mip_levels, vk::ImageViewType::TYPE_2D_ARRAY)
+}
+
+fn create_typed_view(
+    ctx: &Context,
+    image: vk::Image,
+    format: vk::Format,
+    layers: u32,
+    mip_levels: u32,
+    view_type: vk::ImageViewType,
+) -> Result<vk::ImageView> {
     let info = vk::ImageViewCreateInfo::default()
         .image(image)
         .view_type(view_type)

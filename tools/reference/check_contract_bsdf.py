@@ -4,7 +4,7 @@
 For several materials and incident angles it estimates the directional albedo two ways, from
 the plugin's importance-sampled weights and from `eval` at uniformly sampled directions; they
 agree only if `sample`, `eval` and `pdf` are consistent. It also checks that `pdf` returns the
-density `sample` reported, and that a metal matches Mitsuba's `principled` metal (the same GGX
+density `sample` reported, that `specular = 0` leaves exactly Lambert, and that a metal matches Mitsuba's `principled` metal (the same GGX
 and Schlick Fresnel, up to separable vs height-correlated masking). Exits non-zero on failure.
 """
 
@@ -27,6 +27,7 @@ METAL_EXCESS = (-0.002, 0.04)
 MATERIALS = [
     Material([1.0, 1.0, 1.0], 1.0, 0.0),
     Material([0.8, 0.5, 0.3], 1.0, 0.0),
+    Material([0.8, 0.5, 0.3], 1.0, 0.0, specular=0.0),
     Material([0.9, 0.9, 0.9], 0.5, 0.5),
     Material([1.0, 0.77, 0.34], 0.4, 1.0),
     Material([1.0, 1.0, 1.0], 0.3, 1.0),
@@ -74,6 +75,9 @@ def main() -> int:
                 f"{material} cos_i={cos_i}: albedo sampled {by_sampling.round(4)} "
                 f"uniform {by_uniform.round(4)}, pdf error {pdf_error:.1e}"
             )
+            if material.metallic == 0.0 and material.specular == 0.0:
+                # Purely Lambertian: the albedo is the base colour at every angle.
+                ok &= np.all(np.abs(by_sampling - material.base_color) < 1e-3)
             if material.metallic == 1.0:
                 principled = mi.load_dict(
                     {

@@ -2,8 +2,10 @@
 
 CONTRACT.md "Materials": f_r = base_color * (1 - metallic) / pi + D * V * F, with D the GGX
 (Trowbridge-Reitz) distribution of alpha = roughness^2, V the height-correlated Smith
-visibility term and F Schlick's Fresnel with F0 = mix(0.04, base_color, metallic). Mitsuba has
-no built-in BSDF that adds a 4% GGX lobe to a Lambertian one, so the reference implements the
+visibility term and F Schlick's Fresnel with F0 = mix(0.04, base_color, metallic), the
+dielectric part weighted by the material's `specular` (as the renderer's shaders/include/
+brdf.glsl: F = mix(specular * Schlick(0.04), Schlick(base_color), metallic)). Mitsuba has no
+built-in BSDF that adds a 4% GGX lobe to a Lambertian one, so the reference implements the
 formula itself rather than approximating it with `diffuse` / `principled` / `blendbsdf`.
 
 Import this module after `mitsuba.set_variant(...)` (the plugin derives from that variant's
@@ -29,16 +31,20 @@ class ContractBSDF(mi.BSDF):
         mi.BSDF.__init__(self, props)
         base = [float(c) for c in props["base_color"]]
         roughness = float(props["roughness"])
-        metallic = float(props["metallic"])
-        self.diffuse = mi.Color3f([c * (1.0 - metallic) for c in base])
-        self.f0 = mi.Color3f([DIELECTRIC_F0 + (c - DIELECTRIC_F0) * metallic for c in base])
+        self.metallic = float(props["metallic"])
+        self.dielectric_weight = (1.0 - self.metallic) * float(props["specular"])
+        self.base_color = mi.Color3f(base)
+        self.diffuse = self.base_color * (1.0 - self.metallic)
         self.alpha = max(roughness * roughness, MIN_ALPHA)
         self.distribution = mi.MicrofacetDistribution(mi.MicrofacetType.GGX, self.alpha, True)
-        diffuse_weight = sum(base) / 3 * (1.0 - metallic)
-        specular_weight = sum(self.f0) / 3
-        self.specular_probability = max(
-            specular_weight / (diffuse_weight + specular_weight), MIN_SPECULAR_PROBABILITY
-        )
+        diffuse_weight = sum(base) / 3 * (1.0 - self.metallic)
+        specular_weight = self.dielectric_weight * DIELECTRIC_F0 + self.metallic * sum(base) / 3
+        if specular_weight > 0:
+            self.specular_probability = max(
+                specular_weight / (diffuse_weight + specular_weight), MIN_SPECULAR_PROBABILITY
+            )
+        else:
+            self.specular_probability = 0.0  # no specular lobe at all
         flags = (
             mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide
         )
@@ -58,7 +64,10 @@ class ContractBSDF(mi.BSDF):
             cos_o * dr.sqrt(cos_i * cos_i * (1 - alpha2) + alpha2)
             + cos_i * dr.sqrt(cos_o * cos_o * (1 - alpha2) + alpha2)
         )
-        fresnel = self.f0 + (1 - self.f0) * dr.power(1 - dr.clip(dr.dot(si.wi, half), 0, 1), 5)
+        grazing = dr.power(1 - dr.clip(dr.dot(si.wi, half), 0, 1), 5)
+        fresnel = self.dielectric_weight * (
+            DIELECTRIC_F0 + (1 - DIELECTRIC_F0) * grazing
+        ) + self.metallic * (self.base_color + (1 - self.base_color) * grazing)
         value = (self.diffuse * dr.inv_pi + d * visibility * fresnel) * cos_o
 
         specular_pdf = self.distribution.pdf(si.wi, half) / (4 * dr.abs_dot(wo, half))
@@ -104,7 +113,8 @@ class ContractBSDF(mi.BSDF):
 
     def to_string(self):
         return (
-            f"ContractBSDF[diffuse={self.diffuse}, f0={self.f0}, alpha={self.alpha}, "
+            f"ContractBSDF[base_color={self.base_color}, metallic={self.metallic}, "
+            f"dielectric_weight={self.dielectric_weight}, alpha={self.alpha}, "
             f"specular_probability={self.specular_probability}]"
         )
 
@@ -120,4 +130,5 @@ def scene_dict(material) -> dict:
         "base_color": mi.ScalarColor3f(material.base_color),
         "roughness": material.roughness,
         "metallic": material.metallic,
+        "specular": material.specular,
     }

@@ -95,8 +95,9 @@ def native_bsdf(material: Material) -> dict:
       (Mitsuba's `roughconductor` would use a constant Fresnel instead of Schlick's).
     - in between: `blendbsdf` with weight = metallic of the two, i.e.
       (1 - m) * Lambert(base) + m * GGX(Schlick(base)).
-    The contract's dielectric specular lobe (GGX with F0 = 0.04, scaled by 1 - metallic) has no
-    built-in equivalent and is left out; see README.md for its size.
+    The contract's dielectric specular lobe (GGX with F0 = 0.04, weighted by
+    (1 - metallic) * specular) has no built-in equivalent and is left out, so this mapping is
+    exact only for materials with specular = 0 or metallic = 1 (up to masking); see README.md.
     """
     diffuse = {"type": "diffuse", "reflectance": {"type": "rgb", "value": material.base_color}}
     metal = {

@@ -1,8 +1,9 @@
 """Reads a probelight scene file (TOML, see shared CONTRACT.md "Scene file") into plain data.
 
-Only what a direct-lighting reference needs is kept; the [render] options that steer the
-real-time approximation (lights, method, batch, glow, ...) are accepted and ignored, except the
-output size. Unknown keys are an error, as in the renderer, so a typo cannot change a reference.
+Keys and defaults follow the renderer's reader (src/scene/file.rs). Only what a
+direct-lighting reference needs is kept; the [render] options that steer the real-time
+approximation (lights, method, batch, glow, ...) are accepted and ignored, except the output
+size. Unknown keys are an error, as in the renderer, so a typo cannot change a reference.
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ class Material:
     base_color: list[float]
     roughness: float
     metallic: float
+    # Weight of the dielectric (F0 = 0.04) specular layer; 0 is purely Lambertian.
+    specular: float = 1.0
 
 
 @dataclass
@@ -68,8 +71,8 @@ class Scene:
 _TABLE_KEYS = {
     "environment": {"path", "intensity", "rotation_deg"},
     "camera": {"position", "target", "up", "fov_y_deg"},
-    "object": {"path", "translate", "rotate_y_deg", "scale", "material"},
-    "material": {"base_color", "roughness", "metallic"},
+    "object": {"path", "translate", "rotate_y_deg", "scale", "casts_shadow", "material"},
+    "material": {"base_color", "roughness", "metallic", "specular"},
     "ground": {"enabled", "height", "size", "albedo", "shadow_catcher"},
     "render": {
         "width",
@@ -83,6 +86,7 @@ _TABLE_KEYS = {
         "exposure",
         "glow",
         "shadows",
+        "gbuffer",
     },
 }
 
@@ -146,6 +150,9 @@ def load_scene(file: Path) -> Scene:
             raise SceneError(f"{file}: unknown table [{key}]")
 
     env = _Reader(file, "environment", data.get("environment", {}))
+    if "path" not in env.table:
+        # The renderer's default is its embedded map, which has no file to hand to Mitsuba.
+        env.fail("[environment] needs 'path' for a reference")
     environment = Environment(
         path=env.path("path"),
         intensity=env.number("intensity", 1.0),
@@ -154,18 +161,21 @@ def load_scene(file: Path) -> Scene:
 
     cam = _Reader(file, "camera", data.get("camera", {}))
     camera = Camera(
-        position=cam.vec3("position"),
-        target=cam.vec3("target"),
+        position=cam.vec3("position", [0.0, 0.6, 1.6]),
+        target=cam.vec3("target", [0.0, 0.35, 0.0]),
         up=cam.vec3("up", [0.0, 1.0, 0.0]),
-        fov_y_deg=cam.number("fov_y_deg"),
+        fov_y_deg=cam.number("fov_y_deg", 40.0),
     )
 
     objects = []
     for index, table in enumerate(data.get("object", [])):
         obj = _Reader(file, f"object[{index}]", table)
         if "material" not in table:
-            # A glb without materials has no colour the reference could agree on with the renderer.
+            # Without it the renderer uses the model's own materials, which this script does not
+            # read (the project's models have none).
             obj.fail(f"[object[{index}]] needs an explicit [object.material] for a reference")
+        if not obj.boolean("casts_shadow", True):
+            obj.fail(f"[object[{index}]] casts_shadow = false has no direct-lighting reference")
         mat = _Reader(file, f"object[{index}].material", table["material"])
         objects.append(
             SceneObject(
@@ -174,9 +184,10 @@ def load_scene(file: Path) -> Scene:
                 rotate_y_deg=obj.number("rotate_y_deg", 0.0),
                 scale=obj.number("scale", 1.0),
                 material=Material(
-                    base_color=mat.vec3("base_color"),
-                    roughness=mat.number("roughness"),
-                    metallic=mat.number("metallic"),
+                    base_color=mat.vec3("base_color", [0.8, 0.8, 0.8]),
+                    roughness=mat.number("roughness", 1.0),
+                    metallic=mat.number("metallic", 0.0),
+                    specular=mat.number("specular", 1.0),
                 ),
             )
         )
@@ -184,16 +195,16 @@ def load_scene(file: Path) -> Scene:
         raise SceneError(f"{file}: a reference scene needs at least one [[object]]")
 
     ground = None
-    if "ground" in data:
-        gnd = _Reader(file, "ground", data["ground"])
-        if gnd.boolean("enabled", True):
-            if gnd.boolean("shadow_catcher", False):
-                gnd.fail("[ground] shadow_catcher = true has no direct-lighting reference")
-            ground = Ground(
-                height=gnd.number("height", 0.0),
-                size=gnd.number("size", 20.0),
-                albedo=gnd.vec3("albedo", [0.5, 0.5, 0.5]),
-            )
+    gnd = _Reader(file, "ground", data.get("ground", {}))
+    # As in the renderer, a scene has a ground unless it says `enabled = false`.
+    if gnd.boolean("enabled", True):
+        if gnd.boolean("shadow_catcher", False):
+            gnd.fail("[ground] shadow_catcher = true has no direct-lighting reference")
+        ground = Ground(
+            height=gnd.number("height", 0.0),
+            size=gnd.number("size", 20.0),
+            albedo=gnd.vec3("albedo", [0.5, 0.5, 0.5]),
+        )
 
     render = _Reader(file, "render", data.get("render", {}))
     width, height = render.number("width", 256), render.number("height", 256)
