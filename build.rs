@@ -20,7 +20,8 @@ fn main() {
         .collect();
     entries.sort();
 
-    let mut table = String::from("/// (file name, SPIR-V) of every shader, compiled by build.rs.\n");
+    let mut table =
+        String::from("/// (file name, SPIR-V) of every shader, compiled by build.rs.\n");
     table.push_str("pub static BUILTIN_SHADERS: &[(&str, &[u32])] = &[\n");
     let mut failures = Vec::new();
     for path in &entries {

@@ -72,7 +72,9 @@ pub fn run(args: BenchArgs, options: ContextOptions) -> Result<()> {
         println!("{row}");
     }
     if let Some(csv) = &args.csv {
-        probelight::output::write_atomically(csv, |tmp| Ok(std::fs::write(tmp, rows.join("\n") + "\n")?))?;
+        probelight::output::write_atomically(csv, |tmp| {
+            Ok(std::fs::write(tmp, rows.join("\n") + "\n")?)
+        })?;
     }
     Ok(())
 }

@@ -9,11 +9,13 @@
 
 use anyhow::{Context as _, Result};
 use ash::vk;
-use probelight_graph::{CompileOptions, CompiledGraph, Plan, RenderGraph};
+use probelight_graph::{
+    CompileOptions, CompiledGraph, ImageHandle, PassKind, Plan, RenderGraph, ResourceId,
+};
 
-use crate::passes::glow::GlowSettings;
 use crate::passes::gbuffer::GBufferLayout;
-use crate::passes::readback;
+use crate::passes::glow::GlowSettings;
+use crate::passes::{present, readback, resolve};
 use crate::renderer::{Renderer, SceneGpu};
 use crate::vk::{execute, executor, Buffer, ExecuteOptions, FrameTimings, Imports, RecordCtx};
 
@@ -52,24 +54,37 @@ pub struct FrameSettings {
 /// The frame's graph and the id of the buffer its last pass fills.
 pub struct FrameGraph {
     pub graph: RenderGraph<RecordCtx>,
-    pub readback: probelight_graph::ResourceId,
+    pub readback: ResourceId,
     pub readback_bytes: u64,
 }
 
-/// Declares every pass of the frame.
-pub fn declare(renderer: &Renderer, scene: &SceneGpu, settings: &FrameSettings) -> FrameGraph {
+/// Declares every pass up to tone mapping; returns the graph, the HDR image as it enters tone
+/// mapping and the tone-mapped image. What reads them ([`declare`]: a readback;
+/// [`declare_presented`]: a window) decides which passes survive culling.
+pub fn declare_shaded(
+    renderer: &Renderer,
+    scene: &SceneGpu,
+    settings: &FrameSettings,
+) -> (RenderGraph<RecordCtx>, ImageHandle, ImageHandle) {
     let mut graph = RenderGraph::new();
     let bindings = scene.bindings(renderer);
     let passes = &renderer.passes;
     let scale = settings.ssaa as f32;
 
-    let shadows = settings.shadows && scene.draws.iter().any(|d| d.casts_shadow) && scene.light_count > 0;
+    // Shadow maps only when something casts a shadow.
+    let shadows =
+        settings.shadows && scene.draws.iter().any(|d| d.casts_shadow) && scene.light_count > 0;
     let shadow_maps = shadows.then(|| {
-        passes
-            .shadow
-            .add(&mut graph, &bindings, &scene.draws, settings.shadow_resolution)
+        passes.shadow.add(
+            &mut graph,
+            &bindings,
+            &scene.draws,
+            settings.shadow_resolution,
+        )
     });
-    let gbuffer = passes.gbuffer.add(&mut graph, &bindings, &scene.draws, scale, settings.gbuffer);
+    let gbuffer = passes
+        .gbuffer
+        .add(&mut graph, &bindings, &scene.draws, scale, settings.gbuffer);
     let hdr = passes
         .environment
         .add(&mut graph, &bindings, &gbuffer, renderer.hdr_format, scale);
@@ -82,24 +97,47 @@ pub fn declare(renderer: &Renderer, scene: &SceneGpu, settings: &FrameSettings) 
         hdr,
         settings.batch,
     );
-    // --- post-processing: SSAA resolve, glow, tone mapping ---
-    let hdr = if settings.ssaa > 1 { passes.resolve.add(&mut graph, &bindings, &hdr) } else { hdr };
+    let hdr = if settings.ssaa > 1 {
+        passes.resolve.add(&mut graph, &bindings, &hdr)
+    } else {
+        hdr
+    };
     let hdr = match &settings.glow {
-        Some(glow) => passes.glow.add(&mut graph, &bindings, &passes.resolve, &hdr, glow),
+        Some(glow) => passes
+            .glow
+            .add(&mut graph, &bindings, &passes.resolve, &hdr, glow),
         None => hdr,
     };
-    let mean_log_luminance = settings.auto_exposure.then(|| passes.resolve.add_mean_log_luminance(&mut graph, &bindings, &hdr));
-    let ldr = passes.tonemap.add(&mut graph, &bindings, &hdr, settings.exposure, mean_log_luminance.as_ref());
+    let mean_log_luminance = settings.auto_exposure.then(|| {
+        passes
+            .resolve
+            .add_mean_log_luminance(&mut graph, &bindings, &hdr)
+    });
+    let ldr = passes.tonemap.add(
+        &mut graph,
+        &bindings,
+        &hdr,
+        settings.exposure,
+        mean_log_luminance.as_ref(),
+    );
+    (graph, hdr, ldr)
+}
+
+/// Declares the whole headless frame: [`declare_shaded`], then the readback of `settings.output`.
+pub fn declare(renderer: &Renderer, scene: &SceneGpu, settings: &FrameSettings) -> FrameGraph {
+    let (mut graph, hdr, ldr) = declare_shaded(renderer, scene, settings);
+    let bindings = scene.bindings(renderer);
     // Resolve, glow and tone mapping sanitise what they read (NaN -> 0, +Inf -> HDR_MAX). When
     // none of them reads the scene's image, a 1:1 box filter guards the EXR: blending many
     // light batches into fp16 can overflow to +Inf on drivers that do not saturate.
     let hdr = if settings.output == Output::Hdr && settings.ssaa == 1 && settings.glow.is_none() {
-        passes.resolve.add_box_filter(&mut graph, &bindings, "sanitize", &hdr, 1.0)
+        renderer
+            .passes
+            .resolve
+            .add_box_filter(&mut graph, &bindings, "sanitize", &hdr, 1.0)
     } else {
         hdr
     };
-    // --- end of post-processing ---
-
     let pixels = settings.width as u64 * settings.height as u64;
     let (image, readback_bytes) = match settings.output {
         Output::Hdr => (&hdr, pixels * texel_bytes(renderer.hdr_format)),
@@ -113,6 +151,23 @@ pub fn declare(renderer: &Renderer, scene: &SceneGpu, settings: &FrameSettings) 
     }
 }
 
+/// Declares the frame for a window: [`declare_shaded`], then a blit of the tone-mapped image
+/// into an imported swapchain image of `swapchain_format`, which the graph leaves in
+/// `PRESENT_SRC_KHR`. Returns the graph and the id to import the swapchain image under.
+pub fn declare_presented(
+    renderer: &Renderer,
+    scene: &SceneGpu,
+    settings: &FrameSettings,
+    swapchain_format: vk::Format,
+) -> (RenderGraph<RecordCtx>, ResourceId) {
+    let (mut graph, _hdr, ldr) = declare_shaded(renderer, scene, settings);
+    let (swapchain_id, swapchain) = present::add(&mut graph, &ldr, swapchain_format);
+    graph
+        .add_pass("present", PassKind::Graphics)
+        .present(swapchain);
+    (graph, swapchain_id)
+}
+
 fn texel_bytes(format: vk::Format) -> u64 {
     match format {
         vk::Format::R32G32B32A32_SFLOAT => 16,
@@ -120,10 +175,20 @@ fn texel_bytes(format: vk::Format) -> u64 {
     }
 }
 
-/// Compiles a declared frame against the device's real image sizes.
-pub fn compile(renderer: &Renderer, frame: FrameGraph, settings: &FrameSettings) -> Result<(CompiledGraph<RecordCtx>, probelight_graph::ResourceId, u64)> {
+/// Compiles a declared graph against the device's real image sizes (asked of the device, no
+/// image created), for the output size of `settings`.
+pub fn compile(
+    renderer: &Renderer,
+    graph: RenderGraph<RecordCtx>,
+    settings: &FrameSettings,
+) -> Result<CompiledGraph<RecordCtx>> {
     let ctx = &renderer.ctx;
-    crate::passes::resolve::check_supersampled_size(&ctx.properties.limits, settings.width, settings.height, settings.ssaa)?;
+    resolve::check_supersampled_size(
+        &ctx.properties.limits,
+        settings.width,
+        settings.height,
+        settings.ssaa,
+    )?;
     let sizes = |image: &probelight_graph::PlannedImage| {
         let r = executor::image_memory_requirements(ctx, image);
         (r.size, r.alignment)
@@ -134,8 +199,7 @@ pub fn compile(renderer: &Renderer, frame: FrameGraph, settings: &FrameSettings)
         image_memory: Some(&sizes),
         alias_transients: settings.alias_transients,
     };
-    let compiled = frame.graph.compile(&options).context("compiling the frame graph")?;
-    Ok((compiled, frame.readback, frame.readback_bytes))
+    graph.compile(&options).context("compiling the frame graph")
 }
 
 /// A rendered frame, read back.
@@ -151,10 +215,19 @@ pub struct RenderedFrame {
 }
 
 /// Declares, compiles and executes one frame and reads its output back.
-pub fn render(renderer: &Renderer, scene: &SceneGpu, settings: &FrameSettings) -> Result<RenderedFrame> {
+pub fn render(
+    renderer: &Renderer,
+    scene: &SceneGpu,
+    settings: &FrameSettings,
+) -> Result<RenderedFrame> {
     let ctx = &renderer.ctx;
     let frame = declare(renderer, scene, settings);
-    let (mut compiled, readback_id, readback_bytes) = compile(renderer, frame, settings)?;
+    let FrameGraph {
+        graph,
+        readback: readback_id,
+        readback_bytes,
+    } = frame;
+    let mut compiled = compile(renderer, graph, settings)?;
     let mut buffer = Buffer::new(
         ctx,
         "readback",
@@ -226,142 +299,4 @@ pub fn chrome_trace(timings: &FrameTimings) -> serde_json::Value {
         "ts": 0.0, "dur": timings.cpu_record_ms * 1e3,
     }));
     serde_json::json!({ "traceEvents": events, "displayTimeUnit": "ms" })
-}
-
-// --- The frame in a window (`probelight view`). ---
-// TODO(lead): `declare` and `compile` above can be `declare_shaded` + the readback pass and
-// `compile_graph` + the readback ids; until then the pass chain is written twice.
-
-use probelight_graph::{ImageDesc, ImageHandle, ImageState, PassKind, ResourceId};
-
-/// Declares every pass up to tone mapping; returns the graph, the HDR image as it enters tone
-/// mapping and the tone-mapped image.
-pub fn declare_shaded(
-    renderer: &Renderer,
-    scene: &SceneGpu,
-    settings: &FrameSettings,
-) -> (RenderGraph<RecordCtx>, ImageHandle, ImageHandle) {
-    let mut graph = RenderGraph::new();
-    let bindings = scene.bindings(renderer);
-    let passes = &renderer.passes;
-    let scale = settings.ssaa as f32;
-
-    let shadows = settings.shadows && scene.draws.iter().any(|d| d.casts_shadow) && scene.light_count > 0;
-    let shadow_maps = shadows.then(|| {
-        passes
-            .shadow
-            .add(&mut graph, &bindings, &scene.draws, settings.shadow_resolution)
-    });
-    let gbuffer = passes.gbuffer.add(&mut graph, &bindings, &scene.draws, scale, settings.gbuffer);
-    let hdr = passes
-        .environment
-        .add(&mut graph, &bindings, &gbuffer, renderer.hdr_format, scale);
-    let hdr = passes.light_batch.add(
-        &mut graph,
-        &bindings,
-        &gbuffer,
-        shadow_maps.as_ref(),
-        renderer.fallback_shadow_map.view,
-        hdr,
-        settings.batch,
-    );
-    // --- post-processing: SSAA resolve, glow, tone mapping ---
-    let hdr = if settings.ssaa > 1 { passes.resolve.add(&mut graph, &bindings, &hdr) } else { hdr };
-    let hdr = match &settings.glow {
-        Some(glow) => passes.glow.add(&mut graph, &bindings, &passes.resolve, &hdr, glow),
-        None => hdr,
-    };
-    let mean_log_luminance = settings.auto_exposure.then(|| passes.resolve.add_mean_log_luminance(&mut graph, &bindings, &hdr));
-    let ldr = passes.tonemap.add(&mut graph, &bindings, &hdr, settings.exposure, mean_log_luminance.as_ref());
-    // --- end of post-processing ---
-    (graph, hdr, ldr)
-}
-
-/// Declares the frame for a window: [`declare_shaded`], then a blit of the tone-mapped image
-/// into an imported swapchain image of `swapchain_format`, which the graph leaves in
-/// `PRESENT_SRC_KHR`. Returns the graph and the id to import the swapchain image under.
-pub fn declare_presented(
-    renderer: &Renderer,
-    scene: &SceneGpu,
-    settings: &FrameSettings,
-    swapchain_format: vk::Format,
-) -> (RenderGraph<RecordCtx>, ResourceId) {
-    let (mut graph, _hdr, ldr) = declare_shaded(renderer, scene, settings);
-    // The image was acquired with a fence the host waited on: nothing to wait for, and its old
-    // contents are overwritten.
-    let swapchain = graph.import_image(
-        "swapchain",
-        ImageDesc::output_relative(swapchain_format, 1.0),
-        ImageState::UNDEFINED,
-        ImageState {
-            layout: vk::ImageLayout::PRESENT_SRC_KHR,
-            stage: vk::PipelineStageFlags2::NONE,
-            access: vk::AccessFlags2::NONE,
-        },
-    );
-    let swapchain_id = swapchain.id();
-    let swapchain = add_blit(&mut graph, &ldr, swapchain);
-    graph.add_pass("present", PassKind::Graphics).present(swapchain);
-    (graph, swapchain_id)
-}
-
-/// Copies `source` into `target` (same size; formats may differ in channel order and
-/// encoding, which a blit converts).
-fn add_blit(graph: &mut RenderGraph<RecordCtx>, source: &ImageHandle, target: ImageHandle) -> ImageHandle {
-    let mut pass = graph.add_pass("blit to swapchain", PassKind::Transfer);
-    pass.read_transfer(source);
-    let source_id = source.id();
-    let target_id = target.id();
-    let target = pass.write_transfer(target);
-    pass.execute(move |rec: &mut RecordCtx| {
-        let extent = rec.image_extent(target_id);
-        let corner = vk::Offset3D {
-            x: extent.width as i32,
-            y: extent.height as i32,
-            z: 1,
-        };
-        let layers = vk::ImageSubresourceLayers {
-            aspect_mask: vk::ImageAspectFlags::COLOR,
-            mip_level: 0,
-            base_array_layer: 0,
-            layer_count: 1,
-        };
-        let region = vk::ImageBlit::default()
-            .src_subresource(layers)
-            .src_offsets([vk::Offset3D::default(), corner])
-            .dst_subresource(layers)
-            .dst_offsets([vk::Offset3D::default(), corner]);
-        unsafe {
-            rec.device.cmd_blit_image(
-                rec.cmd,
-                rec.image(source_id),
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                rec.image(target_id),
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                &[region],
-                vk::Filter::NEAREST,
-            )
-        };
-    });
-    target
-}
-
-/// Compiles a declared graph against the device's real image sizes, for the output size of
-/// `settings`.
-pub fn compile_graph(
-    renderer: &Renderer,
-    graph: RenderGraph<RecordCtx>,
-    settings: &FrameSettings,
-) -> Result<CompiledGraph<RecordCtx>> {
-    let sizes = |image: &probelight_graph::PlannedImage| {
-        let r = executor::image_memory_requirements(&renderer.ctx, image);
-        (r.size, r.alignment)
-    };
-    let options = CompileOptions {
-        output_width: settings.width,
-        output_height: settings.height,
-        image_memory: Some(&sizes),
-        alias_transients: settings.alias_transients,
-    };
-    graph.compile(&options).context("compiling the frame graph")
 }

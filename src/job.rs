@@ -9,8 +9,8 @@ use anyhow::{anyhow, Result};
 use crate::env::{extract_lights, EnvMap, Hemisphere, LightSet, Method};
 use clap::ValueEnum as _;
 
-use crate::passes::gbuffer::GBufferLayout;
 use crate::frame::{FrameSettings, Output};
+use crate::passes::gbuffer::GBufferLayout;
 use crate::passes::glow::GlowSettings;
 use crate::renderer::{Renderer, SceneGpu, SceneInputs};
 use crate::scene::{EnvironmentSource, ObjectDesc, Scene, SceneFile};
@@ -78,7 +78,11 @@ impl Overrides {
             file.environment.path = cwd.join(env);
         }
         if !self.models.is_empty() {
-            file.objects = self.models.iter().map(|m| ObjectDesc::new(cwd.join(m))).collect();
+            file.objects = self
+                .models
+                .iter()
+                .map(|m| ObjectDesc::new(cwd.join(m)))
+                .collect();
         }
         let r = &mut file.render;
         if let Some(v) = self.lights {
@@ -171,7 +175,11 @@ impl Job {
             EnvironmentSource::File(path) => EnvMap::load(path)?,
             EnvironmentSource::Embedded { name, bytes } => EnvMap::from_bytes(bytes, name)?,
         };
-        log::debug!("environment: {}x{}, cleaned: {report:?}", map.width, map.height);
+        log::debug!(
+            "environment: {}x{}, cleaned: {report:?}",
+            map.width,
+            map.height
+        );
         let env = &scene.file.environment;
         let map = map.scaled(env.intensity).rotated_y(env.rotation_deg);
         let lights = extract_lights(&map, render.lights as usize, method, hemisphere);
@@ -189,7 +197,11 @@ impl Job {
         let r = &self.scene.file.render;
         let light_count = self.lights.lights.len() as u32;
         let gbuffer = GBufferLayout::from_str(&r.gbuffer, true).map_err(|_| {
-            anyhow!("{}: render.gbuffer: expected lean or paper, got '{}'", self.scene.file.origin.display(), r.gbuffer)
+            anyhow!(
+                "{}: render.gbuffer: expected lean or paper, got '{}'",
+                self.scene.file.origin.display(),
+                r.gbuffer
+            )
         })?;
         Ok(FrameSettings {
             gbuffer,
@@ -212,11 +224,16 @@ impl Job {
         })
     }
 
+    /// The camera's view-projection for the output's aspect ratio.
+    pub fn view_projection(&self, settings: &FrameSettings) -> glam::Mat4 {
+        let aspect = settings.width as f32 / settings.height as f32;
+        let (near, far) = self.scene.depth_range();
+        self.scene.camera.view_projection(aspect, near, far)
+    }
+
     /// Uploads the scene for `renderer`; the camera uses the output's aspect ratio.
     pub fn upload(&self, renderer: &Renderer, settings: &FrameSettings) -> Result<SceneGpu> {
         let scene = &self.scene;
-        let aspect = settings.width as f32 / settings.height as f32;
-        let (near, far) = scene.depth_range();
         let ground = &scene.file.ground;
         SceneGpu::upload(
             renderer,
@@ -224,7 +241,7 @@ impl Job {
                 meshes: &scene.meshes,
                 environment: &self.environment,
                 lights: &self.lights.lights,
-                view_proj: scene.camera.view_projection(aspect, near, far),
+                view_proj: self.view_projection(settings),
                 camera_position: scene.camera.position,
                 ground_height: ground.enabled.then_some(ground.height),
                 shadow_catcher: ground.enabled && ground.shadow_catcher,

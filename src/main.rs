@@ -16,7 +16,11 @@ use probelight::vk::ContextOptions;
 mod bench;
 
 #[derive(Parser)]
-#[command(name = "probelight", version, about = "Real-time HDR image-based lighting with deferred shading (Horsch 2008) on Vulkan")]
+#[command(
+    name = "probelight",
+    version,
+    about = "Real-time HDR image-based lighting with deferred shading (Horsch 2008) on Vulkan"
+)]
 struct Cli {
     /// Vulkan device: an index or part of its name (default: a discrete GPU if there is one).
     #[arg(long, global = true)]
@@ -150,12 +154,15 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
     let output = output_kind(&args.out)?;
     let job = Job::prepare(args.scene.as_deref(), &args.overrides)?;
     let settings = job.settings(output)?;
-    let renderer = Renderer::new(&context_options(device), probelight::renderer::DEFAULT_HDR_FORMAT)?;
+    let renderer = Renderer::new(
+        &context_options(device),
+        probelight::renderer::DEFAULT_HDR_FORMAT,
+    )?;
     let mut scene = job.upload(&renderer, &settings)?;
     let result = frame::render(&renderer, &scene, &settings);
     scene.destroy(&renderer.ctx);
     let frame = result?;
-    check_validation(&renderer)?;
+    renderer.ctx.check_validation()?;
     match output {
         Output::Hdr => write_hdr_exr(&args.out, frame.width, frame.height, &frame.hdr_rgb)?,
         Output::Ldr => write_ldr_png(&args.out, frame.width, frame.height, &frame.ldr_rgba)?,
@@ -165,7 +172,8 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
         write_atomically(trace, |tmp| Ok(std::fs::write(tmp, json.to_string())?))?;
     }
     if let Some(dot) = &args.dot {
-        let gpu_ms: std::collections::HashMap<String, f64> = frame.timings.passes.iter().cloned().collect();
+        let gpu_ms: std::collections::HashMap<String, f64> =
+            frame.timings.passes.iter().cloned().collect();
         let text = frame.plan.to_dot(Some(&gpu_ms));
         write_atomically(dot, |tmp| Ok(std::fs::write(tmp, text)?))?;
     }
@@ -196,16 +204,12 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
     Ok(())
 }
 
-fn check_validation(renderer: &Renderer) -> Result<()> {
-    match renderer.ctx.validation_errors() {
-        0 => Ok(()),
-        n => Err(anyhow!("the Vulkan validation layer reported {n} message(s) (see the log above)")),
-    }
-}
-
 fn lights(args: LightsArgs) -> Result<()> {
     let method: Method = args.method.parse().map_err(|e| anyhow!("--method: {e}"))?;
-    let hemisphere: Hemisphere = args.hemisphere.parse().map_err(|e| anyhow!("--hemisphere: {e}"))?;
+    let hemisphere: Hemisphere = args
+        .hemisphere
+        .parse()
+        .map_err(|e| anyhow!("--hemisphere: {e}"))?;
     let (map, report) = EnvMap::load(&args.env)?;
     log::info!("{}: {report:?}", args.env.display());
     let map = map.scaled(args.intensity).rotated_y(args.rotation_deg);
@@ -237,12 +241,15 @@ fn graph(args: GraphArgs, device: Option<String>) -> Result<()> {
     };
     let job = Job::prepare(args.scene.as_deref(), &args.overrides)?;
     let settings = job.settings(output)?;
-    let renderer = Renderer::new(&context_options(device), probelight::renderer::DEFAULT_HDR_FORMAT)?;
+    let renderer = Renderer::new(
+        &context_options(device),
+        probelight::renderer::DEFAULT_HDR_FORMAT,
+    )?;
     let mut scene = job.upload(&renderer, &settings)?;
     let declared = frame::declare(&renderer, &scene, &settings);
-    let compiled = frame::compile(&renderer, declared, &settings);
+    let compiled = frame::compile(&renderer, declared.graph, &settings);
     scene.destroy(&renderer.ctx);
-    let (compiled, _, _) = compiled?;
+    let compiled = compiled?;
     if let Some(dot) = &args.dot {
         let text = compiled.plan.to_dot(None);
         write_atomically(dot, |tmp| {
@@ -250,7 +257,10 @@ fn graph(args: GraphArgs, device: Option<String>) -> Result<()> {
         })?;
     }
     if args.json || args.dot.is_none() {
-        println!("{}", serde_json::to_string_pretty(&compiled.plan.to_json())?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&compiled.plan.to_json())?
+        );
     }
     Ok(())
 }

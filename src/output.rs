@@ -11,10 +11,18 @@ use crate::metrics::{write_exr, Image};
 
 /// Which image an output path asks for, from its extension.
 pub fn output_kind(path: &Path) -> Result<Output> {
-    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
         Some("exr") => Ok(Output::Hdr),
         Some("png") => Ok(Output::Ldr),
-        _ => bail!("{}: unsupported output format (use .exr or .png)", path.display()),
+        _ => bail!(
+            "{}: unsupported output format (use .exr or .png)",
+            path.display()
+        ),
     }
 }
 
@@ -54,7 +62,14 @@ pub fn write_hdr_exr(path: &Path, width: u32, height: u32, rgb: &[[f32; 3]]) -> 
 
 pub fn write_ldr_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> Result<()> {
     write_atomically(path, |tmp| {
-        image::save_buffer_with_format(tmp, rgba, width, height, image::ExtendedColorType::Rgba8, image::ImageFormat::Png)
-            .with_context(|| format!("{}: cannot write PNG", path.display()))
+        image::save_buffer_with_format(
+            tmp,
+            rgba,
+            width,
+            height,
+            image::ExtendedColorType::Rgba8,
+            image::ImageFormat::Png,
+        )
+        .with_context(|| format!("{}: cannot write PNG", path.display()))
     })
 }

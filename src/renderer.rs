@@ -8,10 +8,9 @@ use glam::{Mat4, Vec3};
 
 use crate::env::{EnvMap, Light};
 use crate::passes::{
-    as_bytes, environment::EnvironmentPass, formats, gbuffer::GBufferPass,
-    glow::GlowPass, light_batch::LightBatchPass, resolve::ResolvePass, shadow::ShadowPass,
-    tonemap::TonemapPass, FrameBindings,
-    FrameData, GpuLight, MaterialConstants, MeshDraw, Samplers,
+    as_bytes, environment::EnvironmentPass, formats, gbuffer::GBufferPass, glow::GlowPass,
+    light_batch::LightBatchPass, resolve::ResolvePass, shadow::ShadowPass, tonemap::TonemapPass,
+    FrameBindings, FrameData, GpuLight, MaterialConstants, MeshDraw, Samplers,
 };
 use crate::scene::{Aabb, Mesh};
 use crate::vk::{Buffer, Context, ContextOptions, Image};
@@ -50,7 +49,10 @@ impl Renderer {
             &ctx,
             "white",
             vk::Format::R8G8B8A8_UNORM,
-            vk::Extent2D { width: 1, height: 1 },
+            vk::Extent2D {
+                width: 1,
+                height: 1,
+            },
             &[255; 4],
         )?;
         let fallback_shadow_map = cleared_depth_array(&ctx)?;
@@ -137,7 +139,10 @@ fn cleared_depth_array(ctx: &Context) -> Result<Image> {
         ctx,
         "fallback shadow map",
         formats::SHADOW,
-        vk::Extent2D { width: 1, height: 1 },
+        vk::Extent2D {
+            width: 1,
+            height: 1,
+        },
         1,
         vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
     )?;
@@ -174,12 +179,18 @@ fn cleared_depth_array(ctx: &Context) -> Result<Image> {
             vk::PipelineStageFlags2::CLEAR,
             vk::AccessFlags2::TRANSFER_WRITE,
         )];
-        ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&to_clear));
+        ctx.device.cmd_pipeline_barrier2(
+            cmd,
+            &vk::DependencyInfo::default().image_memory_barriers(&to_clear),
+        );
         ctx.device.cmd_clear_depth_stencil_image(
             cmd,
             image.image,
             vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-            &vk::ClearDepthStencilValue { depth: 1.0, stencil: 0 },
+            &vk::ClearDepthStencilValue {
+                depth: 1.0,
+                stencil: 0,
+            },
             &[depth_range()],
         );
         let to_read = [barrier(
@@ -190,7 +201,10 @@ fn cleared_depth_array(ctx: &Context) -> Result<Image> {
             vk::PipelineStageFlags2::FRAGMENT_SHADER,
             vk::AccessFlags2::SHADER_SAMPLED_READ,
         )];
-        ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&to_read));
+        ctx.device.cmd_pipeline_barrier2(
+            cmd,
+            &vk::DependencyInfo::default().image_memory_barriers(&to_read),
+        );
     })?;
     Ok(image)
 }
@@ -212,6 +226,7 @@ pub struct SceneGpu {
     environment: Image,
     reflected_environment: Image,
     frame: Buffer,
+    frame_data: FrameData,
     lights: Buffer,
     pub draws: Vec<MeshDraw>,
     pub light_count: u32,
@@ -253,8 +268,19 @@ impl SceneGpu {
                 }
                 .mip_chain(),
             )?,
-            frame: Buffer::with_data(ctx, "frame", &[0; std::mem::size_of::<FrameData>()], vk::BufferUsageFlags::UNIFORM_BUFFER)?,
-            lights: Buffer::with_data(ctx, "lights", &[0; 16], vk::BufferUsageFlags::STORAGE_BUFFER)?,
+            frame: Buffer::with_data(
+                ctx,
+                "frame",
+                &[0; std::mem::size_of::<FrameData>()],
+                vk::BufferUsageFlags::UNIFORM_BUFFER,
+            )?,
+            frame_data: FrameData::zeroed(),
+            lights: Buffer::with_data(
+                ctx,
+                "lights",
+                &[0; 16],
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+            )?,
             draws: Vec::new(),
             light_count: inputs.lights.len() as u32,
         };
@@ -269,15 +295,28 @@ impl SceneGpu {
         let ctx = &renderer.ctx;
         for mesh in inputs.meshes {
             let vertices = interleave(mesh);
-            let vb = Buffer::with_data(ctx, &format!("{} vertices", mesh.name), as_bytes(&vertices), vk::BufferUsageFlags::VERTEX_BUFFER)?;
-            let ib = Buffer::with_data(ctx, &format!("{} indices", mesh.name), as_bytes(&mesh.indices), vk::BufferUsageFlags::INDEX_BUFFER)?;
+            let vb = Buffer::with_data(
+                ctx,
+                &format!("{} vertices", mesh.name),
+                as_bytes(&vertices),
+                vk::BufferUsageFlags::VERTEX_BUFFER,
+            )?;
+            let ib = Buffer::with_data(
+                ctx,
+                &format!("{} indices", mesh.name),
+                as_bytes(&mesh.indices),
+                vk::BufferUsageFlags::INDEX_BUFFER,
+            )?;
             let texture = match &mesh.material.base_color_texture {
                 Some(t) => {
                     let image = Image::with_data(
                         ctx,
                         &format!("{} base colour", mesh.name),
                         vk::Format::R8G8B8A8_SRGB,
-                        vk::Extent2D { width: t.width, height: t.height },
+                        vk::Extent2D {
+                            width: t.width,
+                            height: t.height,
+                        },
                         &t.rgba8,
                     )
                     .with_context(|| format!("uploading the texture of {}", mesh.name))?;
@@ -301,7 +340,11 @@ impl SceneGpu {
                     } else {
                         m.specular
                     },
-                    has_texture: if m.base_color_texture.is_some() { 1.0 } else { 0.0 },
+                    has_texture: if m.base_color_texture.is_some() {
+                        1.0
+                    } else {
+                        0.0
+                    },
                 },
                 texture,
                 casts_shadow: mesh.casts_shadow,
@@ -312,13 +355,28 @@ impl SceneGpu {
 
         let lights = gpu_lights(inputs);
         self.lights.destroy(ctx);
-        self.lights = Buffer::with_data(ctx, "lights", as_bytes(&lights), vk::BufferUsageFlags::STORAGE_BUFFER)?;
+        self.lights = Buffer::with_data(
+            ctx,
+            "lights",
+            as_bytes(&lights),
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+        )?;
         let frame = FrameData {
             view_proj: inputs.view_proj.to_cols_array_2d(),
             inv_view_proj: inputs.view_proj.inverse().to_cols_array_2d(),
             camera_pos: inputs.camera_position.extend(1.0).to_array(),
-            ground: [inputs.ground_height.unwrap_or(0.0), inputs.ground_height.map_or(0.0, |_| 1.0), 0.0, 0.0],
-            counts: [lights.len() as u32, inputs.shadows as u32, inputs.pcf_radius, 0],
+            ground: [
+                inputs.ground_height.unwrap_or(0.0),
+                inputs.ground_height.map_or(0.0, |_| 1.0),
+                0.0,
+                0.0,
+            ],
+            counts: [
+                lights.len() as u32,
+                inputs.shadows as u32,
+                inputs.pcf_radius,
+                0,
+            ],
             shadow: [1.5, inputs.shadow_resolution as f32, 0.0, 0.0],
             catcher: upward_irradiance(inputs.lights),
             reflection: [
@@ -328,8 +386,23 @@ impl SceneGpu {
                 0.0,
             ],
         };
-        self.frame.mapped_mut()[..std::mem::size_of::<FrameData>()].copy_from_slice(as_bytes(&[frame]));
+        self.frame_data = frame;
+        self.write_frame_data();
         Ok(())
+    }
+
+    fn write_frame_data(&mut self) {
+        let bytes = as_bytes(std::slice::from_ref(&self.frame_data));
+        self.frame.mapped_mut()[..bytes.len()].copy_from_slice(bytes);
+    }
+
+    /// Moves the camera without uploading anything else (the GPU must not be using the frame
+    /// data: the executor waits for each frame).
+    pub fn set_camera(&mut self, view_proj: Mat4, camera_position: Vec3) {
+        self.frame_data.view_proj = view_proj.to_cols_array_2d();
+        self.frame_data.inv_view_proj = view_proj.inverse().to_cols_array_2d();
+        self.frame_data.camera_pos = camera_position.extend(1.0).to_array();
+        self.write_frame_data();
     }
 
     pub fn bindings(&self, renderer: &Renderer) -> FrameBindings {
@@ -374,14 +447,23 @@ fn upload_environment(ctx: &Context, name: &str, levels: &[EnvMap]) -> Result<Im
     let map = &levels[0];
     let levels: Vec<Vec<[f32; 4]>> = levels
         .iter()
-        .map(|level| level.texels.iter().map(|t| [t[0], t[1], t[2], 1.0]).collect())
+        .map(|level| {
+            level
+                .texels
+                .iter()
+                .map(|t| [t[0], t[1], t[2], 1.0])
+                .collect()
+        })
         .collect();
     let bytes: Vec<&[u8]> = levels.iter().map(|l| as_bytes(l)).collect();
     Image::with_mips(
         ctx,
         name,
         vk::Format::R32G32B32A32_SFLOAT,
-        vk::Extent2D { width: map.width as u32, height: map.height as u32 },
+        vk::Extent2D {
+            width: map.width as u32,
+            height: map.height as u32,
+        },
         &bytes,
     )
 }
@@ -405,11 +487,24 @@ fn gpu_lights(inputs: &SceneInputs) -> Vec<GpuLight> {
             let pad = 1e-3 * (cmax - cmin).length().max(1e-3);
             let near = -(cmax.z + pad);
             let far = -(rmin.z - pad);
-            let proj = Mat4::orthographic_rh(cmin.x - pad, cmax.x + pad, cmin.y - pad, cmax.y + pad, near, far);
-            let texel = ((cmax.x - cmin.x).max(cmax.y - cmin.y) + 2.0 * pad) / inputs.shadow_resolution as f32;
+            let proj = Mat4::orthographic_rh(
+                cmin.x - pad,
+                cmax.x + pad,
+                cmin.y - pad,
+                cmax.y + pad,
+                near,
+                far,
+            );
+            let texel = ((cmax.x - cmin.x).max(cmax.y - cmin.y) + 2.0 * pad)
+                / inputs.shadow_resolution as f32;
             let hidden_by_ground = inputs.ground_height.is_some() && dir.y < 0.0;
             GpuLight {
-                direction: [dir.x, dir.y, dir.z, if hidden_by_ground { 1.0 } else { 0.0 }],
+                direction: [
+                    dir.x,
+                    dir.y,
+                    dir.z,
+                    if hidden_by_ground { 1.0 } else { 0.0 },
+                ],
                 irradiance: [light.rgb[0], light.rgb[1], light.rgb[2], texel],
                 shadow_view_proj: (proj * view).to_cols_array_2d(),
             }

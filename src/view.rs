@@ -172,8 +172,8 @@ struct App {
     frame_limit: Option<u32>,
     target: Option<WindowTarget>,
     scene: Option<SceneGpu>,
-    /// The camera, the output size or the shadow setting changed since `scene` was uploaded.
-    scene_stale: bool,
+    /// The camera or the output size changed since the frame data was written.
+    camera_stale: bool,
     orbit: Orbit,
     /// The left button is held.
     dragging: bool,
@@ -203,7 +203,7 @@ impl App {
             frame_limit,
             target: None,
             scene: None,
-            scene_stale: true,
+            camera_stale: true,
             orbit,
             dragging: false,
             drag_from: None,
@@ -224,10 +224,8 @@ impl App {
         if let Some(e) = self.error.take() {
             return Err(e);
         }
-        match ctx.validation_errors() {
-            0 => Ok(self.stats),
-            n => bail!("the Vulkan validation layer reported {n} message(s) (see the log above)"),
-        }
+        ctx.check_validation()?;
+        Ok(self.stats)
     }
 
     /// Destroys the swapchain and the surface, then the window. Called while the event loop
@@ -300,19 +298,22 @@ impl App {
             if (extent.width, extent.height) != (self.settings.width, self.settings.height) {
                 self.settings.width = extent.width;
                 self.settings.height = extent.height;
-                self.scene_stale = true;
+                self.camera_stale = true;
             }
         }
         let started = Instant::now();
-        if self.scene_stale {
-            // The executor waited for the GPU after the last frame: nothing uses the old scene.
-            if let Some(mut old) = self.scene.take() {
-                old.destroy(ctx);
-            }
+        if self.scene.is_none() {
+            self.scene = Some(self.job.upload(&self.renderer, &self.settings)?);
+        }
+        if self.camera_stale {
+            // The executor waited for the GPU after the last frame: nothing reads the old data.
             self.job.scene.camera.position = self.orbit.position();
             log::debug!("camera at {}", self.job.scene.camera.position);
-            self.scene = Some(self.job.upload(&self.renderer, &self.settings)?);
-            self.scene_stale = false;
+            let view_proj = self.job.view_projection(&self.settings);
+            if let Some(scene) = self.scene.as_mut() {
+                scene.set_camera(view_proj, self.job.scene.camera.position);
+            }
+            self.camera_stale = false;
         }
         let Some(scene) = self.scene.as_ref() else {
             return Ok(Drawn::Hidden);
@@ -327,7 +328,7 @@ impl App {
             &self.settings,
             target.swapchain.format,
         );
-        let mut compiled = frame::compile_graph(&self.renderer, graph, &self.settings)?;
+        let mut compiled = frame::compile(&self.renderer, graph, &self.settings)?;
         // No image view: the graph only blits into the swapchain image.
         let imports = Imports {
             images: vec![(
@@ -372,7 +373,6 @@ impl App {
             Key::Named(NamedKey::Escape) | Key::Character("q" | "Q") => event_loop.exit(),
             Key::Character("s" | "S") => {
                 self.settings.shadows = !self.settings.shadows;
-                self.scene_stale = true;
             }
             Key::Character("g" | "G") => {
                 self.settings.glow = match self.settings.glow {
@@ -393,7 +393,7 @@ impl App {
         if let Some(from) = self.drag_from.replace(position) {
             self.orbit
                 .drag((position.x - from.x) as f32, (position.y - from.y) as f32);
-            self.scene_stale = true;
+            self.camera_stale = true;
         }
     }
 }
@@ -434,7 +434,7 @@ impl ApplicationHandler for App {
                     MouseScrollDelta::PixelDelta(p) => p.y as f32 / 40.0,
                 };
                 self.orbit.zoom(steps);
-                self.scene_stale = true;
+                self.camera_stale = true;
             }
             WindowEvent::RedrawRequested => match self.draw() {
                 Ok(Drawn::Presented)

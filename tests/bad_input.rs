@@ -5,7 +5,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("probelight-bad-input-{}-{name}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!(
+        "probelight-bad-input-{}-{name}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
@@ -19,13 +22,35 @@ fn fails(args: &[&str], names: &str, out: &Path) -> String {
         .output()
         .expect("run probelight");
     let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
-    assert!(!output.status.success(), "{args:?} succeeded; stderr: {stderr}");
-    assert_eq!(output.status.code(), Some(1), "{args:?}: exit status {:?} (a crash?); stderr: {stderr}", output.status);
+    assert!(
+        !output.status.success(),
+        "{args:?} succeeded; stderr: {stderr}"
+    );
+    assert_eq!(
+        output.status.code(),
+        Some(1),
+        "{args:?}: exit status {:?} (a crash?); stderr: {stderr}",
+        output.status
+    );
     assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
-    let lines: Vec<_> = stderr.lines().filter(|l| l.starts_with("probelight:")).collect();
-    assert_eq!(lines.len(), 1, "{args:?}: expected one error line, got: {stderr}");
-    assert!(lines[0].contains(names), "{args:?}: the error does not name '{names}': {stderr}");
-    assert!(!out.exists(), "{args:?} left an output file {}", out.display());
+    let lines: Vec<_> = stderr
+        .lines()
+        .filter(|l| l.starts_with("probelight:"))
+        .collect();
+    assert_eq!(
+        lines.len(),
+        1,
+        "{args:?}: expected one error line, got: {stderr}"
+    );
+    assert!(
+        lines[0].contains(names),
+        "{args:?}: the error does not name '{names}': {stderr}"
+    );
+    assert!(
+        !out.exists(),
+        "{args:?} left an output file {}",
+        out.display()
+    );
     stderr
 }
 
@@ -36,14 +61,22 @@ fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
 }
 
 fn repo_asset(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join(name).display().to_string()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets")
+        .join(name)
+        .display()
+        .to_string()
 }
 
 #[test]
 fn missing_scene_file() {
     let dir = temp_dir("missing-scene");
     let out = dir.join("x.png");
-    fails(&["render", "nope.toml", "--out", out.to_str().unwrap()], "nope.toml", &out);
+    fails(
+        &["render", "nope.toml", "--out", out.to_str().unwrap()],
+        "nope.toml",
+        &out,
+    );
 }
 
 #[test]
@@ -51,8 +84,20 @@ fn scene_with_unknown_key() {
     let dir = temp_dir("unknown-key");
     let scene = write(&dir, "typo.toml", b"[render]\nwidht = 64\n");
     let out = dir.join("x.exr");
-    let err = fails(&["render", scene.to_str().unwrap(), "--out", out.to_str().unwrap()], "typo.toml", &out);
-    assert!(err.contains("widht"), "the error names the unknown key: {err}");
+    let err = fails(
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "typo.toml",
+        &out,
+    );
+    assert!(
+        err.contains("widht"),
+        "the error names the unknown key: {err}"
+    );
 }
 
 #[test]
@@ -60,14 +105,33 @@ fn scene_with_syntax_error() {
     let dir = temp_dir("syntax");
     let scene = write(&dir, "broken.toml", b"[render\nwidth = ");
     let out = dir.join("x.png");
-    fails(&["render", scene.to_str().unwrap(), "--out", out.to_str().unwrap()], "broken.toml", &out);
+    fails(
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "broken.toml",
+        &out,
+    );
 }
 
 #[test]
 fn missing_environment_map() {
     let dir = temp_dir("missing-env");
     let out = dir.join("x.png");
-    fails(&["render", "--env", "/nonexistent/sky.exr", "--out", out.to_str().unwrap()], "sky.exr", &out);
+    fails(
+        &[
+            "render",
+            "--env",
+            "/nonexistent/sky.exr",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "sky.exr",
+        &out,
+    );
 }
 
 #[test]
@@ -76,15 +140,39 @@ fn truncated_exr_map() {
     let bytes = std::fs::read(repo_asset("studio.exr")).unwrap();
     let map = write(&dir, "cut.exr", &bytes[..bytes.len() / 3]);
     let out = dir.join("x.png");
-    fails(&["render", "--env", map.to_str().unwrap(), "--out", out.to_str().unwrap()], "cut.exr", &out);
+    fails(
+        &[
+            "render",
+            "--env",
+            map.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "cut.exr",
+        &out,
+    );
 }
 
 #[test]
 fn garbage_hdr_map() {
     let dir = temp_dir("garbage-hdr");
-    let map = write(&dir, "noise.hdr", b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 99999999 +X 99999999\n\x01\x02");
+    let map = write(
+        &dir,
+        "noise.hdr",
+        b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 99999999 +X 99999999\n\x01\x02",
+    );
     let out = dir.join("x.png");
-    fails(&["render", "--env", map.to_str().unwrap(), "--out", out.to_str().unwrap()], "noise.hdr", &out);
+    fails(
+        &[
+            "render",
+            "--env",
+            map.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "noise.hdr",
+        &out,
+    );
 }
 
 #[test]
@@ -93,7 +181,17 @@ fn truncated_glb_model() {
     let bytes = std::fs::read(repo_asset("spot.glb")).unwrap();
     let model = write(&dir, "half.glb", &bytes[..bytes.len() / 2]);
     let out = dir.join("x.png");
-    fails(&["render", "--model", model.to_str().unwrap(), "--out", out.to_str().unwrap()], "half.glb", &out);
+    fails(
+        &[
+            "render",
+            "--model",
+            model.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "half.glb",
+        &out,
+    );
 }
 
 #[test]
@@ -101,7 +199,17 @@ fn garbage_model() {
     let dir = temp_dir("garbage-model");
     let model = write(&dir, "junk.gltf", b"{ not json");
     let out = dir.join("x.png");
-    fails(&["render", "--model", model.to_str().unwrap(), "--out", out.to_str().unwrap()], "junk.gltf", &out);
+    fails(
+        &[
+            "render",
+            "--model",
+            model.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "junk.gltf",
+        &out,
+    );
 }
 
 #[test]
@@ -115,5 +223,15 @@ fn unsupported_output_format() {
 fn lights_of_a_missing_map() {
     let dir = temp_dir("lights-missing");
     let out = dir.join("plot.png");
-    fails(&["lights", "--env", "/nonexistent/map.hdr", "--plot", out.to_str().unwrap()], "map.hdr", &out);
+    fails(
+        &[
+            "lights",
+            "--env",
+            "/nonexistent/map.hdr",
+            "--plot",
+            out.to_str().unwrap(),
+        ],
+        "map.hdr",
+        &out,
+    );
 }

@@ -12,7 +12,9 @@ fn white_furnace() {
     let dir = std::env::temp_dir().join(format!("probelight-furnace-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     common::write_sphere_gltf(&dir.join("sphere.gltf"), 0.5, [0.0, 0.5, 0.0], 48, 96);
-    EnvMap::constant(128, 64, [1.0; 3]).write_exr(&dir.join("white.exr")).unwrap();
+    EnvMap::constant(128, 64, [1.0; 3])
+        .write_exr(&dir.join("white.exr"))
+        .unwrap();
     std::fs::write(
         dir.join("furnace.toml"),
         r#"
@@ -42,9 +44,18 @@ shadows = true
     )
     .unwrap();
     let r = common::renderer();
-    let job = probelight::job::Job::prepare(Some(&dir.join("furnace.toml")), &Overrides::default()).unwrap();
+    let job = probelight::job::Job::prepare(Some(&dir.join("furnace.toml")), &Overrides::default())
+        .unwrap();
     let image = common::render_job(&r, &job);
     // Every pixel is either the background (exactly 1) or the sphere (1 within 1%).
-    let worst = image.rgb.iter().flatten().map(|v| (v - 1.0).abs()).fold(0.0f32, f32::max);
-    assert!(worst <= 0.01, "white furnace: worst pixel differs from 1 by {worst}");
+    let worst = image
+        .rgb
+        .iter()
+        .flatten()
+        .map(|v| (v - 1.0).abs())
+        .fold(0.0f32, f32::max);
+    assert!(
+        worst <= 0.01,
+        "white furnace: worst pixel differs from 1 by {worst}"
+    );
 }

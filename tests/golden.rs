@@ -3,11 +3,17 @@
 
 mod common;
 
-use common::{assert_golden, job, renderer, render_job, GOLDEN};
+use common::{assert_golden, job, render_job, renderer, GOLDEN};
 use probelight::job::{Job, Overrides};
 
 fn small(lights: u32) -> Overrides {
-    Overrides { width: Some(128), height: Some(128), lights: Some(lights), no_glow: true, ..Default::default() }
+    Overrides {
+        width: Some(128),
+        height: Some(128),
+        lights: Some(lights),
+        no_glow: true,
+        ..Default::default()
+    }
 }
 
 #[test]
@@ -16,33 +22,55 @@ fn default_scene() {
     let job = Job::prepare(None, &small(16)).unwrap();
     let image = render_job(&r, &job);
     let mean = common::mean(&image);
-    assert!(mean.iter().all(|&m| m > 0.01), "the default scene renders non-black, mean {mean:?}");
+    assert!(
+        mean.iter().all(|&m| m > 0.01),
+        "the default scene renders non-black, mean {mean:?}"
+    );
     assert_golden("default_scene", &image, GOLDEN);
 }
 
 #[test]
 fn spot_studio() {
     let r = renderer();
-    assert_golden("spot_studio", &render_job(&r, &job("spot_studio.toml", &Overrides::default())), GOLDEN);
+    assert_golden(
+        "spot_studio",
+        &render_job(&r, &job("spot_studio.toml", &Overrides::default())),
+        GOLDEN,
+    );
 }
 
 #[test]
 fn spot_studio_without_shadows() {
     let r = renderer();
-    let overrides = Overrides { no_shadows: true, ..Default::default() };
-    assert_golden("spot_studio_no_shadows", &render_job(&r, &job("spot_studio.toml", &overrides)), GOLDEN);
+    let overrides = Overrides {
+        no_shadows: true,
+        ..Default::default()
+    };
+    assert_golden(
+        "spot_studio_no_shadows",
+        &render_job(&r, &job("spot_studio.toml", &overrides)),
+        GOLDEN,
+    );
 }
 
 #[test]
 fn spot_sunrise() {
     let r = renderer();
-    assert_golden("spot_sunrise", &render_job(&r, &job("spot_sunrise.toml", &Overrides::default())), GOLDEN);
+    assert_golden(
+        "spot_sunrise",
+        &render_job(&r, &job("spot_sunrise.toml", &Overrides::default())),
+        GOLDEN,
+    );
 }
 
 #[test]
 fn spot_metal() {
     let r = renderer();
-    assert_golden("spot_metal", &render_job(&r, &job("spot_metal.toml", &Overrides::default())), GOLDEN);
+    assert_golden(
+        "spot_metal",
+        &render_job(&r, &job("spot_metal.toml", &Overrides::default())),
+        GOLDEN,
+    );
 }
 
 /// Light-batch passes add up: 1, 4 and all lights per pass give the same image to fp16 rounding.
@@ -51,15 +79,33 @@ fn spot_metal() {
 #[test]
 fn batch_sizes_agree() {
     let r = renderer();
-    let render = |batch| render_job(&r, &job("spot_studio.toml", &Overrides { batch, ..Default::default() }));
+    let render = |batch| {
+        render_job(
+            &r,
+            &job(
+                "spot_studio.toml",
+                &Overrides {
+                    batch,
+                    ..Default::default()
+                },
+            ),
+        )
+    };
     let all = render(None);
     let lights = 32;
     for batch in [1, 4] {
         let image = render(Some(batch));
         let passes = (lights / batch) as f32;
-        let tol = common::Tolerance { abs: 1e-3, rel: passes * 2f32.powi(-11), max_bad_fraction: 0.0 };
+        let tol = common::Tolerance {
+            abs: 1e-3,
+            rel: passes * 2f32.powi(-11),
+            max_bad_fraction: 0.0,
+        };
         let (bad, _) = common::bad_pixels(&image, &all, tol);
-        assert_eq!(bad, 0, "batch {batch}: {bad} pixels differ from one pass of all lights");
+        assert_eq!(
+            bad, 0,
+            "batch {batch}: {bad} pixels differ from one pass of all lights"
+        );
     }
 }
 
@@ -70,7 +116,10 @@ fn batch_sizes_agree() {
 fn gbuffer_layouts_agree() {
     let r = renderer();
     let render = |layout: &str| {
-        let overrides = Overrides { gbuffer: Some(layout.into()), ..Default::default() };
+        let overrides = Overrides {
+            gbuffer: Some(layout.into()),
+            ..Default::default()
+        };
         render_job(&r, &job("spot_studio.toml", &overrides))
     };
     let (lean, paper) = (render("lean"), render("paper"));

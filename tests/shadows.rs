@@ -11,7 +11,8 @@ use probelight::job::{Job, Overrides};
 use probelight::metrics::Image;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("probelight-shadows-{}-{name}", std::process::id()));
+    let dir =
+        std::env::temp_dir().join(format!("probelight-shadows-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
@@ -69,10 +70,23 @@ glow = false
         ),
     );
     let shadowed = render(&scene, &Overrides::default());
-    let unshadowed = render(&scene, &Overrides { no_shadows: true, ..Default::default() });
-    let tol = common::Tolerance { abs: 1e-4, rel: 2e-3, max_bad_fraction: 0.0 };
+    let unshadowed = render(
+        &scene,
+        &Overrides {
+            no_shadows: true,
+            ..Default::default()
+        },
+    );
+    let tol = common::Tolerance {
+        abs: 1e-4,
+        rel: 2e-3,
+        max_bad_fraction: 0.0,
+    };
     let (bad, _) = common::bad_pixels(&shadowed, &unshadowed, tol);
-    assert_eq!(bad, 0, "{bad} pixels of an unoccluded plane are shadowed (acne)");
+    assert_eq!(
+        bad, 0,
+        "{bad} pixels of an unoccluded plane are shadowed (acne)"
+    );
 }
 
 /// A map that is black but for a small bright patch around `dir`: one light in effect.
@@ -93,9 +107,16 @@ fn write_sun_map(path: &Path, dir: Vec3) {
 /// Pixel of a world point for the scene's camera.
 fn pixel_of(job: &Job, p: Vec3, width: u32, height: u32) -> (usize, usize) {
     let (near, far) = job.scene.depth_range();
-    let clip = job.scene.camera.view_projection(width as f32 / height as f32, near, far) * p.extend(1.0);
+    let clip = job
+        .scene
+        .camera
+        .view_projection(width as f32 / height as f32, near, far)
+        * p.extend(1.0);
     let ndc = clip.truncate() / clip.w;
-    (((ndc.x * 0.5 + 0.5) * width as f32) as usize, ((ndc.y * 0.5 + 0.5) * height as f32) as usize)
+    (
+        ((ndc.x * 0.5 + 0.5) * width as f32) as usize,
+        ((ndc.y * 0.5 + 0.5) * height as f32) as usize,
+    )
 }
 
 /// A sphere on the ground under one light from 45 degrees: the sphere itself is acne-free (it is
@@ -105,7 +126,13 @@ fn pixel_of(job: &Job, p: Vec3, width: u32, height: u32) -> (usize, usize) {
 fn sphere_contact_shadow_touches_without_acne() {
     let dir = temp_dir("sphere");
     let radius = 0.25;
-    common::write_sphere_gltf(&dir.join("sphere.gltf"), radius, [0.0, radius, 0.0], 64, 128);
+    common::write_sphere_gltf(
+        &dir.join("sphere.gltf"),
+        radius,
+        [0.0, radius, 0.0],
+        64,
+        128,
+    );
     let light = Vec3::new(0.0, 1.0, 1.0).normalize();
     write_sun_map(&dir.join("sun.exr"), light);
     let (width, height) = (256, 256);
@@ -136,25 +163,46 @@ glow = false
         ),
     );
     let shadowed = render(&scene, &Overrides::default());
-    let unshadowed = render(&scene, &Overrides { no_shadows: true, ..Default::default() });
+    let unshadowed = render(
+        &scene,
+        &Overrides {
+            no_shadows: true,
+            ..Default::default()
+        },
+    );
     let job = Job::prepare(Some(&scene), &Overrides::default()).unwrap();
 
     // The sphere's own pixels: identical with and without shadows.
     let sphere_pixels: Vec<usize> = (0..shadowed.rgb.len())
         .filter(|&i| {
-            let (x, y) = ((i % width as usize) as f32 + 0.5, (i / width as usize) as f32 + 0.5);
+            let (x, y) = (
+                (i % width as usize) as f32 + 0.5,
+                (i / width as usize) as f32 + 0.5,
+            );
             let (origin, ray) = job.scene.camera.pixel_ray(x, y, width, height);
             let to_center = Vec3::new(0.0, radius, 0.0) - origin;
             let t = to_center.dot(ray);
             (to_center - ray * t).length() < radius * 0.97
         })
         .collect();
-    assert!(sphere_pixels.len() > 1000, "the sphere covers {} pixels", sphere_pixels.len());
+    assert!(
+        sphere_pixels.len() > 1000,
+        "the sphere covers {} pixels",
+        sphere_pixels.len()
+    );
     let acne = sphere_pixels
         .iter()
-        .filter(|&&i| (0..3).any(|c| (shadowed.rgb[i][c] - unshadowed.rgb[i][c]).abs() > 2e-3 * unshadowed.rgb[i][c].abs() + 1e-4))
+        .filter(|&&i| {
+            (0..3).any(|c| {
+                (shadowed.rgb[i][c] - unshadowed.rgb[i][c]).abs()
+                    > 2e-3 * unshadowed.rgb[i][c].abs() + 1e-4
+            })
+        })
         .count();
-    assert_eq!(acne, 0, "{acne} sphere pixels are darkened by their own shadow");
+    assert_eq!(
+        acne, 0,
+        "{acne} sphere pixels are darkened by their own shadow"
+    );
 
     // Along the ground line x = 0 toward the light: shadowed up to the tangent point, lit after.
     let tangent = radius * (2f32.sqrt() - 1.0);
@@ -167,8 +215,20 @@ glow = false
     let margin = 0.02; // about two pixels at this distance
     for z in [tangent - margin, tangent * 0.5] {
         let v = lum(pixel_of(&job, Vec3::new(0.0, 0.0, z), width, height));
-        assert!(v < 0.05 * lit, "ground at z = {z:.3} (inside the contact shadow) has {v}, open ground {lit}");
+        assert!(
+            v < 0.05 * lit,
+            "ground at z = {z:.3} (inside the contact shadow) has {v}, open ground {lit}"
+        );
     }
-    let v = lum(pixel_of(&job, Vec3::new(0.0, 0.0, tangent + margin), width, height));
-    assert!(v > 0.9 * lit, "ground at z = {:.3} (just outside the shadow) has {v}, open ground {lit}", tangent + margin);
+    let v = lum(pixel_of(
+        &job,
+        Vec3::new(0.0, 0.0, tangent + margin),
+        width,
+        height,
+    ));
+    assert!(
+        v > 0.9 * lit,
+        "ground at z = {:.3} (just outside the shadow) has {v}, open ground {lit}",
+        tangent + margin
+    );
 }

@@ -9,7 +9,9 @@ packages=(
   # shaderc (glslang) is built from source by the shaderc-sys crate.
   cmake ninja-build python3 g++ git pkg-config
   # winit's X11/Wayland back ends for `probelight view`.
-  libx11-dev libxkbcommon-dev libwayland-dev
+  libx11-dev libxkbcommon-dev libxkbcommon-x11-0 libwayland-dev
+  # A virtual display for the window tests (xvfb-run needs xauth; xdotool drives the window).
+  xvfb xauth xdotool
 )
 
 missing=()

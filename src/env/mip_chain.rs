@@ -41,12 +41,22 @@ impl EnvMap {
             return None;
         }
         let (w, h) = (self.width / 2, self.height / 2);
-        let weights: Vec<f64> = (0..self.height).map(|y| self.texel_solid_angle(y)).collect();
+        let weights: Vec<f64> = (0..self.height)
+            .map(|y| self.texel_solid_angle(y))
+            .collect();
         let mut texels = vec![[0.0f32; 3]; w * h];
         for y in 0..h {
-            let rows = if y == h - 1 { 2 * y..self.height } else { 2 * y..2 * y + 2 };
+            let rows = if y == h - 1 {
+                2 * y..self.height
+            } else {
+                2 * y..2 * y + 2
+            };
             for x in 0..w {
-                let cols = if x == w - 1 { 2 * x..self.width } else { 2 * x..2 * x + 2 };
+                let cols = if x == w - 1 {
+                    2 * x..self.width
+                } else {
+                    2 * x..2 * x + 2
+                };
                 let (mut sum, mut weight) = ([0.0f64; 3], 0.0);
                 for sy in rows.clone() {
                     for sx in cols.clone() {
@@ -60,7 +70,11 @@ impl EnvMap {
                 texels[y * w + x] = sum.map(|s| (s / weight) as f32);
             }
         }
-        Some(EnvMap { width: w, height: h, texels })
+        Some(EnvMap {
+            width: w,
+            height: h,
+            texels,
+        })
     }
 }
 
@@ -83,7 +97,10 @@ mod tests {
             let integral = level.integral(Hemisphere::Full);
             for c in 0..3 {
                 // Up to the midpoint rule's own error on the coarsest rows.
-                assert!((integral[c] - reference[c]).abs() < 1e-2 * reference[c], "{integral:?} vs {reference:?}");
+                assert!(
+                    (integral[c] - reference[c]).abs() < 1e-2 * reference[c],
+                    "{integral:?} vs {reference:?}"
+                );
             }
         }
     }

@@ -19,7 +19,10 @@ pub struct EnvironmentPass {
 
 impl EnvironmentPass {
     pub fn new(ctx: &Context, hdr_format: vk::Format) -> Result<Self> {
-        let sampled = (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT);
+        let sampled = (
+            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            vk::ShaderStageFlags::FRAGMENT,
+        );
         let pipeline = Pipeline::new(
             ctx,
             &PipelineDesc {
@@ -27,7 +30,10 @@ impl EnvironmentPass {
                 vertex_shader: "fullscreen.vert",
                 fragment_shader: Some("environment.frag"),
                 bindings: &[
-                    (vk::DescriptorType::UNIFORM_BUFFER, vk::ShaderStageFlags::FRAGMENT),
+                    (
+                        vk::DescriptorType::UNIFORM_BUFFER,
+                        vk::ShaderStageFlags::FRAGMENT,
+                    ),
                     sampled,
                     sampled,
                     sampled,

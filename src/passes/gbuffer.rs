@@ -6,10 +6,14 @@
 
 use anyhow::Result;
 use ash::vk;
-use probelight_graph::{ClearValue, ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph};
+use probelight_graph::{
+    ClearValue, ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph,
+};
 
 use super::{formats, FrameBindings, MeshDraw};
-use crate::vk::pipeline::{bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::pipeline::{
+    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+};
 use crate::vk::{Context, RecordCtx};
 
 /// What the G-buffer stores.
@@ -28,7 +32,11 @@ impl GBufferLayout {
     /// Formats of the colour targets, in shader output order (`gbuffer.frag`).
     fn color_formats(self) -> &'static [vk::Format] {
         match self {
-            GBufferLayout::Lean => &[formats::ALBEDO_METALLIC, formats::NORMAL_ROUGHNESS, formats::REFLECTION],
+            GBufferLayout::Lean => &[
+                formats::ALBEDO_METALLIC,
+                formats::NORMAL_ROUGHNESS,
+                formats::REFLECTION,
+            ],
             GBufferLayout::Paper => &[formats::PAPER; 4],
         }
     }
@@ -70,11 +78,19 @@ impl GBufferPass {
                             vk::DescriptorType::UNIFORM_BUFFER,
                             vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
                         ),
-                        (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT),
-                        (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT),
+                        (
+                            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+                            vk::ShaderStageFlags::FRAGMENT,
+                        ),
+                        (
+                            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+                            vk::ShaderStageFlags::FRAGMENT,
+                        ),
                     ],
                     push_constant_bytes: std::mem::size_of::<super::MaterialConstants>() as u32,
-                    vertex_input: VertexInput::Mesh { positions_only: false },
+                    vertex_input: VertexInput::Mesh {
+                        positions_only: false,
+                    },
                     color_formats: layout.color_formats(),
                     depth_format: Some(formats::DEPTH),
                     depth_compare: Some(vk::CompareOp::LESS),
@@ -121,7 +137,8 @@ impl GBufferPass {
         let albedo = image(graph, "albedo_metallic", color_formats[0]);
         let normal = image(graph, "normal_roughness", color_formats[1]);
         let reflection = image(graph, "reflection", color_formats[2]);
-        let position = (layout == GBufferLayout::Paper).then(|| image(graph, "position", color_formats[3]));
+        let position =
+            (layout == GBufferLayout::Paper).then(|| image(graph, "position", color_formats[3]));
 
         let mut pass = graph.add_pass("gbuffer", PassKind::Graphics);
         let clear = LoadOp::Clear(ClearValue::Color([0.0; 4]));
@@ -147,14 +164,24 @@ impl GBufferPass {
                     &[
                         Descriptor::Uniform(bindings.frame),
                         Descriptor::Sampled(mesh.texture, bindings.samplers.linear),
-                        Descriptor::Sampled(bindings.reflected_environment, bindings.samplers.linear),
+                        Descriptor::Sampled(
+                            bindings.reflected_environment,
+                            bindings.samplers.linear,
+                        ),
                     ],
                 );
                 push_constants(&rec.device, rec.cmd, &pipeline, &mesh.material);
                 unsafe {
-                    rec.device.cmd_bind_vertex_buffers(rec.cmd, 0, &[mesh.vertices], &[0]);
-                    rec.device.cmd_bind_index_buffer(rec.cmd, mesh.indices, 0, vk::IndexType::UINT32);
-                    rec.device.cmd_draw_indexed(rec.cmd, mesh.index_count, 1, 0, 0, 0);
+                    rec.device
+                        .cmd_bind_vertex_buffers(rec.cmd, 0, &[mesh.vertices], &[0]);
+                    rec.device.cmd_bind_index_buffer(
+                        rec.cmd,
+                        mesh.indices,
+                        0,
+                        vk::IndexType::UINT32,
+                    );
+                    rec.device
+                        .cmd_draw_indexed(rec.cmd, mesh.index_count, 1, 0, 0, 0);
                 }
             }
         });

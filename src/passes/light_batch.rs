@@ -8,7 +8,9 @@ use probelight_graph::{ImageHandle, LoadOp, PassKind, RenderGraph};
 
 use super::gbuffer::{GBuffer, GBufferLayout};
 use super::{formats, FrameBindings};
-use crate::vk::pipeline::{bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::pipeline::{
+    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+};
 use crate::vk::{Context, RecordCtx};
 
 #[repr(C)]
@@ -30,7 +32,10 @@ fn variant_index(shadows: bool, layout: GBufferLayout) -> usize {
 
 impl LightBatchPass {
     pub fn new(ctx: &Context, hdr_format: vk::Format) -> Result<Self> {
-        let sampled = (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT);
+        let sampled = (
+            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            vk::ShaderStageFlags::FRAGMENT,
+        );
         let variant = |shadows: bool, layout: GBufferLayout| {
             Pipeline::new(
                 ctx,
@@ -39,12 +44,18 @@ impl LightBatchPass {
                     vertex_shader: "fullscreen.vert",
                     fragment_shader: Some("light_batch.frag"),
                     bindings: &[
-                        (vk::DescriptorType::UNIFORM_BUFFER, vk::ShaderStageFlags::FRAGMENT),
+                        (
+                            vk::DescriptorType::UNIFORM_BUFFER,
+                            vk::ShaderStageFlags::FRAGMENT,
+                        ),
                         sampled,
                         sampled,
                         sampled,
                         sampled,
-                        (vk::DescriptorType::STORAGE_BUFFER, vk::ShaderStageFlags::FRAGMENT),
+                        (
+                            vk::DescriptorType::STORAGE_BUFFER,
+                            vk::ShaderStageFlags::FRAGMENT,
+                        ),
                         sampled,
                         sampled,
                     ],
@@ -62,7 +73,12 @@ impl LightBatchPass {
         };
         let (lean, paper) = (GBufferLayout::Lean, GBufferLayout::Paper);
         Ok(LightBatchPass {
-            variants: [variant(false, lean)?, variant(false, paper)?, variant(true, lean)?, variant(true, paper)?],
+            variants: [
+                variant(false, lean)?,
+                variant(false, paper)?,
+                variant(true, lean)?,
+                variant(true, paper)?,
+            ],
         })
     }
 
@@ -95,7 +111,13 @@ impl LightBatchPass {
             let mut pass = graph.add_pass(&format!("light_batch_{index}"), PassKind::Graphics);
             pass.read_depth(&gbuffer.depth);
             let fragment = vk::PipelineStageFlags2::FRAGMENT_SHADER;
-            let reads = [Some(&gbuffer.depth), Some(&gbuffer.albedo_metallic), Some(&gbuffer.normal_roughness), shadow_maps, gbuffer.position.as_ref()];
+            let reads = [
+                Some(&gbuffer.depth),
+                Some(&gbuffer.albedo_metallic),
+                Some(&gbuffer.normal_roughness),
+                shadow_maps,
+                gbuffer.position.as_ref(),
+            ];
             for image in reads.into_iter().flatten() {
                 pass.read_sampled(image, fragment);
             }
@@ -128,7 +150,12 @@ impl LightBatchPass {
                         Descriptor::Sampled(rec.view(position), nearest),
                     ],
                 );
-                push_constants(&rec.device, rec.cmd, &pipeline, &BatchConstants { first, count });
+                push_constants(
+                    &rec.device,
+                    rec.cmd,
+                    &pipeline,
+                    &BatchConstants { first, count },
+                );
                 unsafe { rec.device.cmd_draw(rec.cmd, 3, 1, 0, 0) };
             });
         }

@@ -9,6 +9,7 @@ pub mod environment;
 pub mod gbuffer;
 pub mod glow;
 pub mod light_batch;
+pub mod present;
 pub mod readback;
 pub mod resolve;
 pub mod shadow;
@@ -100,6 +101,21 @@ pub struct FrameData {
     /// x = angular spacing of the lights in radians (`sqrt(solid angle / N)`), y = mip levels
     /// of the environment texture, z = its height in texels.
     pub reflection: [f32; 4],
+}
+
+impl FrameData {
+    pub fn zeroed() -> Self {
+        FrameData {
+            view_proj: [[0.0; 4]; 4],
+            inv_view_proj: [[0.0; 4]; 4],
+            camera_pos: [0.0; 4],
+            ground: [0.0; 4],
+            counts: [0; 4],
+            shadow: [0.0; 4],
+            catcher: [0.0; 4],
+            reflection: [0.0; 4],
+        }
+    }
 }
 
 /// `GpuLight` of `shaders/include/lights.glsl` (std430).

@@ -17,7 +17,11 @@ pub fn add(
     let buffer_id = buffer.id();
     let mut pass = graph.add_pass("readback", PassKind::Transfer);
     pass.read_transfer(image);
-    pass.write_buffer(buffer, vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_WRITE);
+    pass.write_buffer(
+        buffer,
+        vk::PipelineStageFlags2::COPY,
+        vk::AccessFlags2::TRANSFER_WRITE,
+    );
     let image_id = image.id();
     pass.execute(move |rec: &mut RecordCtx| {
         let extent = rec.image_extent(image_id);
@@ -28,7 +32,11 @@ pub fn add(
                 base_array_layer: 0,
                 layer_count: 1,
             })
-            .image_extent(vk::Extent3D { width: extent.width, height: extent.height, depth: 1 });
+            .image_extent(vk::Extent3D {
+                width: extent.width,
+                height: extent.height,
+                depth: 1,
+            });
         unsafe {
             rec.device.cmd_copy_image_to_buffer(
                 rec.cmd,

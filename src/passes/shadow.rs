@@ -4,10 +4,14 @@
 
 use anyhow::Result;
 use ash::vk;
-use probelight_graph::{ClearValue, ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph};
+use probelight_graph::{
+    ClearValue, ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph,
+};
 
 use super::{formats, FrameBindings, MeshDraw};
-use crate::vk::pipeline::{bind, push_constants, Descriptor, Pipeline, PipelineDesc, VertexInput, Blend};
+use crate::vk::pipeline::{
+    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+};
 use crate::vk::{Context, RecordCtx};
 
 #[derive(Clone, Copy)]
@@ -23,9 +27,14 @@ impl ShadowPass {
                 name: "shadow",
                 vertex_shader: "shadow.vert",
                 fragment_shader: None,
-                bindings: &[(vk::DescriptorType::STORAGE_BUFFER, vk::ShaderStageFlags::VERTEX)],
+                bindings: &[(
+                    vk::DescriptorType::STORAGE_BUFFER,
+                    vk::ShaderStageFlags::VERTEX,
+                )],
                 push_constant_bytes: 4,
-                vertex_input: VertexInput::Mesh { positions_only: true },
+                vertex_input: VertexInput::Mesh {
+                    positions_only: true,
+                },
                 color_formats: &[],
                 depth_format: Some(formats::SHADOW),
                 depth_compare: Some(vk::CompareOp::LESS_OR_EQUAL),
@@ -69,13 +78,32 @@ impl ShadowPass {
         let bindings = *bindings;
         pass.execute(move |rec: &mut RecordCtx| {
             rec.set_full_viewport();
-            bind(&rec.device, &rec.push_descriptor, rec.cmd, &pipeline, &[Descriptor::Storage(bindings.lights)]);
+            bind(
+                &rec.device,
+                &rec.push_descriptor,
+                rec.cmd,
+                &pipeline,
+                &[Descriptor::Storage(bindings.lights)],
+            );
             push_constants(&rec.device, rec.cmd, &pipeline, &0u32);
             for mesh in &casters {
                 unsafe {
-                    rec.device.cmd_bind_vertex_buffers(rec.cmd, 0, &[mesh.vertices], &[0]);
-                    rec.device.cmd_bind_index_buffer(rec.cmd, mesh.indices, 0, vk::IndexType::UINT32);
-                    rec.device.cmd_draw_indexed(rec.cmd, mesh.index_count, bindings.light_count, 0, 0, 0);
+                    rec.device
+                        .cmd_bind_vertex_buffers(rec.cmd, 0, &[mesh.vertices], &[0]);
+                    rec.device.cmd_bind_index_buffer(
+                        rec.cmd,
+                        mesh.indices,
+                        0,
+                        vk::IndexType::UINT32,
+                    );
+                    rec.device.cmd_draw_indexed(
+                        rec.cmd,
+                        mesh.index_count,
+                        bindings.light_count,
+                        0,
+                        0,
+                        0,
+                    );
                 }
             }
         });

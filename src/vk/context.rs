@@ -252,6 +252,14 @@ impl Context {
         self.validation_errors.load(Ordering::SeqCst)
     }
 
+    /// An error if the validation layer reported anything so far.
+    pub fn check_validation(&self) -> Result<()> {
+        match self.validation_errors() {
+            0 => Ok(()),
+            n => bail!("the Vulkan validation layer reported {n} message(s) (see the log above)"),
+        }
+    }
+
     pub fn validation_enabled(&self) -> bool {
         self.messenger.is_some()
     }
@@ -306,8 +314,7 @@ impl Context {
         })();
         unsafe {
             self.device.destroy_fence(fence, None);
-            self.device
-                .free_command_buffers(self.command_pool, &[cmd]);
+            self.device.free_command_buffers(self.command_pool, &[cmd]);
         }
         result
     }
@@ -349,7 +356,10 @@ fn pick_device(
         });
         let Some(family) = family else { continue };
         if props.api_version < vk::API_VERSION_1_3 {
-            log::info!("skipping {name}: Vulkan {} < 1.3", vk::api_version_minor(props.api_version));
+            log::info!(
+                "skipping {name}: Vulkan {} < 1.3",
+                vk::api_version_minor(props.api_version)
+            );
             continue;
         }
         candidates.push((index, name, props.device_type, pd, family as u32));
@@ -366,11 +376,20 @@ fn pick_device(
     match chosen {
         Some(c) => Ok((c.3, c.4)),
         None => {
-            let names: Vec<_> = candidates.iter().map(|c| format!("{}: {}", c.0, c.1)).collect();
+            let names: Vec<_> = candidates
+                .iter()
+                .map(|c| format!("{}: {}", c.0, c.1))
+                .collect();
             bail!(
                 "no Vulkan 1.3 device{} (available: {})",
-                selector.map(|s| format!(" matches '{s}'")).unwrap_or_default(),
-                if names.is_empty() { "none".to_string() } else { names.join(", ") }
+                selector
+                    .map(|s| format!(" matches '{s}'"))
+                    .unwrap_or_default(),
+                if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(", ")
+                }
             )
         }
     }

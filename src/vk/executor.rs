@@ -151,7 +151,11 @@ impl Transients {
         let mut type_bits = u32::MAX;
         let mut alignment = 1;
         let mut placed = Vec::new();
-        for image in plan.images.iter().filter(|i| !i.imported && i.lifetime.is_some()) {
+        for image in plan
+            .images
+            .iter()
+            .filter(|i| !i.imported && i.lifetime.is_some())
+        {
             let slot = image
                 .alias
                 .as_ref()
@@ -180,7 +184,12 @@ impl Transients {
             type_bits &= req.memory_type_bits;
             alignment = alignment.max(req.alignment);
             placed.push((image.id, handle, slot.offset));
-            self.images.push((image.id, handle, vk::ImageView::null(), vk::ImageView::null()));
+            self.images.push((
+                image.id,
+                handle,
+                vk::ImageView::null(),
+                vk::ImageView::null(),
+            ));
         }
         if placed.is_empty() {
             return Ok(());
@@ -219,7 +228,8 @@ impl Transients {
             let view = create_view(ctx, handle, image.format, image.layers, image.mip_levels)?;
             ctx.set_name(view, &image.name);
             self.images[i].2 = view;
-            let array_view = create_array_view(ctx, handle, image.format, image.layers, image.mip_levels)?;
+            let array_view =
+                create_array_view(ctx, handle, image.format, image.layers, image.mip_levels)?;
             self.images[i].3 = array_view;
         }
         self.allocation = Some(allocation);
@@ -269,14 +279,22 @@ fn record_and_submit(
 ) -> Result<FrameTimings> {
     let plan = graph.plan.clone();
     let mut images = vec![None; plan.images.len()];
-    let imported = imports.images.iter().map(|&(id, image, view)| (id, image, view, view));
+    let imported = imports
+        .images
+        .iter()
+        .map(|&(id, image, view)| (id, image, view, view));
     for (id, image, view, array_view) in transients.images.iter().copied().chain(imported) {
         let p = &plan.images[id.0 as usize];
         let extent = vk::Extent2D {
             width: p.width,
             height: p.height,
         };
-        images[id.0 as usize] = Some(BoundImage { image, view, array_view, extent });
+        images[id.0 as usize] = Some(BoundImage {
+            image,
+            view,
+            array_view,
+            extent,
+        });
     }
     let mut buffers = vec![None; plan.buffers.len()];
     for (id, buffer) in &imports.buffers {
@@ -324,12 +342,20 @@ fn record_and_submit(
             issue_buffer_barriers(ctx, &rec, &pass.buffer_barriers);
             let rendering = !pass.color_attachments.is_empty() || pass.depth_attachment.is_some();
             if rendering {
-                let (w, h) = pass.render_extent.unwrap_or((plan.output_width, plan.output_height));
+                let (w, h) = pass
+                    .render_extent
+                    .unwrap_or((plan.output_width, plan.output_height));
                 rec.render_extent = vk::Extent2D {
                     width: w,
                     height: h,
                 };
-                begin_rendering(ctx, &rec, &plan, &pass.color_attachments, pass.depth_attachment.as_ref());
+                begin_rendering(
+                    ctx,
+                    &rec,
+                    &plan,
+                    &pass.color_attachments,
+                    pass.depth_attachment.as_ref(),
+                );
             }
             graph.record_pass(pass.id, &mut rec);
             if rendering {
@@ -347,7 +373,13 @@ fn record_and_submit(
         }
         // After the last pass: imported images to their final layouts, and imported buffers
         // made visible to the host (readback).
-        issue_barriers(ctx, &rec, &plan, &plan.final_barriers, &ExecuteOptions::default());
+        issue_barriers(
+            ctx,
+            &rec,
+            &plan,
+            &plan.final_barriers,
+            &ExecuteOptions::default(),
+        );
         issue_buffer_barriers(ctx, &rec, &plan.final_buffer_barriers);
     });
     let cpu_record_ms = cpu.elapsed().as_secs_f64() * 1e3;
@@ -395,7 +427,11 @@ fn end_label(ctx: &Context, cmd: vk::CommandBuffer) {
     }
 }
 
-fn full_range(plan: &Plan, id: ResourceId, aspect: vk::ImageAspectFlags) -> vk::ImageSubresourceRange {
+fn full_range(
+    plan: &Plan,
+    id: ResourceId,
+    aspect: vk::ImageAspectFlags,
+) -> vk::ImageSubresourceRange {
     let image = &plan.images[id.0 as usize];
     vk::ImageSubresourceRange {
         aspect_mask: aspect,
@@ -504,7 +540,11 @@ fn poison(
     }
 }
 
-fn issue_buffer_barriers(ctx: &Context, rec: &RecordCtx, barriers: &[probelight_graph::BufferBarrier]) {
+fn issue_buffer_barriers(
+    ctx: &Context,
+    rec: &RecordCtx,
+    barriers: &[probelight_graph::BufferBarrier],
+) {
     let vk_barriers: Vec<_> = barriers
         .iter()
         .map(|b| {
@@ -528,7 +568,10 @@ fn issue_buffer_barriers(ctx: &Context, rec: &RecordCtx, barriers: &[probelight_
     }
 }
 
-fn attachment_info<'a>(rec: &RecordCtx, attachment: &Attachment) -> vk::RenderingAttachmentInfo<'a> {
+fn attachment_info<'a>(
+    rec: &RecordCtx,
+    attachment: &Attachment,
+) -> vk::RenderingAttachmentInfo<'a> {
     let (load_op, clear) = match &attachment.load {
         LoadOp::Clear(ClearValue::Color(c)) => (
             vk::AttachmentLoadOp::CLEAR,

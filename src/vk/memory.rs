@@ -64,7 +64,13 @@ impl Buffer {
         bytes: &[u8],
         usage: vk::BufferUsageFlags,
     ) -> Result<Self> {
-        let mut buffer = Buffer::new(ctx, name, bytes.len() as u64, usage, MemoryLocation::CpuToGpu)?;
+        let mut buffer = Buffer::new(
+            ctx,
+            name,
+            bytes.len() as u64,
+            usage,
+            MemoryLocation::CpuToGpu,
+        )?;
         buffer.mapped_mut()[..bytes.len()].copy_from_slice(bytes);
         Ok(buffer)
     }
@@ -86,7 +92,11 @@ impl Buffer {
     pub fn destroy(&mut self, ctx: &Context) {
         if let Some(allocation) = self.allocation.take() {
             unsafe { ctx.device.destroy_buffer(self.buffer, None) };
-            let _ = ctx.allocator.lock().expect("allocator lock").free(allocation);
+            let _ = ctx
+                .allocator
+                .lock()
+                .expect("allocator lock")
+                .free(allocation);
         }
     }
 }
@@ -258,7 +268,11 @@ impl Image {
                 ctx.device.destroy_image_view(self.view, None);
                 ctx.device.destroy_image(self.image, None);
             }
-            let _ = ctx.allocator.lock().expect("allocator lock").free(allocation);
+            let _ = ctx
+                .allocator
+                .lock()
+                .expect("allocator lock")
+                .free(allocation);
         }
     }
 }
@@ -339,7 +353,14 @@ pub fn create_array_view(
     layers: u32,
     mip_levels: u32,
 ) -> Result<vk::ImageView> {
-    create_typed_view(ctx, image, format, layers, mip_levels, vk::ImageViewType::TYPE_2D_ARRAY)
+    create_typed_view(
+        ctx,
+        image,
+        format,
+        layers,
+        mip_levels,
+        vk::ImageViewType::TYPE_2D_ARRAY,
+    )
 }
 
 fn create_typed_view(

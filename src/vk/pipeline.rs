@@ -110,7 +110,8 @@ impl Pipeline {
         unsafe {
             ctx.device.destroy_pipeline(self.pipeline, None);
             ctx.device.destroy_pipeline_layout(self.layout, None);
-            ctx.device.destroy_descriptor_set_layout(self.set_layout, None);
+            ctx.device
+                .destroy_descriptor_set_layout(self.set_layout, None);
         }
     }
 }
@@ -324,7 +325,12 @@ pub fn bind(
 }
 
 /// Pushes `data` as the pipeline's push constants (vertex + fragment stages).
-pub fn push_constants<T: Copy>(device: &ash::Device, cmd: vk::CommandBuffer, pipeline: &Pipeline, data: &T) {
+pub fn push_constants<T: Copy>(
+    device: &ash::Device,
+    cmd: vk::CommandBuffer,
+    pipeline: &Pipeline,
+    data: &T,
+) {
     // SAFETY: T is plain data (Copy, repr(C) at the call sites); reading its bytes is sound.
     let bytes = unsafe {
         std::slice::from_raw_parts((data as *const T).cast::<u8>(), std::mem::size_of::<T>())

@@ -27,8 +27,7 @@ pub fn compile_glsl(path: &Path, include_dir: &Path) -> Result<Vec<u32>, String>
     })?;
     let source = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let compiler = shaderc::Compiler::new().map_err(|e| format!("shaderc: {e}"))?;
-    let mut options =
-        shaderc::CompileOptions::new().map_err(|e| format!("shaderc: {e}"))?;
+    let mut options = shaderc::CompileOptions::new().map_err(|e| format!("shaderc: {e}"))?;
     options.set_target_env(
         shaderc::TargetEnv::Vulkan,
         shaderc::EnvVersion::Vulkan1_3 as u32,

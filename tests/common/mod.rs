@@ -46,12 +46,17 @@ pub fn renderer() -> Renderer {
         device: std::env::var("PROBELIGHT_DEVICE").ok(),
         surface_extensions: Vec::new(),
     };
-    Renderer::new(&options, DEFAULT_HDR_FORMAT).expect("a Vulkan 1.3 device with the validation layer (run tools/setup.sh)")
+    Renderer::new(&options, DEFAULT_HDR_FORMAT)
+        .expect("a Vulkan 1.3 device with the validation layer (run tools/setup.sh)")
 }
 
 /// Fails the test if the validation layer reported anything.
 pub fn assert_no_validation_messages(renderer: &Renderer) {
-    assert_eq!(renderer.ctx.validation_errors(), 0, "the validation layer reported messages (see the log)");
+    assert_eq!(
+        renderer.ctx.validation_errors(),
+        0,
+        "the validation layer reported messages (see the log)"
+    );
 }
 
 /// Renders `job` to its linear HDR image with `renderer`.
@@ -87,15 +92,31 @@ pub struct Tolerance {
     pub max_bad_fraction: f64,
 }
 
-pub const GOLDEN: Tolerance = Tolerance { abs: 2e-3, rel: 1e-2, max_bad_fraction: 1e-3 };
+pub const GOLDEN: Tolerance = Tolerance {
+    abs: 2e-3,
+    rel: 1e-2,
+    max_bad_fraction: 1e-3,
+};
 
 /// Counts the pixels of `x` outside `tol` of `r`; also returns a difference image.
 pub fn bad_pixels(x: &Image, r: &Image, tol: Tolerance) -> (usize, Image) {
-    assert_eq!((x.width, x.height), (r.width, r.height), "image sizes differ");
-    let mut diff = Image { width: x.width, height: x.height, rgb: Vec::with_capacity(x.rgb.len()) };
+    assert_eq!(
+        (x.width, x.height),
+        (r.width, r.height),
+        "image sizes differ"
+    );
+    let mut diff = Image {
+        width: x.width,
+        height: x.height,
+        rgb: Vec::with_capacity(x.rgb.len()),
+    };
     let mut bad = 0;
     for (a, b) in x.rgb.iter().zip(&r.rgb) {
-        let d = [(a[0] - b[0]).abs(), (a[1] - b[1]).abs(), (a[2] - b[2]).abs()];
+        let d = [
+            (a[0] - b[0]).abs(),
+            (a[1] - b[1]).abs(),
+            (a[2] - b[2]).abs(),
+        ];
         if (0..3).any(|c| !(d[c] <= tol.abs + tol.rel * b[c].abs())) {
             bad += 1;
         }
@@ -110,9 +131,16 @@ pub fn bad_pixels(x: &Image, r: &Image, tol: Tolerance) -> (usize, Image) {
 pub fn assert_golden(name: &str, image: &Image, tol: Tolerance) {
     let golden = repo().join("tests/golden").join(format!("{name}.exr"));
     let bless = std::env::var("PROBELIGHT_BLESS").is_ok_and(|v| v == "1");
-    assert!(image.rgb.iter().flatten().all(|v| v.is_finite()), "{name}: the render has non-finite pixels");
+    assert!(
+        image.rgb.iter().flatten().all(|v| v.is_finite()),
+        "{name}: the render has non-finite pixels"
+    );
     if bless || !golden.exists() {
-        assert!(bless || std::env::var("CI").is_err(), "{name}: no golden image {} (bless locally with PROBELIGHT_BLESS=1)", golden.display());
+        assert!(
+            bless || std::env::var("CI").is_err(),
+            "{name}: no golden image {} (bless locally with PROBELIGHT_BLESS=1)",
+            golden.display()
+        );
         write_exr(&golden, image).expect("write golden");
         eprintln!("{name}: wrote golden image {}", golden.display());
         return;
@@ -155,9 +183,17 @@ pub fn write_sphere_gltf(path: &Path, radius: f32, center: [f32; 3], rings: u32,
         let theta = std::f32::consts::PI * r as f32 / rings as f32;
         for s in 0..=segments {
             let phi = 2.0 * std::f32::consts::PI * s as f32 / segments as f32;
-            let n = [theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin()];
+            let n = [
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                theta.sin() * phi.sin(),
+            ];
             normals.push(n);
-            positions.push([center[0] + radius * n[0], center[1] + radius * n[1], center[2] + radius * n[2]]);
+            positions.push([
+                center[0] + radius * n[0],
+                center[1] + radius * n[1],
+                center[2] + radius * n[2],
+            ]);
         }
     }
     let mut indices = Vec::new();
@@ -216,7 +252,11 @@ fn base64(bytes: &[u8]) -> String {
     const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut out = String::new();
     for chunk in bytes.chunks(3) {
-        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
         let v = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
         for i in 0..4 {
             if i <= chunk.len() {
@@ -228,4 +268,3 @@ fn base64(bytes: &[u8]) -> String {
     }
     out
 }
-

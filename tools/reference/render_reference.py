@@ -303,6 +303,10 @@ def main() -> int:
             print(f"error: {error}", file=sys.stderr)
             failed += 1
             continue
+        except RuntimeError as error:  # what Mitsuba raises for a scene it cannot load
+            print(f"error: {scene_file}: Mitsuba: {error}", file=sys.stderr)
+            failed += 1
+            continue
         print(
             f"{scene_file.name}: {record['spp']} spp in {record['render_time_s']} s, "
             f"noise relMSE {record['noise_rel_mse']:.2e}"

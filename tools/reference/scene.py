@@ -86,6 +86,9 @@ _TABLE_KEYS = {
         "exposure",
         "glow",
         "shadows",
+        "glow_strength",
+        "glow_levels",
+        "auto_exposure",
         "gbuffer",
     },
 }
@@ -196,8 +199,8 @@ def load_scene(file: Path) -> Scene:
 
     ground = None
     gnd = _Reader(file, "ground", data.get("ground", {}))
-    # As in the renderer, a scene has a ground unless it says `enabled = false`.
-    if gnd.boolean("enabled", True):
+    # As in the renderer: no [ground] table, no ground; with one, enabled unless it says false.
+    if "ground" in data and gnd.boolean("enabled", True):
         if gnd.boolean("shadow_catcher", False):
             gnd.fail("[ground] shadow_catcher = true has no direct-lighting reference")
         ground = Ground(

@@ -41,8 +41,9 @@ class SceneTest(unittest.TestCase):
 
     def test_defaults_follow_the_renderer(self):
         scene = self.scene(self.MINIMAL)
-        self.assertIsNotNone(scene.ground)  # a ground unless disabled
-        self.assertEqual(scene.ground.size, 20.0)
+        self.assertIsNone(scene.ground)  # no [ground] table, no ground
+        ground = self.scene(self.MINIMAL + "[ground]\n").ground
+        self.assertEqual((ground.size, ground.height, ground.albedo), (20.0, 0.0, [0.5] * 3))
         self.assertEqual(scene.camera.position, [0.0, 0.6, 1.6])
         self.assertEqual((scene.width, scene.height), (256, 256))
         material = scene.objects[0].material
