@@ -108,6 +108,14 @@ impl Context {
 
         let mut layers = Vec::new();
         let mut extensions = options.surface_extensions.clone();
+        // Debug utils (object names, pass labels for RenderDoc and Nsight) whenever the loader
+        // has them; the validation layer needs them for its messenger.
+        let has_debug_utils = unsafe { entry.enumerate_instance_extension_properties(None)? }
+            .iter()
+            .any(|e| e.extension_name_as_c_str() == Ok(ash::ext::debug_utils::NAME));
+        if has_debug_utils {
+            extensions.push(ash::ext::debug_utils::NAME.as_ptr());
+        }
         if options.validation {
             let available = unsafe { entry.enumerate_instance_layer_properties()? };
             let has_layer = available
@@ -116,8 +124,10 @@ impl Context {
             if !has_layer {
                 bail!("the Vulkan validation layer VK_LAYER_KHRONOS_validation is not installed (package vulkan-validationlayers; run tools/setup.sh), or set PROBELIGHT_VALIDATION=0");
             }
+            if !has_debug_utils {
+                bail!("the Vulkan loader lacks VK_EXT_debug_utils, which validation messages need");
+            }
             layers.push(VALIDATION_LAYER.as_ptr());
-            extensions.push(ash::ext::debug_utils::NAME.as_ptr());
         }
 
         let enabled_features = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
@@ -208,9 +218,8 @@ impl Context {
             .with_context(|| format!("cannot create a Vulkan 1.3 device on {device_name} (needs dynamic rendering, synchronization2, shaderOutputLayer, VK_KHR_push_descriptor)"))?;
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
         let push_descriptor = ash::khr::push_descriptor::Device::new(&instance, &device);
-        let debug_utils = options
-            .validation
-            .then(|| ash::ext::debug_utils::Device::new(&instance, &device));
+        let debug_utils =
+            has_debug_utils.then(|| ash::ext::debug_utils::Device::new(&instance, &device));
 
         let allocator = Allocator::new(&AllocatorCreateDesc {
             instance: instance.clone(),
@@ -250,6 +259,12 @@ impl Context {
     /// Number of validation messages reported so far (0 when validation is off).
     pub fn validation_errors(&self) -> u32 {
         self.validation_errors.load(Ordering::SeqCst)
+    }
+
+    /// The counter behind [`Context::validation_errors`], which outlives the context: messages
+    /// about objects left alive arrive while the device and instance are destroyed.
+    pub fn validation_counter(&self) -> Arc<AtomicU32> {
+        self.validation_errors.clone()
     }
 
     /// An error if the validation layer reported anything so far.
