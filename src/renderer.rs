@@ -12,7 +12,7 @@ use crate::passes::{
     light_batch::LightBatchPass, resolve::ResolvePass, shadow::ShadowPass, tonemap::TonemapPass,
     FrameBindings, FrameData, GpuLight, MaterialConstants, MeshDraw, Samplers,
 };
-use crate::scene::{Aabb, Mesh};
+use crate::scene::{Aabb, Mesh, Texture, WrapMode};
 use crate::vk::{Buffer, Context, ContextOptions, Image};
 
 /// The HDR target's format. 16-bit float as in the paper; shading clamps to its finite range.
@@ -223,6 +223,8 @@ fn depth_range() -> vk::ImageSubresourceRange {
 pub struct SceneGpu {
     buffers: Vec<Buffer>,
     textures: Vec<Image>,
+    /// One per texture, with the texture's wrap modes.
+    samplers: Vec<vk::Sampler>,
     environment: Image,
     reflected_environment: Image,
     frame: Buffer,
@@ -258,6 +260,7 @@ impl SceneGpu {
         let mut gpu = SceneGpu {
             buffers: Vec::new(),
             textures: Vec::new(),
+            samplers: Vec::new(),
             environment: upload_environment(ctx, "environment", &[inputs.environment.clone()])?,
             reflected_environment: upload_environment(
                 ctx,
@@ -307,7 +310,7 @@ impl SceneGpu {
                 as_bytes(&mesh.indices),
                 vk::BufferUsageFlags::INDEX_BUFFER,
             )?;
-            let texture = match &mesh.material.base_color_texture {
+            let (texture, texture_sampler) = match &mesh.material.base_color_texture {
                 Some(t) => {
                     let image = Image::with_data(
                         ctx,
@@ -322,9 +325,11 @@ impl SceneGpu {
                     .with_context(|| format!("uploading the texture of {}", mesh.name))?;
                     let view = image.view;
                     self.textures.push(image);
-                    view
+                    let sampler = texture_sampler(ctx, t)?;
+                    self.samplers.push(sampler);
+                    (view, sampler)
                 }
-                None => renderer.white_texture(),
+                None => (renderer.white_texture(), renderer.samplers.linear),
             };
             let m = &mesh.material;
             self.draws.push(MeshDraw {
@@ -347,6 +352,7 @@ impl SceneGpu {
                     },
                 },
                 texture,
+                texture_sampler,
                 casts_shadow: mesh.casts_shadow,
             });
             self.buffers.push(vb);
@@ -423,11 +429,31 @@ impl SceneGpu {
         for t in &mut self.textures {
             t.destroy(ctx);
         }
+        for s in self.samplers.drain(..) {
+            unsafe { ctx.device.destroy_sampler(s, None) };
+        }
         self.environment.destroy(ctx);
         self.reflected_environment.destroy(ctx);
         self.frame.destroy(ctx);
         self.lights.destroy(ctx);
     }
+}
+
+/// Bilinear sampling with the glTF texture's wrap modes.
+fn texture_sampler(ctx: &Context, texture: &Texture) -> Result<vk::Sampler> {
+    let mode = |wrap: WrapMode| match wrap {
+        WrapMode::Repeat => vk::SamplerAddressMode::REPEAT,
+        WrapMode::MirroredRepeat => vk::SamplerAddressMode::MIRRORED_REPEAT,
+        WrapMode::ClampToEdge => vk::SamplerAddressMode::CLAMP_TO_EDGE,
+    };
+    let info = vk::SamplerCreateInfo::default()
+        .mag_filter(vk::Filter::LINEAR)
+        .min_filter(vk::Filter::LINEAR)
+        .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
+        .address_mode_u(mode(texture.wrap_u))
+        .address_mode_v(mode(texture.wrap_v))
+        .max_lod(0.0);
+    Ok(unsafe { ctx.device.create_sampler(&info, None)? })
 }
 
 fn interleave(mesh: &Mesh) -> Vec<[f32; 8]> {

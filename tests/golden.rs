@@ -126,3 +126,19 @@ fn gbuffer_layouts_agree() {
     let error = probelight::metrics::rel_mse(&paper, &lean).unwrap();
     assert!(error < 5e-4, "paper vs lean G-buffer: relMSE {error}");
 }
+
+/// The shadow catcher shows the map behind the ground, darkened only where the spot shadows
+/// it: with shadows no pixel (ground or spot) gets brighter than without, and the shadow darkens
+/// some.
+#[test]
+fn shadow_catcher() {
+    let r = renderer();
+    let image = render_job(&r, &job("spot_catcher.toml", &Overrides::default()));
+    let unshadowed = render_job(&r, &job("spot_catcher.toml", &Overrides { no_shadows: true, ..Default::default() }));
+    let luminance = |p: &[f32; 3]| p[0] + p[1] + p[2];
+    let brighter = image.rgb.iter().zip(&unshadowed.rgb).filter(|(a, b)| luminance(a) > luminance(b) * 1.002 + 1e-4).count();
+    let darker = image.rgb.iter().zip(&unshadowed.rgb).filter(|(a, b)| luminance(a) < luminance(b) * 0.9).count();
+    assert_eq!(brighter, 0, "{brighter} pixels got brighter through shadows");
+    assert!(darker > 200, "the spot's shadow darkens only {darker} pixels");
+    assert_golden("spot_catcher", &image, GOLDEN);
+}

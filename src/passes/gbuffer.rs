@@ -163,7 +163,7 @@ impl GBufferPass {
                     &pipeline,
                     &[
                         Descriptor::Uniform(bindings.frame),
-                        Descriptor::Sampled(mesh.texture, bindings.samplers.linear),
+                        Descriptor::Sampled(mesh.texture, mesh.texture_sampler),
                         Descriptor::Sampled(
                             bindings.reflected_environment,
                             bindings.samplers.linear,

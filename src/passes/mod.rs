@@ -38,6 +38,7 @@ pub struct MeshDraw {
     pub index_count: u32,
     pub material: MaterialConstants,
     pub texture: vk::ImageView,
+    pub texture_sampler: vk::Sampler,
     pub casts_shadow: bool,
 }
 
@@ -74,7 +75,7 @@ pub struct FrameBindings {
 
 #[derive(Clone, Copy, Debug)]
 pub struct Samplers {
-    /// Trilinear, repeat in u and clamp in v: lat-long environment lookups and textures.
+    /// Trilinear, repeat in u and clamp in v: lat-long environment lookups.
     pub linear: vk::Sampler,
     /// Point sampling, clamped: G-buffer reads.
     pub nearest: vk::Sampler,
