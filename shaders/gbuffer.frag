@@ -41,8 +41,8 @@ vec2 octahedral_encode(vec3 n) {
 }
 
 // The environment reflected by the part of the specular lobe the lights cannot carry
-// (`reflection_weight`), from the environment's mip chain: level k is blurred over about
-// pi 2^k / H radians, matched to the reflected lobe's width of about 4 alpha. Unshadowed; with
+// (`reflection_weight`), from the prefiltered chain (`src/env/glossy.rs`): level k stands for
+// alpha = pi 2^k / (2 H). Unshadowed; with
 // a ground plane the chain was made from the map with its lower hemisphere black, as the
 // ground hides it (and a direct-lighting renderer does not count light the ground reflects).
 vec3 environment_reflection(vec3 n, vec3 v, vec3 base, float roughness, float metallic, float specular) {
@@ -52,7 +52,7 @@ vec3 environment_reflection(vec3 n, vec3 v, vec3 base, float roughness, float me
         return vec3(0.0);
     }
     float alpha = roughness * roughness;
-    float lod = clamp(log2(max(4.0 * alpha * frame.reflection.z / PI, 1.0)), 0.0, frame.reflection.y - 1.0);
+    float lod = clamp(log2(max(2.0 * alpha * frame.reflection.z / PI, 1.0)), 0.0, frame.reflection.y - 1.0);
     vec3 radiance = textureLod(reflected_environment, latlong_uv(r), lod).rgb;
     float n_dot_v = max(dot(n, v), 1e-4);
     vec3 albedo = mix(specular * environment_brdf(vec3(0.04), roughness, n_dot_v),

@@ -269,7 +269,7 @@ impl SceneGpu {
                     Some(_) => inputs.environment.without_lower_hemisphere(),
                     None => inputs.environment.clone(),
                 }
-                .mip_chain(),
+                .glossy_chain(),
             )?,
             frame: Buffer::with_data(
                 ctx,

@@ -35,8 +35,9 @@ struct Surface {
 // N lights cannot draw a lobe narrower than their spacing: a mirror would show N dots. The
 // environment reflection takes over the specular lobe while its reflected width (about 4 alpha
 // radians across) is under the lights' angular spacing, and hands it back once it is twice
-// that. (Measured on the roughness-0.4 metal reference with 256 lights, alpha = 0.16 = the
-// spacing: the lights alone reach relMSE 0.007, the blurred environment 0.025.)
+// that. Measured against the references with 256 lights (spacing 0.157), SSAA 2: chrome
+// (alpha 0.04) relMSE 0.061 with lights only, 0.021 with the reflection; the roughness-0.4
+// metal (alpha 0.16) 0.0026 with lights only, 0.032 if the reflection took it over.
 float reflection_weight(float roughness, float light_spacing) {
     float alpha = roughness * roughness;
     return 1.0 - smoothstep(0.25 * light_spacing, 0.5 * light_spacing, alpha);

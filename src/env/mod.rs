@@ -33,6 +33,7 @@ mod error;
 mod irradiance;
 mod lights;
 mod load;
+mod glossy;
 mod map;
 mod mip_chain;
 mod plot;

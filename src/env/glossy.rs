@@ -1,0 +1,160 @@
+//! The environment prefiltered for glossy reflections, one level per roughness.
+//!
+//! Level k of the chain stands for a GGX lobe of `alpha_k = pi 2^k / (2 H)`, half its texel
+//! size (the renderer picks `lod = log2(2 alpha H / pi)`, `shaders/gbuffer.frag`). A box-filtered mip chain blurs the
+//! map about right near a lobe's centre, but GGX has long tails: around a small, very bright
+//! source (a studio softbox, the sun) they carry much of the reflected light. So the map is
+//! split in two:
+//!
+//! * its brightest texels (above [`BRIGHT_FACTOR`] times the mean radiance, at most
+//!   [`MAX_BRIGHT_TEXELS`]) are convolved exactly with each level's GGX lobe over the whole
+//!   sphere (with `n = v = r`, as split-sum prefiltering assumes);
+//! * the rest is box-filtered ([`EnvMap::mip_chain`]).
+//!
+//! Level 0 is the map itself (a mirror).
+
+use glam::DVec3;
+
+use super::map::{luminance, EnvMap};
+
+/// Texels brighter than this many times the map's mean radiance get the exact GGX kernel.
+pub const BRIGHT_FACTOR: f64 = 16.0;
+/// At most this many of the brightest texels do (the cost is texels x bright texels per level).
+pub const MAX_BRIGHT_TEXELS: usize = 256;
+
+/// One bright texel: direction and radiance times solid angle.
+struct BrightTexel {
+    dir: DVec3,
+    energy: [f64; 3],
+}
+
+impl EnvMap {
+    /// The chain the renderer samples for glossy reflections (see the module docs).
+    pub fn glossy_chain(&self) -> Vec<EnvMap> {
+        let (bright, dim) = self.split_bright();
+        let mut chain = dim.mip_chain();
+        chain[0] = self.clone();
+        if bright.is_empty() {
+            return chain;
+        }
+        for (k, level) in chain.iter_mut().enumerate().skip(1) {
+            let alpha = std::f64::consts::PI * (1u64 << k) as f64 / (2.0 * self.height as f64);
+            let norm = lobe_integral(alpha);
+            for y in 0..level.height {
+                for x in 0..level.width {
+                    let r = level.texel_direction(x, y);
+                    let mut sum = [0.0f64; 3];
+                    for b in &bright {
+                        let w = ggx_lobe(r, b.dir, alpha);
+                        for c in 0..3 {
+                            sum[c] += b.energy[c] * w;
+                        }
+                    }
+                    let t = &mut level.texels[y * level.width + x];
+                    for c in 0..3 {
+                        t[c] += (sum[c] / norm) as f32;
+                    }
+                }
+            }
+        }
+        chain
+    }
+
+    /// The brightest texels (as energies) and the map without them.
+    fn split_bright(&self) -> (Vec<BrightTexel>, EnvMap) {
+        let mut total = 0.0;
+        let mut solid_angle = 0.0;
+        for y in 0..self.height {
+            let dw = self.texel_solid_angle(y);
+            for x in 0..self.width {
+                total += luminance(self.texels[y * self.width + x]) * dw;
+                solid_angle += dw;
+            }
+        }
+        let threshold = BRIGHT_FACTOR * total / solid_angle;
+        let mut candidates: Vec<(f64, usize)> = self
+            .texels
+            .iter()
+            .enumerate()
+            .map(|(i, t)| (luminance(*t), i))
+            .filter(|(l, _)| *l > threshold && threshold > 0.0)
+            .collect();
+        candidates.sort_by(|a, b| b.0.total_cmp(&a.0));
+        candidates.truncate(MAX_BRIGHT_TEXELS);
+        let mut dim = self.clone();
+        let bright = candidates
+            .into_iter()
+            .map(|(_, i)| {
+                let (x, y) = (i % self.width, i / self.width);
+                let dw = self.texel_solid_angle(y);
+                dim.texels[i] = [0.0; 3];
+                BrightTexel {
+                    dir: self.texel_direction(x, y),
+                    energy: self.texels[i].map(|c| c as f64 * dw),
+                }
+            })
+            .collect();
+        (bright, dim)
+    }
+}
+
+/// The prefiltering weight of light from `l` for the lobe around `r`: `D(h) max(0, r.l)`,
+/// with `h = normalize(r + l)` (n = v = r).
+fn ggx_lobe(r: DVec3, l: DVec3, alpha: f64) -> f64 {
+    let cos_l = r.dot(l);
+    if cos_l <= 0.0 {
+        return 0.0;
+    }
+    let h = (r + l).normalize();
+    let cos_h = r.dot(h);
+    let a2 = alpha * alpha;
+    let d = cos_h * cos_h * (a2 - 1.0) + 1.0;
+    a2 / (std::f64::consts::PI * d * d) * cos_l
+}
+
+/// `integral of D(h) max(0, r.l) dl` over the sphere, numerically: the normalisation that makes
+/// the kernel average radiance.
+fn lobe_integral(alpha: f64) -> f64 {
+    // In the polar angle theta of l around r; the lobe is at most ~10 alpha wide, so sample
+    // finely near r.
+    let steps = 4096;
+    let r = DVec3::Z;
+    let mut sum = 0.0;
+    for i in 0..steps {
+        let t = (i as f64 + 0.5) / steps as f64;
+        // theta = (pi/2) t^2 concentrates the samples near the centre.
+        let theta = std::f64::consts::FRAC_PI_2 * t * t;
+        let dtheta = std::f64::consts::PI * t / steps as f64;
+        let l = DVec3::new(theta.sin(), 0.0, theta.cos());
+        sum += ggx_lobe(r, l, alpha) * 2.0 * std::f64::consts::PI * theta.sin() * dtheta;
+    }
+    sum
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_constant_map_stays_constant() {
+        let chain = EnvMap::constant(64, 32, [2.0; 3]).glossy_chain();
+        for level in &chain {
+            for t in &level.texels {
+                assert!((t[0] - 2.0).abs() < 1e-3, "{t:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_bright_texel_spreads_with_the_lobe_and_keeps_its_energy() {
+        let mut map = EnvMap::constant(128, 64, [0.01; 3]);
+        map.texels[20 * 128 + 40] = [1e4; 3];
+        let chain = map.glossy_chain();
+        let integral = |m: &EnvMap| m.integral(crate::env::Hemisphere::Full)[0];
+        let reference = integral(&map);
+        for level in chain.iter().filter(|l| l.height >= 8) {
+            let e = integral(level);
+            assert!((e - reference).abs() < 0.05 * reference, "level {}x{}: {e} vs {reference}", level.width, level.height);
+        }
+    }
+}
