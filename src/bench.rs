@@ -1,85 +1,216 @@
-//! `probelight bench`: timed renders of the default scene (or a given one) while one parameter
-//! moves: the number of lights, the resolution, the triangle count (models). Prints a table and
-//! writes CSV.
+//! `probelight bench`: timed renders.
+//!
+//! - Without `--accuracy` ([`performance`]): frame time of one scene (default: the built-in
+//!   one) while one parameter moves: the number of lights, the resolution, the triangle count
+//!   (models), each for both G-buffer layouts.
+//! - With `--accuracy` ([`accuracy`]): run time against error on the Mitsuba references of
+//!   `tests/reference/`, sweeping the number of lights for each light method, and for median
+//!   cut the batch size, shadow resolution and SSAA.
+//!
+//! Both print CSV, and write it (`--csv`), a PNG (`--plot`) and, for `--accuracy`, a Markdown
+//! summary (`--summary`). Times are medians over `--frames` frames of `FrameTimings`:
+//! `gpu_total_ms` (GPU timestamps; on lavapipe each timestamp flushes, so the passes run one
+//! after another) and `wall_ms` (submit to fence).
 
-use std::path::PathBuf;
+mod accuracy;
+mod performance;
+mod plot;
+
+use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use probelight::frame::{self, Output};
+use probelight::frame::{self, FrameSettings, RenderedFrame};
 use probelight::job::{Job, Overrides};
 use probelight::renderer::{Renderer, DEFAULT_HDR_FORMAT};
-use probelight::vk::ContextOptions;
+use probelight::vk::{ContextOptions, FrameTimings};
 
 #[derive(clap::Args)]
 pub struct BenchArgs {
-    /// Scene file; default: the built-in scene.
+    /// Scene file; default: the built-in scene (ignored with --accuracy, which uses --scenes).
     scene: Option<PathBuf>,
     #[command(flatten)]
     overrides: Overrides,
-    /// Light counts to sweep.
-    #[arg(long, value_delimiter = ',', default_value = "4,16,64,256")]
-    sweep_lights: Vec<u32>,
-    /// Timed frames per configuration (the median is reported).
-    #[arg(long, default_value_t = 3)]
-    frames: usize,
-    /// Write the results as CSV here.
+    /// Run time against error on the reference scenes instead of frame time against load.
     #[arg(long)]
+    accuracy: bool,
+    /// A small sweep (well under a minute on 2 CPU cores with lavapipe) instead of the full one.
+    #[arg(long)]
+    quick: bool,
+    /// Timed frames per configuration; the median is reported (default: 3; --accuracy: 1, as
+    /// the error is deterministic and its large configurations take seconds each).
+    #[arg(long)]
+    frames: Option<usize>,
+    /// Write the results as CSV here.
+    #[arg(long, value_name = "FILE.csv")]
     csv: Option<PathBuf>,
+    /// Write log-log plots here (--accuracy also writes FILE-settings.png).
+    #[arg(long, value_name = "FILE.png")]
+    plot: Option<PathBuf>,
+    /// --accuracy: write the Markdown summary tables here.
+    #[arg(long, value_name = "FILE.md")]
+    summary: Option<PathBuf>,
+    // Boxed so that the command-line enum stays small (clippy::large_enum_variant).
+    #[command(flatten)]
+    sweep: Box<SweepArgs>,
+}
+
+/// What the sweeps cover; each list has a default for the full and the `--quick` sweep.
+#[derive(clap::Args)]
+struct SweepArgs {
+    /// Light counts to sweep (default: 4,16,64,256,1024; --accuracy: 4,8,...,1024).
+    #[arg(long, value_delimiter = ',')]
+    sweep_lights: Option<Vec<u32>>,
+    /// Output widths to sweep; the height keeps the scene's aspect ratio (default: 128,256,512,1024).
+    #[arg(long, value_delimiter = ',')]
+    sweep_width: Option<Vec<u32>>,
+    /// Models to sweep for the triangle count (default: spot, beast, ogre and beast-x16 from
+    /// ../shared/assets/models; absent ones are skipped).
+    #[arg(long, value_delimiter = ',')]
+    sweep_models: Option<Vec<PathBuf>>,
+    /// G-buffer layouts, one curve each.
+    #[arg(long, value_delimiter = ',', default_value = "lean,paper")]
+    sweep_gbuffer: Vec<String>,
+    /// --accuracy: reference scenes (default: every tests/reference/*.toml with an .exr beside it).
+    #[arg(long, value_delimiter = ',')]
+    scenes: Option<Vec<PathBuf>>,
+    /// --accuracy: light methods, one curve each (default: all).
+    #[arg(long, value_delimiter = ',')]
+    methods: Option<Vec<String>>,
+    /// --accuracy: batch sizes tried with median cut besides all lights in one pass.
+    #[arg(long, value_delimiter = ',')]
+    sweep_batch: Option<Vec<u32>>,
+    /// --accuracy: shadow-map sizes tried with median cut besides the scene's.
+    #[arg(long, value_delimiter = ',')]
+    sweep_shadow_res: Option<Vec<u32>>,
+    /// --accuracy: SSAA factors tried with median cut besides the scene's.
+    #[arg(long, value_delimiter = ',')]
+    sweep_ssaa: Option<Vec<u32>>,
+    /// --accuracy: only one curve per method, none of median cut's batch, shadow or SSAA variants.
+    #[arg(long)]
+    methods_only: bool,
+    /// --accuracy: redraw the plots and summary of an earlier sweep from its CSV, rendering nothing.
+    #[arg(long, value_name = "FILE.csv")]
+    replot: Option<PathBuf>,
+    /// --accuracy: Mitsuba's time against error (CSV of tools/mitsuba_time_to_error.py), for
+    /// the time Mitsuba needs to reach the renderer's error.
+    #[arg(long, value_name = "FILE.csv")]
+    mitsuba_csv: Option<PathBuf>,
 }
 
 pub fn run(args: BenchArgs, options: ContextOptions) -> Result<()> {
+    if let (true, Some(csv)) = (args.accuracy, &args.sweep.replot) {
+        return accuracy::replot(&args, csv);
+    }
     let renderer = Renderer::new(&options, DEFAULT_HDR_FORMAT)?;
-    let bar = ProgressBar::new(args.sweep_lights.len() as u64);
-    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} {msg}")?);
-    let mut rows = vec!["lights,width,height,triangles,gpu_ms,wall_ms".to_string()];
-    for &lights in &args.sweep_lights {
-        bar.set_message(format!("{lights} lights"));
-        let mut overrides = args.overrides.clone();
-        overrides.lights = Some(lights);
-        let job = Job::prepare(args.scene.as_deref(), &overrides)?;
-        let settings = job.settings(Output::Hdr)?;
-        let mut scene = job.upload(&renderer, &settings)?;
-        let mut gpu = Vec::new();
-        let mut wall = Vec::new();
-        for _ in 0..args.frames.max(1) {
-            match frame::render(&renderer, &scene, &settings) {
-                Ok(f) => {
-                    gpu.push(f.timings.gpu_total_ms);
-                    wall.push(f.timings.wall_ms);
-                }
-                Err(e) => {
-                    scene.destroy(&renderer.ctx);
-                    return Err(e);
-                }
+    if args.accuracy {
+        accuracy::run(&args, &renderer)
+    } else {
+        performance::run(&args, &renderer)
+    }
+}
+
+/// One configuration's first frame (for its image) and median times.
+struct Measured {
+    frame: RenderedFrame,
+    gpu_ms: f64,
+    wall_ms: f64,
+    /// GPU time of each [`Stage`], in [`Stage::ALL`] order.
+    stage_ms: [f64; 3],
+}
+
+/// Groups of passes whose GPU times the performance sweep reports apart (on lavapipe the passes
+/// run one after another, so they add up to the frame).
+#[derive(Clone, Copy)]
+enum Stage {
+    ShadowMaps,
+    GBuffer,
+    LightBatches,
+}
+
+impl Stage {
+    const ALL: [Stage; 3] = [Stage::ShadowMaps, Stage::GBuffer, Stage::LightBatches];
+
+    /// The names of its passes start with this (see `src/passes/`).
+    fn pass_prefix(self) -> &'static str {
+        match self {
+            Stage::ShadowMaps => "shadow_maps",
+            Stage::GBuffer => "gbuffer",
+            Stage::LightBatches => "light_batch",
+        }
+    }
+
+    fn ms(self, timings: &FrameTimings) -> f64 {
+        let prefix = self.pass_prefix();
+        timings
+            .passes
+            .iter()
+            .filter(|(name, _)| name.starts_with(prefix))
+            .map(|(_, ms)| ms)
+            .sum()
+    }
+}
+
+/// Uploads `job` and renders it `frames` times (at least once).
+fn measure(
+    renderer: &Renderer,
+    job: &Job,
+    settings: &FrameSettings,
+    frames: usize,
+) -> Result<Measured> {
+    let mut scene = job.upload(renderer, settings)?;
+    let mut timings = Vec::new();
+    let mut first = None;
+    let mut result = Ok(());
+    for _ in 0..frames.max(1) {
+        match frame::render(renderer, &scene, settings) {
+            Ok(frame) => {
+                timings.push(frame.timings.clone());
+                first.get_or_insert(frame);
+            }
+            Err(e) => {
+                result = Err(e);
+                break;
             }
         }
-        scene.destroy(&renderer.ctx);
-        rows.push(format!(
-            "{},{},{},{},{:.3},{:.3}",
-            job.lights.lights.len(),
-            settings.width,
-            settings.height,
-            job.scene.triangle_count(),
-            median(&mut gpu),
-            median(&mut wall)
-        ));
-        bar.inc(1);
     }
-    bar.finish_and_clear();
-    for row in &rows {
-        println!("{row}");
-    }
-    if let Some(csv) = &args.csv {
-        probelight::output::write_atomically(csv, |tmp| {
-            Ok(std::fs::write(tmp, rows.join("\n") + "\n")?)
-        })?;
-    }
-    Ok(())
+    scene.destroy(&renderer.ctx);
+    result?;
+    let frame = first.expect("at least one frame rendered");
+    let median_of = |time: &dyn Fn(&FrameTimings) -> f64| {
+        median(&mut timings.iter().map(time).collect::<Vec<_>>())
+    };
+    Ok(Measured {
+        frame,
+        gpu_ms: median_of(&|t| t.gpu_total_ms),
+        wall_ms: median_of(&|t| t.wall_ms),
+        stage_ms: Stage::ALL.map(|stage| median_of(&|t| stage.ms(t))),
+    })
 }
 
 fn median(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
     values[values.len() / 2]
+}
+
+fn progress_bar(len: usize) -> Result<ProgressBar> {
+    let bar = ProgressBar::new(len as u64);
+    bar.set_style(ProgressStyle::with_template(
+        "{bar:40} {pos}/{len} [{elapsed_precise}, about {eta} left] {msg}",
+    )?);
+    Ok(bar)
+}
+
+/// Prints `rows` (a CSV header and lines) and writes them to `path` when given.
+fn emit_csv(rows: &[String], path: Option<&Path>) -> Result<()> {
+    for row in rows {
+        println!("{row}");
+    }
+    if let Some(path) = path {
+        probelight::output::write_atomically(path, |tmp| {
+            Ok(std::fs::write(tmp, rows.join("\n") + "\n")?)
+        })?;
+    }
+    Ok(())
 }

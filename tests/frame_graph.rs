@@ -14,20 +14,39 @@ use probelight::job::Overrides;
 fn poisoned_transients_change_nothing() {
     let r = renderer();
     // Glow and SSAA on, so that the most passes and transients take part.
-    let job = job("spot_studio.toml", &Overrides { ssaa: Some(2), batch: Some(8), ..Default::default() });
+    let job = job(
+        "spot_studio.toml",
+        &Overrides {
+            ssaa: Some(2),
+            batch: Some(8),
+            ..Default::default()
+        },
+    );
     let mut settings = job.settings(Output::Hdr).unwrap();
     settings.glow = Some(Default::default());
     let clean = render_with(&r, &job, &settings);
     settings.poison_transients = true;
     let poisoned = render_with(&r, &job, &settings);
-    assert!(poisoned.rgb.iter().flatten().all(|v| v.is_finite()), "a pass read poisoned (NaN) memory");
-    assert_eq!(clean, poisoned, "poisoning transient memory changed the image");
+    assert!(
+        poisoned.rgb.iter().flatten().all(|v| v.is_finite()),
+        "a pass read poisoned (NaN) memory"
+    );
+    assert_eq!(
+        clean, poisoned,
+        "poisoning transient memory changed the image"
+    );
 }
 
 #[test]
 fn aliasing_saves_memory_and_culling_follows_the_output() {
     let r = renderer();
-    let job = job("spot_studio.toml", &Overrides { batch: Some(8), ..Default::default() });
+    let job = job(
+        "spot_studio.toml",
+        &Overrides {
+            batch: Some(8),
+            ..Default::default()
+        },
+    );
     let plan = |output| {
         let settings = job.settings(output).unwrap();
         let mut scene = job.upload(&r, &settings).unwrap();
@@ -38,11 +57,25 @@ fn aliasing_saves_memory_and_culling_follows_the_output() {
     };
     let hdr = plan(Output::Hdr);
     let ldr = plan(Output::Ldr);
-    let names = |p: &probelight_graph::Plan| p.passes.iter().map(|p| p.name.clone()).collect::<Vec<_>>();
-    assert!(!names(&hdr).contains(&"tonemap".to_string()), "tone mapping runs for an EXR: {:?}", names(&hdr));
-    assert!(hdr.culled.iter().any(|c| c.name == "tonemap"), "the DOT/JSON must show tonemap as culled");
+    let names =
+        |p: &probelight_graph::Plan| p.passes.iter().map(|p| p.name.clone()).collect::<Vec<_>>();
+    assert!(
+        !names(&hdr).contains(&"tonemap".to_string()),
+        "tone mapping runs for an EXR: {:?}",
+        names(&hdr)
+    );
+    assert!(
+        hdr.culled.iter().any(|c| c.name == "tonemap"),
+        "the DOT/JSON must show tonemap as culled"
+    );
     assert!(names(&ldr).contains(&"tonemap".to_string()));
-    assert_eq!(names(&ldr).iter().filter(|n| n.starts_with("light_batch_")).count(), 4);
+    assert_eq!(
+        names(&ldr)
+            .iter()
+            .filter(|n| n.starts_with("light_batch_"))
+            .count(),
+        4
+    );
     assert!(
         ldr.memory.aliased_bytes < ldr.memory.unaliased_bytes,
         "aliasing saved nothing: {:?}",
@@ -57,5 +90,9 @@ fn every_object_is_destroyed_at_exit() {
     let job = job("spot_studio.toml", &Overrides::default());
     common::render_job(&r, &job);
     drop(r);
-    assert_eq!(counter.load(Ordering::SeqCst), 0, "the validation layer reported objects left alive (see the log)");
+    assert_eq!(
+        counter.load(Ordering::SeqCst),
+        0,
+        "the validation layer reported objects left alive (see the log)"
+    );
 }

@@ -134,11 +134,36 @@ fn gbuffer_layouts_agree() {
 fn shadow_catcher() {
     let r = renderer();
     let image = render_job(&r, &job("spot_catcher.toml", &Overrides::default()));
-    let unshadowed = render_job(&r, &job("spot_catcher.toml", &Overrides { no_shadows: true, ..Default::default() }));
+    let unshadowed = render_job(
+        &r,
+        &job(
+            "spot_catcher.toml",
+            &Overrides {
+                no_shadows: true,
+                ..Default::default()
+            },
+        ),
+    );
     let luminance = |p: &[f32; 3]| p[0] + p[1] + p[2];
-    let brighter = image.rgb.iter().zip(&unshadowed.rgb).filter(|(a, b)| luminance(a) > luminance(b) * 1.002 + 1e-4).count();
-    let darker = image.rgb.iter().zip(&unshadowed.rgb).filter(|(a, b)| luminance(a) < luminance(b) * 0.9).count();
-    assert_eq!(brighter, 0, "{brighter} pixels got brighter through shadows");
-    assert!(darker > 200, "the spot's shadow darkens only {darker} pixels");
+    let brighter = image
+        .rgb
+        .iter()
+        .zip(&unshadowed.rgb)
+        .filter(|(a, b)| luminance(a) > luminance(b) * 1.002 + 1e-4)
+        .count();
+    let darker = image
+        .rgb
+        .iter()
+        .zip(&unshadowed.rgb)
+        .filter(|(a, b)| luminance(a) < luminance(b) * 0.9)
+        .count();
+    assert_eq!(
+        brighter, 0,
+        "{brighter} pixels got brighter through shadows"
+    );
+    assert!(
+        darker > 200,
+        "the spot's shadow darkens only {darker} pixels"
+    );
     assert_golden("spot_catcher", &image, GOLDEN);
 }

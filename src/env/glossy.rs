@@ -154,7 +154,12 @@ mod tests {
         let reference = integral(&map);
         for level in chain.iter().filter(|l| l.height >= 8) {
             let e = integral(level);
-            assert!((e - reference).abs() < 0.05 * reference, "level {}x{}: {e} vs {reference}", level.width, level.height);
+            assert!(
+                (e - reference).abs() < 0.05 * reference,
+                "level {}x{}: {e} vs {reference}",
+                level.width,
+                level.height
+            );
         }
     }
 }

@@ -30,10 +30,10 @@
 //! so a renderer always has a light to bind and never divides by a light count of zero.
 
 mod error;
+mod glossy;
 mod irradiance;
 mod lights;
 mod load;
-mod glossy;
 mod map;
 mod mip_chain;
 mod plot;

@@ -1,0 +1,810 @@
+//! Run time against error: each reference scene of `tests/reference/` rendered at every light
+//! count of the sweep, once per setting (a light method, and for median cut a batch size,
+//! shadow resolution or SSAA factor other than the scene's), and compared with its Mitsuba
+//! ground truth. Writes one CSV row per render, a log-log plot of error against frame time per
+//! scene, and a summary: the fastest setting that reaches relMSE 0.01, how the error falls
+//! with N, and (given Mitsuba's own time against error) how long Mitsuba takes to reach the
+//! same error on the same machine.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, bail, Context as _, Result};
+
+use super::plot::{self, Panel, Series};
+use super::{emit_csv, measure, progress_bar, BenchArgs};
+use plotters::prelude::SeriesLabelPosition;
+use probelight::env::{extract_lights, Method};
+use probelight::frame::Output;
+use probelight::job::{Job, Overrides};
+use probelight::metrics::{compare, read_exr, Comparison, Image};
+use probelight::renderer::Renderer;
+
+/// The error the summary asks each scene to reach.
+const TARGET_REL_MSE: f64 = 0.01;
+/// The method whose batch size, shadow resolution and SSAA are swept.
+const VARIED_METHOD: Method = Method::MedianCut;
+const REFERENCE_DIR: &str = "tests/reference";
+const FULL_LIGHTS: [u32; 9] = [4, 8, 16, 32, 64, 128, 256, 512, 1024];
+const QUICK_LIGHTS: [u32; 2] = [16, 64];
+const CSV_HEADER: &str = "scene,setting,method,lights_requested,lights,batch,shadow_res,ssaa,triangles,gpu_ms,wall_ms,rel_mse,rmse,flip";
+
+/// How one curve renders, besides the number of lights. `None`: the scene's own value.
+#[derive(Clone, Debug, PartialEq)]
+struct Setting {
+    method: Method,
+    batch: Option<u32>,
+    shadow_res: Option<u32>,
+    ssaa: Option<u32>,
+}
+
+impl Setting {
+    fn of(method: Method) -> Setting {
+        Setting {
+            method,
+            batch: None,
+            shadow_res: None,
+            ssaa: None,
+        }
+    }
+
+    fn label(&self) -> String {
+        let mut label = self.method.name().to_owned();
+        if let Some(b) = self.batch {
+            write!(label, ", batch {b}").ok();
+        }
+        if let Some(r) = self.shadow_res {
+            write!(label, ", shadow {r}").ok();
+        }
+        if let Some(s) = self.ssaa {
+            write!(label, ", SSAA {s}").ok();
+        }
+        label
+    }
+
+    /// The inverse of [`Setting::label`]: `method[, batch B][, shadow R][, SSAA S]`.
+    fn from_label(label: &str, method: Method) -> Result<Setting> {
+        let mut parts = label.split(", ");
+        if parts.next() != Some(method.name()) {
+            bail!("setting '{label}' does not start with its method {method}");
+        }
+        let mut setting = Setting::of(method);
+        for part in parts {
+            let (key, value) = part
+                .split_once(' ')
+                .ok_or_else(|| anyhow!("setting '{label}': '{part}' is not 'name value'"))?;
+            let value: u32 = value
+                .parse()
+                .map_err(|_| anyhow!("setting '{label}': '{value}' is not a count"))?;
+            let slot = match key {
+                "batch" => &mut setting.batch,
+                "shadow" => &mut setting.shadow_res,
+                "SSAA" => &mut setting.ssaa,
+                _ => bail!("setting '{label}': unknown '{key}'"),
+            };
+            *slot = Some(value);
+        }
+        Ok(setting)
+    }
+
+    /// The scene's own settings with only the method chosen.
+    fn is_plain(&self) -> bool {
+        self.batch.is_none() && self.shadow_res.is_none() && self.ssaa.is_none()
+    }
+}
+
+/// One render of the sweep.
+struct Row {
+    scene: String,
+    setting: Setting,
+    lights_requested: u32,
+    lights: usize,
+    batch: u32,
+    shadow_res: u32,
+    ssaa: u32,
+    triangles: usize,
+    gpu_ms: f64,
+    wall_ms: f64,
+    error: Comparison,
+}
+
+/// What the sweep covers.
+struct Plan {
+    scenes: Vec<PathBuf>,
+    lights: Vec<u32>,
+    settings: Vec<Setting>,
+    frames: usize,
+}
+
+impl Plan {
+    fn from_args(args: &BenchArgs) -> Result<Plan> {
+        let methods = match &args.sweep.methods {
+            Some(names) => names
+                .iter()
+                .map(|n| n.parse().map_err(|e| anyhow!("--methods: {e}")))
+                .collect::<Result<Vec<Method>>>()?,
+            None => Method::ALL.to_vec(),
+        };
+        let lights = if args.quick {
+            QUICK_LIGHTS.to_vec()
+        } else {
+            FULL_LIGHTS.to_vec()
+        };
+        // Median cut's variants: none in the quick sweep or when asked for the methods only.
+        let (batches, shadow_res, ssaa) = if args.quick || args.sweep.methods_only {
+            (vec![], vec![], vec![])
+        } else {
+            (vec![4], vec![256, 2048], vec![2])
+        };
+        let mut settings: Vec<Setting> = methods.iter().map(|&m| Setting::of(m)).collect();
+        let varied = || Setting::of(VARIED_METHOD);
+        settings.extend(
+            args.sweep
+                .sweep_batch
+                .clone()
+                .unwrap_or(batches)
+                .into_iter()
+                .map(|b| Setting {
+                    batch: Some(b),
+                    ..varied()
+                }),
+        );
+        settings.extend(
+            args.sweep
+                .sweep_shadow_res
+                .clone()
+                .unwrap_or(shadow_res)
+                .into_iter()
+                .map(|r| Setting {
+                    shadow_res: Some(r),
+                    ..varied()
+                }),
+        );
+        settings.extend(
+            args.sweep
+                .sweep_ssaa
+                .clone()
+                .unwrap_or(ssaa)
+                .into_iter()
+                .map(|s| Setting {
+                    ssaa: Some(s),
+                    ..varied()
+                }),
+        );
+        let scenes = match &args.sweep.scenes {
+            Some(scenes) => scenes.clone(),
+            None => reference_scenes(Path::new(REFERENCE_DIR))?,
+        };
+        Ok(Plan {
+            scenes,
+            lights: args.sweep.sweep_lights.clone().unwrap_or(lights),
+            settings,
+            frames: args.frames.unwrap_or(1),
+        })
+    }
+}
+
+/// Every `NAME.toml` in `dir` with a `NAME.exr` beside it, sorted.
+fn reference_scenes(dir: &Path) -> Result<Vec<PathBuf>> {
+    let entries = std::fs::read_dir(dir).with_context(|| {
+        format!(
+            "{}: cannot list the reference scenes (run from the repository root or pass --scenes)",
+            dir.display()
+        )
+    })?;
+    let mut scenes = Vec::new();
+    for entry in entries {
+        let path = entry
+            .with_context(|| format!("{}: cannot list", dir.display()))?
+            .path();
+        if path.extension().is_some_and(|e| e == "toml") && path.with_extension("exr").is_file() {
+            scenes.push(path);
+        }
+    }
+    scenes.sort();
+    Ok(scenes)
+}
+
+/// A reference scene, loaded once; each configuration only re-extracts its lights.
+struct Reference {
+    name: String,
+    job: Job,
+    image: Image,
+}
+
+fn load_reference(scene: &Path) -> Result<Reference> {
+    let name = scene
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .ok_or_else(|| anyhow!("{}: not a scene file", scene.display()))?;
+    let job = Job::prepare(Some(scene), &Overrides::default())?;
+    let image = read_exr(scene.with_extension("exr"))?;
+    Ok(Reference { name, job, image })
+}
+
+pub fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
+    let plan = Plan::from_args(args)?;
+    // Read first, so that a bad file stops the run before the sweep.
+    let mitsuba = args
+        .sweep
+        .mitsuba_csv
+        .as_deref()
+        .map(read_mitsuba_csv)
+        .transpose()?;
+    let mut references = Vec::new();
+    for scene in &plan.scenes {
+        match load_reference(scene) {
+            Ok(reference) => references.push(reference),
+            // The maps and most models live in ../shared/assets, which may be absent.
+            Err(e) => log::warn!("skipping {}: {e:#}", scene.display()),
+        }
+    }
+    if references.is_empty() {
+        bail!("no reference scene could be loaded (see the warnings above)");
+    }
+
+    let bar = progress_bar(references.len() * plan.settings.len() * plan.lights.len())?;
+    let mut rows = Vec::new();
+    let mut left_out = Vec::new();
+    for reference in &mut references {
+        for setting in &plan.settings {
+            for &n in &plan.lights {
+                bar.set_message(format!(
+                    "{}: {}, {n} lights",
+                    reference.name,
+                    setting.label()
+                ));
+                // A configuration the device cannot hold (lavapipe has a 2 GiB heap: 1024
+                // shadow maps of 1024^2 do not fit) is left out; the rest of the sweep goes on.
+                match render_one(renderer, reference, setting, n, plan.frames) {
+                    Ok(row) => rows.push(row),
+                    Err(e) => {
+                        let what = format!("{}: {}, {n} lights", reference.name, setting.label());
+                        bar.suspend(|| log::warn!("left out {what}: {e:#}"));
+                        left_out.push(what);
+                    }
+                }
+                bar.inc(1);
+            }
+        }
+    }
+    bar.finish_and_clear();
+    if !left_out.is_empty() {
+        eprintln!(
+            "{} configuration(s) left out (see the warnings): {}",
+            left_out.len(),
+            left_out.join("; ")
+        );
+    }
+
+    let mut csv = vec![CSV_HEADER.to_owned()];
+    csv.extend(rows.iter().map(csv_row));
+    emit_csv(&csv, args.csv.as_deref())?;
+    report(args, &rows, mitsuba.as_deref())
+}
+
+/// `--replot FILE.csv`: the plots and summary of an earlier sweep, from its CSV, without
+/// rendering.
+pub fn replot(args: &BenchArgs, csv: &Path) -> Result<()> {
+    let mitsuba = args
+        .sweep
+        .mitsuba_csv
+        .as_deref()
+        .map(read_mitsuba_csv)
+        .transpose()?;
+    report(args, &read_accuracy_csv(csv)?, mitsuba.as_deref())
+}
+
+/// Writes the plots (`--plot`) and prints and writes the summary (`--summary`) of `rows`.
+fn report(args: &BenchArgs, rows: &[Row], mitsuba: Option<&[MitsubaPoint]>) -> Result<()> {
+    let mut scenes: Vec<&str> = Vec::new();
+    for row in rows {
+        if !scenes.contains(&row.scene.as_str()) {
+            scenes.push(&row.scene);
+        }
+    }
+    if let Some(path) = &args.plot {
+        write_plots(path, &scenes, rows, mitsuba)?;
+    }
+    let summary = summary(&scenes, rows, mitsuba);
+    eprintln!("{summary}");
+    if let Some(path) = &args.summary {
+        probelight::output::write_atomically(path, |tmp| Ok(std::fs::write(tmp, &summary)?))?;
+    }
+    Ok(())
+}
+
+/// Renders `reference` with `n` lights placed by `setting` and compares it with its reference.
+fn render_one(
+    renderer: &Renderer,
+    reference: &mut Reference,
+    setting: &Setting,
+    n: u32,
+    frames: usize,
+) -> Result<Row> {
+    let job = &mut reference.job;
+    job.lights = extract_lights(&job.environment, n as usize, setting.method, job.hemisphere);
+    job.method = setting.method;
+    let mut settings = job.settings(Output::Hdr)?;
+    let lights = job.lights.lights.len();
+    settings.batch = setting
+        .batch
+        .map_or(lights as u32, |b| b.min(lights as u32))
+        .max(1);
+    settings.shadow_resolution = setting.shadow_res.unwrap_or(settings.shadow_resolution);
+    settings.ssaa = setting.ssaa.unwrap_or(settings.ssaa);
+    let measured = measure(renderer, job, &settings, frames)?;
+    let image = Image {
+        width: measured.frame.width as usize,
+        height: measured.frame.height as usize,
+        rgb: measured.frame.hdr_rgb,
+    };
+    let error = compare(&image, &reference.image, settings.exposure)
+        .with_context(|| format!("{}: comparing with the reference", reference.name))?;
+    Ok(Row {
+        scene: reference.name.clone(),
+        setting: setting.clone(),
+        lights_requested: n,
+        lights,
+        batch: settings.batch,
+        shadow_res: settings.shadow_resolution,
+        ssaa: settings.ssaa,
+        triangles: job.scene.triangle_count(),
+        gpu_ms: measured.gpu_ms,
+        wall_ms: measured.wall_ms,
+        error,
+    })
+}
+
+fn csv_row(r: &Row) -> String {
+    format!(
+        "{},\"{}\",{},{},{},{},{},{},{},{:.3},{:.3},{:.6e},{:.6e},{:.6e}",
+        r.scene,
+        r.setting.label(),
+        r.setting.method.name(),
+        r.lights_requested,
+        r.lights,
+        r.batch,
+        r.shadow_res,
+        r.ssaa,
+        r.triangles,
+        r.gpu_ms,
+        r.wall_ms,
+        r.error.rel_mse,
+        r.error.rmse,
+        r.error.flip
+    )
+}
+
+/// Reads a CSV that [`csv_row`] wrote back into rows (for `--replot`).
+fn read_accuracy_csv(path: &Path) -> Result<Vec<Row>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let mut lines = text.lines().enumerate();
+    if lines.next().map(|(_, header)| header.trim()) != Some(CSV_HEADER) {
+        bail!("{}: expected the header '{CSV_HEADER}'", path.display());
+    }
+    lines
+        .filter(|(_, line)| !line.trim().is_empty())
+        .map(|(index, line)| {
+            parse_row(line).with_context(|| format!("{}:{}: '{line}'", path.display(), index + 1))
+        })
+        .collect()
+}
+
+fn parse_row(line: &str) -> Result<Row> {
+    let fields = split_csv_line(line);
+    let [scene, label, method, requested, lights, batch, shadow_res, ssaa, triangles, gpu_ms, wall_ms, rel_mse, rmse, flip] =
+        &fields[..]
+    else {
+        bail!(
+            "expected {} fields, got {}",
+            CSV_HEADER.split(',').count(),
+            fields.len()
+        );
+    };
+    fn number<T: std::str::FromStr>(name: &str, field: &str) -> Result<T> {
+        field
+            .parse()
+            .map_err(|_| anyhow!("{name}: not a number: '{field}'"))
+    }
+    let method: Method = method.parse().map_err(|e| anyhow!("method: {e}"))?;
+    Ok(Row {
+        scene: scene.clone(),
+        setting: Setting::from_label(label, method)?,
+        lights_requested: number("lights_requested", requested)?,
+        lights: number("lights", lights)?,
+        batch: number("batch", batch)?,
+        shadow_res: number("shadow_res", shadow_res)?,
+        ssaa: number("ssaa", ssaa)?,
+        triangles: number("triangles", triangles)?,
+        gpu_ms: number("gpu_ms", gpu_ms)?,
+        wall_ms: number("wall_ms", wall_ms)?,
+        error: Comparison {
+            rel_mse: number("rel_mse", rel_mse)?,
+            rmse: number("rmse", rmse)?,
+            flip: number("flip", flip)?,
+        },
+    })
+}
+
+/// Splits one CSV line at commas outside double quotes (the labels have commas, no quotes).
+fn split_csv_line(line: &str) -> Vec<String> {
+    let mut fields = vec![String::new()];
+    let mut quoted = false;
+    for c in line.chars() {
+        match c {
+            '"' => quoted = !quoted,
+            ',' if !quoted => fields.push(String::new()),
+            _ => fields.last_mut().expect("starts with one field").push(c),
+        }
+    }
+    fields
+}
+
+/// `PATH`: error against time per scene, one curve per method (the scene's other settings)
+/// and Mitsuba's when measured; `PATH-settings.png`: the same for median cut's batch sizes,
+/// shadow resolutions and SSAA.
+fn write_plots(
+    path: &Path,
+    scenes: &[&str],
+    rows: &[Row],
+    mitsuba: Option<&[MitsubaPoint]>,
+) -> Result<()> {
+    let panels = |keep: &dyn Fn(&Setting) -> bool| -> Vec<Panel> {
+        scenes
+            .iter()
+            .map(|&scene| {
+                let mine: Vec<&Row> = rows
+                    .iter()
+                    .filter(|r| r.scene == scene && keep(&r.setting))
+                    .collect();
+                let mut settings: Vec<&Setting> = Vec::new();
+                for row in &mine {
+                    if !settings.contains(&&row.setting) {
+                        settings.push(&row.setting);
+                    }
+                }
+                Panel {
+                    title: scene.to_owned(),
+                    x_label: "frame time (ms): GPU on lavapipe; Mitsuba: render".to_owned(),
+                    y_label: "relMSE".to_owned(),
+                    series: settings
+                        .into_iter()
+                        .map(|s| Series {
+                            label: s.label(),
+                            points: mine
+                                .iter()
+                                .filter(|r| &r.setting == s)
+                                .map(|r| (r.gpu_ms, r.error.rel_mse))
+                                .collect(),
+                        })
+                        .collect(),
+                    guide: Some((TARGET_REL_MSE, format!("relMSE {TARGET_REL_MSE}"))),
+                    // Error falls as time grows: the lower left stays empty.
+                    legend: SeriesLabelPosition::LowerLeft,
+                }
+            })
+            .collect()
+    };
+    let mut methods = panels(&Setting::is_plain);
+    if let Some(points) = mitsuba {
+        for (panel, &scene) in methods.iter_mut().zip(scenes) {
+            panel.series.push(Series {
+                label: "Mitsuba 3 (CPU, spp swept)".to_owned(),
+                points: points
+                    .iter()
+                    .filter(|p| p.scene == scene)
+                    .map(|p| (p.seconds * 1e3, p.rel_mse))
+                    .collect(),
+            });
+        }
+    }
+    plot::write_png(path, &methods, 3)?;
+    let has_variations = rows.iter().any(|r| !r.setting.is_plain());
+    if has_variations {
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let settings_path = path.with_file_name(format!("{stem}-settings.png"));
+        let median_cut = |s: &Setting| s.method == VARIED_METHOD;
+        plot::write_png(&settings_path, &panels(&median_cut), 3)?;
+    }
+    Ok(())
+}
+
+/// One measurement of Mitsuba: `spp` samples per pixel took `seconds` and reached `rel_mse`.
+struct MitsubaPoint {
+    scene: String,
+    spp: u32,
+    seconds: f64,
+    rel_mse: f64,
+}
+
+/// Reads the CSV of `tools/mitsuba_time_to_error.py`: `scene,spp,seconds,rel_mse` (a header,
+/// then one line per render; the scene is the file stem).
+fn read_mitsuba_csv(path: &Path) -> Result<Vec<MitsubaPoint>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, header)) if header.trim() == "scene,spp,seconds,rel_mse" => {}
+        _ => bail!(
+            "{}: expected the header 'scene,spp,seconds,rel_mse'",
+            path.display()
+        ),
+    }
+    lines
+        .filter(|(_, line)| !line.trim().is_empty())
+        .map(|(index, line)| {
+            let bad = || {
+                anyhow!(
+                    "{}:{}: expected scene,spp,seconds,rel_mse, got '{line}'",
+                    path.display(),
+                    index + 1
+                )
+            };
+            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+            let [scene, spp, seconds, rel_mse] = fields[..] else {
+                return Err(bad());
+            };
+            let point = MitsubaPoint {
+                scene: scene.to_owned(),
+                spp: spp.parse().map_err(|_| bad())?,
+                seconds: seconds.parse().map_err(|_| bad())?,
+                rel_mse: rel_mse.parse().map_err(|_| bad())?,
+            };
+            if !(point.seconds > 0.0 && point.rel_mse > 0.0) {
+                return Err(bad());
+            }
+            Ok(point)
+        })
+        .collect()
+}
+
+/// The time Mitsuba needs to reach `target`: interpolated log-log between the two samples
+/// that bracket it (relMSE falls about as 1/spp). `Err` holds what can be said instead.
+fn mitsuba_time_to(points: &[&MitsubaPoint], target: f64) -> Result<f64, String> {
+    let mut sorted: Vec<&&MitsubaPoint> = points.iter().collect();
+    sorted.sort_by_key(|p| p.spp);
+    let (first, last) = match (sorted.first(), sorted.last()) {
+        (Some(f), Some(l)) => (f, l),
+        _ => return Err("not measured".to_owned()),
+    };
+    if first.rel_mse <= target {
+        return Err(format!("< {:.2} s ({} spp)", first.seconds, first.spp));
+    }
+    for pair in sorted.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        if a.rel_mse > target && b.rel_mse <= target {
+            let t = (target.ln() - a.rel_mse.ln()) / (b.rel_mse.ln() - a.rel_mse.ln());
+            return Ok((a.seconds.ln() + t * (b.seconds.ln() - a.seconds.ln())).exp());
+        }
+    }
+    Err(format!("> {:.2} s ({} spp)", last.seconds, last.spp))
+}
+
+/// Least-squares slope k of ln(relMSE) against ln(N): the error falls as N^k.
+fn error_slope(points: &[(f64, f64)]) -> Option<f64> {
+    let logs: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+        .map(|p| (p.0.ln(), p.1.ln()))
+        .collect();
+    let n = logs.len() as f64;
+    if logs.len() < 2 {
+        return None;
+    }
+    let (mx, my) = (
+        logs.iter().map(|p| p.0).sum::<f64>() / n,
+        logs.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let sxx: f64 = logs.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = logs.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    (sxx > 0.0).then(|| sxy / sxx)
+}
+
+/// The Markdown summary: per scene the fastest configuration that reaches the target, the
+/// slopes of error against N, Mitsuba's time to the same error; then median cut's error at
+/// each N.
+fn summary(scenes: &[&str], rows: &[Row], mitsuba: Option<&[MitsubaPoint]>) -> String {
+    let mut md = String::new();
+    let mut methods: Vec<Method> = Vec::new();
+    let mut lights: Vec<u32> = Vec::new();
+    for row in rows {
+        if row.setting.is_plain() && !methods.contains(&row.setting.method) {
+            methods.push(row.setting.method);
+        }
+        if !lights.contains(&row.lights_requested) {
+            lights.push(row.lights_requested);
+        }
+    }
+    lights.sort_unstable();
+    let slopes_header: Vec<String> = methods.iter().map(|m| format!("k ({m})")).collect();
+    writeln!(md, "Fastest configuration reaching relMSE {TARGET_REL_MSE}, and how the error falls with N (relMSE ~ N^k, least squares over the sweep, each method with the scene's other settings). Times: median GPU frame time on this machine's lavapipe.\n").ok();
+    write!(
+        md,
+        "| scene | fastest with relMSE <= {TARGET_REL_MSE} | lights | frame (ms) | relMSE | {} |",
+        slopes_header.join(" | ")
+    )
+    .ok();
+    if mitsuba.is_some() {
+        write!(
+            md,
+            " Mitsuba to the same relMSE (s) | Mitsuba time / renderer frame time |"
+        )
+        .ok();
+    }
+    writeln!(md).ok();
+    let columns = 5 + methods.len() + if mitsuba.is_some() { 2 } else { 0 };
+    writeln!(md, "|{}", "---|".repeat(columns)).ok();
+    for &scene in scenes {
+        let mine: Vec<&Row> = rows.iter().filter(|r| r.scene == scene).collect();
+        let fastest = mine
+            .iter()
+            .filter(|r| r.error.rel_mse <= TARGET_REL_MSE)
+            .min_by(|a, b| a.gpu_ms.total_cmp(&b.gpu_ms));
+        // Without a configuration at the target, Mitsuba is compared with the most accurate one.
+        let compared = fastest.or_else(|| {
+            mine.iter()
+                .min_by(|a, b| a.error.rel_mse.total_cmp(&b.error.rel_mse))
+        });
+        match fastest {
+            Some(r) => write!(
+                md,
+                "| `{}` | {} | {} | {:.0} | {:.4} |",
+                scene,
+                r.setting.label(),
+                r.lights,
+                r.gpu_ms,
+                r.error.rel_mse
+            ),
+            None => match compared {
+                Some(best) => write!(
+                    md,
+                    "| `{}` | none (best: {}, {} lights, relMSE {:.4}) | | | |",
+                    scene,
+                    best.setting.label(),
+                    best.lights,
+                    best.error.rel_mse
+                ),
+                None => write!(md, "| `{}` | not rendered | | | |", scene),
+            },
+        }
+        .ok();
+        for &method in &methods {
+            let points: Vec<(f64, f64)> = mine
+                .iter()
+                .filter(|r| r.setting == Setting::of(method))
+                .map(|r| (r.lights as f64, r.error.rel_mse))
+                .collect();
+            match error_slope(&points) {
+                Some(k) => write!(md, " {k:+.2} |"),
+                None => write!(md, " |"),
+            }
+            .ok();
+        }
+        if let (Some(points), Some(row)) = (mitsuba, compared) {
+            let points: Vec<&MitsubaPoint> = points.iter().filter(|p| p.scene == scene).collect();
+            match mitsuba_time_to(&points, row.error.rel_mse) {
+                Ok(seconds) => write!(md, " {seconds:.3} | {:.3} |", seconds / (row.gpu_ms / 1e3)),
+                Err(text) => write!(md, " {text} | |"),
+            }
+            .ok();
+        } else if mitsuba.is_some() {
+            write!(md, " | |").ok();
+        }
+        writeln!(md).ok();
+    }
+
+    let plain = Setting::of(VARIED_METHOD);
+    writeln!(
+        md,
+        "\nrelMSE of {} (the scene's other settings) against N:\n",
+        plain.label()
+    )
+    .ok();
+    writeln!(
+        md,
+        "| scene | {} |",
+        lights
+            .iter()
+            .map(|n| format!("N = {n}"))
+            .collect::<Vec<_>>()
+            .join(" | ")
+    )
+    .ok();
+    writeln!(md, "|---|{}", "---|".repeat(lights.len())).ok();
+    for &scene in scenes {
+        write!(md, "| `{}` |", scene).ok();
+        for &n in &lights {
+            match rows
+                .iter()
+                .find(|r| r.scene == scene && r.setting == plain && r.lights_requested == n)
+            {
+                Some(r) => write!(md, " {:.4} |", r.error.rel_mse),
+                None => write!(md, " |"),
+            }
+            .ok();
+        }
+        writeln!(md).ok();
+    }
+    md
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(spp: u32, seconds: f64, rel_mse: f64) -> MitsubaPoint {
+        MitsubaPoint {
+            scene: "s".into(),
+            spp,
+            seconds,
+            rel_mse,
+        }
+    }
+
+    #[test]
+    fn mitsuba_time_interpolates_log_log() {
+        let points = [point(1, 1.0, 0.1), point(4, 4.0, 0.025)];
+        let refs: Vec<&MitsubaPoint> = points.iter().collect();
+        let t = mitsuba_time_to(&refs, 0.05).unwrap();
+        assert!((t - 2.0).abs() < 1e-9, "{t}");
+        assert!(mitsuba_time_to(&refs, 0.2).unwrap_err().starts_with('<'));
+        assert!(mitsuba_time_to(&refs, 0.001).unwrap_err().starts_with('>'));
+    }
+
+    #[test]
+    fn slope_of_a_power_law() {
+        let points: Vec<(f64, f64)> = [4.0, 16.0, 64.0]
+            .iter()
+            .map(|&n: &f64| (n, 0.5 * n.powf(-0.75)))
+            .collect();
+        assert!((error_slope(&points).unwrap() + 0.75).abs() < 1e-9);
+        assert_eq!(error_slope(&points[..1]), None);
+    }
+
+    #[test]
+    fn csv_rows_read_back() {
+        let row = Row {
+            scene: "s".into(),
+            setting: Setting {
+                batch: Some(4),
+                ssaa: Some(2),
+                ..Setting::of(Method::MedianCut)
+            },
+            lights_requested: 64,
+            lights: 63,
+            batch: 4,
+            shadow_res: 1024,
+            ssaa: 2,
+            triangles: 10,
+            gpu_ms: 1.5,
+            wall_ms: 2.5,
+            error: Comparison {
+                rel_mse: 0.01,
+                rmse: 0.2,
+                flip: 0.03,
+            },
+        };
+        let back = parse_row(&csv_row(&row)).unwrap();
+        assert_eq!(back.setting, row.setting);
+        assert_eq!((back.lights, back.ssaa, back.gpu_ms), (63, 2, 1.5));
+        assert_eq!(back.error, row.error);
+        assert!(parse_row("s,uniform").is_err());
+        assert!(Setting::from_label("median-cut, tiles 4", Method::MedianCut).is_err());
+    }
+
+    #[test]
+    fn labels_name_what_differs() {
+        assert_eq!(Setting::of(Method::Uniform).label(), "uniform");
+        let s = Setting {
+            shadow_res: Some(256),
+            ..Setting::of(Method::MedianCut)
+        };
+        assert_eq!(s.label(), "median-cut, shadow 256");
+        assert!(!s.is_plain());
+    }
+}

@@ -1,0 +1,119 @@
+//! Accuracy against the Mitsuba 3 ground truth of `tests/reference/`: every reference scene,
+//! rendered with median cut and N = 256 lights (the scene's other settings as in its file),
+//! stays below its relMSE threshold.
+//!
+//! The thresholds are measurements (one table, [`MEASURED`]) times a stated margin
+//! ([`MARGIN`]); they are never loosened to let a change pass. A change that raises an error
+//! re-measures (`cargo test --test accuracy -- --nocapture` prints every error) and says why in
+//! its commit. Scenes whose maps or models are absent (`../shared/assets`) are skipped, saying
+//! so; `tools/accuracy_report.md` has the errors of other light counts and methods.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use probelight::job::{Job, Overrides};
+use probelight::metrics::{read_exr, rel_mse};
+use probelight::scene::{SceneFile, BUILTIN_PREFIX};
+
+/// The light count and method the thresholds hold for (the "median cut, N = 256").
+const LIGHTS: u32 = 256;
+const METHOD: &str = "median-cut";
+
+/// relMSE of each reference scene at [`LIGHTS`] lights by [`METHOD`], measured on lavapipe
+/// (Mesa 22.3 llvmpipe, 2 cores) on 2026-12-14 with this test, after commit 1547beb (the
+/// GGX-prefiltered reflection, which took the chrome spot from 0.060 to 0.032). The studio
+/// scenes are above 0.01 at SSAA 1: silhouette aliasing against the box-filtered reference
+/// (`tools/accuracy_report.md`).
+const MEASURED: &[(&str, f64)] = &[
+    ("spot_bunny_warehouse", 0.003430),
+    ("spot_chrome_studio", 0.032026),
+    ("spot_forest_noground", 0.002226),
+    ("spot_metal_bridge", 0.006894),
+    ("spot_mixed_lobby", 0.002325),
+    ("spot_studio", 0.011654),
+    ("spot_sunrise", 0.001837),
+];
+
+/// Threshold = measured x 1.2: room for other drivers' rasterisation and shadow-map rounding
+/// (a GPU's results differ from llvmpipe's in the last bits), small enough to catch a change
+/// that makes any scene a fifth worse.
+const MARGIN: f64 = 1.2;
+
+fn reference_dir() -> PathBuf {
+    common::repo().join("tests/reference")
+}
+
+/// The files a scene reads that are not there (paths in a scene file are relative to it).
+fn missing_files(scene: &Path) -> Vec<PathBuf> {
+    let file = SceneFile::load(scene).expect("reference scene parses");
+    let dir = scene.parent().expect("a scene file has a folder");
+    std::iter::once(&file.environment.path)
+        .chain(file.objects.iter().map(|o| &o.path))
+        .filter(|p| !p.starts_with(BUILTIN_PREFIX))
+        .map(|p| dir.join(p))
+        .filter(|p| !p.is_file())
+        .collect()
+}
+
+#[test]
+fn reference_scenes_stay_below_their_relmse_threshold() {
+    let renderer = common::renderer();
+    let overrides = Overrides {
+        lights: Some(LIGHTS),
+        method: Some(METHOD.into()),
+        ..Default::default()
+    };
+    let mut failures = Vec::new();
+    let mut rendered = 0;
+    for &(name, measured) in MEASURED {
+        let scene = reference_dir().join(format!("{name}.toml"));
+        let missing = missing_files(&scene);
+        if !missing.is_empty() {
+            eprintln!("skipping {name}: missing {missing:?} (the shared assets are not beside the repository)");
+            continue;
+        }
+        let job = Job::prepare(Some(&scene), &overrides).expect("reference scene loads");
+        let image = common::render_job(&renderer, &job);
+        let reference =
+            read_exr(reference_dir().join(format!("{name}.exr"))).expect("reference EXR");
+        let error = rel_mse(&image, &reference).expect("comparable images");
+        let threshold = measured * MARGIN;
+        eprintln!("{name}: relMSE {error:.6} (measured {measured:.6}, threshold {threshold:.6})");
+        if error >= threshold {
+            failures.push(format!(
+                "{name}: relMSE {error:.6} >= threshold {threshold:.6}"
+            ));
+        }
+        rendered += 1;
+    }
+    assert!(failures.is_empty(), "{}", failures.join("; "));
+    if rendered == 0 {
+        eprintln!("skipped every reference scene: no accuracy was checked");
+    }
+}
+
+/// Every reference in `tests/reference/` has a threshold, so a new scene cannot go unchecked.
+#[test]
+fn every_reference_scene_has_a_threshold() {
+    let mut scenes: Vec<String> = std::fs::read_dir(reference_dir())
+        .expect("tests/reference")
+        .filter_map(|entry| {
+            let path = entry.expect("directory entry").path();
+            let has_reference = path.extension().is_some_and(|e| e == "toml")
+                && path.with_extension("exr").is_file();
+            has_reference.then(|| {
+                path.file_stem()
+                    .expect("file name")
+                    .to_string_lossy()
+                    .into_owned()
+            })
+        })
+        .collect();
+    scenes.sort();
+    let listed: Vec<&str> = MEASURED.iter().map(|&(name, _)| name).collect();
+    assert_eq!(
+        scenes, listed,
+        "tests/reference/ and MEASURED list different scenes"
+    );
+}
