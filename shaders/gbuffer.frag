@@ -46,7 +46,7 @@ vec2 octahedral_encode(vec3 n) {
 // a ground plane the chain was made from the map with its lower hemisphere black, as the
 // ground hides it (and a direct-lighting renderer does not count light the ground reflects).
 vec3 environment_reflection(vec3 n, vec3 v, vec3 base, float roughness, float metallic, float specular) {
-    float weight = reflection_weight(roughness, frame.reflection.x);
+    float weight = reflection_weight(roughness, frame.reflection.x) * frame.reflection.w;
     vec3 r = reflect(-v, n);
     if (weight <= 0.0 || specular < 0.0) {
         return vec3(0.0);

@@ -85,7 +85,7 @@ void main() {
     }
     s.base_color = albedo_metallic.rgb;
     s.metallic = albedo_metallic.a;
-    s.light_specular = 1.0 - reflection_weight(s.roughness, frame.reflection.x);
+    s.light_specular = 1.0 - reflection_weight(s.roughness, frame.reflection.x) * frame.reflection.w;
     vec3 v = normalize(frame.camera_pos.xyz - s.position);
 
     vec3 sum = vec3(0.0);

@@ -64,6 +64,9 @@ pub struct Overrides {
     /// Switch glow off (its passes are then not in the graph).
     #[arg(long = "no-glow")]
     pub no_glow: bool,
+    /// Let the lights carry every specular lobe (no environment reflection on glossy surfaces).
+    #[arg(long = "no-reflection")]
+    pub no_reflection: bool,
     /// Switch shadows off (no shadow pass in the graph).
     #[arg(long = "no-shadows")]
     pub no_shadows: bool,
@@ -126,6 +129,9 @@ impl Overrides {
         }
         if self.no_glow {
             r.glow = false;
+        }
+        if self.no_reflection {
+            r.reflection = false;
         }
         if self.no_shadows {
             r.shadows = false;
@@ -245,6 +251,7 @@ impl Job {
                 camera_position: scene.camera.position,
                 ground_height: ground.enabled.then_some(ground.height),
                 shadow_catcher: ground.enabled && ground.shadow_catcher,
+                environment_reflection: scene.file.render.reflection,
                 hemisphere_solid_angle: match self.hemisphere {
                     Hemisphere::Upper => 2.0 * std::f32::consts::PI,
                     Hemisphere::Full => 4.0 * std::f32::consts::PI,

@@ -244,6 +244,8 @@ pub struct SceneInputs<'a> {
     pub ground_height: Option<f32>,
     /// The ground shows the environment behind it, darkened by shadows (differential rendering).
     pub shadow_catcher: bool,
+    /// Glossy lobes narrower than the lights' spacing reflect the prefiltered environment.
+    pub environment_reflection: bool,
     /// Solid angle the lights were spread over (2 pi for the upper hemisphere, 4 pi for all).
     pub hemisphere_solid_angle: f32,
     pub shadows: bool,
@@ -389,7 +391,7 @@ impl SceneGpu {
                 light_spacing(inputs.lights.len(), inputs.hemisphere_solid_angle),
                 inputs.environment.mip_chain_len() as f32,
                 inputs.environment.height as f32,
-                0.0,
+                if inputs.environment_reflection { 1.0 } else { 0.0 },
             ],
         };
         self.frame_data = frame;

@@ -117,3 +117,28 @@ fn every_reference_scene_has_a_threshold() {
         "tests/reference/ and MEASURED list different scenes"
     );
 }
+
+/// The environment reflection lowers the error of a glossy scene: the chrome spot (roughness
+/// 0.2) at 256 lights, against its reference, with the reflection and with the lights carrying
+/// the whole specular lobe (`--no-reflection`). Measured: 0.032 with, 0.094 without
+/// (`tools/accuracy_report.md`); the test asks for at least a factor 2.
+#[test]
+fn environment_reflection_lowers_the_glossy_error() {
+    let name = "spot_chrome_studio";
+    let scene = reference_dir().join(format!("{name}.toml"));
+    let missing = missing_files(&scene);
+    if !missing.is_empty() {
+        eprintln!("skipping {name}: missing {missing:?} (the shared assets are not beside the repository)");
+        return;
+    }
+    let renderer = common::renderer();
+    let reference = read_exr(reference_dir().join(format!("{name}.exr"))).expect("reference EXR");
+    let error = |no_reflection| {
+        let overrides = Overrides { lights: Some(LIGHTS), method: Some(METHOD.into()), no_reflection, ..Default::default() };
+        let job = Job::prepare(Some(&scene), &overrides).expect("reference scene loads");
+        rel_mse(&common::render_job(&renderer, &job), &reference).expect("comparable images")
+    };
+    let (with, without) = (error(false), error(true));
+    eprintln!("{name}: relMSE {with:.6} with the reflection, {without:.6} without");
+    assert!(with * 2.0 < without, "reflection: {with}, lights only: {without}");
+}

@@ -8,5 +8,6 @@ struct FrameData {
     vec4 shadow;          // x = normal offset in shadow texels, y = shadow map resolution
     vec4 catcher;         // rgb: unshadowed irradiance of an upward surface, sum E_i max(0, l_i.y)
     vec4 reflection;      // x = angular spacing of the lights (rad), y = environment mip levels,
-                          // z = environment map height (texels)
+                          // z = environment map height (texels), w = 1 with the environment
+                          // reflection on, 0 when the lights carry every specular lobe
 };

@@ -100,7 +100,8 @@ pub struct FrameData {
     /// the denominator of the shadow catcher's shadowed/unshadowed ratio.
     pub catcher: [f32; 4],
     /// x = angular spacing of the lights in radians (`sqrt(solid angle / N)`), y = mip levels
-    /// of the environment texture, z = its height in texels.
+    /// of the environment texture, z = its height in texels, w = 1 with the environment
+    /// reflection on (0: the lights carry every specular lobe).
     pub reflection: [f32; 4],
 }
 

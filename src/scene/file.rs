@@ -226,6 +226,9 @@ pub struct RenderDesc {
     pub glow_strength: f32,
     /// Number of glow levels (each half the size of the one before). Default 5; in [1, 8].
     pub glow_levels: u32,
+    /// Glossy surfaces reflect the prefiltered environment for lobes narrower than the lights'
+    /// spacing. Default true.
+    pub reflection: bool,
     /// Exposure from the image's log-average luminance (`exposure` then scales it). Default false.
     pub auto_exposure: bool,
     /// G-buffer layout, `"lean"` (depth, octahedral normals, RGBA8 colour) or `"paper"` (the
@@ -249,6 +252,7 @@ impl Default for RenderDesc {
             shadows: true,
             glow_strength: 0.1,
             glow_levels: 5,
+            reflection: true,
             auto_exposure: false,
             gbuffer: "lean".to_owned(),
         }
