@@ -391,7 +391,11 @@ impl SceneGpu {
                 light_spacing(inputs.lights.len(), inputs.hemisphere_solid_angle),
                 inputs.environment.mip_chain_len() as f32,
                 inputs.environment.height as f32,
-                if inputs.environment_reflection { 1.0 } else { 0.0 },
+                if inputs.environment_reflection {
+                    1.0
+                } else {
+                    0.0
+                },
             ],
         };
         self.frame_data = frame;

@@ -134,11 +134,19 @@ fn environment_reflection_lowers_the_glossy_error() {
     let renderer = common::renderer();
     let reference = read_exr(reference_dir().join(format!("{name}.exr"))).expect("reference EXR");
     let error = |no_reflection| {
-        let overrides = Overrides { lights: Some(LIGHTS), method: Some(METHOD.into()), no_reflection, ..Default::default() };
+        let overrides = Overrides {
+            lights: Some(LIGHTS),
+            method: Some(METHOD.into()),
+            no_reflection,
+            ..Default::default()
+        };
         let job = Job::prepare(Some(&scene), &overrides).expect("reference scene loads");
         rel_mse(&common::render_job(&renderer, &job), &reference).expect("comparable images")
     };
     let (with, without) = (error(false), error(true));
     eprintln!("{name}: relMSE {with:.6} with the reflection, {without:.6} without");
-    assert!(with * 2.0 < without, "reflection: {with}, lights only: {without}");
+    assert!(
+        with * 2.0 < without,
+        "reflection: {with}, lights only: {without}"
+    );
 }
