@@ -56,7 +56,8 @@ float visibility(uint index, vec3 p, vec3 n) {
     float lit = 0.0;
     for (int y = -r; y <= r; ++y) {
         for (int x = -r; x <= r; ++x) {
-            lit += texture(shadow_maps, vec4(uv + vec2(x, y) * texel, float(index), reference));
+            // The batch's shadow-map array starts with its first light.
+            lit += texture(shadow_maps, vec4(uv + vec2(x, y) * texel, float(index - batch.first), reference));
         }
     }
     return lit / float((2 * r + 1) * (2 * r + 1));

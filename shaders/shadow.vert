@@ -1,6 +1,7 @@
 #version 460
-// Depth-only rendering of every shadow map at once: instance i draws the scene into layer i of
-// the shadow-map array (gl_Layer from the vertex shader, Vulkan 1.2 shaderOutputLayer).
+// Depth-only rendering of one light batch's shadow maps at once: instance i draws the scene for
+// light first_light + i into layer i of the batch's shadow-map array (gl_Layer from the vertex
+// shader, Vulkan 1.2 shaderOutputLayer).
 #extension GL_ARB_shader_viewport_layer_array : require
 #include "lights.glsl"
 
@@ -11,6 +12,6 @@ layout(location = 0) in vec3 in_position;   // world space
 
 void main() {
     uint light = batch.first_light + gl_InstanceIndex;
-    gl_Layer = int(light);
+    gl_Layer = gl_InstanceIndex;
     gl_Position = lights[light].shadow_view_proj * vec4(in_position, 1.0);
 }

@@ -3,8 +3,9 @@
 //! tone-mapping pass when the HDR image is read back).
 //!
 //! ```text
-//! shadow_maps ─┐
-//! gbuffer ─────┼─> environment ─> light_batch_0 ─> ... ─> light_batch_k ─> [hdr] ─> tonemap ─> readback
+//!                              shadow_maps_0   shadow_maps_k
+//!                                    │               │
+//! gbuffer ─> environment ─> light_batch_0 ─> ... ─> light_batch_k ─> [resolve] ─> [glow] ─> tonemap ─> readback
 //! ```
 
 use anyhow::{Context as _, Result};
@@ -74,29 +75,39 @@ pub fn declare_shaded(
     // Shadow maps only when something casts a shadow.
     let shadows =
         settings.shadows && scene.draws.iter().any(|d| d.casts_shadow) && scene.light_count > 0;
-    let shadow_maps = shadows.then(|| {
-        passes.shadow.add(
-            &mut graph,
-            &bindings,
-            &scene.draws,
-            settings.shadow_resolution,
-        )
-    });
     let gbuffer = passes
         .gbuffer
         .add(&mut graph, &bindings, &scene.draws, scale, settings.gbuffer);
-    let hdr = passes
-        .environment
-        .add(&mut graph, &bindings, &gbuffer, renderer.hdr_format, scale);
-    let hdr = passes.light_batch.add(
-        &mut graph,
-        &bindings,
-        &gbuffer,
-        shadow_maps.as_ref(),
-        renderer.fallback_shadow_map.view,
-        hdr,
-        settings.batch,
-    );
+    let mut hdr =
+        passes
+            .environment
+            .add(&mut graph, &bindings, &gbuffer, renderer.hdr_format, scale);
+    // Per batch of lights: their shadow maps, then their shading. A batch's shadow maps are
+    // dead once it is shaded, so every batch's maps can share one allocation.
+    let batch = settings.batch.max(1);
+    for (index, first) in (0..scene.light_count).step_by(batch as usize).enumerate() {
+        let lights = first..(first + batch).min(scene.light_count);
+        let shadow_maps = shadows.then(|| {
+            passes.shadow.add(
+                &mut graph,
+                &bindings,
+                &scene.draws,
+                settings.shadow_resolution,
+                lights.clone(),
+                index as u32,
+            )
+        });
+        hdr = passes.light_batch.add(
+            &mut graph,
+            &bindings,
+            &gbuffer,
+            shadow_maps.as_ref(),
+            renderer.fallback_shadow_map.view,
+            hdr,
+            lights,
+            index as u32,
+        );
+    }
     let hdr = if settings.ssaa > 1 {
         passes.resolve.add(&mut graph, &bindings, &hdr)
     } else {

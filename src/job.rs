@@ -140,6 +140,20 @@ impl Overrides {
     }
 }
 
+/// Memory the shadow maps of one light batch may take when `--batch` is not given.
+pub const SHADOW_BATCH_BUDGET_BYTES: u64 = 512 << 20;
+
+/// All lights in one pass where the shadow maps fit [`SHADOW_BATCH_BUDGET_BYTES`]; else the
+/// largest batch that fits (each batch's maps then reuse the previous batch's memory). One pass
+/// is also the most accurate: every pass rounds the fp16 sum.
+pub fn default_batch(light_count: u32, shadow_resolution: u32) -> u32 {
+    let bytes_per_map = u64::from(shadow_resolution).pow(2) * 2; // D16
+    let fitting = (SHADOW_BATCH_BUDGET_BYTES / bytes_per_map.max(1)).max(1);
+    light_count
+        .max(1)
+        .min(fitting.min(u64::from(u32::MAX)) as u32)
+}
+
 /// Everything a frame needs, on the CPU.
 pub struct Job {
     pub scene: Scene,
@@ -213,7 +227,9 @@ impl Job {
             gbuffer,
             width: r.width,
             height: r.height,
-            batch: r.batch.unwrap_or(light_count.max(1)),
+            batch: r
+                .batch
+                .unwrap_or_else(|| default_batch(light_count, r.shadow_res)),
             shadows: r.shadows,
             shadow_resolution: r.shadow_res,
             exposure: r.exposure,
@@ -263,5 +279,18 @@ impl Job {
                 receiver_bounds: scene.bounds,
             },
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::default_batch;
+
+    #[test]
+    fn default_batch_keeps_a_batch_of_shadow_maps_under_the_budget() {
+        assert_eq!(default_batch(64, 1024), 64); // 128 MiB: one pass
+        assert_eq!(default_batch(1024, 1024), 256); // 2 GiB in all: 4 passes of 512 MiB
+        assert_eq!(default_batch(1024, 16384), 1); // one 512 MiB map per pass
+        assert_eq!(default_batch(0, 1024), 1);
     }
 }

@@ -1,6 +1,8 @@
 //! Light-batch passes: ceil(N / K) fullscreen passes, each shading K lights from the G-buffer
-//! and the shadow-map array and adding them into the HDR target. A far-plane triangle with a
+//! and its batch's shadow-map array and adding them into the HDR target. A far-plane triangle with a
 //! GREATER depth test against the read-only G-buffer depth skips background pixels.
+
+use std::ops::Range;
 
 use anyhow::Result;
 use ash::vk;
@@ -88,9 +90,9 @@ impl LightBatchPass {
         }
     }
 
-    /// Declares ceil(light_count / batch) passes adding into `hdr`. `shadow_maps` is the shadow
-    /// pass's output, or, with shadows off, `fallback_shadow_map` (a constant image that is never
-    /// sampled but keeps the descriptor valid).
+    /// Declares the light-batch pass of `lights`, adding into `hdr`. `shadow_maps` is the
+    /// batch's shadow-map array, or, with shadows off, `fallback_shadow_map` (a constant image
+    /// that is never sampled but keeps the descriptor valid).
     #[allow(clippy::too_many_arguments)]
     pub fn add(
         &self,
@@ -99,66 +101,60 @@ impl LightBatchPass {
         gbuffer: &GBuffer,
         shadow_maps: Option<&ImageHandle>,
         fallback_shadow_map: vk::ImageView,
-        mut hdr: ImageHandle,
-        batch: u32,
+        hdr: ImageHandle,
+        lights: Range<u32>,
+        batch_index: u32,
     ) -> ImageHandle {
-        let batch = batch.max(1);
-        let passes = bindings.light_count.div_ceil(batch);
         let pipeline = self.variants[variant_index(shadow_maps.is_some(), gbuffer.layout)];
-        for index in 0..passes {
-            let first = index * batch;
-            let count = batch.min(bindings.light_count - first);
-            let mut pass = graph.add_pass(&format!("light_batch_{index}"), PassKind::Graphics);
-            pass.read_depth(&gbuffer.depth);
-            let fragment = vk::PipelineStageFlags2::FRAGMENT_SHADER;
-            let reads = [
-                Some(&gbuffer.depth),
-                Some(&gbuffer.albedo_metallic),
-                Some(&gbuffer.normal_roughness),
-                shadow_maps,
-                gbuffer.position.as_ref(),
-            ];
-            for image in reads.into_iter().flatten() {
-                pass.read_sampled(image, fragment);
-            }
-            hdr = pass.write_color(hdr, LoadOp::Load);
-            let depth = gbuffer.depth.id();
-            let albedo = gbuffer.albedo_metallic.id();
-            let normal = gbuffer.normal_roughness.id();
-            let shadows = shadow_maps.map(|m| m.id());
-            // The lean layout has no position target; binding 7 then gets the depth image,
-            // which the shader (PAPER_LAYOUT = false) never reads.
-            let position = gbuffer.position.as_ref().map_or(depth, |p| p.id());
-            let bindings = *bindings;
-            pass.execute(move |rec: &mut RecordCtx| {
-                let nearest = bindings.samplers.nearest;
-                let shadow_view = shadows.map_or(fallback_shadow_map, |id| rec.array_view(id));
-                rec.set_full_viewport();
-                bind(
-                    &rec.device,
-                    &rec.push_descriptor,
-                    rec.cmd,
-                    &pipeline,
-                    &[
-                        Descriptor::Uniform(bindings.frame),
-                        Descriptor::Sampled(rec.view(depth), nearest),
-                        Descriptor::Sampled(rec.view(albedo), nearest),
-                        Descriptor::Sampled(rec.view(normal), nearest),
-                        Descriptor::Sampled(shadow_view, bindings.samplers.shadow),
-                        Descriptor::Storage(bindings.lights),
-                        Descriptor::Sampled(bindings.environment, bindings.samplers.linear),
-                        Descriptor::Sampled(rec.view(position), nearest),
-                    ],
-                );
-                push_constants(
-                    &rec.device,
-                    rec.cmd,
-                    &pipeline,
-                    &BatchConstants { first, count },
-                );
-                unsafe { rec.device.cmd_draw(rec.cmd, 3, 1, 0, 0) };
-            });
+        let mut pass = graph.add_pass(&format!("light_batch_{batch_index}"), PassKind::Graphics);
+        pass.read_depth(&gbuffer.depth);
+        let fragment = vk::PipelineStageFlags2::FRAGMENT_SHADER;
+        let reads = [
+            Some(&gbuffer.depth),
+            Some(&gbuffer.albedo_metallic),
+            Some(&gbuffer.normal_roughness),
+            shadow_maps,
+            gbuffer.position.as_ref(),
+        ];
+        for image in reads.into_iter().flatten() {
+            pass.read_sampled(image, fragment);
         }
+        let hdr = pass.write_color(hdr, LoadOp::Load);
+        let depth = gbuffer.depth.id();
+        let albedo = gbuffer.albedo_metallic.id();
+        let normal = gbuffer.normal_roughness.id();
+        let shadows = shadow_maps.map(|m| m.id());
+        // The lean layout has no position target; binding 7 then gets the depth image,
+        // which the shader (PAPER_LAYOUT = false) never reads.
+        let position = gbuffer.position.as_ref().map_or(depth, |p| p.id());
+        let bindings = *bindings;
+        let constants = BatchConstants {
+            first: lights.start,
+            count: lights.len() as u32,
+        };
+        pass.execute(move |rec: &mut RecordCtx| {
+            let nearest = bindings.samplers.nearest;
+            let shadow_view = shadows.map_or(fallback_shadow_map, |id| rec.array_view(id));
+            rec.set_full_viewport();
+            bind(
+                &rec.device,
+                &rec.push_descriptor,
+                rec.cmd,
+                &pipeline,
+                &[
+                    Descriptor::Uniform(bindings.frame),
+                    Descriptor::Sampled(rec.view(depth), nearest),
+                    Descriptor::Sampled(rec.view(albedo), nearest),
+                    Descriptor::Sampled(rec.view(normal), nearest),
+                    Descriptor::Sampled(shadow_view, bindings.samplers.shadow),
+                    Descriptor::Storage(bindings.lights),
+                    Descriptor::Sampled(bindings.environment, bindings.samplers.linear),
+                    Descriptor::Sampled(rec.view(position), nearest),
+                ],
+            );
+            push_constants(&rec.device, rec.cmd, &pipeline, &constants);
+            unsafe { rec.device.cmd_draw(rec.cmd, 3, 1, 0, 0) };
+        });
         hdr
     }
 }

@@ -2,6 +2,8 @@
 //! layer i for light i (instanced draws, `gl_Layer` from the vertex shader). Depth bias is
 //! slope-scaled here and completed by a normal offset in the light-batch shader.
 
+use std::ops::Range;
+
 use anyhow::Result;
 use ash::vk;
 use probelight_graph::{
@@ -51,27 +53,33 @@ impl ShadowPass {
         self.pipeline.destroy(ctx);
     }
 
-    /// Declares the shadow pass; returns the shadow-map array (one layer per light).
+    /// Declares the shadow maps of the lights in `lights` (one batch): an array with one
+    /// layer per light, layer 0 for `lights.start`. Each batch has its own array, alive only
+    /// until its light-batch pass has read it, so the graph can give every batch the same
+    /// memory.
     pub fn add(
         &self,
         graph: &mut RenderGraph<RecordCtx>,
         bindings: &FrameBindings,
         meshes: &[MeshDraw],
         resolution: u32,
+        lights: Range<u32>,
+        batch_index: u32,
     ) -> ImageHandle {
+        let name = format!("shadow_maps_{batch_index}");
         let maps = graph.create_image(
-            "shadow_maps",
+            &name,
             ImageDesc {
                 format: formats::SHADOW,
                 extent: ImageExtent::Absolute {
                     width: resolution,
                     height: resolution,
                 },
-                layers: bindings.light_count.max(1),
+                layers: lights.len() as u32,
                 mip_levels: 1,
             },
         );
-        let mut pass = graph.add_pass("shadow_maps", PassKind::Graphics);
+        let mut pass = graph.add_pass(&name, PassKind::Graphics);
         let maps = pass.write_depth(maps, LoadOp::Clear(ClearValue::Depth(1.0)));
         let pipeline = self.pipeline;
         let casters: Vec<MeshDraw> = meshes.iter().copied().filter(|m| m.casts_shadow).collect();
@@ -85,7 +93,7 @@ impl ShadowPass {
                 &pipeline,
                 &[Descriptor::Storage(bindings.lights)],
             );
-            push_constants(&rec.device, rec.cmd, &pipeline, &0u32);
+            push_constants(&rec.device, rec.cmd, &pipeline, &lights.start);
             for mesh in &casters {
                 unsafe {
                     rec.device
@@ -99,7 +107,7 @@ impl ShadowPass {
                     rec.device.cmd_draw_indexed(
                         rec.cmd,
                         mesh.index_count,
-                        bindings.light_count,
+                        lights.len() as u32,
                         0,
                         0,
                         0,
