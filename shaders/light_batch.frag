@@ -51,7 +51,7 @@ float visibility(uint index, vec3 p, vec3 n) {
         return 1.0;  // outside every caster's footprint
     }
     float reference = min(ndc.z, 1.0);
-    int r = int(frame.counts.z);
+    int r = int(frame.shadow_filter.x);
     vec2 texel = vec2(1.0 / frame.shadow.y);
     float lit = 0.0;
     for (int y = -r; y <= r; ++y) {

@@ -272,7 +272,6 @@ impl Job {
                     Hemisphere::Upper => 2.0 * std::f32::consts::PI,
                     Hemisphere::Full => 4.0 * std::f32::consts::PI,
                 },
-                shadows: settings.shadows,
                 shadow_resolution: settings.shadow_resolution,
                 pcf_radius: 1,
                 caster_bounds: scene.object_bounds(),

@@ -248,7 +248,6 @@ pub struct SceneInputs<'a> {
     pub environment_reflection: bool,
     /// Solid angle the lights were spread over (2 pi for the upper hemisphere, 4 pi for all).
     pub hemisphere_solid_angle: f32,
-    pub shadows: bool,
     pub shadow_resolution: u32,
     pub pcf_radius: u32,
     /// Bounds of everything that casts shadows, and of everything that receives them.
@@ -263,7 +262,11 @@ impl SceneGpu {
             buffers: Vec::new(),
             textures: Vec::new(),
             samplers: Vec::new(),
-            environment: upload_environment(ctx, "environment", &[inputs.environment.clone()])?,
+            environment: upload_environment(
+                ctx,
+                "environment",
+                std::slice::from_ref(inputs.environment),
+            )?,
             reflected_environment: upload_environment(
                 ctx,
                 "reflected environment",
@@ -379,12 +382,7 @@ impl SceneGpu {
                 0.0,
                 0.0,
             ],
-            counts: [
-                lights.len() as u32,
-                inputs.shadows as u32,
-                inputs.pcf_radius,
-                0,
-            ],
+            shadow_filter: [inputs.pcf_radius, 0, 0, 0],
             shadow: [1.5, inputs.shadow_resolution as f32, 0.0, 0.0],
             catcher: upward_irradiance(inputs.lights),
             reflection: [
@@ -555,8 +553,8 @@ fn upward_irradiance(lights: &[Light]) -> [f32; 4] {
     let mut sum = [0.0f64; 3];
     for light in lights {
         let cos = light.dir.normalize().y.max(0.0) as f64;
-        for c in 0..3 {
-            sum[c] += light.rgb[c] as f64 * cos;
+        for (s, e) in sum.iter_mut().zip(light.rgb) {
+            *s += e as f64 * cos;
         }
     }
     [sum[0] as f32, sum[1] as f32, sum[2] as f32, 0.0]

@@ -46,13 +46,13 @@ impl EnvMap {
                     let mut sum = [0.0f64; 3];
                     for b in &bright {
                         let w = ggx_lobe(r, b.dir, alpha);
-                        for c in 0..3 {
-                            sum[c] += b.energy[c] * w;
+                        for (s, e) in sum.iter_mut().zip(b.energy) {
+                            *s += e * w;
                         }
                     }
                     let t = &mut level.texels[y * level.width + x];
-                    for c in 0..3 {
-                        t[c] += (sum[c] / norm) as f32;
+                    for (t, s) in t.iter_mut().zip(sum) {
+                        *t += (s / norm) as f32;
                     }
                 }
             }

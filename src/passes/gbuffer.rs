@@ -142,9 +142,9 @@ impl GBufferPass {
 
         let mut pass = graph.add_pass("gbuffer", PassKind::Graphics);
         let clear = LoadOp::Clear(ClearValue::Color([0.0; 4]));
-        let albedo_metallic = pass.write_color(albedo, clear.clone());
-        let normal_roughness = pass.write_color(normal, clear.clone());
-        let reflection = pass.write_color(reflection, clear.clone());
+        let albedo_metallic = pass.write_color(albedo, clear);
+        let normal_roughness = pass.write_color(normal, clear);
+        let reflection = pass.write_color(reflection, clear);
         let position = position.map(|p| pass.write_color(p, clear));
         let depth = pass.write_depth(depth, LoadOp::Clear(ClearValue::Depth(1.0)));
         let pipeline = match layout {

@@ -92,8 +92,8 @@ pub struct FrameData {
     pub camera_pos: [f32; 4],
     /// x = ground height, y = 1 when the ground is enabled.
     pub ground: [f32; 4],
-    /// x = light count, y = shadows enabled, z = PCF radius in texels.
-    pub counts: [u32; 4],
+    /// x = PCF radius in texels (yzw unused, for std140 alignment).
+    pub shadow_filter: [u32; 4],
     /// x = normal offset in shadow texels, y = shadow-map resolution.
     pub shadow: [f32; 4],
     /// rgb: the unshadowed irradiance of an upward-facing surface (`sum E_i max(0, l_i.y)`),
@@ -112,7 +112,7 @@ impl FrameData {
             inv_view_proj: [[0.0; 4]; 4],
             camera_pos: [0.0; 4],
             ground: [0.0; 4],
-            counts: [0; 4],
+            shadow_filter: [0; 4],
             shadow: [0.0; 4],
             catcher: [0.0; 4],
             reflection: [0.0; 4],

@@ -117,7 +117,7 @@ pub fn bad_pixels(x: &Image, r: &Image, tol: Tolerance) -> (usize, Image) {
             (a[1] - b[1]).abs(),
             (a[2] - b[2]).abs(),
         ];
-        if (0..3).any(|c| !(d[c] <= tol.abs + tol.rel * b[c].abs())) {
+        if (0..3).any(|c| d[c].is_nan() || d[c] > tol.abs + tol.rel * b[c].abs()) {
             bad += 1;
         }
         diff.rgb.push(d);
