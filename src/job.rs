@@ -191,15 +191,21 @@ impl Job {
             .hemisphere()
             .parse()
             .map_err(|e| anyhow!("{origin}: render.hemisphere: {e}"))?;
-        let (map, report) = match &scene.environment {
-            EnvironmentSource::File(path) => EnvMap::load(path)?,
-            EnvironmentSource::Embedded { name, bytes } => EnvMap::from_bytes(bytes, name)?,
+        let map = match &scene.environment {
+            EnvironmentSource::File(path) => {
+                let (map, report) = EnvMap::load(path)?;
+                if !report.is_clean() {
+                    log::warn!("{}: {report}", path.display());
+                }
+                map
+            }
+            // The built-in map's cleaning is known and documented: no warning on every run.
+            EnvironmentSource::Embedded { name, bytes } => {
+                let (map, report) = EnvMap::from_bytes(bytes, name)?;
+                log::info!("{name}: {report}");
+                map
+            }
         };
-        log::debug!(
-            "environment: {}x{}, cleaned: {report:?}",
-            map.width,
-            map.height
-        );
         let env = &scene.file.environment;
         let map = map.scaled(env.intensity).rotated_y(env.rotation_deg);
         let lights = extract_lights(&map, render.lights as usize, method, hemisphere);

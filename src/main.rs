@@ -211,7 +211,9 @@ fn lights(args: LightsArgs) -> Result<()> {
         .parse()
         .map_err(|e| anyhow!("--hemisphere: {e}"))?;
     let (map, report) = EnvMap::load(&args.env)?;
-    log::info!("{}: {report:?}", args.env.display());
+    if !report.is_clean() {
+        log::warn!("{}: {report}", args.env.display());
+    }
     let map = map.scaled(args.intensity).rotated_y(args.rotation_deg);
     if let Some(path) = &args.write_map {
         map.write_exr(path)?;

@@ -48,16 +48,14 @@ impl EnvMap {
     }
 
     /// Decodes and sanitises a map held in memory. `name` is used in messages and its
-    /// extension picks the format, as in [`EnvMap::load`].
+    /// extension picks the format, as in [`EnvMap::load`]. What cleaning replaced is in the
+    /// report, for the caller to tell the user about.
     pub fn from_bytes(bytes: &[u8], name: &str) -> Result<(EnvMap, SanitizeReport), EnvError> {
         let mut map = match format_of(name)? {
             Format::Hdr => decode_hdr(bytes, name)?,
             Format::Exr => decode_exr(bytes, name)?,
         };
         let report = map.sanitize();
-        if !report.is_clean() {
-            log::warn!("{name}: {report}");
-        }
         Ok((map, report))
     }
 }

@@ -21,7 +21,8 @@
 //!
 //! Decoded maps may hold NaN, infinite and negative values (lossy DWA compression rings
 //! around bright sources). [`EnvMap::sanitize`] replaces them, keeping the map's integral,
-//! by the rule documented in [`sanitize`]; the loader warns once per file. Reference renders
+//! by the rule documented in [`sanitize`]; the loader reports what it replaced (the command
+//! line warns about it once per file). Reference renders
 //! must use the map as cleaned here ([`EnvMap::write_exr`]).
 //!
 //! # Black maps

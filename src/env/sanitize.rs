@@ -69,7 +69,7 @@ impl std::fmt::Display for SanitizeReport {
 
 impl EnvMap {
     /// Makes every texel finite and non-negative by the rule in the module docs; returns what
-    /// it did. Does not log: the loader warns once per file.
+    /// it did. Does not log: the command line warns once per file.
     pub fn sanitize(&mut self) -> SanitizeReport {
         let mut report = SanitizeReport::default();
         for channel in 0..3 {
