@@ -9,8 +9,7 @@ use probelight::job::Overrides;
 
 #[test]
 fn white_furnace() {
-    let dir = std::env::temp_dir().join(format!("probelight-furnace-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("furnace");
     common::write_sphere_gltf(&dir.join("sphere.gltf"), 0.5, [0.0, 0.5, 0.0], 48, 96);
     EnvMap::constant(128, 64, [1.0; 3])
         .write_exr(&dir.join("white.exr"))

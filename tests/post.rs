@@ -3,8 +3,6 @@
 
 mod common;
 
-use std::path::PathBuf;
-
 use common::{job, render_with, renderer};
 use probelight::frame::{self, FrameSettings, Output};
 use probelight::job::{Job, Overrides};
@@ -15,8 +13,7 @@ use probelight::passes::resolve::check_supersampled_size;
 /// A scene with no geometry in its own temporary folder: the camera at the origin looks toward
 /// +X, the map's texel (u, v) = (0.25, 0.5), so every pixel is the environment behind it.
 fn environment_only(name: &str, map: &Image, overrides: &Overrides) -> Job {
-    let dir = std::env::temp_dir().join(format!("probelight-post-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir(&format!("post-{name}"));
     write_exr(dir.join("map.exr"), map).unwrap();
     let scene = r#"
 [environment]
@@ -32,9 +29,7 @@ width = 96
 height = 64
 lights = 8
 "#;
-    let path: PathBuf = dir.join("scene.toml");
-    std::fs::write(&path, scene).unwrap();
-    Job::prepare(Some(&path), overrides).unwrap()
+    Job::prepare(Some(&common::write_scene(&dir, scene)), overrides).unwrap()
 }
 
 /// A black 256 x 128 map with a 4 x 4 square of radiance 100 at column `x` of the middle row

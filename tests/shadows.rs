@@ -3,25 +3,12 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::Vec3;
 use probelight::env::EnvMap;
 use probelight::job::{Job, Overrides};
 use probelight::metrics::Image;
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("probelight-shadows-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn write_scene(dir: &Path, body: &str) -> PathBuf {
-    let path = dir.join("scene.toml");
-    std::fs::write(&path, body).unwrap();
-    path
-}
 
 /// A square of side `size` at y = 0, as a caster (unlike the ground plane, which never casts).
 fn write_quad(path: &Path, size: f32) {
@@ -40,10 +27,10 @@ fn render(scene: &Path, overrides: &Overrides) -> Image {
 /// same with and without shadows: no light shadows the plane it lights.
 #[test]
 fn plane_without_occluder_has_no_shadowed_pixel() {
-    let dir = temp_dir("plane");
+    let dir = common::temp_dir("shadows-plane");
     write_quad(&dir.join("quad.gltf"), 3.0);
     let studio = common::repo().join("assets/studio.exr");
-    let scene = write_scene(
+    let scene = common::write_scene(
         &dir,
         &format!(
             r#"
@@ -124,7 +111,7 @@ fn pixel_of(job: &Job, p: Vec3, width: u32, height: u32) -> (usize, usize) {
 /// tangent point in front of the sphere, z = R (sqrt 2 - 1), to a couple of pixels.
 #[test]
 fn sphere_contact_shadow_touches_without_acne() {
-    let dir = temp_dir("sphere");
+    let dir = common::temp_dir("shadows-sphere");
     let radius = 0.25;
     common::write_sphere_gltf(
         &dir.join("sphere.gltf"),
@@ -136,7 +123,7 @@ fn sphere_contact_shadow_touches_without_acne() {
     let light = Vec3::new(0.0, 1.0, 1.0).normalize();
     write_sun_map(&dir.join("sun.exr"), light);
     let (width, height) = (256, 256);
-    let scene = write_scene(
+    let scene = common::write_scene(
         &dir,
         &format!(
             r#"

@@ -16,11 +16,7 @@ use probelight::vk::ContextOptions;
 
 /// The spot model on a ground plane under the environment map `map_path`, 64 x 64 pixels.
 fn spot_under(name: &str, map_path: &Path, overrides: &Overrides) -> Job {
-    let dir = std::env::temp_dir().join(format!(
-        "probelight-stability-{name}-{}",
-        std::process::id()
-    ));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir(&format!("stability-{name}"));
     let spot = common::repo().join("assets/spot.glb");
     let scene = format!(
         r#"
@@ -43,16 +39,12 @@ shadow_res = 256
         map = map_path.display().to_string(),
         spot = spot.display().to_string(),
     );
-    let path = dir.join("scene.toml");
-    std::fs::write(&path, scene).unwrap();
-    Job::prepare(Some(&path), overrides).unwrap()
+    Job::prepare(Some(&common::write_scene(&dir, &scene)), overrides).unwrap()
 }
 
 /// Writes `map` as `NAME.exr` in a temporary folder.
 fn synthetic_map(name: &str, map: &Image) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("probelight-stability-maps-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp_dir("stability-maps");
     let path = dir.join(format!("{name}.exr"));
     write_exr(&path, map).unwrap();
     path

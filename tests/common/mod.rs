@@ -78,6 +78,21 @@ pub fn render_with(renderer: &Renderer, job: &Job, settings: &frame::FrameSettin
     }
 }
 
+/// A temporary folder of this test process for the files of test `name` (tests of one binary
+/// run in parallel threads, so each uses its own name).
+pub fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("probelight-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary folder");
+    dir
+}
+
+/// Writes `toml` as `scene.toml` in `dir`; returns its path.
+pub fn write_scene(dir: &std::path::Path, toml: &str) -> PathBuf {
+    let path = dir.join("scene.toml");
+    std::fs::write(&path, toml).expect("write the scene file");
+    path
+}
+
 /// Loads a scene from `tests/scenes/` with overrides.
 pub fn job(scene: &str, overrides: &Overrides) -> Job {
     Job::prepare(Some(&scene_path(scene)), overrides).expect("scene loads")
