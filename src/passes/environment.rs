@@ -9,7 +9,9 @@ use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, Re
 
 use super::gbuffer::GBuffer;
 use super::FrameBindings;
-use crate::vk::pipeline::{bind, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::pipeline::{
+    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+};
 use crate::vk::{Context, RecordCtx};
 
 #[derive(Clone, Copy)]
@@ -84,12 +86,9 @@ impl EnvironmentPass {
         let bindings = *bindings;
         let (depth, reflection) = (gbuffer.depth.id(), gbuffer.reflection.id());
         pass.execute(move |rec: &mut RecordCtx| {
-            rec.set_full_viewport();
             let nearest = bindings.samplers.nearest;
-            bind(
-                &rec.device,
-                &rec.push_descriptor,
-                rec.cmd,
+            draw_fullscreen(
+                rec,
                 &pipeline,
                 &[
                     Descriptor::Uniform(bindings.frame),
@@ -97,8 +96,8 @@ impl EnvironmentPass {
                     Descriptor::Sampled(rec.view(depth), nearest),
                     Descriptor::Sampled(rec.view(reflection), nearest),
                 ],
+                None::<&()>,
             );
-            unsafe { rec.device.cmd_draw(rec.cmd, 3, 1, 0, 0) };
         });
         hdr
     }

@@ -32,7 +32,7 @@ use probelight_graph::{
 use super::resolve::ResolvePass;
 use super::FrameBindings;
 use crate::vk::pipeline::{
-    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
 };
 use crate::vk::{Context, RecordCtx};
 
@@ -291,20 +291,11 @@ impl GlowPass {
             .collect();
         let pipeline = *pipeline;
         pass.execute(move |rec: &mut RecordCtx| {
-            rec.set_full_viewport();
             let descriptors: Vec<Descriptor> = inputs
                 .iter()
                 .map(|&(id, sampler)| Descriptor::Sampled(rec.view(id), sampler))
                 .collect();
-            bind(
-                &rec.device,
-                &rec.push_descriptor,
-                rec.cmd,
-                &pipeline,
-                &descriptors,
-            );
-            push_constants(&rec.device, rec.cmd, &pipeline, &constants);
-            unsafe { rec.device.cmd_draw(rec.cmd, 3, 1, 0, 0) };
+            draw_fullscreen(rec, &pipeline, &descriptors, Some(&constants));
         });
         target
     }

@@ -11,7 +11,7 @@ use probelight_graph::{ImageHandle, LoadOp, PassKind, RenderGraph};
 use super::gbuffer::{GBuffer, GBufferLayout};
 use super::{formats, FrameBindings};
 use crate::vk::pipeline::{
-    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
 };
 use crate::vk::{Context, RecordCtx};
 
@@ -135,11 +135,8 @@ impl LightBatchPass {
         pass.execute(move |rec: &mut RecordCtx| {
             let nearest = bindings.samplers.nearest;
             let shadow_view = shadows.map_or(fallback_shadow_map, |id| rec.array_view(id));
-            rec.set_full_viewport();
-            bind(
-                &rec.device,
-                &rec.push_descriptor,
-                rec.cmd,
+            draw_fullscreen(
+                rec,
                 &pipeline,
                 &[
                     Descriptor::Uniform(bindings.frame),
@@ -151,9 +148,8 @@ impl LightBatchPass {
                     Descriptor::Sampled(bindings.environment, bindings.samplers.linear),
                     Descriptor::Sampled(rec.view(position), nearest),
                 ],
+                Some(&constants),
             );
-            push_constants(&rec.device, rec.cmd, &pipeline, &constants);
-            unsafe { rec.device.cmd_draw(rec.cmd, 3, 1, 0, 0) };
         });
         hdr
     }

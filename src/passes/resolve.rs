@@ -9,7 +9,7 @@ use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, Re
 
 use super::FrameBindings;
 use crate::vk::pipeline::{
-    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
 };
 use crate::vk::{Context, RecordCtx};
 
@@ -198,17 +198,13 @@ impl ResolvePass {
         let source_id = source.id();
         let sampler = bindings.samplers.nearest;
         pass.execute(move |rec: &mut RecordCtx| {
-            rec.set_full_viewport();
-            bind(
-                &rec.device,
-                &rec.push_descriptor,
-                rec.cmd,
+            let target_size = [rec.render_extent.width, rec.render_extent.height];
+            draw_fullscreen(
+                rec,
                 &pipeline,
                 &[Descriptor::Sampled(rec.view(source_id), sampler)],
+                Some(&target_size),
             );
-            let target_size = [rec.render_extent.width, rec.render_extent.height];
-            push_constants(&rec.device, rec.cmd, &pipeline, &target_size);
-            unsafe { rec.device.cmd_draw(rec.cmd, 3, 1, 0, 0) };
         });
         target
     }

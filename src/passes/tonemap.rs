@@ -10,7 +10,7 @@ use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, Re
 
 use super::{formats, FrameBindings};
 use crate::vk::pipeline::{
-    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
 };
 use crate::vk::{Context, RecordCtx};
 
@@ -100,20 +100,11 @@ impl TonemapPass {
         let mean_id = mean_log_luminance.map_or(hdr_id, |mean| mean.id());
         let sampler = bindings.samplers.nearest;
         pass.execute(move |rec: &mut RecordCtx| {
-            rec.set_full_viewport();
             let descriptors = [
                 Descriptor::Sampled(rec.view(hdr_id), sampler),
                 Descriptor::Sampled(rec.view(mean_id), sampler),
             ];
-            bind(
-                &rec.device,
-                &rec.push_descriptor,
-                rec.cmd,
-                &pipeline,
-                &descriptors,
-            );
-            push_constants(&rec.device, rec.cmd, &pipeline, &exposure);
-            unsafe { rec.device.cmd_draw(rec.cmd, 3, 1, 0, 0) };
+            draw_fullscreen(rec, &pipeline, &descriptors, Some(&exposure));
         });
         ldr
     }

@@ -5,6 +5,7 @@ use anyhow::Result;
 use ash::vk;
 
 use super::context::Context;
+use super::executor::RecordCtx;
 use super::shaders::create_module;
 
 /// Vertex input of a pipeline.
@@ -322,6 +323,28 @@ pub fn bind(
             &writes,
         );
     }
+}
+
+/// The whole draw of a fullscreen pass: a viewport over the render extent, `pipeline` with
+/// its descriptors and push constants, and the one triangle of `fullscreen.vert`.
+pub fn draw_fullscreen<T: Copy>(
+    rec: &RecordCtx,
+    pipeline: &Pipeline,
+    descriptors: &[Descriptor],
+    constants: Option<&T>,
+) {
+    rec.set_full_viewport();
+    bind(
+        &rec.device,
+        &rec.push_descriptor,
+        rec.cmd,
+        pipeline,
+        descriptors,
+    );
+    if let Some(constants) = constants {
+        push_constants(&rec.device, rec.cmd, pipeline, constants);
+    }
+    unsafe { rec.device.cmd_draw(rec.cmd, 3, 1, 0, 0) };
 }
 
 /// Pushes `data` as the pipeline's push constants (vertex + fragment stages).
