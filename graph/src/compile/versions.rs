@@ -71,6 +71,26 @@ pub(crate) fn link_versions(declared: &Declarations) -> Result<VersionTable, Gra
     Ok(table)
 }
 
+/// The versions of the accessed resource and the index of the accessed one; an error if no
+/// pass has produced that version yet (a pass builder that was never finished).
+fn accessed_version<'t>(
+    declared: &Declarations,
+    table: &'t mut VersionTable,
+    pass: usize,
+    access: &Access,
+) -> Result<(&'t mut Vec<Version>, usize), GraphError> {
+    let versions = table.of_mut(access.resource);
+    let version = access.version as usize;
+    if version >= versions.len() {
+        return Err(GraphError::UnknownVersion {
+            pass: declared.passes[pass].name.clone(),
+            resource: declared.name_of(access.resource).to_owned(),
+            version: access.version,
+        });
+    }
+    Ok((versions, version))
+}
+
 fn link_write(
     declared: &Declarations,
     table: &mut VersionTable,
@@ -79,16 +99,8 @@ fn link_write(
 ) -> Result<(), GraphError> {
     let name = |p: usize| declared.passes[p].name.clone();
     let resource = declared.name_of(access.resource).to_owned();
-    let versions = table.of_mut(access.resource);
-    let version = access.version as usize;
+    let (versions, version) = accessed_version(declared, table, pass, access)?;
     let newest = versions.len() - 1;
-    if version > newest {
-        return Err(GraphError::UnknownVersion {
-            pass: name(pass),
-            resource,
-            version: access.version,
-        });
-    }
     if version < newest {
         return match versions[version + 1].writer {
             Some(first) if first == pass => Err(GraphError::IncompatibleUsage {
@@ -129,16 +141,8 @@ fn link_read(
 ) -> Result<(), GraphError> {
     let name = |p: usize| declared.passes[p].name.clone();
     let resource = declared.name_of(access.resource).to_owned();
-    let versions = table.of_mut(access.resource);
-    let version = access.version as usize;
+    let (versions, version) = accessed_version(declared, table, pass, access)?;
     let newest = versions.len() - 1;
-    if version > newest {
-        return Err(GraphError::UnknownVersion {
-            pass: name(pass),
-            resource,
-            version: access.version,
-        });
-    }
     if version < newest {
         let next = &mut versions[version + 1];
         return match next.writer {
