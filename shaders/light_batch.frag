@@ -1,7 +1,8 @@
 #version 460
 // One light-batch pass: shades lights [first, first + count) for every geometry pixel of the
 // G-buffer and adds the result into the HDR target (additive blending). Background pixels never
-// get here: the pass depth-tests its far-plane triangle against the G-buffer depth.
+// get here: the pass depth-tests its far-plane triangle against the G-buffer depth (the
+// FLAT_PIXELS pass, at output size, finds them in the G-buffer instead).
 #include "common.glsl"
 #include "frame.glsl"
 #include "brdf.glsl"
@@ -9,6 +10,14 @@
 
 layout(constant_id = 0) const bool SHADOWS = true;
 layout(constant_id = 1) const bool PAPER_LAYOUT = false;
+// Which fragments shade. Edge-aware supersampling splits a batch into two passes: EDGE_SAMPLES
+// at the supersampled size shades the samples of pixels that span a silhouette, crease or
+// material edge; FLAT_PIXELS at the output size shades every other pixel once, at the mean of
+// its samples' surface. The resolve adds the second to the box-filtered first.
+const int EVERY_SAMPLE = 0;
+const int EDGE_SAMPLES = 1;
+const int FLAT_PIXELS = 2;
+layout(constant_id = 2) const int SAMPLES = EVERY_SAMPLE;
 
 layout(set = 0, binding = 0) uniform Frame { FrameData frame; };
 layout(set = 0, binding = 1) uniform sampler2D depth_texture;
@@ -18,10 +27,28 @@ layout(set = 0, binding = 4) uniform sampler2DArrayShadow shadow_maps;
 layout(std430, set = 0, binding = 5) readonly buffer Lights { GpuLight lights[]; };
 layout(set = 0, binding = 6) uniform sampler2D environment;
 layout(set = 0, binding = 7) uniform sampler2D position_texture;   // paper layout only
+layout(std430, set = 0, binding = 8) readonly buffer ShadowMaps { GpuShadowMap shadow_data[]; };
+// The same shadow maps without comparison: blocker depths for the penumbra estimate.
+layout(set = 0, binding = 9) uniform sampler2DArray shadow_depths;
 
-layout(push_constant) uniform Batch { uint first; uint count; } batch;
+// Lights [first, first + count); their shadow maps start at first_map in this batch's array.
+// shading_block: the supersampling factor S (S x S G-buffer samples per output pixel).
+layout(push_constant) uniform Batch {
+    uint first;
+    uint count;
+    uint first_map;
+    uint shading_block;
+} batch;
 
 layout(location = 0) out vec4 out_radiance;
+
+// Widest penumbra filtered, in texels (a bound on the taps' spacing, not on their count).
+const float MAX_PENUMBRA_TEXELS = 16.0;
+// Tap spacing of a shared map per unit of tan(spread) x blocker distance. Measured against the
+// references (256 lights on 32 maps, relMSE against 256 maps): 0 (the hard shadow of the mean
+// direction) +26% sunrise, +12% forest, +21% lobby; 0.3 +5%, +3%, +13%; 0.5 +8%, +5%, +15%;
+// 1.0 +29%, +30%, +30%.
+const float PENUMBRA_SCALE = 0.3;
 
 vec3 octahedral_decode(vec2 e) {
     vec3 n = vec3(e, 1.0 - abs(e.x) - abs(e.y));
@@ -30,9 +57,66 @@ vec3 octahedral_decode(vec2 e) {
     return normalize(n);
 }
 
-// Fraction of light `index` that reaches `p`: percentage-closer filtering with explicit
-// (2r+1)^2 comparison taps (lavapipe cannot linearly filter depth formats).
-float visibility(uint index, vec3 p, vec3 n) {
+// Fraction of shadow map `map`'s lights that reach `p`: percentage-closer filtering with
+// explicit (2r+1)^2 comparison taps (lavapipe cannot linearly filter depth formats), one texel
+// apart for a map of one light. A map shared by a cluster of lights spreads its taps over the
+// cluster's penumbra, tan(spread) times the distance to the blockers, which a 3x3 search of the
+// raw depths estimates first (percentage-closer soft shadows, Fernando 2005).
+float map_visibility(uint map, vec3 p, vec3 n) {
+    GpuShadowMap m = shadow_data[map];
+    // Normal offset grows as the surface turns away from the light (where acne starts).
+    float slope = 1.0 - clamp(dot(n, m.direction.xyz), 0.0, 1.0);
+    vec3 offset_p = p + n * (m.params.x * frame.shadow.x * (0.5 + slope));
+    vec4 clip = m.view_proj * vec4(offset_p, 1.0);
+    vec3 ndc = clip.xyz / clip.w;
+    vec2 uv = ndc.xy * 0.5 + 0.5;
+    if (any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(1.0)))) {
+        return 1.0;  // outside every caster's footprint
+    }
+    float reference = min(ndc.z, 1.0);
+    float layer = float(map - batch.first_map);
+    vec2 texel = vec2(1.0 / frame.shadow.y);
+    float spacing = 1.0;
+    if (m.params.y > 0.0) {
+        // Texels of penumbra per unit of depth between blocker and receiver.
+        float texels_per_depth = PENUMBRA_SCALE * m.params.y * m.params.z / m.params.x;
+        float search = clamp(texels_per_depth * reference, 1.0, MAX_PENUMBRA_TEXELS);
+        float blockers = 0.0;
+        float blocker_depth = 0.0;
+        for (int y = -1; y <= 1; ++y) {
+            for (int x = -1; x <= 1; ++x) {
+                float d = textureLod(shadow_depths, vec3(uv + vec2(x, y) * search * texel, layer), 0.0).r;
+                if (d < reference) {
+                    blockers += 1.0;
+                    blocker_depth += d;
+                }
+            }
+        }
+        if (blockers == 0.0) {
+            return 1.0;
+        }
+        spacing = clamp(texels_per_depth * (reference - blocker_depth / blockers), 1.0,
+                        MAX_PENUMBRA_TEXELS);
+    }
+    int r = int(frame.shadow_filter.x);
+    float lit = 0.0;
+    for (int y = -r; y <= r; ++y) {
+        for (int x = -r; x <= r; ++x) {
+            lit += texture(shadow_maps, vec4(uv + vec2(x, y) * spacing * texel, layer, reference));
+        }
+    }
+    float visible = lit / float((2 * r + 1) * (2 * r + 1));
+    // Near the terminator of its mean direction a surface shadows itself in the shared map,
+    // while the cluster's lights that still face it do not shadow it at all (the white
+    // furnace's sphere): the map's verdict fades out within the cluster's spread of it. (Fading over the
+    // angle to the cluster's farthest light instead was measured worse on the references.)
+    float facing = dot(n, m.direction.xyz);
+    return m.params.y > 0.0 ? mix(1.0, visible, clamp(facing / m.params.y, 0.0, 1.0)) : visible;
+}
+
+// Visibility of light `index`, looking its shadow map up once for consecutive lights that share
+// it (the lights are sorted by map): `cached_map`/`cached_visibility` carry the last lookup.
+float visibility(uint index, vec3 p, vec3 n, inout uint cached_map, inout float cached_visibility) {
     GpuLight light = lights[index];
     if (light.direction.w > 0.5 && p.y >= frame.ground.x - 1e-4) {
         return 0.0;
@@ -40,35 +124,19 @@ float visibility(uint index, vec3 p, vec3 n) {
     if (!SHADOWS) {
         return 1.0;
     }
-    vec3 l = light.direction.xyz;
-    // Normal offset grows as the surface turns away from the light (where acne starts).
-    float slope = 1.0 - clamp(dot(n, l), 0.0, 1.0);
-    vec3 offset_p = p + n * (light.irradiance.w * frame.shadow.x * (0.5 + slope));
-    vec4 clip = light.shadow_view_proj * vec4(offset_p, 1.0);
-    vec3 ndc = clip.xyz / clip.w;
-    vec2 uv = ndc.xy * 0.5 + 0.5;
-    if (any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(1.0)))) {
-        return 1.0;  // outside every caster's footprint
+    uint map = uint(light.irradiance.w);
+    if (map != cached_map) {
+        cached_map = map;
+        cached_visibility = map_visibility(map, p, n);
     }
-    float reference = min(ndc.z, 1.0);
-    int r = int(frame.shadow_filter.x);
-    vec2 texel = vec2(1.0 / frame.shadow.y);
-    float lit = 0.0;
-    for (int y = -r; y <= r; ++y) {
-        for (int x = -r; x <= r; ++x) {
-            // The batch's shadow-map array starts with its first light.
-            lit += texture(shadow_maps, vec4(uv + vec2(x, y) * texel, float(index - batch.first), reference));
-        }
-    }
-    return lit / float((2 * r + 1) * (2 * r + 1));
+    return cached_visibility;
 }
 
-void main() {
-    ivec2 pixel = ivec2(gl_FragCoord.xy);
-    vec2 ndc_xy = gl_FragCoord.xy / vec2(textureSize(depth_texture, 0)) * 2.0 - 1.0;
+// The G-buffer's surface at one sample.
+Surface surface_at(ivec2 pixel) {
+    vec2 ndc_xy = (vec2(pixel) + 0.5) / vec2(textureSize(depth_texture, 0)) * 2.0 - 1.0;
     float depth = texelFetch(depth_texture, pixel, 0).r;
     vec4 world = frame.inv_view_proj * vec4(ndc_xy, depth, 1.0);
-
     vec4 albedo_metallic = texelFetch(albedo_metallic_texture, pixel, 0);
     vec4 normal_roughness = texelFetch(normal_roughness_texture, pixel, 0);
     Surface s;
@@ -86,10 +154,69 @@ void main() {
     }
     s.base_color = albedo_metallic.rgb;
     s.metallic = albedo_metallic.a;
+    return s;
+}
+
+// Edge-aware supersampling: whether the samples of the block at `origin` (`size` x `size`
+// samples, one output pixel) all lie on one smooth surface of one material, and if so their
+// mean surface. Such a block is shaded once instead of once per sample.
+bool block_is_flat(ivec2 origin, int size, out Surface mean) {
+    mean = surface_at(origin);
+    vec3 n0 = mean.normal;
+    vec3 p0 = mean.position;
+    // A sample off the first one's tangent plane by more than this is across a silhouette.
+    float tolerance = 0.01 * distance(p0, frame.camera_pos.xyz);
+    vec3 position_sum = vec3(0.0);
+    vec3 normal_sum = vec3(0.0);
+    for (int y = 0; y < size; ++y) {
+        for (int x = 0; x < size; ++x) {
+            ivec2 sample_pixel = origin + ivec2(x, y);
+            if (texelFetch(depth_texture, sample_pixel, 0).r >= 1.0) {
+                return false;  // background in the block
+            }
+            Surface s = surface_at(sample_pixel);
+            if (abs(dot(s.position - p0, n0)) > tolerance || dot(s.normal, n0) < 0.98 ||
+                any(greaterThan(abs(s.base_color - mean.base_color), vec3(2.0 / 255.0))) ||
+                abs(s.metallic - mean.metallic) > 2.0 / 255.0 ||
+                abs(s.roughness - mean.roughness) > 0.01 || s.specular != mean.specular) {
+                return false;
+            }
+            position_sum += s.position;
+            normal_sum += s.normal;
+        }
+    }
+    mean.position = position_sum / float(size * size);
+    mean.normal = normalize(normal_sum);
+    return true;
+}
+
+void main() {
+    ivec2 pixel = ivec2(gl_FragCoord.xy);
+    Surface s;
+    int block = int(batch.shading_block);
+    if (SAMPLES == EDGE_SAMPLES) {
+        // At supersampled size: only the samples of pixels that span an edge.
+        ivec2 origin = (pixel / block) * block;
+        if (block_is_flat(origin, block, s)) {
+            discard;
+            return;
+        }
+        s = surface_at(pixel);
+    } else if (SAMPLES == FLAT_PIXELS) {
+        // At output size: one shading of each flat pixel, at its mean surface.
+        if (!block_is_flat(pixel * block, block, s)) {
+            discard;
+            return;
+        }
+    } else {
+        s = surface_at(pixel);
+    }
     s.light_specular = 1.0 - reflection_weight(s.roughness, frame.reflection.x) * frame.reflection.w;
     vec3 v = normalize(frame.camera_pos.xyz - s.position);
 
     vec3 sum = vec3(0.0);
+    uint cached_map = 0xffffffffu;
+    float cached_visibility = 1.0;
     if (s.specular < 0.0) {
         // Shadow catcher (differential rendering, Debevec 1998): the photographed environment
         // behind the ground, times this batch's share of shadowed over unshadowed irradiance.
@@ -98,7 +225,7 @@ void main() {
         for (uint i = batch.first; i < batch.first + batch.count; ++i) {
             float cos_l = max(lights[i].direction.y, 0.0);
             if (cos_l > 0.0) {
-                shadowed += lights[i].irradiance.rgb * cos_l * visibility(i, s.position, s.normal);
+                shadowed += lights[i].irradiance.rgb * cos_l * visibility(i, s.position, s.normal, cached_map, cached_visibility);
             }
         }
         vec3 behind = textureLod(environment, latlong_uv(-v), 0.0).rgb;
@@ -112,7 +239,7 @@ void main() {
             vec3 l = lights[i].direction.xyz;
             vec3 term = shade_direction(s, v, l);
             if (any(greaterThan(term, vec3(0.0)))) {
-                sum += term * lights[i].irradiance.rgb * visibility(i, s.position, s.normal);
+                sum += term * lights[i].irradiance.rgb * visibility(i, s.position, s.normal, cached_map, cached_visibility);
             }
         }
     }

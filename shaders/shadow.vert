@@ -1,17 +1,16 @@
 #version 460
 // Depth-only rendering of one light batch's shadow maps at once: instance i draws the scene for
-// light first_light + i into layer i of the batch's shadow-map array (gl_Layer from the vertex
-// shader, Vulkan 1.2 shaderOutputLayer).
+// shadow map first_map + i into layer i of the batch's shadow-map array (gl_Layer from the
+// vertex shader, Vulkan 1.2 shaderOutputLayer).
 #extension GL_ARB_shader_viewport_layer_array : require
 #include "lights.glsl"
 
-layout(std430, set = 0, binding = 0) readonly buffer Lights { GpuLight lights[]; };
-layout(push_constant) uniform Batch { uint first_light; } batch;
+layout(std430, set = 0, binding = 0) readonly buffer ShadowMaps { GpuShadowMap shadow_maps[]; };
+layout(push_constant) uniform Batch { uint first_map; } batch;
 
 layout(location = 0) in vec3 in_position;   // world space
 
 void main() {
-    uint light = batch.first_light + gl_InstanceIndex;
     gl_Layer = gl_InstanceIndex;
-    gl_Position = lights[light].shadow_view_proj * vec4(in_position, 1.0);
+    gl_Position = shadow_maps[batch.first_map + gl_InstanceIndex].view_proj * vec4(in_position, 1.0);
 }

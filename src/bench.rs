@@ -19,7 +19,7 @@ mod plot;
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 
 use probelight::frame::{self, FrameSettings, RenderedFrame};
 use probelight::job::{Job, Overrides};
@@ -87,6 +87,10 @@ struct SweepArgs {
     /// --accuracy: SSAA factors tried with median cut besides the scene's.
     #[arg(long, value_delimiter = ',')]
     sweep_ssaa: Option<Vec<u32>>,
+    /// --accuracy: further settings to sweep, each a label as the CSV writes it, separated
+    /// by ';' (e.g. "median-cut, maps 8;median-cut, maps 8, accumulate 4").
+    #[arg(long, value_delimiter = ';')]
+    sweep_settings: Option<Vec<String>>,
     /// --accuracy: only one curve per method, none of median cut's batch, shadow or SSAA variants.
     #[arg(long)]
     methods_only: bool,
@@ -195,11 +199,7 @@ fn median(values: &mut [f64]) -> f64 {
 }
 
 fn progress_bar(len: usize) -> Result<ProgressBar> {
-    let bar = ProgressBar::new(len as u64);
-    bar.set_style(ProgressStyle::with_template(
-        "{bar:40} {pos}/{len} [{elapsed_precise}, about {eta} left] {msg}",
-    )?);
-    Ok(bar)
+    Ok(probelight::progress::bar(len as u64, ""))
 }
 
 /// Prints `rows` (a CSV header and lines) and writes them to `path` when given.

@@ -11,11 +11,13 @@
 use anyhow::{Context as _, Result};
 use ash::vk;
 use probelight_graph::{
-    CompileOptions, CompiledGraph, ImageHandle, PassKind, Plan, RenderGraph, ResourceId,
+    ClearValue, CompileOptions, CompiledGraph, ImageDesc, ImageHandle, LoadOp, PassKind, Plan,
+    RenderGraph, ResourceId,
 };
 
 use crate::passes::gbuffer::GBufferLayout;
 use crate::passes::glow::GlowSettings;
+use crate::passes::light_batch::Samples;
 use crate::passes::{present, readback, resolve};
 use crate::renderer::{Renderer, SceneGpu};
 use crate::vk::{execute, executor, Buffer, ExecuteOptions, FrameTimings, Imports, RecordCtx};
@@ -29,6 +31,27 @@ pub enum Output {
     Ldr,
 }
 
+/// Which samples of a supersampled G-buffer the light batches shade.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SsaaShading {
+    /// Every sample of a pixel at silhouettes, creases and material edges; one sample (the
+    /// pixel's mean surface) where all of its samples lie on one smooth surface.
+    Edges,
+    /// Every sample (plain supersampling).
+    EverySample,
+}
+
+impl std::str::FromStr for SsaaShading {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "edges" => Ok(SsaaShading::Edges),
+            "all" => Ok(SsaaShading::EverySample),
+            other => Err(format!("expected edges or all, got '{other}'")),
+        }
+    }
+}
+
 /// Per-frame settings (resolved from the command line and the scene file).
 #[derive(Clone, Debug)]
 pub struct FrameSettings {
@@ -38,10 +61,14 @@ pub struct FrameSettings {
     pub gbuffer: GBufferLayout,
     pub shadows: bool,
     pub shadow_resolution: u32,
+    /// At most this many shadow maps; lights beyond it share them (`crate::shadows`).
+    pub shadow_maps: u32,
     pub exposure: f32,
     /// Supersampling factor per axis: the scene is shaded at `ssaa` times the output size and
     /// box-filtered down (1 = off, no resolve pass).
     pub ssaa: u32,
+    /// Which supersamples the light batches shade.
+    pub ssaa_shading: SsaaShading,
     /// `None`: no glow passes in the graph.
     pub glow: Option<GlowSettings>,
     /// Multiply `exposure` by `-ln(0.82) / L_avg` (`L_avg`: the log-average luminance of the
@@ -85,33 +112,66 @@ pub fn declare_shaded(
     // Per batch of lights: their shadow maps, then their shading. A batch's shadow maps are
     // dead once it is shaded, so every batch's maps can share one allocation.
     let batch = settings.batch.max(1);
+    // Edge-aware supersampling: a second, output-sized target for the pixels shaded once.
+    let edge_aware =
+        settings.ssaa > 1 && settings.ssaa_shading == SsaaShading::Edges && scene.light_count > 0;
+    let mut flat = edge_aware.then(|| {
+        graph.create_image(
+            "hdr_flat",
+            ImageDesc::output_relative(renderer.hdr_format, 1.0),
+        )
+    });
+    // Per batch of lights: their shadow maps, then their shading. A batch's shadow maps are
+    // dead once it is shaded, so every batch's maps can share one allocation.
     for (index, first) in (0..scene.light_count).step_by(batch as usize).enumerate() {
         let lights = first..(first + batch).min(scene.light_count);
+        // The maps this batch's lights share (a map whose lights straddle two batches is
+        // rendered for each).
+        let maps = scene.maps_of(lights.clone());
         let shadow_maps = shadows.then(|| {
             passes.shadow.add(
                 &mut graph,
                 &bindings,
                 &scene.draws,
                 settings.shadow_resolution,
-                lights.clone(),
+                maps.clone(),
                 index as u32,
             )
         });
-        hdr = passes.light_batch.add(
-            &mut graph,
-            &bindings,
-            &gbuffer,
-            shadow_maps.as_ref(),
-            renderer.fallback_shadow_map.view,
-            hdr,
-            lights,
-            index as u32,
-        );
+        let light_batch = |graph: &mut RenderGraph<RecordCtx>, target, load, samples| {
+            passes.light_batch.add(
+                graph,
+                &bindings,
+                &gbuffer,
+                shadow_maps.as_ref(),
+                renderer.fallback_shadow_map.view,
+                target,
+                load,
+                lights.clone(),
+                maps.start,
+                samples,
+                settings.ssaa,
+                index as u32,
+            )
+        };
+        match flat.take() {
+            Some(target) => {
+                hdr = light_batch(&mut graph, hdr, LoadOp::Load, Samples::EdgeSamples);
+                // The first batch clears the flat target, the others add to it.
+                let load = if index == 0 {
+                    LoadOp::Clear(ClearValue::Color([0.0; 4]))
+                } else {
+                    LoadOp::Load
+                };
+                flat = Some(light_batch(&mut graph, target, load, Samples::FlatPixels));
+            }
+            None => hdr = light_batch(&mut graph, hdr, LoadOp::Load, Samples::EverySample),
+        }
     }
-    let hdr = if settings.ssaa > 1 {
-        passes.resolve.add(&mut graph, &bindings, &hdr)
-    } else {
-        hdr
+    let hdr = match (settings.ssaa > 1, flat) {
+        (true, Some(flat)) => passes.resolve.add_onto(&mut graph, &bindings, &hdr, flat),
+        (true, None) => passes.resolve.add(&mut graph, &bindings, &hdr),
+        (false, _) => hdr,
     };
     let hdr = match &settings.glow {
         Some(glow) => passes

@@ -6,14 +6,15 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Result};
 
-use crate::env::{extract_lights, EnvMap, Hemisphere, LightSet, Method};
+use crate::env::{extract_lights, EnvMap, Hemisphere, Light, LightSet, Method};
 use clap::ValueEnum as _;
 
-use crate::frame::{FrameSettings, Output};
+use crate::frame::{FrameSettings, Output, SsaaShading};
 use crate::passes::gbuffer::GBufferLayout;
 use crate::passes::glow::GlowSettings;
 use crate::renderer::{Renderer, SceneGpu, SceneInputs};
 use crate::scene::{EnvironmentSource, ObjectDesc, Scene, SceneFile};
+use crate::shadows::default_shadow_maps;
 
 /// Options that override the scene file (the contract's shared options). `None` = keep.
 #[derive(Clone, Debug, Default, clap::Args)]
@@ -42,6 +43,10 @@ pub struct Overrides {
     /// Shadow-map size in texels.
     #[arg(long = "shadow-res")]
     pub shadow_res: Option<u32>,
+    /// At most this many shadow maps; dim lights share a map with their neighbours (default:
+    /// see `render.shadow_maps`; a number >= --lights gives every light its own).
+    #[arg(long = "shadow-maps")]
+    pub shadow_maps: Option<u32>,
     #[arg(long)]
     pub width: Option<u32>,
     #[arg(long)]
@@ -49,6 +54,10 @@ pub struct Overrides {
     /// Supersampling factor (1 = off).
     #[arg(long)]
     pub ssaa: Option<u32>,
+    /// Which supersamples are shaded: edges (default: every sample only where a pixel spans
+    /// a silhouette, crease or material edge) or all.
+    #[arg(long = "ssaa-shading", value_name = "edges|all")]
+    pub ssaa_shading: Option<String>,
     /// Exposure E of the tone mapping C = 1 - exp(-E * C0).
     #[arg(long)]
     pub exposure: Option<f32>,
@@ -106,6 +115,12 @@ impl Overrides {
         if let Some(v) = self.shadow_res {
             r.shadow_res = v;
         }
+        if let Some(v) = self.shadow_maps {
+            if v == 0 {
+                anyhow::bail!("--shadow-maps: expected at least 1 shadow map, got 0");
+            }
+            r.shadow_maps = Some(v);
+        }
         if let Some(v) = self.width {
             r.width = v;
         }
@@ -114,6 +129,9 @@ impl Overrides {
         }
         if let Some(v) = self.ssaa {
             r.ssaa = v;
+        }
+        if let Some(v) = &self.ssaa_shading {
+            r.ssaa_shading = v.clone();
         }
         if let Some(v) = self.exposure {
             r.exposure = v;
@@ -143,15 +161,17 @@ impl Overrides {
 /// Memory the shadow maps of one light batch may take when `--batch` is not given.
 pub const SHADOW_BATCH_BUDGET_BYTES: u64 = 512 << 20;
 
-/// All lights in one pass where the shadow maps fit [`SHADOW_BATCH_BUDGET_BYTES`]; else the
-/// largest batch that fits (each batch's maps then reuse the previous batch's memory). One pass
-/// is also the most accurate: every pass rounds the fp16 sum.
-pub fn default_batch(light_count: u32, shadow_resolution: u32) -> u32 {
+/// All lights in one pass where their `map_count` shadow maps fit
+/// [`SHADOW_BATCH_BUDGET_BYTES`]; else the largest batch whose share of the maps fits (each
+/// batch's maps then reuse the previous batch's memory). One pass is also the most accurate:
+/// every pass rounds the fp16 sum.
+pub fn default_batch(light_count: u32, map_count: u32, shadow_resolution: u32) -> u32 {
+    let light_count = u64::from(light_count.max(1));
+    let map_count = u64::from(map_count.max(1)).min(light_count);
     let bytes_per_map = u64::from(shadow_resolution).pow(2) * 2; // D16
-    let fitting = (SHADOW_BATCH_BUDGET_BYTES / bytes_per_map.max(1)).max(1);
-    light_count
-        .max(1)
-        .min(fitting.min(u64::from(u32::MAX)) as u32)
+    let fitting_maps = (SHADOW_BATCH_BUDGET_BYTES / bytes_per_map.max(1)).max(1);
+    let lights_per_map = light_count / map_count;
+    (fitting_maps * lights_per_map).clamp(1, light_count) as u32
 }
 
 /// Everything a frame needs, on the CPU.
@@ -229,15 +249,27 @@ impl Job {
                 r.gbuffer
             )
         })?;
+        let shadow_maps = r
+            .shadow_maps
+            .unwrap_or_else(|| default_shadow_maps(light_count))
+            .min(light_count.max(1));
+        let ssaa_shading: SsaaShading = r.ssaa_shading.parse().map_err(|e| {
+            anyhow!(
+                "{}: render.ssaa_shading (--ssaa-shading): {e}",
+                self.scene.file.origin.display()
+            )
+        })?;
         Ok(FrameSettings {
+            ssaa_shading,
             gbuffer,
             width: r.width,
             height: r.height,
             batch: r
                 .batch
-                .unwrap_or_else(|| default_batch(light_count, r.shadow_res)),
+                .unwrap_or_else(|| default_batch(light_count, shadow_maps, r.shadow_res)),
             shadows: r.shadows,
             shadow_resolution: r.shadow_res,
+            shadow_maps,
             exposure: r.exposure,
             ssaa: r.ssaa,
             glow: r.glow.then(|| GlowSettings {
@@ -261,29 +293,42 @@ impl Job {
 
     /// Uploads the scene for `renderer`; the camera uses the output's aspect ratio.
     pub fn upload(&self, renderer: &Renderer, settings: &FrameSettings) -> Result<SceneGpu> {
-        let scene = &self.scene;
-        let ground = &scene.file.ground;
+        let view_proj = self.view_projection(settings);
         SceneGpu::upload(
             renderer,
-            &SceneInputs {
-                meshes: &scene.meshes,
-                environment: &self.environment,
-                lights: &self.lights.lights,
-                view_proj: self.view_projection(settings),
-                camera_position: scene.camera.position,
-                ground_height: ground.enabled.then_some(ground.height),
-                shadow_catcher: ground.enabled && ground.shadow_catcher,
-                environment_reflection: scene.file.render.reflection,
-                hemisphere_solid_angle: match self.hemisphere {
-                    Hemisphere::Upper => 2.0 * std::f32::consts::PI,
-                    Hemisphere::Full => 4.0 * std::f32::consts::PI,
-                },
-                shadow_resolution: settings.shadow_resolution,
-                pcf_radius: 1,
-                caster_bounds: scene.object_bounds(),
-                receiver_bounds: scene.bounds,
-            },
+            &self.scene_inputs(settings, &self.lights.lights, view_proj),
         )
+    }
+
+    /// What the GPU scene is built from, with `lights` and the camera's `view_proj` (which
+    /// may differ from the job's own: accumulated frames jitter both).
+    pub fn scene_inputs<'a>(
+        &'a self,
+        settings: &FrameSettings,
+        lights: &'a [Light],
+        view_proj: glam::Mat4,
+    ) -> SceneInputs<'a> {
+        let scene = &self.scene;
+        let ground = &scene.file.ground;
+        SceneInputs {
+            meshes: &scene.meshes,
+            environment: &self.environment,
+            lights,
+            view_proj,
+            camera_position: scene.camera.position,
+            ground_height: ground.enabled.then_some(ground.height),
+            shadow_catcher: ground.enabled && ground.shadow_catcher,
+            environment_reflection: scene.file.render.reflection,
+            hemisphere_solid_angle: match self.hemisphere {
+                Hemisphere::Upper => 2.0 * std::f32::consts::PI,
+                Hemisphere::Full => 4.0 * std::f32::consts::PI,
+            },
+            shadow_resolution: settings.shadow_resolution,
+            shadow_maps: settings.shadow_maps,
+            pcf_radius: 1,
+            caster_bounds: scene.object_bounds(),
+            receiver_bounds: scene.bounds,
+        }
     }
 }
 
@@ -293,9 +338,12 @@ mod tests {
 
     #[test]
     fn default_batch_keeps_a_batch_of_shadow_maps_under_the_budget() {
-        assert_eq!(default_batch(64, 1024), 64); // 128 MiB: one pass
-        assert_eq!(default_batch(1024, 1024), 256); // 2 GiB in all: 4 passes of 512 MiB
-        assert_eq!(default_batch(1024, 16384), 1); // one 512 MiB map per pass
-        assert_eq!(default_batch(0, 1024), 1);
+        assert_eq!(default_batch(64, 64, 1024), 64); // 128 MiB: one pass
+        assert_eq!(default_batch(1024, 1024, 1024), 256); // 2 GiB in all: 4 passes of 512 MiB
+        assert_eq!(default_batch(1024, 16384, 16384), 1); // one 512 MiB map per pass
+        assert_eq!(default_batch(0, 0, 1024), 1);
+        // Shared maps: 1024 lights on 32 maps of 1024^2 (64 MiB) fit one pass.
+        assert_eq!(default_batch(1024, 32, 1024), 1024);
+        assert_eq!(default_batch(1024, 32, 16384), 32); // one map (of 32 lights) per pass
     }
 }

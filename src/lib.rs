@@ -6,13 +6,16 @@
 //! [`passes`]) -> `probelight_graph::compile` (a plain-data plan) -> [`vk::executor`]
 //! (records and submits it) -> readback -> EXR/PNG.
 
+pub mod accumulate;
 pub mod env;
 pub mod frame;
 pub mod job;
 pub mod metrics;
 pub mod output;
 pub mod passes;
+pub mod progress;
 pub mod renderer;
 pub mod scene;
+pub mod shadows;
 pub mod view;
 pub mod vk;

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use anyhow::{anyhow, Context as _, Result};
 use clap::{Parser, Subcommand};
 
+use probelight::accumulate;
 use probelight::env::{extract_lights, EnvMap, Hemisphere, Method};
 use probelight::frame::{self, Output};
 use probelight::job::{Job, Overrides};
@@ -63,6 +64,10 @@ struct RenderArgs {
     /// Print a machine-readable summary on stdout.
     #[arg(long)]
     json: bool,
+    /// Write the mean of K still frames, each with a new sub-pixel jitter and light set
+    /// (progressive refinement; 1 = a plain frame).
+    #[arg(long, value_name = "K")]
+    accumulate: Option<u32>,
 }
 
 #[derive(clap::Args)]
@@ -152,16 +157,31 @@ fn run(cli: Cli) -> Result<()> {
 
 fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
     let output = output_kind(&args.out)?;
+    if let Some(frames) = args.accumulate {
+        accumulate::check_frames(frames)?;
+    }
     let job = Job::prepare(args.scene.as_deref(), &args.overrides)?;
     let settings = job.settings(output)?;
     let renderer = Renderer::new(
         &context_options(device),
         probelight::renderer::DEFAULT_HDR_FORMAT,
     )?;
-    let mut scene = job.upload(&renderer, &settings)?;
-    let result = frame::render(&renderer, &scene, &settings);
-    scene.destroy(&renderer.ctx);
-    let frame = result?;
+    let frame = match args.accumulate {
+        Some(frames) => {
+            let bar = probelight::progress::bar(u64::from(frames), "accumulating");
+            let frame = accumulate::render_accumulated(&renderer, &job, &settings, frames, |k| {
+                bar.set_position(u64::from(k))
+            });
+            bar.finish_and_clear();
+            frame?
+        }
+        None => {
+            let mut scene = job.upload(&renderer, &settings)?;
+            let result = frame::render(&renderer, &scene, &settings);
+            scene.destroy(&renderer.ctx);
+            result?
+        }
+    };
     renderer.ctx.check_validation()?;
     match output {
         Output::Hdr => write_hdr_exr(&args.out, frame.width, frame.height, &frame.hdr_rgb)?,
@@ -183,6 +203,9 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
             "width": frame.width,
             "height": frame.height,
             "lights": job.lights.lights.len(),
+            "shadow_maps": settings.shadow_maps.min(job.lights.lights.len() as u32),
+            "ssaa": settings.ssaa,
+            "accumulate": args.accumulate.unwrap_or(1),
             "method": job.method.name(),
             "triangles": job.scene.triangle_count(),
             "gpu_ms": frame.timings.gpu_total_ms,

@@ -4,15 +4,18 @@
 
 use anyhow::{Context as _, Result};
 use ash::vk;
+use std::ops::Range;
+
 use glam::{Mat4, Vec3};
 
 use crate::env::{EnvMap, Light};
 use crate::passes::{
     as_bytes, environment::EnvironmentPass, formats, gbuffer::GBufferPass, glow::GlowPass,
     light_batch::LightBatchPass, resolve::ResolvePass, shadow::ShadowPass, tonemap::TonemapPass,
-    FrameBindings, FrameData, GpuLight, MaterialConstants, MeshDraw, Samplers,
+    FrameBindings, FrameData, GpuLight, GpuShadowMap, MaterialConstants, MeshDraw, Samplers,
 };
 use crate::scene::{Aabb, Mesh, Texture, WrapMode};
+use crate::shadows::{cluster_lights, fit_projection};
 use crate::vk::{Buffer, Context, ContextOptions, Image};
 
 /// The HDR target's format. 16-bit float as in the paper; shading clamps to its finite range.
@@ -230,8 +233,12 @@ pub struct SceneGpu {
     frame: Buffer,
     frame_data: FrameData,
     lights: Buffer,
+    shadow_maps: Buffer,
+    /// For each light (in the order of the lights buffer), the index of its shadow map.
+    map_of_light: Vec<u32>,
     pub draws: Vec<MeshDraw>,
     pub light_count: u32,
+    pub shadow_map_count: u32,
 }
 
 /// What the GPU scene is built from.
@@ -249,6 +256,8 @@ pub struct SceneInputs<'a> {
     /// Solid angle the lights were spread over (2 pi for the upper hemisphere, 4 pi for all).
     pub hemisphere_solid_angle: f32,
     pub shadow_resolution: u32,
+    /// At most this many shadow maps: lights beyond it share maps (`crate::shadows`).
+    pub shadow_maps: u32,
     pub pcf_radius: u32,
     /// Bounds of everything that casts shadows, and of everything that receives them.
     pub caster_bounds: Aabb,
@@ -289,8 +298,16 @@ impl SceneGpu {
                 &[0; 16],
                 vk::BufferUsageFlags::STORAGE_BUFFER,
             )?,
+            shadow_maps: Buffer::with_data(
+                ctx,
+                "shadow maps",
+                &[0; 16],
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+            )?,
+            map_of_light: Vec::new(),
             draws: Vec::new(),
             light_count: inputs.lights.len() as u32,
+            shadow_map_count: 0,
         };
         if let Err(e) = gpu.fill(renderer, inputs) {
             gpu.destroy(ctx);
@@ -364,7 +381,15 @@ impl SceneGpu {
             self.buffers.push(ib);
         }
 
-        let lights = gpu_lights(inputs);
+        self.set_lights(ctx, inputs)
+    }
+
+    /// Replaces the lights (and their shadow maps) and rewrites the frame data from `inputs`;
+    /// meshes and textures stay. The GPU must not be using the old ones (the executor waits
+    /// for each frame).
+    pub fn set_lights(&mut self, ctx: &Context, inputs: &SceneInputs) -> Result<()> {
+        self.light_count = inputs.lights.len() as u32;
+        let (lights, shadow_maps, map_of_light) = gpu_lights(inputs);
         self.lights.destroy(ctx);
         self.lights = Buffer::with_data(
             ctx,
@@ -372,6 +397,17 @@ impl SceneGpu {
             as_bytes(&lights),
             vk::BufferUsageFlags::STORAGE_BUFFER,
         )?;
+        if !shadow_maps.is_empty() {
+            self.shadow_maps.destroy(ctx);
+            self.shadow_maps = Buffer::with_data(
+                ctx,
+                "shadow maps",
+                as_bytes(&shadow_maps),
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+            )?;
+        }
+        self.shadow_map_count = shadow_maps.len() as u32;
+        self.map_of_light = map_of_light;
         let frame = FrameData {
             view_proj: inputs.view_proj.to_cols_array_2d(),
             inv_view_proj: inputs.view_proj.inverse().to_cols_array_2d(),
@@ -415,11 +451,22 @@ impl SceneGpu {
         self.write_frame_data();
     }
 
+    /// The shadow maps that lights `lights` (a batch) are shadowed by: consecutive, as the
+    /// lights are sorted by map.
+    pub fn maps_of(&self, lights: Range<u32>) -> Range<u32> {
+        let map = |i: u32| self.map_of_light.get(i as usize).copied().unwrap_or(0);
+        if lights.is_empty() {
+            return 0..0;
+        }
+        map(lights.start)..map(lights.end - 1) + 1
+    }
+
     pub fn bindings(&self, renderer: &Renderer) -> FrameBindings {
         FrameBindings {
             frame: self.frame.buffer,
             lights: self.lights.buffer,
             light_count: self.light_count,
+            shadow_maps: self.shadow_maps.buffer,
             environment: self.environment.view,
             reflected_environment: self.reflected_environment.view,
             samplers: renderer.samplers,
@@ -440,6 +487,7 @@ impl SceneGpu {
         self.reflected_environment.destroy(ctx);
         self.frame.destroy(ctx);
         self.lights.destroy(ctx);
+        self.shadow_maps.destroy(ctx);
     }
 }
 
@@ -498,35 +546,16 @@ fn upload_environment(ctx: &Context, name: &str, levels: &[EnvMap]) -> Result<Im
     )
 }
 
-/// Each light with its orthographic shadow projection, fitted to the shadow casters' bounds
-/// as seen from the light (x, y) and reaching back to the farthest receiver (z).
-fn gpu_lights(inputs: &SceneInputs) -> Vec<GpuLight> {
-    let casters = inputs.caster_bounds;
-    let receivers = inputs.receiver_bounds.union(&casters);
-    inputs
+/// The lights sorted by the shadow map they share, the maps (each with its orthographic
+/// projection fitted to the casters and receivers), and each light's map.
+fn gpu_lights(inputs: &SceneInputs) -> (Vec<GpuLight>, Vec<GpuShadowMap>, Vec<u32>) {
+    let clusters = cluster_lights(inputs.lights, inputs.shadow_maps as usize);
+    let lights = clusters
         .lights
         .iter()
-        .map(|light| {
+        .zip(&clusters.cluster_of)
+        .map(|(light, &map)| {
             let dir = light.dir.normalize();
-            let up = if dir.y.abs() > 0.99 { Vec3::Z } else { Vec3::Y };
-            let center = casters.center();
-            let view = Mat4::look_at_rh(center + dir, center, up);
-            let (cmin, cmax) = light_space_bounds(&view, &casters);
-            let (rmin, _) = light_space_bounds(&view, &receivers);
-            // Light-space z grows toward the light; near/far are distances along -z.
-            let pad = 1e-3 * (cmax - cmin).length().max(1e-3);
-            let near = -(cmax.z + pad);
-            let far = -(rmin.z - pad);
-            let proj = Mat4::orthographic_rh(
-                cmin.x - pad,
-                cmax.x + pad,
-                cmin.y - pad,
-                cmax.y + pad,
-                near,
-                far,
-            );
-            let texel = ((cmax.x - cmin.x).max(cmax.y - cmin.y) + 2.0 * pad)
-                / inputs.shadow_resolution as f32;
             let hidden_by_ground = inputs.ground_height.is_some() && dir.y < 0.0;
             GpuLight {
                 direction: [
@@ -535,11 +564,34 @@ fn gpu_lights(inputs: &SceneInputs) -> Vec<GpuLight> {
                     dir.z,
                     if hidden_by_ground { 1.0 } else { 0.0 },
                 ],
-                irradiance: [light.rgb[0], light.rgb[1], light.rgb[2], texel],
-                shadow_view_proj: (proj * view).to_cols_array_2d(),
+                irradiance: [light.rgb[0], light.rgb[1], light.rgb[2], map as f32],
             }
         })
-        .collect()
+        .collect();
+    let maps = clusters
+        .clusters
+        .iter()
+        .map(|cluster| {
+            let projection = fit_projection(
+                cluster.direction,
+                &inputs.caster_bounds,
+                &inputs.receiver_bounds,
+                inputs.shadow_resolution,
+            );
+            let d = cluster.direction;
+            GpuShadowMap {
+                view_proj: projection.view_proj.to_cols_array_2d(),
+                direction: [d.x, d.y, d.z, 0.0],
+                params: [
+                    projection.texel,
+                    cluster.spread.min(1.0).tan(),
+                    projection.depth_range,
+                    0.0,
+                ],
+            }
+        })
+        .collect();
+    (lights, maps, clusters.cluster_of)
 }
 
 /// Angular spacing of `n` lights spread over `solid_angle`: the side of the patch each stands
@@ -558,15 +610,4 @@ fn upward_irradiance(lights: &[Light]) -> [f32; 4] {
         }
     }
     [sum[0] as f32, sum[1] as f32, sum[2] as f32, 0.0]
-}
-
-fn light_space_bounds(view: &Mat4, bounds: &Aabb) -> (Vec3, Vec3) {
-    let mut min = Vec3::splat(f32::INFINITY);
-    let mut max = Vec3::splat(f32::NEG_INFINITY);
-    for corner in bounds.corners() {
-        let p = view.transform_point3(corner);
-        min = min.min(p);
-        max = max.max(p);
-    }
-    (min, max)
 }

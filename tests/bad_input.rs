@@ -235,3 +235,25 @@ fn lights_of_a_missing_map() {
         &out,
     );
 }
+
+#[test]
+fn bad_values_of_the_speed_options() {
+    let dir = temp_dir("speed-options");
+    let out = dir.join("x.png");
+    let out_arg = out.to_str().unwrap();
+    fails(
+        &["render", "--shadow-maps", "0", "--out", out_arg],
+        "--shadow-maps",
+        &out,
+    );
+    fails(
+        &["render", "--accumulate", "0", "--out", out_arg],
+        "--accumulate",
+        &out,
+    );
+    fails(
+        &["render", "--ssaa-shading", "some", "--out", out_arg],
+        "--ssaa-shading",
+        &out,
+    );
+}

@@ -1,6 +1,9 @@
 //! The white furnace: a white Lambertian convex object under a constant environment of
 //! radiance 1 renders as 1.0 everywhere, shadows on (a convex object never shadows a point from
-//! a light that faces it, so this also catches shadow acne).
+//! a light that faces it, so this also catches shadow acne). With a shadow map per light it
+//! holds within 1%; with maps shared by clusters of lights (the default beyond 32 lights) a
+//! cluster's map sees the sphere shadow itself near the terminator of the cluster's mean
+//! direction, where some of its lights still shine: 2.5% (measured 2.0% at 256 lights, 32 maps).
 
 mod common;
 
@@ -43,18 +46,25 @@ shadows = true
     )
     .unwrap();
     let r = common::renderer();
-    let job = probelight::job::Job::prepare(Some(&dir.join("furnace.toml")), &Overrides::default())
-        .unwrap();
-    let image = common::render_job(&r, &job);
-    // Every pixel is either the background (exactly 1) or the sphere (1 within 1%).
-    let worst = image
-        .rgb
-        .iter()
-        .flatten()
-        .map(|v| (v - 1.0).abs())
-        .fold(0.0f32, f32::max);
-    assert!(
-        worst <= 0.01,
-        "white furnace: worst pixel differs from 1 by {worst}"
-    );
+    for (shadow_maps, tolerance) in [(Some(256), 0.01), (None, 0.025)] {
+        let overrides = Overrides {
+            shadow_maps,
+            ..Default::default()
+        };
+        let job =
+            probelight::job::Job::prepare(Some(&dir.join("furnace.toml")), &overrides).unwrap();
+        let image = common::render_job(&r, &job);
+        // Every pixel is either the background (exactly 1) or the sphere (1 within tolerance).
+        let worst = image
+            .rgb
+            .iter()
+            .flatten()
+            .map(|v| (v - 1.0).abs())
+            .fold(0.0f32, f32::max);
+        eprintln!("shadow maps {shadow_maps:?}: worst pixel off by {worst}");
+        assert!(
+            worst <= tolerance,
+            "white furnace (shadow maps {shadow_maps:?}): worst pixel differs from 1 by {worst}"
+        );
+    }
 }

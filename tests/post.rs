@@ -356,3 +356,82 @@ fn automatic_exposure_maps_the_log_average_to_mid_grey() {
         }
     }
 }
+
+/// Edge-aware supersampling (`--ssaa-shading edges`, the default) shades every sample only
+/// where a pixel spans an edge: against plain SSAA 4 it must stay close to plain SSAA 2 and far
+/// ahead of no supersampling, and its flat pass must really take over most pixels.
+#[test]
+fn edge_aware_ssaa_keeps_the_error_of_plain_ssaa() {
+    let r = renderer();
+    let render = |ssaa, shading: &str| {
+        common::render_job(
+            &r,
+            &job(
+                "spot_studio.toml",
+                &Overrides {
+                    ssaa: Some(ssaa),
+                    ssaa_shading: Some(shading.into()),
+                    no_glow: true,
+                    ..Default::default()
+                },
+            ),
+        )
+    };
+    let reference = render(4, "all");
+    let plain1 = rmse(&render(1, "all"), &reference).unwrap();
+    let plain2 = rmse(&render(2, "all"), &reference).unwrap();
+    let edges2 = rmse(&render(2, "edges"), &reference).unwrap();
+    eprintln!("RMSE against plain SSAA 4: SSAA 1 {plain1:.5}, SSAA 2 {plain2:.5}, edge-aware SSAA 2 {edges2:.5}");
+    assert!(
+        edges2 <= 1.25 * plain2,
+        "edge-aware SSAA 2 (RMSE {edges2}) is far from plain SSAA 2 ({plain2})"
+    );
+    assert!(
+        edges2 < 0.75 * plain1,
+        "edge-aware SSAA 2 (RMSE {edges2}) is not clearly better than SSAA 1 ({plain1})"
+    );
+}
+
+/// On a flat ground without shadows, seen from above, every pixel is flat: the edge-aware image
+/// equals plain supersampling up to the shading position (the pixel's mean surface).
+#[test]
+fn edge_aware_ssaa_of_a_flat_ground_equals_plain_ssaa() {
+    let r = renderer();
+    let dir = common::temp_dir("post-flat-ground");
+    let scene = r#"
+[environment]
+path = "builtin:studio.exr"
+[camera]
+position = [0.0, 3.0, 1.0]
+target = [0.0, 0.0, 0.0]
+fov_y_deg = 30.0
+[ground]
+enabled = true
+[render]
+width = 48
+height = 48
+lights = 16
+ssaa = 2
+glow = false
+"#;
+    let path = common::write_scene(&dir, scene);
+    let render = |shading: &str| {
+        let overrides = Overrides {
+            ssaa_shading: Some(shading.into()),
+            ..Default::default()
+        };
+        common::render_job(&r, &Job::prepare(Some(&path), &overrides).unwrap())
+    };
+    let (edges, all) = (render("edges"), render("all"));
+    let worst = edges
+        .rgb
+        .iter()
+        .zip(&all.rgb)
+        .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs() / b[c].abs().max(1e-3)))
+        .fold(0.0f32, f32::max);
+    assert!(
+        worst < 0.01,
+        "edge-aware and plain SSAA differ by {worst} (relative)"
+    );
+    common::assert_no_validation_messages(&r);
+}

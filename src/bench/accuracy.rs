@@ -14,20 +14,24 @@ use anyhow::{anyhow, bail, Context as _, Result};
 use super::plot::{self, Panel, Series};
 use super::{emit_csv, measure, progress_bar, BenchArgs};
 use plotters::prelude::SeriesLabelPosition;
+use probelight::accumulate::render_accumulated;
 use probelight::env::{extract_lights, Method};
 use probelight::frame::Output;
 use probelight::job::{Job, Overrides};
 use probelight::metrics::{compare, read_exr, Comparison, Image};
 use probelight::renderer::Renderer;
 
-/// The error the summary asks each scene to reach.
-const TARGET_REL_MSE: f64 = 0.01;
+/// The errors the summary asks each scene to reach (issue: time to 0.01 and to 0.003).
+const TARGETS: [f64; 2] = [0.01, 0.003];
 /// The method whose batch size, shadow resolution and SSAA are swept.
 const VARIED_METHOD: Method = Method::MedianCut;
 const REFERENCE_DIR: &str = "tests/reference";
 const FULL_LIGHTS: [u32; 9] = [4, 8, 16, 32, 64, 128, 256, 512, 1024];
 const QUICK_LIGHTS: [u32; 2] = [16, 64];
-const CSV_HEADER: &str = "scene,setting,method,lights_requested,lights,batch,shadow_res,ssaa,triangles,gpu_ms,wall_ms,rel_mse,rmse,flip";
+const CSV_HEADER: &str = "scene,setting,method,lights_requested,lights,batch,shadow_res,ssaa,triangles,gpu_ms,wall_ms,rel_mse,rmse,flip,shadow_maps,accumulate";
+/// The header of sweeps from before shared shadow maps and accumulation (every light its own
+/// map, one frame), still read by `--replot`.
+const CSV_HEADER_V1: &str = "scene,setting,method,lights_requested,lights,batch,shadow_res,ssaa,triangles,gpu_ms,wall_ms,rel_mse,rmse,flip";
 
 /// How one curve renders, besides the number of lights. `None`: the scene's own value.
 #[derive(Clone, Debug, PartialEq)]
@@ -36,6 +40,10 @@ struct Setting {
     batch: Option<u32>,
     shadow_res: Option<u32>,
     ssaa: Option<u32>,
+    /// At most this many shadow maps (lights beyond share them).
+    shadow_maps: Option<u32>,
+    /// The mean of this many frames (`render --accumulate`).
+    accumulate: Option<u32>,
 }
 
 impl Setting {
@@ -45,6 +53,8 @@ impl Setting {
             batch: None,
             shadow_res: None,
             ssaa: None,
+            shadow_maps: None,
+            accumulate: None,
         }
     }
 
@@ -59,10 +69,17 @@ impl Setting {
         if let Some(s) = self.ssaa {
             write!(label, ", SSAA {s}").ok();
         }
+        if let Some(m) = self.shadow_maps {
+            write!(label, ", maps {m}").ok();
+        }
+        if let Some(k) = self.accumulate {
+            write!(label, ", accumulate {k}").ok();
+        }
         label
     }
 
-    /// The inverse of [`Setting::label`]: `method[, batch B][, shadow R][, SSAA S]`.
+    /// The inverse of [`Setting::label`]:
+    /// `method[, batch B][, shadow R][, SSAA S][, maps M][, accumulate K]`.
     fn from_label(label: &str, method: Method) -> Result<Setting> {
         let mut parts = label.split(", ");
         if parts.next() != Some(method.name()) {
@@ -80,6 +97,8 @@ impl Setting {
                 "batch" => &mut setting.batch,
                 "shadow" => &mut setting.shadow_res,
                 "SSAA" => &mut setting.ssaa,
+                "maps" => &mut setting.shadow_maps,
+                "accumulate" => &mut setting.accumulate,
                 _ => bail!("setting '{label}': unknown '{key}'"),
             };
             *slot = Some(value);
@@ -89,7 +108,7 @@ impl Setting {
 
     /// The scene's own settings with only the method chosen.
     fn is_plain(&self) -> bool {
-        self.batch.is_none() && self.shadow_res.is_none() && self.ssaa.is_none()
+        *self == Setting::of(self.method)
     }
 }
 
@@ -102,6 +121,8 @@ struct Row {
     batch: u32,
     shadow_res: u32,
     ssaa: u32,
+    shadow_maps: u32,
+    accumulate: u32,
     triangles: usize,
     gpu_ms: f64,
     wall_ms: f64,
@@ -171,6 +192,17 @@ impl Plan {
                     ..varied()
                 }),
         );
+        for label in args.sweep.sweep_settings.iter().flatten() {
+            let method = label.split(',').next().unwrap_or_default().trim();
+            let method: Method = method
+                .parse()
+                .map_err(|e| anyhow!("--sweep-settings '{label}': {e}"))?;
+            let setting = Setting::from_label(label.trim(), method)
+                .map_err(|e| anyhow!("--sweep-settings: {e}"))?;
+            if !settings.contains(&setting) {
+                settings.push(setting);
+            }
+        }
         let scenes = match &args.sweep.scenes {
             Some(scenes) => scenes.clone(),
             None => reference_scenes(Path::new(REFERENCE_DIR))?,
@@ -324,6 +356,7 @@ fn render_one(
 ) -> Result<Row> {
     let job = &mut reference.job;
     job.lights = extract_lights(&job.environment, n as usize, setting.method, job.hemisphere);
+    job.scene.file.render.lights = n;
     job.method = setting.method;
     let mut settings = job.settings(Output::Hdr)?;
     let lights = job.lights.lights.len();
@@ -333,11 +366,23 @@ fn render_one(
         .max(1);
     settings.shadow_resolution = setting.shadow_res.unwrap_or(settings.shadow_resolution);
     settings.ssaa = setting.ssaa.unwrap_or(settings.ssaa);
-    let measured = measure(renderer, job, &settings, frames)?;
+    if let Some(maps) = setting.shadow_maps {
+        settings.shadow_maps = maps.min(lights as u32).max(1);
+    }
+    let accumulate = setting.accumulate.unwrap_or(1);
+    let (frame, gpu_ms, wall_ms) = if accumulate > 1 {
+        // The time to the image: every accumulated frame counts.
+        let frame = render_accumulated(renderer, job, &settings, accumulate, |_| {})?;
+        let (gpu, wall) = (frame.timings.gpu_total_ms, frame.timings.wall_ms);
+        (frame, gpu, wall)
+    } else {
+        let measured = measure(renderer, job, &settings, frames)?;
+        (measured.frame, measured.gpu_ms, measured.wall_ms)
+    };
     let image = Image {
-        width: measured.frame.width as usize,
-        height: measured.frame.height as usize,
-        rgb: measured.frame.hdr_rgb,
+        width: frame.width as usize,
+        height: frame.height as usize,
+        rgb: frame.hdr_rgb,
     };
     let error = compare(&image, &reference.image, settings.exposure)
         .with_context(|| format!("{}: comparing with the reference", reference.name))?;
@@ -349,16 +394,18 @@ fn render_one(
         batch: settings.batch,
         shadow_res: settings.shadow_resolution,
         ssaa: settings.ssaa,
+        shadow_maps: settings.shadow_maps,
+        accumulate,
         triangles: job.scene.triangle_count(),
-        gpu_ms: measured.gpu_ms,
-        wall_ms: measured.wall_ms,
+        gpu_ms,
+        wall_ms,
         error,
     })
 }
 
 fn csv_row(r: &Row) -> String {
     format!(
-        "{},\"{}\",{},{},{},{},{},{},{},{:.3},{:.3},{:.6e},{:.6e},{:.6e}",
+        "{},\"{}\",{},{},{},{},{},{},{},{:.3},{:.3},{:.6e},{:.6e},{:.6e},{},{}",
         r.scene,
         r.setting.label(),
         r.setting.method.name(),
@@ -372,7 +419,9 @@ fn csv_row(r: &Row) -> String {
         r.wall_ms,
         r.error.rel_mse,
         r.error.rmse,
-        r.error.flip
+        r.error.flip,
+        r.shadow_maps,
+        r.accumulate
     )
 }
 
@@ -381,7 +430,8 @@ fn read_accuracy_csv(path: &Path) -> Result<Vec<Row>> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{}: cannot read", path.display()))?;
     let mut lines = text.lines().enumerate();
-    if lines.next().map(|(_, header)| header.trim()) != Some(CSV_HEADER) {
+    let header = lines.next().map(|(_, header)| header.trim());
+    if header != Some(CSV_HEADER) && header != Some(CSV_HEADER_V1) {
         bail!("{}: expected the header '{CSV_HEADER}'", path.display());
     }
     lines
@@ -393,8 +443,13 @@ fn read_accuracy_csv(path: &Path) -> Result<Vec<Row>> {
 }
 
 fn parse_row(line: &str) -> Result<Row> {
-    let fields = split_csv_line(line);
-    let [scene, label, method, requested, lights, batch, shadow_res, ssaa, triangles, gpu_ms, wall_ms, rel_mse, rmse, flip] =
+    let mut fields = split_csv_line(line);
+    if fields.len() == CSV_HEADER_V1.split(',').count() {
+        // Before shared maps: every light had its own map; one frame.
+        let lights = fields[4].clone();
+        fields.extend([lights, "1".to_owned()]);
+    }
+    let [scene, label, method, requested, lights, batch, shadow_res, ssaa, triangles, gpu_ms, wall_ms, rel_mse, rmse, flip, shadow_maps, accumulate] =
         &fields[..]
     else {
         bail!(
@@ -417,6 +472,8 @@ fn parse_row(line: &str) -> Result<Row> {
         batch: number("batch", batch)?,
         shadow_res: number("shadow_res", shadow_res)?,
         ssaa: number("ssaa", ssaa)?,
+        shadow_maps: number("shadow_maps", shadow_maps)?,
+        accumulate: number("accumulate", accumulate)?,
         triangles: number("triangles", triangles)?,
         gpu_ms: number("gpu_ms", gpu_ms)?,
         wall_ms: number("wall_ms", wall_ms)?,
@@ -480,7 +537,7 @@ fn write_plots(
                                 .collect(),
                         })
                         .collect(),
-                    guide: Some((TARGET_REL_MSE, format!("relMSE {TARGET_REL_MSE}"))),
+                    guide: Some((TARGETS[0], format!("relMSE {}", TARGETS[0]))),
                     // Error falls as time grows: the lower left stays empty.
                     legend: SeriesLabelPosition::LowerLeft,
                 }
@@ -605,9 +662,9 @@ fn error_slope(points: &[(f64, f64)]) -> Option<f64> {
     (sxx > 0.0).then(|| sxy / sxx)
 }
 
-/// The Markdown summary: per scene the fastest configuration that reaches the target, the
-/// slopes of error against N, Mitsuba's time to the same error; then median cut's error at
-/// each N.
+/// The Markdown summary: per scene and target error the fastest configuration that reaches
+/// it, Mitsuba's time to the same target and the ratio; the slopes of error against N; then
+/// median cut's error at each N.
 fn summary(scenes: &[&str], rows: &[Row], mitsuba: Option<&[MitsubaPoint]>) -> String {
     let mut md = String::new();
     let mut methods: Vec<Method> = Vec::new();
@@ -621,62 +678,82 @@ fn summary(scenes: &[&str], rows: &[Row], mitsuba: Option<&[MitsubaPoint]>) -> S
         }
     }
     lights.sort_unstable();
-    let slopes_header: Vec<String> = methods.iter().map(|m| format!("k ({m})")).collect();
-    writeln!(md, "Fastest configuration reaching relMSE {TARGET_REL_MSE}, and how the error falls with N (relMSE ~ N^k, least squares over the sweep, each method with the scene's other settings). Times: median GPU frame time on this machine's lavapipe.\n").ok();
+    writeln!(md, "Time to a given error: per scene and target, the fastest configuration of the sweep whose relMSE reaches the target, and the time Mitsuba needs to reach the same target. Times: GPU time on this machine's lavapipe (median over frames; with accumulation, the sum over the accumulated frames).\n").ok();
     write!(
         md,
-        "| scene | fastest with relMSE <= {TARGET_REL_MSE} | lights | frame (ms) | relMSE | {} |",
-        slopes_header.join(" | ")
+        "| scene | target | fastest configuration | lights | shadow maps | time (ms) | relMSE |"
     )
     .ok();
     if mitsuba.is_some() {
         write!(
             md,
-            " Mitsuba to the same relMSE (s) | Mitsuba time / renderer frame time |"
+            " Mitsuba to the target (s) | Mitsuba time / renderer time |"
         )
         .ok();
     }
     writeln!(md).ok();
-    let columns = 5 + methods.len() + if mitsuba.is_some() { 2 } else { 0 };
+    let columns = 7 + if mitsuba.is_some() { 2 } else { 0 };
     writeln!(md, "|{}", "---|".repeat(columns)).ok();
     for &scene in scenes {
         let mine: Vec<&Row> = rows.iter().filter(|r| r.scene == scene).collect();
-        let fastest = mine
+        let best = mine
             .iter()
-            .filter(|r| r.error.rel_mse <= TARGET_REL_MSE)
-            .min_by(|a, b| a.gpu_ms.total_cmp(&b.gpu_ms));
-        // Without a configuration at the target, Mitsuba is compared with the most accurate one.
-        let compared = fastest.or_else(|| {
-            mine.iter()
-                .min_by(|a, b| a.error.rel_mse.total_cmp(&b.error.rel_mse))
-        });
-        match fastest {
-            Some(r) => write!(
-                md,
-                "| `{}` | {} | {} | {:.0} | {:.4} |",
-                scene,
-                r.setting.label(),
-                r.lights,
-                r.gpu_ms,
-                r.error.rel_mse
-            ),
-            None => match compared {
-                Some(best) => write!(
-                    md,
-                    "| `{}` | none (best: {}, {} lights, relMSE {:.4}) | | | |",
-                    scene,
-                    best.setting.label(),
-                    best.lights,
-                    best.error.rel_mse
-                ),
-                None => write!(md, "| `{}` | not rendered | | | |", scene),
-            },
-        }
-        .ok();
-        for &method in &methods {
-            let points: Vec<(f64, f64)> = mine
+            .min_by(|a, b| a.error.rel_mse.total_cmp(&b.error.rel_mse));
+        for target in TARGETS {
+            let fastest = mine
                 .iter()
-                .filter(|r| r.setting == Setting::of(method))
+                .filter(|r| r.error.rel_mse <= target)
+                .min_by(|a, b| a.gpu_ms.total_cmp(&b.gpu_ms));
+            match (fastest, best) {
+                (Some(r), _) => write!(
+                    md,
+                    "| `{scene}` | {target} | {} | {} | {} | {:.1} | {:.4} |",
+                    r.setting.label(),
+                    r.lights,
+                    r.shadow_maps.min(r.lights as u32),
+                    r.gpu_ms,
+                    r.error.rel_mse
+                ),
+                (None, Some(b)) => write!(
+                    md,
+                    "| `{scene}` | {target} | none (best: {}, {} lights, relMSE {:.4}) | | | | |",
+                    b.setting.label(),
+                    b.lights,
+                    b.error.rel_mse
+                ),
+                (None, None) => write!(md, "| `{scene}` | {target} | not rendered | | | | |"),
+            }
+            .ok();
+            if let Some(points) = mitsuba {
+                let points: Vec<&MitsubaPoint> =
+                    points.iter().filter(|p| p.scene == scene).collect();
+                match (mitsuba_time_to(&points, target), fastest) {
+                    (Ok(seconds), Some(r)) => {
+                        write!(md, " {seconds:.3} | {:.2} |", seconds / (r.gpu_ms / 1e3))
+                    }
+                    (Ok(seconds), None) => write!(md, " {seconds:.3} | |"),
+                    (Err(text), _) => write!(md, " {text} | |"),
+                }
+                .ok();
+            }
+            writeln!(md).ok();
+        }
+    }
+
+    let slopes_header: Vec<String> = methods.iter().map(|m| format!("k ({m})")).collect();
+    writeln!(
+        md,
+        "\nHow the error falls with N (relMSE ~ N^k, least squares over the sweep, each method with the scene's other settings):\n"
+    )
+    .ok();
+    writeln!(md, "| scene | {} |", slopes_header.join(" | ")).ok();
+    writeln!(md, "|---|{}", "---|".repeat(methods.len())).ok();
+    for &scene in scenes {
+        write!(md, "| `{scene}` |").ok();
+        for &method in &methods {
+            let points: Vec<(f64, f64)> = rows
+                .iter()
+                .filter(|r| r.scene == scene && r.setting == Setting::of(method))
                 .map(|r| (r.lights as f64, r.error.rel_mse))
                 .collect();
             match error_slope(&points) {
@@ -684,16 +761,6 @@ fn summary(scenes: &[&str], rows: &[Row], mitsuba: Option<&[MitsubaPoint]>) -> S
                 None => write!(md, " |"),
             }
             .ok();
-        }
-        if let (Some(points), Some(row)) = (mitsuba, compared) {
-            let points: Vec<&MitsubaPoint> = points.iter().filter(|p| p.scene == scene).collect();
-            match mitsuba_time_to(&points, row.error.rel_mse) {
-                Ok(seconds) => write!(md, " {seconds:.3} | {:.3} |", seconds / (row.gpu_ms / 1e3)),
-                Err(text) => write!(md, " {text} | |"),
-            }
-            .ok();
-        } else if mitsuba.is_some() {
-            write!(md, " | |").ok();
         }
         writeln!(md).ok();
     }
@@ -780,6 +847,8 @@ mod tests {
             batch: 4,
             shadow_res: 1024,
             ssaa: 2,
+            shadow_maps: 16,
+            accumulate: 3,
             triangles: 10,
             gpu_ms: 1.5,
             wall_ms: 2.5,

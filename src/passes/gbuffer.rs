@@ -97,7 +97,7 @@ impl GBufferPass {
                     depth_write: true,
                     blend: Blend::Replace,
                     depth_bias: None,
-                    specialization: &[(1, layout == GBufferLayout::Paper)],
+                    specialization: &[(1, (layout == GBufferLayout::Paper) as u32)],
                 },
             )
         };

@@ -1,6 +1,12 @@
 //! Light-batch passes: ceil(N / K) fullscreen passes, each shading K lights from the G-buffer
-//! and its batch's shadow-map array and adding them into the HDR target. A far-plane triangle with a
-//! GREATER depth test against the read-only G-buffer depth skips background pixels.
+//! and its batch's shadow-map array and adding them into the HDR target. A far-plane triangle
+//! with a GREATER depth test against the read-only G-buffer depth skips background pixels.
+//!
+//! Edge-aware supersampling (`--ssaa S`, `--ssaa-shading edges`) splits each batch in two:
+//! [`Samples::EdgeSamples`] at S times the output size shades only the samples of pixels that
+//! span a silhouette, crease or material edge, and [`Samples::FlatPixels`] at the output size
+//! shades every other pixel once, at the mean of its samples' surface, into a second target
+//! that the resolve adds to the box-filtered first (`ResolvePass::add_onto`).
 
 use std::ops::Range;
 
@@ -15,21 +21,51 @@ use crate::vk::pipeline::{
 };
 use crate::vk::{Context, RecordCtx};
 
+/// Which fragments of a light-batch pass shade (`SAMPLES` in `light_batch.frag`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Samples {
+    /// Every G-buffer sample.
+    EverySample = 0,
+    /// At the supersampled size: the samples of pixels that span an edge.
+    EdgeSamples = 1,
+    /// At the output size: each pixel whose samples lie on one smooth surface, once.
+    FlatPixels = 2,
+}
+
+impl Samples {
+    const ALL: [Samples; 3] = [
+        Samples::EverySample,
+        Samples::EdgeSamples,
+        Samples::FlatPixels,
+    ];
+
+    fn name(self) -> &'static str {
+        match self {
+            Samples::EverySample | Samples::EdgeSamples => "light_batch",
+            Samples::FlatPixels => "light_batch_flat",
+        }
+    }
+}
+
 #[repr(C)]
 #[derive(Clone, Copy)]
 struct BatchConstants {
     first: u32,
     count: u32,
+    first_map: u32,
+    /// The supersampling factor S: S x S G-buffer samples per output pixel.
+    shading_block: u32,
 }
 
-/// One pipeline per (shadows on/off) x (G-buffer layout), from specialization constants.
+/// One pipeline per (samples) x (shadows on/off) x (G-buffer layout), from specialization
+/// constants.
 #[derive(Clone, Copy)]
 pub struct LightBatchPass {
-    variants: [Pipeline; 4],
+    variants: [Pipeline; 12],
 }
 
-fn variant_index(shadows: bool, layout: GBufferLayout) -> usize {
-    shadows as usize * 2 + (layout == GBufferLayout::Paper) as usize
+fn variant_index(samples: Samples, shadows: bool, layout: GBufferLayout) -> usize {
+    (samples as usize * 2 + shadows as usize) * 2 + (layout == GBufferLayout::Paper) as usize
 }
 
 impl LightBatchPass {
@@ -38,50 +74,67 @@ impl LightBatchPass {
             vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
             vk::ShaderStageFlags::FRAGMENT,
         );
-        let variant = |shadows: bool, layout: GBufferLayout| {
+        let storage = (
+            vk::DescriptorType::STORAGE_BUFFER,
+            vk::ShaderStageFlags::FRAGMENT,
+        );
+        let uniform = (
+            vk::DescriptorType::UNIFORM_BUFFER,
+            vk::ShaderStageFlags::FRAGMENT,
+        );
+        let variant = |samples: Samples, shadows: bool, layout: GBufferLayout| {
+            // The flat pass runs at the output size, smaller than the G-buffer's depth: it
+            // finds the background in the G-buffer instead of by a depth test.
+            let depth_test = samples != Samples::FlatPixels;
             Pipeline::new(
                 ctx,
                 &PipelineDesc {
-                    name: &format!("light_batch (shadows {shadows}, {layout:?} G-buffer)"),
+                    name: &format!(
+                        "{} ({samples:?}, shadows {shadows}, {layout:?} G-buffer)",
+                        samples.name()
+                    ),
                     vertex_shader: "fullscreen.vert",
                     fragment_shader: Some("light_batch.frag"),
                     bindings: &[
-                        (
-                            vk::DescriptorType::UNIFORM_BUFFER,
-                            vk::ShaderStageFlags::FRAGMENT,
-                        ),
-                        sampled,
-                        sampled,
-                        sampled,
-                        sampled,
-                        (
-                            vk::DescriptorType::STORAGE_BUFFER,
-                            vk::ShaderStageFlags::FRAGMENT,
-                        ),
-                        sampled,
-                        sampled,
+                        uniform, sampled, sampled, sampled, sampled, storage, sampled, sampled,
+                        storage, sampled,
                     ],
                     push_constant_bytes: std::mem::size_of::<BatchConstants>() as u32,
                     vertex_input: VertexInput::None,
                     color_formats: &[hdr_format],
-                    depth_format: Some(formats::DEPTH),
-                    depth_compare: Some(vk::CompareOp::GREATER),
+                    depth_format: depth_test.then_some(formats::DEPTH),
+                    depth_compare: depth_test.then_some(vk::CompareOp::GREATER),
                     depth_write: false,
                     blend: Blend::Additive,
                     depth_bias: None,
-                    specialization: &[(0, shadows), (1, layout == GBufferLayout::Paper)],
+                    specialization: &[
+                        (0, shadows as u32),
+                        (1, (layout == GBufferLayout::Paper) as u32),
+                        (2, samples as u32),
+                    ],
                 },
             )
         };
-        let (lean, paper) = (GBufferLayout::Lean, GBufferLayout::Paper);
-        Ok(LightBatchPass {
-            variants: [
-                variant(false, lean)?,
-                variant(false, paper)?,
-                variant(true, lean)?,
-                variant(true, paper)?,
-            ],
-        })
+        let mut variants = Vec::with_capacity(12);
+        for samples in Samples::ALL {
+            for shadows in [false, true] {
+                for layout in [GBufferLayout::Lean, GBufferLayout::Paper] {
+                    match variant(samples, shadows, layout) {
+                        Ok(pipeline) => variants.push(pipeline),
+                        Err(e) => {
+                            for built in &variants {
+                                built.destroy(ctx);
+                            }
+                            return Err(e);
+                        }
+                    }
+                }
+            }
+        }
+        let variants: [Pipeline; 12] = variants
+            .try_into()
+            .unwrap_or_else(|_| unreachable!("3 x 2 x 2 variants"));
+        Ok(LightBatchPass { variants })
     }
 
     pub fn destroy(&self, ctx: &Context) {
@@ -90,9 +143,13 @@ impl LightBatchPass {
         }
     }
 
-    /// Declares the light-batch pass of `lights`, adding into `hdr`. `shadow_maps` is the
-    /// batch's shadow-map array, or, with shadows off, `fallback_shadow_map` (a constant image
-    /// that is never sampled but keeps the descriptor valid).
+    /// Declares the light-batch pass of `lights` that shades `samples`, adding into `hdr`
+    /// (the supersampled target, or for [`Samples::FlatPixels`] the output-sized one), which
+    /// starts from `load`.
+    /// `shadow_maps` is the batch's shadow-map array (layer 0 is the frame's map
+    /// `first_map`), or, with shadows off, `fallback_shadow_map` (a constant image that is
+    /// never sampled but keeps the descriptor valid). `ssaa` is the G-buffer's samples per
+    /// output pixel and axis.
     #[allow(clippy::too_many_arguments)]
     pub fn add(
         &self,
@@ -102,12 +159,21 @@ impl LightBatchPass {
         shadow_maps: Option<&ImageHandle>,
         fallback_shadow_map: vk::ImageView,
         hdr: ImageHandle,
+        load: LoadOp,
         lights: Range<u32>,
+        first_map: u32,
+        samples: Samples,
+        ssaa: u32,
         batch_index: u32,
     ) -> ImageHandle {
-        let pipeline = self.variants[variant_index(shadow_maps.is_some(), gbuffer.layout)];
-        let mut pass = graph.add_pass(&format!("light_batch_{batch_index}"), PassKind::Graphics);
-        pass.read_depth(&gbuffer.depth);
+        let pipeline = self.variants[variant_index(samples, shadow_maps.is_some(), gbuffer.layout)];
+        let mut pass = graph.add_pass(
+            &format!("{}_{batch_index}", samples.name()),
+            PassKind::Graphics,
+        );
+        if samples != Samples::FlatPixels {
+            pass.read_depth(&gbuffer.depth);
+        }
         let fragment = vk::PipelineStageFlags2::FRAGMENT_SHADER;
         let reads = [
             Some(&gbuffer.depth),
@@ -119,7 +185,7 @@ impl LightBatchPass {
         for image in reads.into_iter().flatten() {
             pass.read_sampled(image, fragment);
         }
-        let hdr = pass.write_color(hdr, LoadOp::Load);
+        let hdr = pass.write_color(hdr, load);
         let depth = gbuffer.depth.id();
         let albedo = gbuffer.albedo_metallic.id();
         let normal = gbuffer.normal_roughness.id();
@@ -131,6 +197,8 @@ impl LightBatchPass {
         let constants = BatchConstants {
             first: lights.start,
             count: lights.len() as u32,
+            first_map,
+            shading_block: ssaa.max(1),
         };
         pass.execute(move |rec: &mut RecordCtx| {
             let nearest = bindings.samplers.nearest;
@@ -147,6 +215,8 @@ impl LightBatchPass {
                     Descriptor::Storage(bindings.lights),
                     Descriptor::Sampled(bindings.environment, bindings.samplers.linear),
                     Descriptor::Sampled(rec.view(position), nearest),
+                    Descriptor::Storage(bindings.shadow_maps),
+                    Descriptor::Sampled(shadow_view, nearest),
                 ],
                 Some(&constants),
             );

@@ -65,6 +65,8 @@ pub struct FrameBindings {
     /// `GpuLight` storage buffer (`shaders/include/lights.glsl`).
     pub lights: vk::Buffer,
     pub light_count: u32,
+    /// `GpuShadowMap` storage buffer: one entry per shadow map.
+    pub shadow_maps: vk::Buffer,
     /// The map as the background shows it (one mip level).
     pub environment: vk::ImageView,
     /// The map as glossy surfaces reflect it: a mip chain, with the lower hemisphere black when
@@ -124,9 +126,23 @@ impl FrameData {
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub struct GpuLight {
+    /// xyz: unit vector toward the light; w: 1 if the ground hides it.
     pub direction: [f32; 4],
+    /// rgb: the light's `E_i`; w: the index of its shadow map.
     pub irradiance: [f32; 4],
-    pub shadow_view_proj: [[f32; 4]; 4],
+}
+
+/// `GpuShadowMap` of `shaders/include/lights.glsl` (std430): one map, shared by a cluster of
+/// lights (`crate::shadows`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct GpuShadowMap {
+    pub view_proj: [[f32; 4]; 4],
+    /// xyz: the cluster's mean direction toward its lights.
+    pub direction: [f32; 4],
+    /// x: texel size (m); y: tan of the cluster's RMS angular spread; z: metres from depth 0
+    /// to 1.
+    pub params: [f32; 4],
 }
 
 /// The bytes of a slice of plain-data structs, for uploads.

@@ -5,7 +5,9 @@
 
 use anyhow::Result;
 use ash::vk;
-use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph};
+use probelight_graph::{
+    ImageDesc, ImageExtent, ImageHandle, LoadOp, PassBuilder, PassKind, RenderGraph,
+};
 
 use super::FrameBindings;
 use crate::vk::pipeline::{
@@ -53,6 +55,9 @@ pub fn check_supersampled_size(
 #[derive(Clone, Copy)]
 pub struct ResolvePass {
     average: Pipeline,
+    /// The same box filter added onto what the target holds (edge-aware supersampling: the
+    /// flat pixels' shading is there already).
+    average_added: Pipeline,
     /// The same box filter averaging `log_luminance()` (`post.glsl`) instead of colour.
     log_luminance: Pipeline,
     format: vk::Format,
@@ -61,7 +66,7 @@ pub struct ResolvePass {
 impl ResolvePass {
     /// A box filter writing `format` (the HDR format).
     pub fn new(ctx: &Context, format: vk::Format) -> Result<Self> {
-        let variant = |name, log_luminance: bool| {
+        let variant = |name, log_luminance: bool, blend: Blend| {
             Pipeline::new(
                 ctx,
                 &PipelineDesc {
@@ -78,21 +83,30 @@ impl ResolvePass {
                     depth_format: None,
                     depth_compare: None,
                     depth_write: false,
-                    blend: Blend::Replace,
+                    blend,
                     depth_bias: None,
-                    specialization: &[(0, log_luminance)],
+                    specialization: &[(0, log_luminance as u32)],
                 },
             )
         };
-        let average = variant("resolve", false)?;
-        match variant("log luminance", true) {
+        let average = variant("resolve", false, Blend::Replace)?;
+        let average_added = match variant("resolve (added)", false, Blend::Additive) {
+            Ok(pipeline) => pipeline,
+            Err(e) => {
+                average.destroy(ctx);
+                return Err(e);
+            }
+        };
+        match variant("log luminance", true, Blend::Replace) {
             Ok(log_luminance) => Ok(ResolvePass {
                 average,
+                average_added,
                 log_luminance,
                 format,
             }),
             Err(e) => {
                 average.destroy(ctx);
+                average_added.destroy(ctx);
                 Err(e)
             }
         }
@@ -100,6 +114,7 @@ impl ResolvePass {
 
     pub fn destroy(&self, ctx: &Context) {
         self.average.destroy(ctx);
+        self.average_added.destroy(ctx);
         self.log_luminance.destroy(ctx);
     }
 
@@ -111,6 +126,21 @@ impl ResolvePass {
         hdr: &ImageHandle,
     ) -> ImageHandle {
         self.add_box_filter(graph, bindings, "resolve", hdr, 1.0)
+    }
+
+    /// Resolves the supersampled `hdr` onto `target` (output size): `target += box(hdr)`.
+    pub fn add_onto(
+        &self,
+        graph: &mut RenderGraph<RecordCtx>,
+        bindings: &FrameBindings,
+        hdr: &ImageHandle,
+        target: ImageHandle,
+    ) -> ImageHandle {
+        let mut pass = graph.add_pass("resolve", PassKind::Graphics);
+        pass.read_sampled(hdr, vk::PipelineStageFlags2::FRAGMENT_SHADER);
+        let target = pass.write_color(target, LoadOp::Load);
+        record_box_filter(pass, bindings, self.average_added, hdr);
+        target
     }
 
     /// Declares pass `name`: `source` box-filtered into a new image of `scale` times the output
@@ -195,17 +225,27 @@ impl ResolvePass {
         let mut pass = graph.add_pass(name, PassKind::Graphics);
         pass.read_sampled(source, vk::PipelineStageFlags2::FRAGMENT_SHADER);
         let target = pass.write_color(target, LoadOp::DontCare);
-        let source_id = source.id();
-        let sampler = bindings.samplers.nearest;
-        pass.execute(move |rec: &mut RecordCtx| {
-            let target_size = [rec.render_extent.width, rec.render_extent.height];
-            draw_fullscreen(
-                rec,
-                &pipeline,
-                &[Descriptor::Sampled(rec.view(source_id), sampler)],
-                Some(&target_size),
-            );
-        });
+        record_box_filter(pass, bindings, pipeline, source);
         target
     }
+}
+
+/// Records `pipeline`'s box filter of `source` over the pass's whole attachment.
+fn record_box_filter(
+    pass: PassBuilder<'_, RecordCtx>,
+    bindings: &FrameBindings,
+    pipeline: Pipeline,
+    source: &ImageHandle,
+) {
+    let source_id = source.id();
+    let sampler = bindings.samplers.nearest;
+    pass.execute(move |rec: &mut RecordCtx| {
+        let target_size = [rec.render_extent.width, rec.render_extent.height];
+        draw_fullscreen(
+            rec,
+            &pipeline,
+            &[Descriptor::Sampled(rec.view(source_id), sampler)],
+            Some(&target_size),
+        );
+    });
 }

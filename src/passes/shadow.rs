@@ -1,5 +1,6 @@
-//! Shadow maps: every light's depth map rendered in one pass into one depth 2D-array image,
-//! layer i for light i (instanced draws, `gl_Layer` from the vertex shader). Depth bias is
+//! Shadow maps: the depth maps of one light batch rendered in one pass into one depth 2D-array
+//! image, layer i for the batch's map i (instanced draws, `gl_Layer` from the vertex shader).
+//! Which lights share a map, and each map's projection: `crate::shadows`. Depth bias is
 //! slope-scaled here and completed by a normal offset in the light-batch shader.
 
 use std::ops::Range;
@@ -53,21 +54,20 @@ impl ShadowPass {
         self.pipeline.destroy(ctx);
     }
 
-    /// Declares the shadow maps of the lights in `lights` (one batch): an array with one
-    /// layer per light, layer 0 for `lights.start`. Each batch has its own array, alive only
-    /// until its light-batch pass has read it, so the graph can give every batch the same
-    /// memory.
+    /// Declares the shadow maps `maps` (those of one light batch): an array with one layer per
+    /// map, layer 0 for `maps.start`. Each batch has its own array, alive only until its
+    /// light-batch pass has read it, so the graph can give every batch the same memory.
     pub fn add(
         &self,
         graph: &mut RenderGraph<RecordCtx>,
         bindings: &FrameBindings,
         meshes: &[MeshDraw],
         resolution: u32,
-        lights: Range<u32>,
+        maps: Range<u32>,
         batch_index: u32,
     ) -> ImageHandle {
         let name = format!("shadow_maps_{batch_index}");
-        let maps = graph.create_image(
+        let array = graph.create_image(
             &name,
             ImageDesc {
                 format: formats::SHADOW,
@@ -75,12 +75,12 @@ impl ShadowPass {
                     width: resolution,
                     height: resolution,
                 },
-                layers: lights.len() as u32,
+                layers: maps.len() as u32,
                 mip_levels: 1,
             },
         );
         let mut pass = graph.add_pass(&name, PassKind::Graphics);
-        let maps = pass.write_depth(maps, LoadOp::Clear(ClearValue::Depth(1.0)));
+        let array = pass.write_depth(array, LoadOp::Clear(ClearValue::Depth(1.0)));
         let pipeline = self.pipeline;
         let casters: Vec<MeshDraw> = meshes.iter().copied().filter(|m| m.casts_shadow).collect();
         let bindings = *bindings;
@@ -91,9 +91,9 @@ impl ShadowPass {
                 &rec.push_descriptor,
                 rec.cmd,
                 &pipeline,
-                &[Descriptor::Storage(bindings.lights)],
+                &[Descriptor::Storage(bindings.shadow_maps)],
             );
-            push_constants(&rec.device, rec.cmd, &pipeline, &lights.start);
+            push_constants(&rec.device, rec.cmd, &pipeline, &maps.start);
             for mesh in &casters {
                 unsafe {
                     rec.device
@@ -107,7 +107,7 @@ impl ShadowPass {
                     rec.device.cmd_draw_indexed(
                         rec.cmd,
                         mesh.index_count,
-                        lights.len() as u32,
+                        maps.len() as u32,
                         0,
                         0,
                         0,
@@ -115,6 +115,6 @@ impl ShadowPass {
                 }
             }
         });
-        maps
+        array
     }
 }

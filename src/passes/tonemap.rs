@@ -46,7 +46,7 @@ impl TonemapPass {
                     depth_write: false,
                     blend: Blend::Replace,
                     depth_bias: None,
-                    specialization: &[(0, automatic)],
+                    specialization: &[(0, automatic as u32)],
                 },
             )
         };

@@ -213,9 +213,16 @@ pub struct RenderDesc {
     pub batch: Option<u32>,
     /// Side of each light's square shadow map in texels. Default 1024; in [16, 16384].
     pub shadow_res: u32,
+    /// At most this many shadow maps; lights beyond it share a map with nearby lights
+    /// (`probelight::shadows`). Default: none, meaning [`crate::shadows::default_shadow_maps`];
+    /// in [1, 4096] (values above the light count give every light its own map).
+    pub shadow_maps: Option<u32>,
     /// Supersampling factor per axis (1 = off). Default 1; in [1, 16], and
     /// `width * ssaa` and `height * ssaa` at most 16384.
     pub ssaa: u32,
+    /// Which supersamples are shaded: `"edges"` (every sample only at silhouettes, creases and
+    /// material edges; one per pixel elsewhere) or `"all"`. Default `"edges"`.
+    pub ssaa_shading: String,
     /// Exposure `E` of the tone mapping `1 - exp(-E * C)`. Default 1.0; finite, > 0.
     pub exposure: f32,
     /// Glow stage on. Default true.
@@ -246,7 +253,9 @@ impl Default for RenderDesc {
             hemisphere: None,
             batch: None,
             shadow_res: 1024,
+            shadow_maps: None,
             ssaa: 1,
+            ssaa_shading: "edges".to_owned(),
             exposure: 1.0,
             glow: true,
             shadows: true,
@@ -382,6 +391,9 @@ impl SceneFile {
             check.count("render.batch", batch, 1, render.lights)?;
         }
         check.count("render.shadow_res", render.shadow_res, 16, MAX_IMAGE_SIDE)?;
+        if let Some(maps) = render.shadow_maps {
+            check.count("render.shadow_maps", maps, 1, MAX_LIGHTS)?;
+        }
         check.count("render.ssaa", render.ssaa, 1, MAX_SSAA)?;
         let largest_side = u64::from(render.width.max(render.height)) * u64::from(render.ssaa);
         if largest_side > u64::from(MAX_IMAGE_SIDE) {

@@ -203,7 +203,11 @@ impl Context {
         let mut features13 = vk::PhysicalDeviceVulkan13Features::default()
             .dynamic_rendering(true)
             .synchronization2(true)
-            .maintenance4(true);
+            .maintenance4(true)
+            // GLSL `discard` compiles to OpDemoteToHelperInvocation for Vulkan 1.3 (the light
+            // batches discard the samples of a flat supersampled pixel); required of every 1.3
+            // device.
+            .shader_demote_to_helper_invocation(true);
         let mut features12 = vk::PhysicalDeviceVulkan12Features::default()
             .shader_output_layer(true)
             .host_query_reset(true);

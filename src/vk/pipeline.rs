@@ -41,8 +41,8 @@ pub struct PipelineDesc<'a> {
     pub blend: Blend,
     /// Slope-scaled raster depth bias (constant, slope), for shadow maps.
     pub depth_bias: Option<(f32, f32)>,
-    /// Boolean specialization constants, by constant_id.
-    pub specialization: &'a [(u32, bool)],
+    /// Specialization constants (bool constants as 0 or 1), by constant_id.
+    pub specialization: &'a [(u32, u32)],
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -124,7 +124,7 @@ fn build_pipeline(
     vertex: vk::ShaderModule,
     fragment: Option<vk::ShaderModule>,
 ) -> Result<vk::Pipeline> {
-    let spec_data: Vec<u32> = desc.specialization.iter().map(|(_, v)| *v as u32).collect();
+    let spec_data: Vec<u32> = desc.specialization.iter().map(|(_, v)| *v).collect();
     let spec_entries: Vec<_> = desc
         .specialization
         .iter()

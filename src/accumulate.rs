@@ -1,0 +1,234 @@
+//! Progressive refinement of a still image: the mean of K frames, each shaded with a new
+//! sub-pixel jitter and a new light set (`render --accumulate K`).
+//!
+//! One frame has two error floors that more lights cannot lower: the silhouettes, sampled once
+//! per pixel (or S x S times with SSAA) where the reference box-filters them, and the light
+//! set's partition of the map, whose cells stay where they are. Frame k therefore moves the
+//! camera by a sub-pixel offset (the Halton (2, 3) sequence: the offsets cover the pixel
+//! evenly for any K, so the mean converges to the box filter) and extracts its lights from the
+//! map turned about +Y by a whole number of texel columns (no resampling; the partition's cells
+//! fall elsewhere each time), turning the lights back by the same angle. Frame 0 is the plain
+//! frame: `--accumulate 1` is a plain render.
+
+use anyhow::{bail, Result};
+use glam::{Mat3, Mat4, Vec3};
+
+use crate::env::{extract_lights, Light};
+use crate::frame::{self, Output, RenderedFrame};
+use crate::job::Job;
+use crate::metrics::{srgb_decode, srgb_encode};
+use crate::renderer::Renderer;
+use crate::vk::FrameTimings;
+
+/// The most frames `--accumulate` takes.
+pub const MAX_FRAMES: u32 = 65536;
+
+/// The i-th element (from 1) of the van der Corput sequence in `base`: in [0, 1).
+fn radical_inverse(mut i: u32, base: u32) -> f32 {
+    let mut result = 0.0f64;
+    let mut scale = 1.0 / f64::from(base);
+    while i > 0 {
+        result += f64::from(i % base) * scale;
+        i /= base;
+        scale /= f64::from(base);
+    }
+    result as f32
+}
+
+/// Frame k's offset from the pixel centre in output pixels, each in [-0.5, 0.5): none for the
+/// first frame, then Halton (2, 3).
+pub fn jitter(k: u32) -> (f32, f32) {
+    if k == 0 {
+        return (0.0, 0.0);
+    }
+    (radical_inverse(k, 2) - 0.5, radical_inverse(k, 3) - 0.5)
+}
+
+/// `view_proj` moved by `offset` output pixels on an image of `width` x `height`.
+pub fn jittered(view_proj: Mat4, offset: (f32, f32), width: u32, height: u32) -> Mat4 {
+    let ndc = Vec3::new(
+        2.0 * offset.0 / width as f32,
+        2.0 * offset.1 / height as f32,
+        0.0,
+    );
+    Mat4::from_translation(ndc) * view_proj
+}
+
+/// How many texel columns frame k turns a map of `width` columns: 0 for the first frame, then
+/// the golden-ratio sequence (each new turn far from the earlier ones).
+pub fn column_shift(k: u32, width: usize) -> usize {
+    const GOLDEN: f64 = 0.618_033_988_749_894_9;
+    let fraction = (f64::from(k) * GOLDEN).fract();
+    ((fraction * width as f64).round() as usize) % width.max(1)
+}
+
+/// The lights of frame k: the job's own for k = 0; else extracted from the map turned by
+/// [`column_shift`] columns and turned back, so they stand for the same map.
+pub fn light_set(job: &Job, k: u32) -> Vec<Light> {
+    let map = &job.environment;
+    let shift = column_shift(k, map.width);
+    if shift == 0 {
+        return job.lights.lights.clone();
+    }
+    let degrees = shift as f64 * 360.0 / map.width as f64;
+    // `rotated_y(d)` shows at azimuth phi what the map has at phi + d: a light found there
+    // stands for the map's direction turned by +d in azimuth, i.e. by -d about +Y.
+    let turned = map.rotated_y(degrees as f32);
+    let requested = job.scene.file.render.lights as usize;
+    let set = extract_lights(&turned, requested, job.method, job.hemisphere);
+    let back = Mat3::from_rotation_y(-(degrees.to_radians() as f32));
+    set.lights
+        .into_iter()
+        .map(|l| Light {
+            dir: (back * l.dir).normalize(),
+            rgb: l.rgb,
+        })
+        .collect()
+}
+
+/// Refuses a frame count outside [1, MAX_FRAMES], naming the option.
+pub fn check_frames(frames: u32) -> Result<()> {
+    if !(1..=MAX_FRAMES).contains(&frames) {
+        bail!("--accumulate: expected a frame count in [1, {MAX_FRAMES}], got {frames}");
+    }
+    Ok(())
+}
+
+/// The mean of `frames` frames of `job` (see the module docs). The returned frame's timings
+/// are the sums over all frames; its plan is the last frame's.
+pub fn render_accumulated(
+    renderer: &Renderer,
+    job: &Job,
+    settings: &frame::FrameSettings,
+    frames: u32,
+    mut progress: impl FnMut(u32),
+) -> Result<RenderedFrame> {
+    check_frames(frames)?;
+    let base_view_proj = job.view_projection(settings);
+    let mut scene = job.upload(renderer, settings)?;
+    let mut sum: Vec<[f64; 3]> = Vec::new();
+    let mut timings = FrameTimings::default();
+    let mut last = None;
+    let mut result = Ok(());
+    for k in 0..frames {
+        let lights = light_set(job, k);
+        let view_proj = jittered(base_view_proj, jitter(k), settings.width, settings.height);
+        let rendered = scene
+            .set_lights(
+                &renderer.ctx,
+                &job.scene_inputs(settings, &lights, view_proj),
+            )
+            .and_then(|()| frame::render(renderer, &scene, settings));
+        match rendered {
+            Ok(frame) => {
+                add_frame(&mut sum, &frame, settings.output);
+                timings.gpu_total_ms += frame.timings.gpu_total_ms;
+                timings.wall_ms += frame.timings.wall_ms;
+                timings.cpu_record_ms += frame.timings.cpu_record_ms;
+                add_pass_times(&mut timings.passes, &frame.timings.passes);
+                last = Some(frame);
+            }
+            Err(e) => {
+                result = Err(e);
+                break;
+            }
+        }
+        progress(k + 1);
+    }
+    scene.destroy(&renderer.ctx);
+    result?;
+    let mut frame = last.expect("at least one frame");
+    let scale = 1.0 / f64::from(frames);
+    match settings.output {
+        Output::Hdr => {
+            frame.hdr_rgb = sum.iter().map(|p| p.map(|c| (c * scale) as f32)).collect();
+        }
+        Output::Ldr => {
+            // The mean of the presented images, averaged as light (linear), encoded again.
+            for (rgba, p) in frame.ldr_rgba.chunks_exact_mut(4).zip(&sum) {
+                for (byte, c) in rgba.iter_mut().zip(p) {
+                    *byte = (srgb_encode((c * scale) as f32) * 255.0).round() as u8;
+                }
+            }
+        }
+    }
+    frame.timings = timings;
+    Ok(frame)
+}
+
+fn add_frame(sum: &mut Vec<[f64; 3]>, frame: &RenderedFrame, output: Output) {
+    let pixels: Vec<[f64; 3]> = match output {
+        Output::Hdr => frame.hdr_rgb.iter().map(|p| p.map(f64::from)).collect(),
+        Output::Ldr => frame
+            .ldr_rgba
+            .chunks_exact(4)
+            .map(|p| [0, 1, 2].map(|c| f64::from(srgb_decode(f32::from(p[c]) / 255.0))))
+            .collect(),
+    };
+    if sum.is_empty() {
+        *sum = pixels;
+    } else {
+        for (s, p) in sum.iter_mut().zip(pixels) {
+            for c in 0..3 {
+                s[c] += p[c];
+            }
+        }
+    }
+}
+
+/// Adds each pass's time to the pass of the same name (appending passes not seen before).
+fn add_pass_times(total: &mut Vec<(String, f64)>, frame: &[(String, f64)]) {
+    for (name, ms) in frame {
+        match total.iter_mut().find(|(n, _)| n == name) {
+            Some((_, t)) => *t += ms,
+            None => total.push((name.clone(), *ms)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn jitter_covers_the_pixel_evenly() {
+        assert_eq!(jitter(0), (0.0, 0.0));
+        let k = 64;
+        let (mut mx, mut my) = (0.0, 0.0);
+        let mut quadrants = [0; 4];
+        for i in 0..k {
+            let (x, y) = jitter(i);
+            assert!((-0.5..0.5).contains(&x) && (-0.5..0.5).contains(&y));
+            mx += x;
+            my += y;
+            quadrants[(x >= 0.0) as usize * 2 + (y >= 0.0) as usize] += 1;
+        }
+        assert!((mx / k as f32).abs() < 0.02 && (my / k as f32).abs() < 0.02);
+        assert!(
+            quadrants.iter().all(|&q| (12..=20).contains(&q)),
+            "{quadrants:?}"
+        );
+    }
+
+    #[test]
+    fn jittering_moves_the_image_by_the_offset() {
+        let m = jittered(Mat4::IDENTITY, (0.5, -0.25), 100, 50);
+        let p = m.project_point3(Vec3::ZERO);
+        assert!(
+            (p.x - 0.01).abs() < 1e-6 && (p.y + 0.01).abs() < 1e-6,
+            "{p:?}"
+        );
+    }
+
+    #[test]
+    fn column_shifts_are_whole_and_spread() {
+        assert_eq!(column_shift(0, 512), 0);
+        let shifts: Vec<usize> = (1..8).map(|k| column_shift(k, 512)).collect();
+        assert!(shifts.iter().all(|&s| s < 512));
+        let mut sorted = shifts.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        assert_eq!(sorted.len(), shifts.len(), "{shifts:?}");
+        assert_eq!(column_shift(5, 1), 0);
+    }
+}
