@@ -11,13 +11,14 @@
 use anyhow::{Context as _, Result};
 use ash::vk;
 use probelight_graph::{
-    ClearValue, CompileOptions, CompiledGraph, ImageDesc, ImageHandle, LoadOp, PassKind, Plan,
-    RenderGraph, ResourceId,
+    ClearValue, CompileOptions, CompiledGraph, ImageDesc, ImageHandle, Import, LoadOp, PassKind,
+    Plan, RenderGraph, ResourceId,
 };
 
 use crate::passes::gbuffer::GBufferLayout;
 use crate::passes::glow::GlowSettings;
 use crate::passes::light_batch::Samples;
+use crate::passes::shadow::{ShadowCache, ShadowKey};
 use crate::passes::{present, readback, resolve};
 use crate::renderer::{Renderer, SceneGpu};
 use crate::vk::{execute, executor, Buffer, ExecuteOptions, FrameTimings, Imports, RecordCtx};
@@ -84,6 +85,8 @@ pub struct FrameGraph {
     pub graph: RenderGraph<RecordCtx>,
     pub readback: ResourceId,
     pub readback_bytes: u64,
+    /// With a shadow cache: the id to import its image under.
+    pub shadow_import: Option<ResourceId>,
 }
 
 /// Declares every pass up to tone mapping; returns the graph, the HDR image as it enters tone
@@ -93,7 +96,8 @@ pub fn declare_shaded(
     renderer: &Renderer,
     scene: &SceneGpu,
     settings: &FrameSettings,
-) -> (RenderGraph<RecordCtx>, ImageHandle, ImageHandle) {
+    shadow_cache: Option<&mut ShadowCache>,
+) -> Shaded {
     let mut graph = RenderGraph::new();
     let bindings = scene.bindings(renderer);
     let passes = &renderer.passes;
@@ -109,8 +113,32 @@ pub fn declare_shaded(
         passes
             .environment
             .add(&mut graph, &bindings, &gbuffer, renderer.hdr_format, scale);
-    // Per batch of lights: their shadow maps, then their shading. A batch's shadow maps are
-    // dead once it is shaded, so every batch's maps can share one allocation.
+    // With a cache, all maps live in its image, re-rendered only when what they are made from
+    // changed; without, each batch renders its own into a transient array.
+    let mut shadow_import = None;
+    let cached_maps = match shadow_cache {
+        Some(cache) if shadows => {
+            let key = ShadowKey {
+                generation: scene.shadow_generation,
+                resolution: settings.shadow_resolution,
+                maps: scene.shadow_map_count,
+            };
+            let import = cache.maps.import(&mut graph, &key);
+            shadow_import = Some(import.handle().id());
+            Some(match import {
+                Import::Kept(maps) => maps,
+                Import::Stale(maps) => passes.shadow.add_into(
+                    &mut graph,
+                    &bindings,
+                    &scene.draws,
+                    "shadow_maps",
+                    0..scene.shadow_map_count,
+                    maps,
+                ),
+            })
+        }
+        _ => None,
+    };
     let batch = settings.batch.max(1);
     // Edge-aware supersampling: a second, output-sized target for the pixels shaded once.
     let edge_aware =
@@ -128,16 +156,22 @@ pub fn declare_shaded(
         // The maps this batch's lights share (a map whose lights straddle two batches is
         // rendered for each).
         let maps = scene.maps_of(lights.clone());
-        let shadow_maps = shadows.then(|| {
-            passes.shadow.add(
-                &mut graph,
-                &bindings,
-                &scene.draws,
-                settings.shadow_resolution,
-                maps.clone(),
-                index as u32,
-            )
-        });
+        let (shadow_maps, first_map) = match &cached_maps {
+            Some(all) => (Some(all.clone()), 0),
+            None => (
+                shadows.then(|| {
+                    passes.shadow.add(
+                        &mut graph,
+                        &bindings,
+                        &scene.draws,
+                        settings.shadow_resolution,
+                        maps.clone(),
+                        index as u32,
+                    )
+                }),
+                maps.start,
+            ),
+        };
         let light_batch = |graph: &mut RenderGraph<RecordCtx>, target, load, samples| {
             passes.light_batch.add(
                 graph,
@@ -148,7 +182,7 @@ pub fn declare_shaded(
                 target,
                 load,
                 lights.clone(),
-                maps.start,
+                first_map,
                 samples,
                 settings.ssaa,
                 index as u32,
@@ -191,12 +225,38 @@ pub fn declare_shaded(
         settings.exposure,
         mean_log_luminance.as_ref(),
     );
-    (graph, hdr, ldr)
+    Shaded {
+        graph,
+        hdr,
+        ldr,
+        shadow_import,
+    }
+}
+
+/// What [`declare_shaded`] declared.
+pub struct Shaded {
+    pub graph: RenderGraph<RecordCtx>,
+    /// The HDR image as it enters tone mapping.
+    pub hdr: ImageHandle,
+    /// The tone-mapped image.
+    pub ldr: ImageHandle,
+    /// With a shadow cache: the id to import its image under.
+    pub shadow_import: Option<ResourceId>,
 }
 
 /// Declares the whole headless frame: [`declare_shaded`], then the readback of `settings.output`.
-pub fn declare(renderer: &Renderer, scene: &SceneGpu, settings: &FrameSettings) -> FrameGraph {
-    let (mut graph, hdr, ldr) = declare_shaded(renderer, scene, settings);
+pub fn declare(
+    renderer: &Renderer,
+    scene: &SceneGpu,
+    settings: &FrameSettings,
+    shadow_cache: Option<&mut ShadowCache>,
+) -> FrameGraph {
+    let Shaded {
+        mut graph,
+        hdr,
+        ldr,
+        shadow_import,
+    } = declare_shaded(renderer, scene, settings, shadow_cache);
     let bindings = scene.bindings(renderer);
     // Resolve, glow and tone mapping sanitise what they read (NaN -> 0, +Inf -> HDR_MAX). When
     // none of them reads the scene's image, a 1:1 box filter guards the EXR: blending many
@@ -219,24 +279,40 @@ pub fn declare(renderer: &Renderer, scene: &SceneGpu, settings: &FrameSettings) 
         graph,
         readback,
         readback_bytes,
+        shadow_import,
     }
 }
 
 /// Declares the frame for a window: [`declare_shaded`], then a blit of the tone-mapped image
 /// into an imported swapchain image of `swapchain_format`, which the graph leaves in
-/// `PRESENT_SRC_KHR`. Returns the graph and the id to import the swapchain image under.
+/// `PRESENT_SRC_KHR`. Returns the frame and the id to import the swapchain image under.
 pub fn declare_presented(
     renderer: &Renderer,
     scene: &SceneGpu,
     settings: &FrameSettings,
     swapchain_format: vk::Format,
-) -> (RenderGraph<RecordCtx>, ResourceId) {
-    let (mut graph, _hdr, ldr) = declare_shaded(renderer, scene, settings);
-    let (swapchain_id, swapchain) = present::add(&mut graph, &ldr, swapchain_format);
-    graph
+    shadow_cache: Option<&mut ShadowCache>,
+) -> (Shaded, ResourceId) {
+    let mut shaded = declare_shaded(renderer, scene, settings, shadow_cache);
+    let (swapchain_id, swapchain) = present::add(&mut shaded.graph, &shaded.ldr, swapchain_format);
+    shaded
+        .graph
         .add_pass("present", PassKind::Graphics)
         .present(swapchain);
-    (graph, swapchain_id)
+    (shaded, swapchain_id)
+}
+
+/// The image imports of a frame: `base` and, with a shadow cache, its image.
+pub fn with_shadow_cache(
+    mut imports: Imports,
+    shadow_import: Option<ResourceId>,
+    cache: Option<&ShadowCache>,
+) -> Imports {
+    if let (Some(id), Some(cache)) = (shadow_import, cache) {
+        let (image, view) = cache.image();
+        imports.images.push((id, image, view));
+    }
+    imports
 }
 
 fn texel_bytes(format: vk::Format) -> u64 {
@@ -291,12 +367,25 @@ pub fn render(
     scene: &SceneGpu,
     settings: &FrameSettings,
 ) -> Result<RenderedFrame> {
+    render_cached(renderer, scene, settings, None)
+}
+
+/// [`render`], keeping the shadow maps in `shadow_cache` (when given) for the next frame: a
+/// frame whose lights, geometry and shadow settings are those of the maps it holds renders no
+/// shadow map.
+pub fn render_cached(
+    renderer: &Renderer,
+    scene: &SceneGpu,
+    settings: &FrameSettings,
+    mut shadow_cache: Option<&mut ShadowCache>,
+) -> Result<RenderedFrame> {
     let ctx = &renderer.ctx;
-    let frame = declare(renderer, scene, settings);
+    let frame = declare(renderer, scene, settings, shadow_cache.as_deref_mut());
     let FrameGraph {
         graph,
         readback: readback_id,
         readback_bytes,
+        shadow_import,
     } = frame;
     let mut compiled = compile(renderer, graph, settings)?;
     let mut buffer = Buffer::new(
@@ -306,14 +395,24 @@ pub fn render(
         vk::BufferUsageFlags::TRANSFER_DST,
         gpu_allocator::MemoryLocation::GpuToCpu,
     )?;
-    let imports = Imports {
-        images: Vec::new(),
-        buffers: vec![(readback_id, buffer.buffer)],
-    };
+    let imports = with_shadow_cache(
+        Imports {
+            images: Vec::new(),
+            buffers: vec![(readback_id, buffer.buffer)],
+        },
+        shadow_import,
+        shadow_cache.as_deref(),
+    );
     let options = ExecuteOptions {
         poison_transients: settings.poison_transients,
     };
     let timings = execute(ctx, &mut compiled, &imports, &options);
+    if let Some(cache) = shadow_cache {
+        match &timings {
+            Ok(_) => cache.maps.filled(),
+            Err(_) => cache.maps.invalidate(),
+        }
+    }
     let result = timings.map(|timings| {
         let bytes = &buffer.mapped()[..readback_bytes as usize];
         let (hdr_rgb, ldr_rgba) = match settings.output {

@@ -138,7 +138,8 @@ fn create_samplers(ctx: &Context) -> Result<Samplers> {
 
 /// A 1x1, one-layer depth array cleared to 1 and left in `READ_ONLY_OPTIMAL`.
 fn cleared_depth_array(ctx: &Context) -> Result<Image> {
-    let mut image = Image::new(
+    // A 2D_ARRAY view: the shader samples a sampler2DArrayShadow.
+    let image = Image::array(
         ctx,
         "fallback shadow map",
         formats::SHADOW,
@@ -149,19 +150,6 @@ fn cleared_depth_array(ctx: &Context) -> Result<Image> {
         1,
         vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
     )?;
-    // A 2D_ARRAY view: the shader samples a sampler2DArrayShadow.
-    let view = unsafe {
-        ctx.device.create_image_view(
-            &vk::ImageViewCreateInfo::default()
-                .image(image.image)
-                .view_type(vk::ImageViewType::TYPE_2D_ARRAY)
-                .format(formats::SHADOW)
-                .subresource_range(depth_range()),
-            None,
-        )?
-    };
-    unsafe { ctx.device.destroy_image_view(image.view, None) };
-    image.view = view;
     ctx.run_commands(|cmd| unsafe {
         let barrier = |old, new, src_stage, src_access, dst_stage, dst_access| {
             vk::ImageMemoryBarrier2::default()
@@ -239,6 +227,9 @@ pub struct SceneGpu {
     pub draws: Vec<MeshDraw>,
     pub light_count: u32,
     pub shadow_map_count: u32,
+    /// Changes whenever the lights (and with them the shadow maps) are replaced: the key a
+    /// kept shadow map is checked against (`passes::shadow::ShadowCache`).
+    pub shadow_generation: u64,
 }
 
 /// What the GPU scene is built from.
@@ -308,6 +299,7 @@ impl SceneGpu {
             draws: Vec::new(),
             light_count: inputs.lights.len() as u32,
             shadow_map_count: 0,
+            shadow_generation: 0,
         };
         if let Err(e) = gpu.fill(renderer, inputs) {
             gpu.destroy(ctx);
@@ -388,6 +380,8 @@ impl SceneGpu {
     /// meshes and textures stay. The GPU must not be using the old ones (the executor waits
     /// for each frame).
     pub fn set_lights(&mut self, ctx: &Context, inputs: &SceneInputs) -> Result<()> {
+        static GENERATION: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+        self.shadow_generation = GENERATION.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         self.light_count = inputs.lights.len() as u32;
         let (lights, shadow_maps, map_of_light) = gpu_lights(inputs);
         self.lights.destroy(ctx);

@@ -1,6 +1,7 @@
 //! `probelight view`: the frame in a window. Every redraw declares the frame as a render graph
 //! that ends in the window's swapchain image (`frame::declare_presented`), compiles, executes
-//! and presents it.
+//! and presents it. The shadow maps live in a [`ShadowCache`] across frames: a redraw after a
+//! camera move or an exposure change renders none.
 //!
 //! Controls: drag with the left mouse button to orbit around the camera target, the wheel to
 //! zoom, `S` and `G` to toggle shadows and glow, `+`/`-` to change the exposure, `Esc` or `Q` to
@@ -21,8 +22,9 @@ use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
 use crate::frame::{self, FrameSettings, Output};
-use crate::job::{Job, Overrides};
+use crate::job::{Job, Overrides, SHADOW_BATCH_BUDGET_BYTES};
 use crate::passes::glow::GlowSettings;
+use crate::passes::shadow::ShadowCache;
 use crate::renderer::{Renderer, SceneGpu, DEFAULT_HDR_FORMAT};
 use crate::scene::Camera;
 use crate::vk::swapchain::{self, Acquired, Surface, Swapchain};
@@ -41,6 +43,13 @@ pub struct ViewArgs {
     /// Render this many frames, print their mean time and exit (tests, profiling).
     #[arg(long, value_name = "N")]
     pub frames: Option<u32>,
+    /// Turn the camera this many degrees about the target after every frame (scripted runs).
+    #[arg(long, value_name = "DEG")]
+    pub orbit: Option<f32>,
+    /// Print one JSON object at exit: the window size and each frame's wall and GPU time with
+    /// its passes, `{"width","height","frames":[{"wall_ms","gpu_ms","passes":[{"name","gpu_ms"}]}]}`.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Opens the window and runs until it is closed (or `--frames` were rendered).
@@ -54,11 +63,20 @@ pub fn run(args: &ViewArgs, mut context: ContextOptions) -> Result<()> {
         .as_raw();
     context.surface_extensions = swapchain::required_instance_extensions(display)?;
     let renderer = Renderer::new(&context, DEFAULT_HDR_FORMAT)?;
+    if let Some(deg) = args.orbit {
+        if !deg.is_finite() {
+            bail!("--orbit: expected a finite number of degrees, got {deg}");
+        }
+    }
     let mut app = App::new(job, renderer, settings, display, args.frames);
+    app.orbit_per_frame = args.orbit.unwrap_or(0.0).to_radians();
     let result = event_loop.run_app(&mut app);
     let stats = app.finish();
     result.map_err(|e| anyhow!("window event loop: {e}"))?;
     let stats = stats?;
+    if args.json {
+        println!("{}", stats.to_json());
+    }
     if let Some(mean) = stats.mean_ms() {
         eprintln!(
             "view: {} frames, {mean:.1} ms per frame on average",
@@ -133,15 +151,36 @@ impl Orbit {
 }
 
 /// Frame times of a run.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 struct FrameStats {
     frames: u32,
     total_ms: f64,
+    /// The window's size at the last frame.
+    width: u32,
+    height: u32,
+    /// Each frame's wall time and GPU timings.
+    timings: Vec<(f64, crate::vk::FrameTimings)>,
 }
 
 impl FrameStats {
     fn mean_ms(&self) -> Option<f64> {
         (self.frames > 0).then(|| self.total_ms / self.frames as f64)
+    }
+
+    fn to_json(&self) -> serde_json::Value {
+        let frames: Vec<serde_json::Value> = self
+            .timings
+            .iter()
+            .map(|(wall_ms, t)| {
+                let passes: Vec<serde_json::Value> = t
+                    .passes
+                    .iter()
+                    .map(|(name, ms)| serde_json::json!({"name": name, "gpu_ms": ms}))
+                    .collect();
+                serde_json::json!({"wall_ms": wall_ms, "gpu_ms": t.gpu_total_ms, "passes": passes})
+            })
+            .collect();
+        serde_json::json!({"width": self.width, "height": self.height, "frames": frames})
     }
 }
 
@@ -170,8 +209,12 @@ struct App {
     display: RawDisplayHandle,
     /// Stop after this many frames.
     frame_limit: Option<u32>,
+    /// Radians the camera turns about its target after each frame (`--orbit`).
+    orbit_per_frame: f32,
     target: Option<WindowTarget>,
     scene: Option<SceneGpu>,
+    /// The shadow maps, kept while only the camera or the post-processing changes.
+    shadow_cache: Option<ShadowCache>,
     /// The camera or the output size changed since the frame data was written.
     camera_stale: bool,
     orbit: Orbit,
@@ -201,8 +244,10 @@ impl App {
             settings,
             display,
             frame_limit,
+            orbit_per_frame: 0.0,
             target: None,
             scene: None,
+            shadow_cache: None,
             camera_stale: true,
             orbit,
             dragging: false,
@@ -220,6 +265,9 @@ impl App {
         let ctx = &self.renderer.ctx;
         if let Some(mut scene) = self.scene.take() {
             scene.destroy(ctx);
+        }
+        if let Some(mut cache) = self.shadow_cache.take() {
+            cache.destroy(ctx);
         }
         if let Some(e) = self.error.take() {
             return Err(e);
@@ -322,30 +370,55 @@ impl App {
             Acquired::Image(index) => index,
             Acquired::OutOfDate => return Ok(Drawn::Retry),
         };
-        let (graph, swapchain_id) = frame::declare_presented(
+        ensure_shadow_cache(
+            ctx,
+            &mut self.shadow_cache,
+            self.settings.shadow_resolution,
+            scene.shadow_map_count,
+        )?;
+        let (shaded, swapchain_id) = frame::declare_presented(
             &self.renderer,
             scene,
             &self.settings,
             target.swapchain.format,
+            self.shadow_cache.as_mut(),
         );
-        let mut compiled = frame::compile(&self.renderer, graph, &self.settings)?;
+        let mut compiled = frame::compile(&self.renderer, shaded.graph, &self.settings)?;
         // No image view: the graph only blits into the swapchain image.
-        let imports = Imports {
-            images: vec![(
-                swapchain_id,
-                target.swapchain.images[index as usize],
-                vk::ImageView::null(),
-            )],
-            buffers: Vec::new(),
-        };
+        let imports = frame::with_shadow_cache(
+            Imports {
+                images: vec![(
+                    swapchain_id,
+                    target.swapchain.images[index as usize],
+                    vk::ImageView::null(),
+                )],
+                buffers: Vec::new(),
+            },
+            shaded.shadow_import,
+            self.shadow_cache.as_ref(),
+        );
         let options = ExecuteOptions {
             poison_transients: self.settings.poison_transients,
         };
-        let timings = execute(ctx, &mut compiled, &imports, &options)?;
+        let timings = execute(ctx, &mut compiled, &imports, &options);
+        if let Some(cache) = self.shadow_cache.as_mut() {
+            match &timings {
+                Ok(_) => cache.maps.filled(),
+                Err(_) => cache.maps.invalidate(),
+            }
+        }
+        let timings = timings?;
         target.swapchain.present(ctx, index)?;
         let ms = started.elapsed().as_secs_f64() * 1e3;
         self.stats.frames += 1;
         self.stats.total_ms += ms;
+        self.stats.width = self.settings.width;
+        self.stats.height = self.settings.height;
+        self.stats.timings.push((ms, timings.clone()));
+        if self.orbit_per_frame != 0.0 {
+            self.orbit.yaw += self.orbit_per_frame;
+            self.camera_stale = true;
+        }
         target.window.set_title(&format!(
             "probelight — {}x{}, {} lights, shadows {}, glow {}, exposure {:.2} — {ms:.1} ms/frame (GPU {:.1} ms)",
             self.settings.width,
@@ -450,6 +523,28 @@ impl ApplicationHandler for App {
             _ => {}
         }
     }
+}
+
+/// Makes `cache` hold `maps` shadow maps of `resolution`^2, or none where they would take more
+/// than one light batch's shadow-map budget (those frames render their maps per batch).
+fn ensure_shadow_cache(
+    ctx: &crate::vk::Context,
+    cache: &mut Option<ShadowCache>,
+    resolution: u32,
+    maps: u32,
+) -> Result<()> {
+    if cache.as_ref().is_some_and(|c| c.fits(resolution, maps)) {
+        return Ok(());
+    }
+    if let Some(mut old) = cache.take() {
+        // The executor waited for the last frame: nothing uses the old maps.
+        old.destroy(ctx);
+    }
+    let bytes = u64::from(resolution).pow(2) * 2 * u64::from(maps.max(1));
+    if bytes <= SHADOW_BATCH_BUDGET_BYTES {
+        *cache = Some(ShadowCache::new(ctx, resolution, maps)?);
+    }
+    Ok(())
 }
 
 fn on_off(on: bool) -> &'static str {

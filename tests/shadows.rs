@@ -219,3 +219,66 @@ glow = false
         tangent + margin
     );
 }
+
+fn hdr_of(frame: probelight::frame::RenderedFrame) -> Image {
+    Image {
+        width: frame.width as usize,
+        height: frame.height as usize,
+        rgb: frame.hdr_rgb,
+    }
+}
+
+/// Kept shadow maps (`ShadowCache`, as `probelight view` keeps them): after a camera move the
+/// frame renders no shadow map and equals a frame rendered from scratch; new lights make the
+/// next frame render them again.
+#[test]
+fn kept_shadow_maps_equal_maps_rendered_from_scratch() {
+    use probelight::frame::{self, Output};
+    use probelight::passes::shadow::ShadowCache;
+    let r = common::renderer();
+    let job = common::job(
+        "spot_studio.toml",
+        &Overrides {
+            lights: Some(16),
+            width: Some(64),
+            height: Some(64),
+            ..Default::default()
+        },
+    );
+    let settings = job.settings(Output::Hdr).unwrap();
+    let mut scene = job.upload(&r, &settings).unwrap();
+    let mut cache =
+        ShadowCache::new(&r.ctx, settings.shadow_resolution, scene.shadow_map_count).unwrap();
+    let has_shadow_pass = |f: &frame::RenderedFrame| {
+        f.timings
+            .passes
+            .iter()
+            .any(|(name, _)| name.starts_with("shadow_maps"))
+    };
+    let first = frame::render_cached(&r, &scene, &settings, Some(&mut cache)).unwrap();
+    assert!(has_shadow_pass(&first), "the first frame renders the maps");
+    // The camera moves: the maps are kept.
+    let mut moved = job.scene.camera;
+    moved.position += Vec3::new(0.4, 0.1, -0.2);
+    let view_proj = moved.view_projection(1.0, 0.05, 50.0);
+    scene.set_camera(view_proj, moved.position);
+    let kept = frame::render_cached(&r, &scene, &settings, Some(&mut cache)).unwrap();
+    assert!(
+        !has_shadow_pass(&kept),
+        "a camera move renders no shadow map"
+    );
+    let fresh = frame::render(&r, &scene, &settings).unwrap();
+    assert!(has_shadow_pass(&fresh));
+    let (kept, fresh) = (hdr_of(kept), hdr_of(fresh));
+    assert_eq!(kept.rgb, fresh.rgb, "kept maps change the image");
+    // New lights: the maps are rendered again.
+    let lights = probelight::accumulate::light_set(&job, 1);
+    scene
+        .set_lights(&r.ctx, &job.scene_inputs(&settings, &lights, view_proj))
+        .unwrap();
+    let relit = frame::render_cached(&r, &scene, &settings, Some(&mut cache)).unwrap();
+    assert!(has_shadow_pass(&relit), "new lights render the maps again");
+    scene.destroy(&r.ctx);
+    cache.destroy(&r.ctx);
+    common::assert_no_validation_messages(&r);
+}

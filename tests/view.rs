@@ -23,6 +23,11 @@ fn validated(program: &str) -> Command {
 /// Runs `xvfb-run -a ARGS` (validated), one at a time; checks that it succeeded with no panic
 /// and no validation message, and returns its stderr.
 fn xvfb_run(args: &[&str], extra_env: &[(&str, &str)]) -> String {
+    xvfb_run_output(args, extra_env).1
+}
+
+/// [`xvfb_run`], returning stdout and stderr.
+fn xvfb_run_output(args: &[&str], extra_env: &[(&str, &str)]) -> (String, String) {
     let _one_at_a_time = XVFB.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     let output = validated("xvfb-run")
         .args(["-a", "-s", "-screen 0 640x480x24"])
@@ -41,7 +46,7 @@ fn xvfb_run(args: &[&str], extra_env: &[(&str, &str)]) -> String {
         !stderr.contains("vulkan validation"),
         "{args:?}: validation messages: {stderr}"
     );
-    stderr
+    (String::from_utf8_lossy(&output.stdout).into_owned(), stderr)
 }
 
 fn stderr_of(output: &Output) -> String {
@@ -165,4 +170,52 @@ fn interactive_session_in_a_virtual_window() {
         "the swapchain was not rebuilt at the new size: {stderr}"
     );
     assert!(stderr.contains(" frames, "), "no frame report: {stderr}");
+}
+
+/// A scripted run (`view --frames N --orbit DEG --json`): one JSON object on stdout with the
+/// window's size and every frame's times and passes; the orbit changes the image (the
+/// G-buffer pass runs every frame, and the last frame differs from the first only by the
+/// camera).
+#[test]
+fn scripted_orbit_reports_every_frame_as_json() {
+    assert!(
+        on_path("xvfb-run"),
+        "xvfb-run is not installed (tools/setup.sh installs it)"
+    );
+    let (stdout, _) = xvfb_run_output(
+        &[
+            PROBELIGHT,
+            "view",
+            "--frames",
+            "3",
+            "--orbit",
+            "10",
+            "--json",
+            "--width",
+            "72",
+            "--height",
+            "48",
+            "--lights",
+            "4",
+            "--shadow-res",
+            "256",
+        ],
+        &[],
+    );
+    let line = stdout.lines().last().expect("a JSON line on stdout");
+    let json: serde_json::Value = serde_json::from_str(line).expect("valid JSON");
+    assert_eq!(json["width"], 72, "{json}");
+    assert_eq!(json["height"], 48, "{json}");
+    let frames = json["frames"].as_array().expect("frames");
+    assert_eq!(frames.len(), 3, "{json}");
+    for frame in frames {
+        assert!(
+            frame["wall_ms"].as_f64().is_some_and(|ms| ms > 0.0),
+            "{frame}"
+        );
+        assert!(frame["gpu_ms"].as_f64().is_some(), "{frame}");
+        let passes = frame["passes"].as_array().expect("passes");
+        assert!(passes.iter().any(|p| p["name"] == "gbuffer"), "{frame}");
+        assert!(passes.iter().any(|p| p["name"] == "present"), "{frame}");
+    }
 }

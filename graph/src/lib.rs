@@ -26,7 +26,10 @@
 //!    9. *aliasing* — transients whose lifetimes do not overlap share one allocation.
 //!    10. *barriers* — synchronization2 barriers and layout transitions before
 //!        each pass, aliasing barriers, and final transitions of imported images.
-//! 3. **Record**: the renderer walks [`Plan::passes`], records each pass's barriers and then
+//! 3. **Keep** ([`Persistent`]): an image that outlives the frame carries the key of the
+//!    inputs its contents were made from; a frame with the same key imports it readable and
+//!    declares no pass to refill it (shadow maps while only the camera moves).
+//! 4. **Record**: the renderer walks [`Plan::passes`], records each pass's barriers and then
 //!    [`CompiledGraph::record_pass`]. [`Plan::to_dot`] and [`Plan::to_json`] show the plan.
 //!
 //! # A small frame
@@ -88,6 +91,7 @@ mod builder;
 mod compile;
 mod dot;
 mod error;
+mod persistent;
 mod plan;
 mod resource;
 mod usage;
@@ -97,6 +101,7 @@ pub use ash::vk;
 pub use builder::{ClearValue, LoadOp, PassBuilder, PassKind, RenderGraph};
 pub use compile::{CompileOptions, ImageMemory, ESTIMATE_ALIGNMENT};
 pub use error::GraphError;
+pub use persistent::{Import, Persistent};
 pub use plan::{
     AliasSlot, Attachment, BufferBarrier, CompiledGraph, CulledPass, ImageBarrier, ImageUse,
     MemoryReport, Plan, PlannedBuffer, PlannedImage, PlannedPass,

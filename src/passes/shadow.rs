@@ -8,14 +8,15 @@ use std::ops::Range;
 use anyhow::Result;
 use ash::vk;
 use probelight_graph::{
-    ClearValue, ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph,
+    ClearValue, ImageDesc, ImageExtent, ImageHandle, ImageState, LoadOp, PassKind, Persistent,
+    RenderGraph,
 };
 
 use super::{formats, FrameBindings, MeshDraw};
 use crate::vk::pipeline::{
     bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
 };
-use crate::vk::{Context, RecordCtx};
+use crate::vk::{Context, Image, RecordCtx};
 
 #[derive(Clone, Copy)]
 pub struct ShadowPass {
@@ -67,19 +68,22 @@ impl ShadowPass {
         batch_index: u32,
     ) -> ImageHandle {
         let name = format!("shadow_maps_{batch_index}");
-        let array = graph.create_image(
-            &name,
-            ImageDesc {
-                format: formats::SHADOW,
-                extent: ImageExtent::Absolute {
-                    width: resolution,
-                    height: resolution,
-                },
-                layers: maps.len() as u32,
-                mip_levels: 1,
-            },
-        );
-        let mut pass = graph.add_pass(&name, PassKind::Graphics);
+        let array = graph.create_image(&name, array_desc(resolution, maps.len() as u32));
+        self.add_into(graph, bindings, meshes, &name, maps, array)
+    }
+
+    /// Declares pass `name` rendering shadow maps `maps` into `array` (layer 0 for
+    /// `maps.start`), e.g. a [`ShadowCache`]'s image.
+    pub fn add_into(
+        &self,
+        graph: &mut RenderGraph<RecordCtx>,
+        bindings: &FrameBindings,
+        meshes: &[MeshDraw],
+        name: &str,
+        maps: Range<u32>,
+        array: ImageHandle,
+    ) -> ImageHandle {
+        let mut pass = graph.add_pass(name, PassKind::Graphics);
         let array = pass.write_depth(array, LoadOp::Clear(ClearValue::Depth(1.0)));
         let pipeline = self.pipeline;
         let casters: Vec<MeshDraw> = meshes.iter().copied().filter(|m| m.casts_shadow).collect();
@@ -116,5 +120,81 @@ impl ShadowPass {
             }
         });
         array
+    }
+}
+
+fn array_desc(resolution: u32, layers: u32) -> ImageDesc {
+    ImageDesc {
+        format: formats::SHADOW,
+        extent: ImageExtent::Absolute {
+            width: resolution,
+            height: resolution,
+        },
+        layers,
+        mip_levels: 1,
+    }
+}
+
+/// What a frame's shadow maps are made from: while it is unchanged (the camera moved, the
+/// exposure changed), a [`ShadowCache`] keeps them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ShadowKey {
+    /// `SceneGpu::shadow_generation`: the lights, their maps' projections and the geometry.
+    pub generation: u64,
+    pub resolution: u32,
+    pub maps: u32,
+}
+
+/// Every shadow map of a scene in one image that outlives the frame (`probelight view`): a
+/// frame whose [`ShadowKey`] is the one the maps were rendered for declares no shadow pass.
+pub struct ShadowCache {
+    pub maps: Persistent<ShadowKey>,
+    image: Image,
+}
+
+impl ShadowCache {
+    /// Room for `maps` maps of `resolution`^2.
+    pub fn new(ctx: &Context, resolution: u32, maps: u32) -> Result<Self> {
+        let desc = array_desc(resolution, maps.max(1));
+        let image = Image::array(
+            ctx,
+            "shadow_maps",
+            formats::SHADOW,
+            vk::Extent2D {
+                width: resolution,
+                height: resolution,
+            },
+            maps.max(1),
+            vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::SAMPLED,
+        )?;
+        let sampled = ImageState {
+            layout: vk::ImageLayout::READ_ONLY_OPTIMAL,
+            stage: vk::PipelineStageFlags2::FRAGMENT_SHADER,
+            access: vk::AccessFlags2::SHADER_SAMPLED_READ,
+        };
+        Ok(ShadowCache {
+            maps: Persistent::new("shadow_maps", desc, sampled),
+            image,
+        })
+    }
+
+    /// Whether it holds `maps` maps of `resolution`^2.
+    pub fn fits(&self, resolution: u32, maps: u32) -> bool {
+        let desc = self.maps.desc();
+        desc.layers == maps.max(1)
+            && desc.extent
+                == ImageExtent::Absolute {
+                    width: resolution,
+                    height: resolution,
+                }
+    }
+
+    /// The image and its (array) view, for `Imports`.
+    pub fn image(&self) -> (vk::Image, vk::ImageView) {
+        (self.image.image, self.image.view)
+    }
+
+    pub fn destroy(&mut self, ctx: &Context) {
+        self.image.destroy(ctx);
     }
 }

@@ -119,9 +119,23 @@ impl Image {
         layers: u32,
         usage: vk::ImageUsageFlags,
     ) -> Result<Self> {
-        Image::with_mip_levels(ctx, name, format, extent, layers, 1, usage)
+        Image::with_mip_levels(ctx, name, format, extent, layers, 1, usage, false)
     }
 
+    /// Like [`Image::new`], with a `TYPE_2D_ARRAY` view even for one layer (for shaders that
+    /// sample an array of any length, and for layered rendering into it).
+    pub fn array(
+        ctx: &Context,
+        name: &str,
+        format: vk::Format,
+        extent: vk::Extent2D,
+        layers: u32,
+        usage: vk::ImageUsageFlags,
+    ) -> Result<Self> {
+        Image::with_mip_levels(ctx, name, format, extent, layers, 1, usage, true)
+    }
+
+    #[allow(clippy::too_many_arguments)]
     fn with_mip_levels(
         ctx: &Context,
         name: &str,
@@ -130,6 +144,7 @@ impl Image {
         layers: u32,
         mip_levels: u32,
         usage: vk::ImageUsageFlags,
+        array_view: bool,
     ) -> Result<Self> {
         let info = image_create_info(format, extent, layers, usage).mip_levels(mip_levels);
         let image = unsafe { ctx.device.create_image(&info, None)? };
@@ -150,7 +165,11 @@ impl Image {
             ctx.device
                 .bind_image_memory(image, allocation.memory(), allocation.offset())?
         };
-        let view = create_view(ctx, image, format, layers, mip_levels)?;
+        let view = if array_view {
+            create_array_view(ctx, image, format, layers, mip_levels)?
+        } else {
+            create_view(ctx, image, format, layers, mip_levels)?
+        };
         ctx.set_name(image, name);
         ctx.set_name(view, name);
         Ok(Image {
@@ -191,6 +210,7 @@ impl Image {
             1,
             levels.len() as u32,
             vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+            false,
         )?;
         let mut staging = Buffer::with_data(
             ctx,
