@@ -6,7 +6,7 @@
 //! ([`MARGIN`]); they are never loosened to let a change pass. A change that raises an error
 //! re-measures (`cargo test --test accuracy -- --nocapture` prints every error) and says why in
 //! its commit. Scenes whose maps or models are absent (`../shared/assets`) are skipped, saying
-//! so; `tools/accuracy_report.md` has the errors of other light counts and methods.
+//! so (under CI they fail); `tools/accuracy_report.md` has the errors of other light counts and methods.
 
 mod common;
 
@@ -72,7 +72,9 @@ fn reference_scenes_stay_below_their_relmse_threshold() {
         let scene = reference_dir().join(format!("{name}.toml"));
         let missing = missing_files(&scene);
         if !missing.is_empty() {
-            eprintln!("skipping {name}: missing {missing:?} (the shared assets are not beside the repository)");
+            common::missing_input(&format!(
+                "{name}: {missing:?} (the shared assets are not beside the repository)"
+            ));
             continue;
         }
         let job = Job::prepare(Some(&scene), &overrides).expect("reference scene loads");
@@ -91,7 +93,7 @@ fn reference_scenes_stay_below_their_relmse_threshold() {
     }
     assert!(failures.is_empty(), "{}", failures.join("; "));
     if rendered == 0 {
-        eprintln!("skipped every reference scene: no accuracy was checked");
+        common::missing_input("every reference scene: no accuracy was checked");
     }
 }
 
@@ -130,7 +132,9 @@ fn environment_reflection_lowers_the_glossy_error() {
     let scene = reference_dir().join(format!("{name}.toml"));
     let missing = missing_files(&scene);
     if !missing.is_empty() {
-        eprintln!("skipping {name}: missing {missing:?} (the shared assets are not beside the repository)");
+        common::missing_input(&format!(
+            "{name}: {missing:?} (the shared assets are not beside the repository)"
+        ));
         return;
     }
     let renderer = common::renderer();

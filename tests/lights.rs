@@ -3,6 +3,8 @@
 //! The real maps are read from `../shared/assets/hdri` (or `$PROBELIGHT_SHARED_ASSETS/hdri`);
 //! tests that need them print a message and pass when they are absent.
 
+mod common;
+
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
@@ -23,10 +25,10 @@ fn shared_hdri() -> Option<PathBuf> {
     if dir.is_dir() {
         Some(dir)
     } else {
-        eprintln!(
-            "skipped: no shared maps at {} (set PROBELIGHT_SHARED_ASSETS)",
+        common::missing_input(&format!(
+            "no shared maps at {} (set PROBELIGHT_SHARED_ASSETS)",
             dir.display()
-        );
+        ));
         None
     }
 }

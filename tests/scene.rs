@@ -1,6 +1,8 @@
 //! Scene module: the scene file, glTF loading, the camera, and bad input of every kind.
 //! No GPU needed. Broken files are made in a temporary directory by each test.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use glam::{Vec3, Vec4Swizzles};
@@ -269,10 +271,10 @@ fn spot_glb_loads_in_model_space() {
 fn shared_models_load_with_their_triangle_counts() {
     let dir = Path::new(MANIFEST_DIR).join("../shared/assets/models");
     if !dir.is_dir() {
-        eprintln!(
-            "skipping: {} not present (test models are not in the repository)",
+        common::missing_input(&format!(
+            "{} (test models are not in the repository)",
             dir.display()
-        );
+        ));
         return;
     }
     for (name, triangles) in [
@@ -284,7 +286,7 @@ fn shared_models_load_with_their_triangle_counts() {
     ] {
         let path = dir.join(name);
         if !path.exists() {
-            eprintln!("skipping {name}: not present");
+            common::missing_input(&format!("{}", path.display()));
             continue;
         }
         let meshes = load_gltf(&path).unwrap();

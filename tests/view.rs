@@ -2,6 +2,8 @@
 //! with the validation layer on, a session driven by synthetic input (xdotool), and a clean
 //! one-line failure without a display.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 use std::sync::Mutex;
@@ -90,7 +92,7 @@ fn without_a_display_view_fails_with_one_line() {
 #[test]
 fn three_frames_in_a_virtual_window() {
     if !on_path("xvfb-run") {
-        eprintln!("skipped: xvfb-run is not installed (Debian packages xvfb and xauth)");
+        common::missing_input("xvfb-run (Debian packages xvfb and xauth; tools/setup.sh)");
         return;
     }
     for args in [
@@ -152,9 +154,7 @@ wait $pid
 #[test]
 fn interactive_session_in_a_virtual_window() {
     if !on_path("xvfb-run") || !on_path("xdotool") {
-        eprintln!(
-            "skipped: xvfb-run or xdotool is not installed (Debian packages xvfb, xauth, xdotool)"
-        );
+        common::missing_input("xvfb-run or xdotool (Debian packages xvfb, xauth, xdotool)");
         return;
     }
     let stderr = xvfb_run(
@@ -178,10 +178,10 @@ fn interactive_session_in_a_virtual_window() {
 /// camera).
 #[test]
 fn scripted_orbit_reports_every_frame_as_json() {
-    assert!(
-        on_path("xvfb-run"),
-        "xvfb-run is not installed (tools/setup.sh installs it)"
-    );
+    if !on_path("xvfb-run") {
+        common::missing_input("xvfb-run (Debian packages xvfb and xauth; tools/setup.sh)");
+        return;
+    }
     let (stdout, _) = xvfb_run_output(
         &[
             PROBELIGHT,

@@ -283,3 +283,12 @@ fn base64(bytes: &[u8]) -> String {
     }
     out
 }
+
+/// A test's inputs are missing (the shared assets, a system tool): under CI (`CI` set) that is
+/// a failure, never a pass by skipping; elsewhere the test says what it skipped.
+pub fn missing_input(what: &str) {
+    if std::env::var_os("CI").is_some_and(|v| !v.is_empty()) {
+        panic!("{what}: missing under CI, where every test's inputs must be present");
+    }
+    eprintln!("skipped: {what}");
+}
