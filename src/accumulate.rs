@@ -8,15 +8,16 @@
 //! evenly for any K, so the mean converges to the box filter) and extracts its lights from the
 //! map turned about +Y by a whole number of texel columns (no resampling; the partition's cells
 //! fall elsewhere each time), turning the lights back by the same angle. Frame 0 is the plain
-//! frame: `--accumulate 1` is a plain render.
+//! frame: `--accumulate 1` is a plain render. The mean is kept on the GPU
+//! (`passes::accumulate`), as in the window, so that the PNG is the tone-mapped mean.
 
 use anyhow::{bail, Result};
 use glam::{Mat3, Mat4, Vec3};
 
 use crate::env::{extract_lights, Light};
-use crate::frame::{self, Output, RenderedFrame};
+use crate::frame::{self, FrameCaches, RenderedFrame};
 use crate::job::Job;
-use crate::metrics::{srgb_decode, srgb_encode};
+use crate::passes::accumulate::RunningMean;
 use crate::renderer::Renderer;
 use crate::vk::FrameTimings;
 
@@ -94,8 +95,9 @@ pub fn check_frames(frames: u32) -> Result<()> {
     Ok(())
 }
 
-/// The mean of `frames` frames of `job` (see the module docs). The returned frame's timings
-/// are the sums over all frames; its plan is the last frame's.
+/// The mean of `frames` frames of `job` (see the module docs), accumulated on the GPU as the
+/// window does it (`passes::accumulate`). The returned frame's timings are the sums over all
+/// frames; its image and plan are the last frame's, which reads the mean back.
 pub fn render_accumulated(
     renderer: &Renderer,
     job: &Job,
@@ -105,8 +107,15 @@ pub fn render_accumulated(
 ) -> Result<RenderedFrame> {
     check_frames(frames)?;
     let base_view_proj = job.view_projection(settings);
+    let ctx = &renderer.ctx;
     let mut scene = job.upload(renderer, settings)?;
-    let mut sum: Vec<[f64; 3]> = Vec::new();
+    let mut mean = match RunningMean::new(ctx, settings.width, settings.height) {
+        Ok(mean) => mean,
+        Err(e) => {
+            scene.destroy(ctx);
+            return Err(e);
+        }
+    };
     let mut timings = FrameTimings::default();
     let mut last = None;
     let mut result = Ok(());
@@ -114,14 +123,16 @@ pub fn render_accumulated(
         let lights = light_set(job, k);
         let view_proj = jittered(base_view_proj, jitter(k), settings.width, settings.height);
         let rendered = scene
-            .set_lights(
-                &renderer.ctx,
-                &job.scene_inputs(settings, &lights, view_proj),
-            )
-            .and_then(|()| frame::render(renderer, &scene, settings));
+            .set_lights(ctx, &job.scene_inputs(settings, &lights, view_proj))
+            .and_then(|()| {
+                let mut caches = FrameCaches {
+                    shadows: None,
+                    mean: Some(&mut mean),
+                };
+                frame::render_cached(renderer, &scene, settings, &mut caches)
+            });
         match rendered {
             Ok(frame) => {
-                add_frame(&mut sum, &frame, settings.output);
                 timings.gpu_total_ms += frame.timings.gpu_total_ms;
                 timings.wall_ms += frame.timings.wall_ms;
                 timings.cpu_record_ms += frame.timings.cpu_record_ms;
@@ -135,45 +146,12 @@ pub fn render_accumulated(
         }
         progress(k + 1);
     }
-    scene.destroy(&renderer.ctx);
+    mean.destroy(ctx);
+    scene.destroy(ctx);
     result?;
     let mut frame = last.expect("at least one frame");
-    let scale = 1.0 / f64::from(frames);
-    match settings.output {
-        Output::Hdr => {
-            frame.hdr_rgb = sum.iter().map(|p| p.map(|c| (c * scale) as f32)).collect();
-        }
-        Output::Ldr => {
-            // The mean of the presented images, averaged as light (linear), encoded again.
-            for (rgba, p) in frame.ldr_rgba.chunks_exact_mut(4).zip(&sum) {
-                for (byte, c) in rgba.iter_mut().zip(p) {
-                    *byte = (srgb_encode((c * scale) as f32) * 255.0).round() as u8;
-                }
-            }
-        }
-    }
     frame.timings = timings;
     Ok(frame)
-}
-
-fn add_frame(sum: &mut Vec<[f64; 3]>, frame: &RenderedFrame, output: Output) {
-    let pixels: Vec<[f64; 3]> = match output {
-        Output::Hdr => frame.hdr_rgb.iter().map(|p| p.map(f64::from)).collect(),
-        Output::Ldr => frame
-            .ldr_rgba
-            .chunks_exact(4)
-            .map(|p| [0, 1, 2].map(|c| f64::from(srgb_decode(f32::from(p[c]) / 255.0))))
-            .collect(),
-    };
-    if sum.is_empty() {
-        *sum = pixels;
-    } else {
-        for (s, p) in sum.iter_mut().zip(pixels) {
-            for c in 0..3 {
-                s[c] += p[c];
-            }
-        }
-    }
 }
 
 /// Adds each pass's time to the pass of the same name (appending passes not seen before).

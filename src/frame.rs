@@ -15,6 +15,7 @@ use probelight_graph::{
     Plan, RenderGraph, ResourceId,
 };
 
+use crate::passes::accumulate::RunningMean;
 use crate::passes::gbuffer::GBufferLayout;
 use crate::passes::glow::GlowSettings;
 use crate::passes::light_batch::Samples;
@@ -87,6 +88,8 @@ pub struct FrameGraph {
     pub readback_bytes: u64,
     /// With a shadow cache: the id to import its image under.
     pub shadow_import: Option<ResourceId>,
+    /// With a running mean: the id to import its image under.
+    pub mean_import: Option<ResourceId>,
 }
 
 /// Declares every pass up to tone mapping; returns the graph, the HDR image as it enters tone
@@ -96,7 +99,7 @@ pub fn declare_shaded(
     renderer: &Renderer,
     scene: &SceneGpu,
     settings: &FrameSettings,
-    shadow_cache: Option<&mut ShadowCache>,
+    caches: &mut FrameCaches,
 ) -> Shaded {
     let mut graph = RenderGraph::new();
     let bindings = scene.bindings(renderer);
@@ -116,7 +119,7 @@ pub fn declare_shaded(
     // With a cache, all maps live in its image, re-rendered only when what they are made from
     // changed; without, each batch renders its own into a transient array.
     let mut shadow_import = None;
-    let cached_maps = match shadow_cache {
+    let cached_maps = match caches.shadows.as_deref_mut() {
         Some(cache) if shadows => {
             let key = ShadowKey {
                 generation: scene.shadow_generation,
@@ -207,6 +210,16 @@ pub fn declare_shaded(
         (true, None) => passes.resolve.add(&mut graph, &bindings, &hdr),
         (false, _) => hdr,
     };
+    // A still view: from here on the frame shows the running mean of its frames.
+    let mut mean_import = None;
+    let hdr = match caches.mean.as_deref_mut() {
+        Some(mean) => {
+            let (accumulated, id) = passes.accumulate.add(&mut graph, &bindings, &hdr, mean);
+            mean_import = Some(id);
+            accumulated
+        }
+        None => hdr,
+    };
     let hdr = match &settings.glow {
         Some(glow) => passes
             .glow
@@ -230,6 +243,53 @@ pub fn declare_shaded(
         hdr,
         ldr,
         shadow_import,
+        mean_import,
+    }
+}
+
+/// What a frame keeps across frames, each optional: the shadow maps (re-rendered only when
+/// their inputs change) and the running mean of a still view.
+#[derive(Default)]
+pub struct FrameCaches<'a> {
+    pub shadows: Option<&'a mut ShadowCache>,
+    pub mean: Option<&'a mut RunningMean>,
+}
+
+impl FrameCaches<'_> {
+    /// `imports` with the images of the caches the frame imported.
+    pub fn imports(
+        &self,
+        mut imports: Imports,
+        shadow: Option<ResourceId>,
+        mean: Option<ResourceId>,
+    ) -> Imports {
+        if let (Some(id), Some(cache)) = (shadow, self.shadows.as_deref()) {
+            let (image, view) = cache.image();
+            imports.images.push((id, image, view));
+        }
+        if let (Some(id), Some(mean)) = (mean, self.mean.as_deref()) {
+            let (image, view) = mean.image();
+            imports.images.push((id, image, view));
+        }
+        imports
+    }
+
+    /// The frame declared last ran (`ok`) or failed: what the caches now hold.
+    pub fn frame_finished(&mut self, ok: bool) {
+        if let Some(cache) = self.shadows.as_deref_mut() {
+            if ok {
+                cache.maps.filled();
+            } else {
+                cache.maps.invalidate();
+            }
+        }
+        if let Some(mean) = self.mean.as_deref_mut() {
+            if ok {
+                mean.frame_done();
+            } else {
+                mean.frame_failed();
+            }
+        }
     }
 }
 
@@ -242,6 +302,8 @@ pub struct Shaded {
     pub ldr: ImageHandle,
     /// With a shadow cache: the id to import its image under.
     pub shadow_import: Option<ResourceId>,
+    /// With a running mean: the id to import its image under.
+    pub mean_import: Option<ResourceId>,
 }
 
 /// Declares the whole headless frame: [`declare_shaded`], then the readback of `settings.output`.
@@ -249,19 +311,22 @@ pub fn declare(
     renderer: &Renderer,
     scene: &SceneGpu,
     settings: &FrameSettings,
-    shadow_cache: Option<&mut ShadowCache>,
+    caches: &mut FrameCaches,
 ) -> FrameGraph {
     let Shaded {
         mut graph,
         hdr,
         ldr,
         shadow_import,
-    } = declare_shaded(renderer, scene, settings, shadow_cache);
+        mean_import,
+    } = declare_shaded(renderer, scene, settings, caches);
     let bindings = scene.bindings(renderer);
     // Resolve, glow and tone mapping sanitise what they read (NaN -> 0, +Inf -> HDR_MAX). When
     // none of them reads the scene's image, a 1:1 box filter guards the EXR: blending many
-    // light batches into fp16 can overflow to +Inf on drivers that do not saturate.
-    let hdr = if settings.output == Output::Hdr && settings.ssaa == 1 && settings.glow.is_none() {
+    // light batches into fp16 can overflow to +Inf on drivers that do not saturate. It also
+    // turns a running mean (fp32) into the HDR format the readback decodes.
+    let unguarded = settings.ssaa == 1 || mean_import.is_some();
+    let hdr = if settings.output == Output::Hdr && unguarded && settings.glow.is_none() {
         renderer
             .passes
             .resolve
@@ -280,6 +345,7 @@ pub fn declare(
         readback,
         readback_bytes,
         shadow_import,
+        mean_import,
     }
 }
 
@@ -291,28 +357,15 @@ pub fn declare_presented(
     scene: &SceneGpu,
     settings: &FrameSettings,
     swapchain_format: vk::Format,
-    shadow_cache: Option<&mut ShadowCache>,
+    caches: &mut FrameCaches,
 ) -> (Shaded, ResourceId) {
-    let mut shaded = declare_shaded(renderer, scene, settings, shadow_cache);
+    let mut shaded = declare_shaded(renderer, scene, settings, caches);
     let (swapchain_id, swapchain) = present::add(&mut shaded.graph, &shaded.ldr, swapchain_format);
     shaded
         .graph
         .add_pass("present", PassKind::Graphics)
         .present(swapchain);
     (shaded, swapchain_id)
-}
-
-/// The image imports of a frame: `base` and, with a shadow cache, its image.
-pub fn with_shadow_cache(
-    mut imports: Imports,
-    shadow_import: Option<ResourceId>,
-    cache: Option<&ShadowCache>,
-) -> Imports {
-    if let (Some(id), Some(cache)) = (shadow_import, cache) {
-        let (image, view) = cache.image();
-        imports.images.push((id, image, view));
-    }
-    imports
 }
 
 fn texel_bytes(format: vk::Format) -> u64 {
@@ -367,26 +420,26 @@ pub fn render(
     scene: &SceneGpu,
     settings: &FrameSettings,
 ) -> Result<RenderedFrame> {
-    render_cached(renderer, scene, settings, None)
+    render_cached(renderer, scene, settings, &mut FrameCaches::default())
 }
 
-/// [`render`], keeping the shadow maps in `shadow_cache` (when given) for the next frame: a
-/// frame whose lights, geometry and shadow settings are those of the maps it holds renders no
-/// shadow map.
+/// [`render`] with what `caches` keeps across frames: kept shadow maps (a frame whose lights,
+/// geometry and shadow settings are those of the maps renders no shadow map) and a running mean
+/// (the frame reads back the mean of every frame rendered into it).
 pub fn render_cached(
     renderer: &Renderer,
     scene: &SceneGpu,
     settings: &FrameSettings,
-    mut shadow_cache: Option<&mut ShadowCache>,
+    caches: &mut FrameCaches,
 ) -> Result<RenderedFrame> {
     let ctx = &renderer.ctx;
-    let frame = declare(renderer, scene, settings, shadow_cache.as_deref_mut());
     let FrameGraph {
         graph,
         readback: readback_id,
         readback_bytes,
         shadow_import,
-    } = frame;
+        mean_import,
+    } = declare(renderer, scene, settings, caches);
     let mut compiled = compile(renderer, graph, settings)?;
     let mut buffer = Buffer::new(
         ctx,
@@ -395,24 +448,19 @@ pub fn render_cached(
         vk::BufferUsageFlags::TRANSFER_DST,
         gpu_allocator::MemoryLocation::GpuToCpu,
     )?;
-    let imports = with_shadow_cache(
+    let imports = caches.imports(
         Imports {
             images: Vec::new(),
             buffers: vec![(readback_id, buffer.buffer)],
         },
         shadow_import,
-        shadow_cache.as_deref(),
+        mean_import,
     );
     let options = ExecuteOptions {
         poison_transients: settings.poison_transients,
     };
     let timings = execute(ctx, &mut compiled, &imports, &options);
-    if let Some(cache) = shadow_cache {
-        match &timings {
-            Ok(_) => cache.maps.filled(),
-            Err(_) => cache.maps.invalidate(),
-        }
-    }
+    caches.frame_finished(timings.is_ok());
     let result = timings.map(|timings| {
         let bytes = &buffer.mapped()[..readback_bytes as usize];
         let (hdr_rgb, ldr_rgba) = match settings.output {

@@ -271,7 +271,7 @@ fn graph(args: GraphArgs, device: Option<String>) -> Result<()> {
         probelight::renderer::DEFAULT_HDR_FORMAT,
     )?;
     let mut scene = job.upload(&renderer, &settings)?;
-    let declared = frame::declare(&renderer, &scene, &settings, None);
+    let declared = frame::declare(&renderer, &scene, &settings, &mut Default::default());
     let compiled = frame::compile(&renderer, declared.graph, &settings);
     scene.destroy(&renderer.ctx);
     let compiled = compiled?;

@@ -198,20 +198,11 @@ pub fn tone_map_srgb8(image: &Image, exposure: f32) -> Result<Vec<u8>, MetricsEr
 }
 
 /// The sRGB transfer function (IEC 61966-2-1) from linear [0, 1] to encoded [0, 1].
-pub fn srgb_encode(linear: f32) -> f32 {
+fn srgb_encode(linear: f32) -> f32 {
     if linear <= 0.003_130_8 {
         12.92 * linear
     } else {
         1.055 * linear.powf(1.0 / 2.4) - 0.055
-    }
-}
-
-/// The inverse of [`srgb_encode`]: encoded [0, 1] to linear [0, 1].
-pub fn srgb_decode(encoded: f32) -> f32 {
-    if encoded <= 0.040_45 {
-        encoded / 12.92
-    } else {
-        ((encoded + 0.055) / 1.055).powf(2.4)
     }
 }
 

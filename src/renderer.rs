@@ -10,9 +10,10 @@ use glam::{Mat4, Vec3};
 
 use crate::env::{EnvMap, Light};
 use crate::passes::{
-    as_bytes, environment::EnvironmentPass, formats, gbuffer::GBufferPass, glow::GlowPass,
-    light_batch::LightBatchPass, resolve::ResolvePass, shadow::ShadowPass, tonemap::TonemapPass,
-    FrameBindings, FrameData, GpuLight, GpuShadowMap, MaterialConstants, MeshDraw, Samplers,
+    accumulate::AccumulatePass, as_bytes, environment::EnvironmentPass, formats,
+    gbuffer::GBufferPass, glow::GlowPass, light_batch::LightBatchPass, resolve::ResolvePass,
+    shadow::ShadowPass, tonemap::TonemapPass, FrameBindings, FrameData, GpuLight, GpuShadowMap,
+    MaterialConstants, MeshDraw, Samplers,
 };
 use crate::scene::{Aabb, Mesh, Texture, WrapMode};
 use crate::shadows::{cluster_lights, fit_projection};
@@ -24,6 +25,7 @@ pub const DEFAULT_HDR_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 /// Every pipeline of the frame, built once.
 pub struct Passes {
     pub shadow: ShadowPass,
+    pub accumulate: AccumulatePass,
     pub gbuffer: GBufferPass,
     pub environment: EnvironmentPass,
     pub light_batch: LightBatchPass,
@@ -61,6 +63,7 @@ impl Renderer {
         let fallback_shadow_map = cleared_depth_array(&ctx)?;
         let passes = Passes {
             shadow: ShadowPass::new(&ctx)?,
+            accumulate: AccumulatePass::new(&ctx)?,
             gbuffer: GBufferPass::new(&ctx)?,
             environment: EnvironmentPass::new(&ctx, hdr_format)?,
             light_batch: LightBatchPass::new(&ctx, hdr_format)?,
@@ -90,6 +93,7 @@ impl Drop for Renderer {
             let _ = ctx.device.device_wait_idle();
         }
         self.passes.shadow.destroy(ctx);
+        self.passes.accumulate.destroy(ctx);
         self.passes.gbuffer.destroy(ctx);
         self.passes.environment.destroy(ctx);
         self.passes.light_batch.destroy(ctx);

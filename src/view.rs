@@ -21,14 +21,20 @@ use winit::event_loop::{ActiveEventLoop, EventLoop};
 use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
+use crate::accumulate;
+use crate::frame::FrameCaches;
 use crate::frame::{self, FrameSettings, Output};
 use crate::job::{Job, Overrides, SHADOW_BATCH_BUDGET_BYTES};
+use crate::passes::accumulate::RunningMean;
 use crate::passes::glow::GlowSettings;
 use crate::passes::shadow::ShadowCache;
 use crate::renderer::{Renderer, SceneGpu, DEFAULT_HDR_FORMAT};
 use crate::scene::Camera;
 use crate::vk::swapchain::{self, Acquired, Surface, Swapchain};
 use crate::vk::{execute, ContextOptions, ExecuteOptions, Imports};
+
+/// How many frames a still view is refined for by default.
+const DEFAULT_REFINEMENT_FRAMES: u32 = 64;
 
 /// Each `+` or `-` multiplies or divides the exposure by this (half a stop).
 const EXPOSURE_STEP: f32 = std::f32::consts::SQRT_2;
@@ -46,6 +52,10 @@ pub struct ViewArgs {
     /// Turn the camera this many degrees about the target after every frame (scripted runs).
     #[arg(long, value_name = "DEG")]
     pub orbit: Option<f32>,
+    /// While the view stands still, refine it for up to K frames (each with a new sub-pixel
+    /// jitter and light set, averaged); 1 = no refinement.
+    #[arg(long, value_name = "K", default_value_t = DEFAULT_REFINEMENT_FRAMES)]
+    pub accumulate: u32,
     /// Print one JSON object at exit: the window size and each frame's wall and GPU time with
     /// its passes, `{"width","height","frames":[{"wall_ms","gpu_ms","passes":[{"name","gpu_ms"}]}]}`.
     #[arg(long)]
@@ -70,6 +80,8 @@ pub fn run(args: &ViewArgs, mut context: ContextOptions) -> Result<()> {
     }
     let mut app = App::new(job, renderer, settings, display, args.frames);
     app.orbit_per_frame = args.orbit.unwrap_or(0.0).to_radians();
+    crate::accumulate::check_frames(args.accumulate)?;
+    app.accumulate_limit = args.accumulate;
     let result = event_loop.run_app(&mut app);
     let stats = app.finish();
     result.map_err(|e| anyhow!("window event loop: {e}"))?;
@@ -215,6 +227,12 @@ struct App {
     scene: Option<SceneGpu>,
     /// The shadow maps, kept while only the camera or the post-processing changes.
     shadow_cache: Option<ShadowCache>,
+    /// The running mean of a still view (none with `--accumulate 1`).
+    mean: Option<RunningMean>,
+    /// Refine a still view for at most this many frames.
+    accumulate_limit: u32,
+    /// Which frame's light set the scene holds (0: the job's own).
+    lights_frame: u32,
     /// The camera or the output size changed since the frame data was written.
     camera_stale: bool,
     orbit: Orbit,
@@ -248,6 +266,9 @@ impl App {
             target: None,
             scene: None,
             shadow_cache: None,
+            mean: None,
+            accumulate_limit: 1,
+            lights_frame: 0,
             camera_stale: true,
             orbit,
             dragging: false,
@@ -268,6 +289,9 @@ impl App {
         }
         if let Some(mut cache) = self.shadow_cache.take() {
             cache.destroy(ctx);
+        }
+        if let Some(mut mean) = self.mean.take() {
+            mean.destroy(ctx);
         }
         if let Some(e) = self.error.take() {
             return Err(e);
@@ -353,15 +377,38 @@ impl App {
         if self.scene.is_none() {
             self.scene = Some(self.job.upload(&self.renderer, &self.settings)?);
         }
+        ensure_running_mean(
+            ctx,
+            &mut self.mean,
+            self.accumulate_limit,
+            self.settings.width,
+            self.settings.height,
+        )?;
         if self.camera_stale {
-            // The executor waited for the GPU after the last frame: nothing reads the old data.
             self.job.scene.camera.position = self.orbit.position();
             log::debug!("camera at {}", self.job.scene.camera.position);
-            let view_proj = self.job.view_projection(&self.settings);
-            if let Some(scene) = self.scene.as_mut() {
-                scene.set_camera(view_proj, self.job.scene.camera.position);
+            if let Some(mean) = self.mean.as_mut() {
+                mean.restart();
             }
             self.camera_stale = false;
+        }
+        // Frame k of a still view: sub-pixel jitter and light set k (k = 0: the plain frame).
+        // The executor waited for the GPU after the last frame: nothing reads the old data.
+        let k = self.mean.as_ref().map_or(0, |m| m.frames);
+        if let Some(scene) = self.scene.as_mut() {
+            let view_proj = self.job.view_projection(&self.settings);
+            if k == 0 && self.lights_frame == 0 {
+                scene.set_camera(view_proj, self.job.scene.camera.position);
+            } else {
+                let lights = accumulate::light_set(&self.job, k);
+                let (w, h) = (self.settings.width, self.settings.height);
+                let view_proj = accumulate::jittered(view_proj, accumulate::jitter(k), w, h);
+                scene.set_lights(
+                    ctx,
+                    &self.job.scene_inputs(&self.settings, &lights, view_proj),
+                )?;
+                self.lights_frame = k;
+            }
         }
         let Some(scene) = self.scene.as_ref() else {
             return Ok(Drawn::Hidden);
@@ -376,16 +423,20 @@ impl App {
             self.settings.shadow_resolution,
             scene.shadow_map_count,
         )?;
+        let mut caches = FrameCaches {
+            shadows: self.shadow_cache.as_mut(),
+            mean: self.mean.as_mut(),
+        };
         let (shaded, swapchain_id) = frame::declare_presented(
             &self.renderer,
             scene,
             &self.settings,
             target.swapchain.format,
-            self.shadow_cache.as_mut(),
+            &mut caches,
         );
         let mut compiled = frame::compile(&self.renderer, shaded.graph, &self.settings)?;
         // No image view: the graph only blits into the swapchain image.
-        let imports = frame::with_shadow_cache(
+        let imports = caches.imports(
             Imports {
                 images: vec![(
                     swapchain_id,
@@ -395,18 +446,13 @@ impl App {
                 buffers: Vec::new(),
             },
             shaded.shadow_import,
-            self.shadow_cache.as_ref(),
+            shaded.mean_import,
         );
         let options = ExecuteOptions {
             poison_transients: self.settings.poison_transients,
         };
         let timings = execute(ctx, &mut compiled, &imports, &options);
-        if let Some(cache) = self.shadow_cache.as_mut() {
-            match &timings {
-                Ok(_) => cache.maps.filled(),
-                Err(_) => cache.maps.invalidate(),
-            }
-        }
+        caches.frame_finished(timings.is_ok());
         let timings = timings?;
         target.swapchain.present(ctx, index)?;
         let ms = started.elapsed().as_secs_f64() * 1e3;
@@ -419,8 +465,15 @@ impl App {
             self.orbit.yaw += self.orbit_per_frame;
             self.camera_stale = true;
         }
+        let refinement = match &self.mean {
+            Some(mean) if mean.frames >= self.accumulate_limit => {
+                format!(", refined ({} frames)", mean.frames)
+            }
+            Some(mean) => format!(", refining {}/{}", mean.frames, self.accumulate_limit),
+            None => String::new(),
+        };
         target.window.set_title(&format!(
-            "probelight — {}x{}, {} lights, shadows {}, glow {}, exposure {:.2} — {ms:.1} ms/frame (GPU {:.1} ms)",
+            "probelight — {}x{}, {} lights, shadows {}, glow {}, exposure {:.2}{refinement} — {ms:.1} ms/frame (GPU {:.1} ms)",
             self.settings.width,
             self.settings.height,
             scene.light_count,
@@ -430,6 +483,13 @@ impl App {
             timings.gpu_total_ms,
         ));
         Ok(Drawn::Presented)
+    }
+
+    /// A still view whose mean has fewer frames than it will take.
+    fn refining(&self) -> bool {
+        self.mean
+            .as_ref()
+            .is_some_and(|m| m.frames < self.accumulate_limit)
     }
 
     fn request_redraw(&self) {
@@ -446,6 +506,10 @@ impl App {
             Key::Named(NamedKey::Escape) | Key::Character("q" | "Q") => event_loop.exit(),
             Key::Character("s" | "S") => {
                 self.settings.shadows = !self.settings.shadows;
+                // The mean is of shaded images: glow and exposure come after it, shadows not.
+                if let Some(mean) = self.mean.as_mut() {
+                    mean.restart();
+                }
             }
             Key::Character("g" | "G") => {
                 self.settings.glow = match self.settings.glow {
@@ -491,7 +555,10 @@ impl ApplicationHandler for App {
                 self.resized = true;
                 self.request_redraw();
             }
-            WindowEvent::KeyboardInput { event, .. } => self.key(event_loop, &event),
+            WindowEvent::KeyboardInput { event, .. } => {
+                self.key(event_loop, &event);
+                self.request_redraw();
+            }
             WindowEvent::MouseInput {
                 state,
                 button: MouseButton::Left,
@@ -500,7 +567,12 @@ impl ApplicationHandler for App {
                 self.dragging = state == ElementState::Pressed;
                 self.drag_from = None;
             }
-            WindowEvent::CursorMoved { position, .. } => self.cursor_moved(position),
+            WindowEvent::CursorMoved { position, .. } => {
+                self.cursor_moved(position);
+                if self.camera_stale {
+                    self.request_redraw();
+                }
+            }
             WindowEvent::MouseWheel { delta, .. } => {
                 let steps = match delta {
                     MouseScrollDelta::LineDelta(_, y) => y,
@@ -508,6 +580,7 @@ impl ApplicationHandler for App {
                 };
                 self.orbit.zoom(steps);
                 self.camera_stale = true;
+                self.request_redraw();
             }
             WindowEvent::RedrawRequested => match self.draw() {
                 Ok(Drawn::Presented)
@@ -515,7 +588,13 @@ impl ApplicationHandler for App {
                 {
                     event_loop.exit()
                 }
-                Ok(Drawn::Presented | Drawn::Retry) => self.request_redraw(),
+                // Redraw on change: a scripted run draws its frames, a still view until it is
+                // refined; otherwise only events ask for the next frame.
+                Ok(Drawn::Presented) if self.frame_limit.is_some() || self.refining() => {
+                    self.request_redraw()
+                }
+                Ok(Drawn::Presented) => {}
+                Ok(Drawn::Retry) => self.request_redraw(),
                 // The next `Resized` asks for a redraw.
                 Ok(Drawn::Hidden) => {}
                 Err(e) => self.fail(event_loop, e),
@@ -523,6 +602,25 @@ impl ApplicationHandler for App {
             _ => {}
         }
     }
+}
+
+/// Makes `mean` a running mean of `width` x `height` images, or none when `limit` is 1 (no
+/// refinement).
+fn ensure_running_mean(
+    ctx: &crate::vk::Context,
+    mean: &mut Option<RunningMean>,
+    limit: u32,
+    width: u32,
+    height: u32,
+) -> Result<()> {
+    if limit <= 1 || mean.as_ref().is_some_and(|m| m.fits(width, height)) {
+        return Ok(());
+    }
+    if let Some(mut old) = mean.take() {
+        old.destroy(ctx);
+    }
+    *mean = Some(RunningMean::new(ctx, width, height)?);
+    Ok(())
 }
 
 /// Makes `cache` hold `maps` shadow maps of `resolution`^2, or none where they would take more

@@ -255,14 +255,21 @@ fn kept_shadow_maps_equal_maps_rendered_from_scratch() {
             .iter()
             .any(|(name, _)| name.starts_with("shadow_maps"))
     };
-    let first = frame::render_cached(&r, &scene, &settings, Some(&mut cache)).unwrap();
+    let cached = |cache: &mut ShadowCache, scene: &probelight::renderer::SceneGpu| {
+        let mut caches = frame::FrameCaches {
+            shadows: Some(cache),
+            mean: None,
+        };
+        frame::render_cached(&r, scene, &settings, &mut caches).unwrap()
+    };
+    let first = cached(&mut cache, &scene);
     assert!(has_shadow_pass(&first), "the first frame renders the maps");
     // The camera moves: the maps are kept.
     let mut moved = job.scene.camera;
     moved.position += Vec3::new(0.4, 0.1, -0.2);
     let view_proj = moved.view_projection(1.0, 0.05, 50.0);
     scene.set_camera(view_proj, moved.position);
-    let kept = frame::render_cached(&r, &scene, &settings, Some(&mut cache)).unwrap();
+    let kept = cached(&mut cache, &scene);
     assert!(
         !has_shadow_pass(&kept),
         "a camera move renders no shadow map"
@@ -276,7 +283,7 @@ fn kept_shadow_maps_equal_maps_rendered_from_scratch() {
     scene
         .set_lights(&r.ctx, &job.scene_inputs(&settings, &lights, view_proj))
         .unwrap();
-    let relit = frame::render_cached(&r, &scene, &settings, Some(&mut cache)).unwrap();
+    let relit = cached(&mut cache, &scene);
     assert!(has_shadow_pass(&relit), "new lights render the maps again");
     scene.destroy(&r.ctx);
     cache.destroy(&r.ctx);

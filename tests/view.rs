@@ -219,3 +219,64 @@ fn scripted_orbit_reports_every_frame_as_json() {
         assert!(passes.iter().any(|p| p["name"] == "present"), "{frame}");
     }
 }
+
+/// A still view refines itself: every frame blends into the running mean (`accumulate`), and
+/// each frame after the first brings a new light set (its shadow maps are rendered again); a
+/// view that turns every frame starts the mean over and keeps its shadow maps.
+#[test]
+fn a_still_view_refines_and_a_moving_one_keeps_its_shadow_maps() {
+    if !on_path("xvfb-run") {
+        common::missing_input("xvfb-run (Debian packages xvfb and xauth; tools/setup.sh)");
+        return;
+    }
+    let run = |extra: &[&str]| -> Vec<Vec<String>> {
+        let args = [
+            &[
+                PROBELIGHT,
+                "view",
+                "--frames",
+                "3",
+                "--json",
+                "--width",
+                "64",
+                "--height",
+                "48",
+                "--lights",
+                "4",
+                "--shadow-res",
+                "256",
+            ][..],
+            extra,
+        ]
+        .concat();
+        let (stdout, _) = xvfb_run_output(&args, &[]);
+        let json: serde_json::Value =
+            serde_json::from_str(stdout.lines().last().expect("JSON")).expect("valid JSON");
+        json["frames"]
+            .as_array()
+            .expect("frames")
+            .iter()
+            .map(|f| {
+                f["passes"]
+                    .as_array()
+                    .expect("passes")
+                    .iter()
+                    .map(|p| p["name"].as_str().unwrap_or_default().to_owned())
+                    .collect()
+            })
+            .collect()
+    };
+    let has = |passes: &[String], name: &str| passes.iter().any(|p| p == name);
+    let still = run(&[]);
+    assert!(still.iter().all(|f| has(f, "accumulate")), "{still:?}");
+    assert!(
+        still.iter().all(|f| has(f, "shadow_maps")),
+        "new light sets: {still:?}"
+    );
+    let moving = run(&["--orbit", "5"]);
+    assert!(has(&moving[0], "shadow_maps"), "{moving:?}");
+    assert!(
+        moving[1..].iter().all(|f| !has(f, "shadow_maps")),
+        "camera moves keep the maps: {moving:?}"
+    );
+}

@@ -88,6 +88,13 @@ impl<K: PartialEq + Clone> Persistent<K> {
         }
     }
 
+    /// The frame declared last has run and left contents made from `key` (a pass that updates
+    /// a kept image in place, such as a running mean, names the key of what it made).
+    pub fn made_from(&mut self, key: K) {
+        self.pending = None;
+        self.key = Some(key);
+    }
+
     /// Forget the contents (the image's memory was replaced, or a frame failed).
     pub fn invalidate(&mut self) {
         self.key = None;

@@ -5,6 +5,7 @@
 //! draws. The callbacks capture only plain Vulkan handles (`Copy`), so a compiled graph does not
 //! borrow the renderer.
 
+pub mod accumulate;
 pub mod environment;
 pub mod gbuffer;
 pub mod glow;

@@ -25,6 +25,9 @@ pub enum Blend {
     Replace,
     /// `dst += src`: the light-batch passes add their lights into the HDR target.
     Additive,
+    /// `dst = w src + (1 - w) dst` with `w` the blend constants' alpha, set per draw
+    /// (`cmd_set_blend_constants`): a running mean.
+    RunningMean,
 }
 
 pub struct PipelineDesc<'a> {
@@ -223,10 +226,22 @@ fn build_pipeline(
             .dst_alpha_blend_factor(vk::BlendFactor::ONE)
             .alpha_blend_op(vk::BlendOp::ADD)
             .color_write_mask(vk::ColorComponentFlags::RGBA),
+        Blend::RunningMean => vk::PipelineColorBlendAttachmentState::default()
+            .blend_enable(true)
+            .src_color_blend_factor(vk::BlendFactor::CONSTANT_ALPHA)
+            .dst_color_blend_factor(vk::BlendFactor::ONE_MINUS_CONSTANT_ALPHA)
+            .color_blend_op(vk::BlendOp::ADD)
+            .src_alpha_blend_factor(vk::BlendFactor::CONSTANT_ALPHA)
+            .dst_alpha_blend_factor(vk::BlendFactor::ONE_MINUS_CONSTANT_ALPHA)
+            .alpha_blend_op(vk::BlendOp::ADD)
+            .color_write_mask(vk::ColorComponentFlags::RGBA),
     };
     let blend_attachments = vec![blend_attachment; desc.color_formats.len()];
     let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
-    let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+    let mut dynamic_states = vec![vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+    if desc.blend == Blend::RunningMean {
+        dynamic_states.push(vk::DynamicState::BLEND_CONSTANTS);
+    }
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
     let mut rendering = vk::PipelineRenderingCreateInfo::default()
         .color_attachment_formats(desc.color_formats)

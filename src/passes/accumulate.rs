@@ -1,0 +1,178 @@
+//! Progressive refinement of a still image: each frame's HDR image blended into a running mean
+//! that outlives the frame (an RGBA32F [`Persistent`] image), which every later pass (glow,
+//! tone mapping, readback) reads instead of the frame's own image. A change of camera, scene or
+//! settings starts a new mean (a new epoch: the image is stale, the first frame clears it).
+//! What differs between the accumulated frames (sub-pixel jitter, light sets) is
+//! `crate::accumulate`'s.
+
+use anyhow::Result;
+use ash::vk;
+use probelight_graph::{
+    ClearValue, ImageDesc, ImageHandle, ImageState, Import, LoadOp, PassKind, Persistent,
+    RenderGraph,
+};
+
+use super::FrameBindings;
+use crate::vk::pipeline::{
+    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+};
+use crate::vk::{Context, Image, RecordCtx};
+
+/// The running mean's format: fp32, so that 1/k of a frame still counts after many frames.
+pub const MEAN_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+
+#[derive(Clone, Copy)]
+pub struct AccumulatePass {
+    pipeline: Pipeline,
+}
+
+impl AccumulatePass {
+    pub fn new(ctx: &Context) -> Result<Self> {
+        let pipeline = Pipeline::new(
+            ctx,
+            &PipelineDesc {
+                name: "accumulate",
+                vertex_shader: "fullscreen.vert",
+                fragment_shader: Some("accumulate.frag"),
+                bindings: &[(
+                    vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+                    vk::ShaderStageFlags::FRAGMENT,
+                )],
+                push_constant_bytes: 0,
+                vertex_input: VertexInput::None,
+                color_formats: &[MEAN_FORMAT],
+                depth_format: None,
+                depth_compare: None,
+                depth_write: false,
+                blend: Blend::RunningMean,
+                depth_bias: None,
+                specialization: &[],
+            },
+        )?;
+        Ok(AccumulatePass { pipeline })
+    }
+
+    pub fn destroy(&self, ctx: &Context) {
+        self.pipeline.destroy(ctx);
+    }
+
+    /// Declares the pass that blends `hdr` (output size) into `mean`'s running mean as its
+    /// frame number `mean.frames`; returns the mean's new version and the id to import its
+    /// image under.
+    pub fn add(
+        &self,
+        graph: &mut RenderGraph<RecordCtx>,
+        bindings: &FrameBindings,
+        hdr: &ImageHandle,
+        mean: &mut RunningMean,
+    ) -> (ImageHandle, probelight_graph::ResourceId) {
+        let import = mean.history.import(graph, &(mean.epoch, mean.frames));
+        let id = import.handle().id();
+        let (target, load) = match import {
+            Import::Kept(h) => (h, LoadOp::Load),
+            // Not the mean of `frames` frames of this epoch (new, resized, or a frame failed):
+            // this frame starts it, from a cleared image (w = 1 ignores it, but 0 * NaN would
+            // not).
+            Import::Stale(h) => {
+                mean.frames = 0;
+                (h, LoadOp::Clear(ClearValue::Color([0.0; 4])))
+            }
+        };
+        let weight = 1.0 / (mean.frames as f32 + 1.0);
+        let mut pass = graph.add_pass("accumulate", PassKind::Graphics);
+        pass.read_sampled(hdr, vk::PipelineStageFlags2::FRAGMENT_SHADER);
+        let target = pass.write_color(target, load);
+        let (pipeline, hdr_id, sampler) = (self.pipeline, hdr.id(), bindings.samplers.nearest);
+        pass.execute(move |rec: &mut RecordCtx| {
+            unsafe {
+                rec.device
+                    .cmd_set_blend_constants(rec.cmd, &[0.0, 0.0, 0.0, weight])
+            };
+            draw_fullscreen::<()>(
+                rec,
+                &pipeline,
+                &[Descriptor::Sampled(rec.view(hdr_id), sampler)],
+                None,
+            );
+        });
+        (target, id)
+    }
+}
+
+/// The running mean of a still view's frames, across frames.
+pub struct RunningMean {
+    /// Keyed by (epoch, frames in it): each frame's pass turns the mean of k frames into the
+    /// mean of k + 1.
+    history: Persistent<(u64, u32)>,
+    image: Image,
+    /// Changes whenever the mean starts over.
+    pub epoch: u64,
+    /// How many frames the mean holds.
+    pub frames: u32,
+    width: u32,
+    height: u32,
+}
+
+impl RunningMean {
+    /// An empty mean for images of `width` x `height`.
+    pub fn new(ctx: &Context, width: u32, height: u32) -> Result<Self> {
+        let extent = vk::Extent2D { width, height };
+        let image = Image::new(
+            ctx,
+            "accumulated",
+            MEAN_FORMAT,
+            extent,
+            1,
+            vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED,
+        )?;
+        let sampled = ImageState {
+            layout: vk::ImageLayout::READ_ONLY_OPTIMAL,
+            stage: vk::PipelineStageFlags2::FRAGMENT_SHADER,
+            access: vk::AccessFlags2::SHADER_SAMPLED_READ,
+        };
+        Ok(RunningMean {
+            history: Persistent::new(
+                "accumulated",
+                ImageDesc::absolute(MEAN_FORMAT, width, height),
+                sampled,
+            ),
+            image,
+            epoch: 0,
+            frames: 0,
+            width,
+            height,
+        })
+    }
+
+    /// Whether it holds images of `width` x `height`.
+    pub fn fits(&self, width: u32, height: u32) -> bool {
+        (self.width, self.height) == (width, height)
+    }
+
+    /// Starts a new mean (the camera, the scene or a setting changed).
+    pub fn restart(&mut self) {
+        self.epoch += 1;
+        self.frames = 0;
+        self.history.invalidate();
+    }
+
+    /// The frame declared last ran: its image is in the mean.
+    pub fn frame_done(&mut self) {
+        self.frames += 1;
+        self.history.made_from((self.epoch, self.frames));
+    }
+
+    /// The frame declared last failed: the mean starts over.
+    pub fn frame_failed(&mut self) {
+        self.restart();
+    }
+
+    /// The image and its view, for `Imports`.
+    pub fn image(&self) -> (vk::Image, vk::ImageView) {
+        (self.image.image, self.image.view)
+    }
+
+    pub fn destroy(&mut self, ctx: &Context) {
+        self.image.destroy(ctx);
+    }
+}
