@@ -109,7 +109,7 @@ pub fn render_accumulated(
     let base_view_proj = job.view_projection(settings);
     let ctx = &renderer.ctx;
     let mut scene = job.upload(renderer, settings)?;
-    let mut mean = match RunningMean::new(ctx, settings.width, settings.height) {
+    let mut mean = match RunningMean::new(ctx, settings.width, settings.height, frames) {
         Ok(mean) => mean,
         Err(e) => {
             scene.destroy(ctx);

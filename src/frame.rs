@@ -104,121 +104,33 @@ pub fn declare_shaded(
     let mut graph = RenderGraph::new();
     let bindings = scene.bindings(renderer);
     let passes = &renderer.passes;
-    let scale = settings.ssaa as f32;
-
-    // Shadow maps only when something casts a shadow.
-    let shadows =
-        settings.shadows && scene.draws.iter().any(|d| d.casts_shadow) && scene.light_count > 0;
-    let gbuffer = passes
-        .gbuffer
-        .add(&mut graph, &bindings, &scene.draws, scale, settings.gbuffer);
-    let mut hdr =
-        passes
-            .environment
-            .add(&mut graph, &bindings, &gbuffer, renderer.hdr_format, scale);
-    // With a cache, all maps live in its image, re-rendered only when what they are made from
-    // changed; without, each batch renders its own into a transient array.
-    let mut shadow_import = None;
-    let cached_maps = match caches.shadows.as_deref_mut() {
-        Some(cache) if shadows => {
-            let key = ShadowKey {
-                generation: scene.shadow_generation,
-                resolution: settings.shadow_resolution,
-                maps: scene.shadow_map_count,
-            };
-            let import = cache.maps.import(&mut graph, &key);
-            shadow_import = Some(import.handle().id());
-            Some(match import {
-                Import::Kept(maps) => maps,
-                Import::Stale(maps) => passes.shadow.add_into(
-                    &mut graph,
-                    &bindings,
-                    &scene.draws,
-                    "shadow_maps",
-                    0..scene.shadow_map_count,
-                    maps,
-                ),
-            })
-        }
-        _ => None,
-    };
-    let batch = settings.batch.max(1);
-    // Edge-aware supersampling: a second, output-sized target for the pixels shaded once.
-    let edge_aware =
-        settings.ssaa > 1 && settings.ssaa_shading == SsaaShading::Edges && scene.light_count > 0;
-    let mut flat = edge_aware.then(|| {
-        graph.create_image(
-            "hdr_flat",
-            ImageDesc::output_relative(renderer.hdr_format, 1.0),
-        )
-    });
-    // Per batch of lights: their shadow maps, then their shading. A batch's shadow maps are
-    // dead once it is shaded, so every batch's maps can share one allocation.
-    for (index, first) in (0..scene.light_count).step_by(batch as usize).enumerate() {
-        let lights = first..(first + batch).min(scene.light_count);
-        // The maps this batch's lights share (a map whose lights straddle two batches is
-        // rendered for each).
-        let maps = scene.maps_of(lights.clone());
-        let (shadow_maps, first_map) = match &cached_maps {
-            Some(all) => (Some(all.clone()), 0),
-            None => (
-                shadows.then(|| {
-                    passes.shadow.add(
-                        &mut graph,
-                        &bindings,
-                        &scene.draws,
-                        settings.shadow_resolution,
-                        maps.clone(),
-                        index as u32,
-                    )
-                }),
-                maps.start,
-            ),
-        };
-        let light_batch = |graph: &mut RenderGraph<RecordCtx>, target, load, samples| {
-            passes.light_batch.add(
-                graph,
-                &bindings,
-                &gbuffer,
-                shadow_maps.as_ref(),
-                renderer.fallback_shadow_map.view,
-                target,
-                load,
-                lights.clone(),
-                first_map,
-                samples,
-                settings.ssaa,
-                index as u32,
-            )
-        };
-        match flat.take() {
-            Some(target) => {
-                hdr = light_batch(&mut graph, hdr, LoadOp::Load, Samples::EdgeSamples);
-                // The first batch clears the flat target, the others add to it.
-                let load = if index == 0 {
-                    LoadOp::Clear(ClearValue::Color([0.0; 4]))
-                } else {
-                    LoadOp::Load
-                };
-                flat = Some(light_batch(&mut graph, target, load, Samples::FlatPixels));
-            }
-            None => hdr = light_batch(&mut graph, hdr, LoadOp::Load, Samples::EverySample),
-        }
-    }
-    let hdr = match (settings.ssaa > 1, flat) {
-        (true, Some(flat)) => passes.resolve.add_onto(&mut graph, &bindings, &hdr, flat),
-        (true, None) => passes.resolve.add(&mut graph, &bindings, &hdr),
-        (false, _) => hdr,
-    };
-    // A still view: from here on the frame shows the running mean of its frames.
     let mut mean_import = None;
-    let hdr = match caches.mean.as_deref_mut() {
-        Some(mean) => {
-            let (accumulated, id) = passes.accumulate.add(&mut graph, &bindings, &hdr, mean);
+    let mut shadow_import = None;
+    let finished_mean = caches
+        .mean
+        .as_deref_mut()
+        .and_then(|mean| mean.import_finished(&mut graph));
+    let hdr = match finished_mean {
+        // A still view whose mean is complete: only the post-processing runs (an exposure or
+        // glow change re-runs tone mapping and glow alone).
+        Some((mean, id)) => {
             mean_import = Some(id);
-            accumulated
+            mean
         }
-        None => hdr,
+        None => {
+            let (hdr, shadows) = declare_scene(&mut graph, renderer, scene, settings, caches);
+            shadow_import = shadows;
+            // A still view: from here on the frame shows the running mean of its frames.
+            match caches.mean.as_deref_mut() {
+                Some(mean) => {
+                    let (accumulated, id) =
+                        passes.accumulate.add(&mut graph, &bindings, &hdr, mean);
+                    mean_import = Some(id);
+                    accumulated
+                }
+                None => hdr,
+            }
+        }
     };
     let hdr = match &settings.glow {
         Some(glow) => passes
@@ -291,6 +203,125 @@ impl FrameCaches<'_> {
             }
         }
     }
+}
+
+/// The scene's image at output size, before the post-processing: shadow maps (kept in
+/// `caches.shadows` when given), G-buffer, environment, light batches, resolve. Returns it and
+/// the shadow cache's import id.
+fn declare_scene(
+    graph: &mut RenderGraph<RecordCtx>,
+    renderer: &Renderer,
+    scene: &SceneGpu,
+    settings: &FrameSettings,
+    caches: &mut FrameCaches,
+) -> (ImageHandle, Option<ResourceId>) {
+    let bindings = scene.bindings(renderer);
+    let passes = &renderer.passes;
+    let scale = settings.ssaa as f32;
+    // Shadow maps only when something casts a shadow.
+    let shadows =
+        settings.shadows && scene.draws.iter().any(|d| d.casts_shadow) && scene.light_count > 0;
+    let gbuffer = passes
+        .gbuffer
+        .add(graph, &bindings, &scene.draws, scale, settings.gbuffer);
+    let mut hdr = passes
+        .environment
+        .add(graph, &bindings, &gbuffer, renderer.hdr_format, scale);
+    // With a cache, all maps live in its image, re-rendered only when what they are made from
+    // changed; without, each batch renders its own into a transient array.
+    let mut shadow_import = None;
+    let cached_maps = match caches.shadows.as_deref_mut() {
+        Some(cache) if shadows => {
+            let key = ShadowKey {
+                generation: scene.shadow_generation,
+                resolution: settings.shadow_resolution,
+                maps: scene.shadow_map_count,
+            };
+            let import = cache.maps.import(graph, &key);
+            shadow_import = Some(import.handle().id());
+            Some(match import {
+                Import::Kept(maps) => maps,
+                Import::Stale(maps) => passes.shadow.add_into(
+                    graph,
+                    &bindings,
+                    &scene.draws,
+                    "shadow_maps",
+                    0..scene.shadow_map_count,
+                    maps,
+                ),
+            })
+        }
+        _ => None,
+    };
+    let batch = settings.batch.max(1);
+    // Edge-aware supersampling: a second, output-sized target for the pixels shaded once.
+    let edge_aware =
+        settings.ssaa > 1 && settings.ssaa_shading == SsaaShading::Edges && scene.light_count > 0;
+    let mut flat = edge_aware.then(|| {
+        graph.create_image(
+            "hdr_flat",
+            ImageDesc::output_relative(renderer.hdr_format, 1.0),
+        )
+    });
+    // Per batch of lights: their shadow maps, then their shading. A batch's shadow maps are
+    // dead once it is shaded, so every batch's maps can share one allocation.
+    for (index, first) in (0..scene.light_count).step_by(batch as usize).enumerate() {
+        let lights = first..(first + batch).min(scene.light_count);
+        // The maps this batch's lights share (a map whose lights straddle two batches is
+        // rendered for each).
+        let maps = scene.maps_of(lights.clone());
+        let (shadow_maps, first_map) = match &cached_maps {
+            Some(all) => (Some(all.clone()), 0),
+            None => (
+                shadows.then(|| {
+                    passes.shadow.add(
+                        graph,
+                        &bindings,
+                        &scene.draws,
+                        settings.shadow_resolution,
+                        maps.clone(),
+                        index as u32,
+                    )
+                }),
+                maps.start,
+            ),
+        };
+        let light_batch = |graph: &mut RenderGraph<RecordCtx>, target, load, samples| {
+            passes.light_batch.add(
+                graph,
+                &bindings,
+                &gbuffer,
+                shadow_maps.as_ref(),
+                renderer.fallback_shadow_map.view,
+                target,
+                load,
+                lights.clone(),
+                first_map,
+                samples,
+                settings.ssaa,
+                index as u32,
+            )
+        };
+        match flat.take() {
+            Some(target) => {
+                hdr = light_batch(graph, hdr, LoadOp::Load, Samples::EdgeSamples);
+                // The first batch clears the flat target, the others add to it.
+                let load = if index == 0 {
+                    LoadOp::Clear(ClearValue::Color([0.0; 4]))
+                } else {
+                    LoadOp::Load
+                };
+                flat = Some(light_batch(graph, target, load, Samples::FlatPixels));
+            }
+            None => hdr = light_batch(graph, hdr, LoadOp::Load, Samples::EverySample),
+        }
+    }
+    let hdr = match (settings.ssaa > 1, flat) {
+        (true, Some(flat)) => passes.resolve.add_onto(graph, &bindings, &hdr, flat),
+        (true, None) => passes.resolve.add(graph, &bindings, &hdr),
+        (false, _) => hdr,
+    };
+    (hdr, shadow_import)
 }
 
 /// What [`declare_shaded`] declared.

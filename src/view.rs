@@ -393,9 +393,11 @@ impl App {
             self.camera_stale = false;
         }
         // Frame k of a still view: sub-pixel jitter and light set k (k = 0: the plain frame).
-        // The executor waited for the GPU after the last frame: nothing reads the old data.
+        // A finished mean is only shown again (post-processing alone). The executor waited for
+        // the GPU after the last frame: nothing reads the old data.
         let k = self.mean.as_ref().map_or(0, |m| m.frames);
-        if let Some(scene) = self.scene.as_mut() {
+        let finished = self.mean.as_ref().is_some_and(RunningMean::is_finished);
+        if let Some(scene) = self.scene.as_mut().filter(|_| !finished) {
             let view_proj = self.job.view_projection(&self.settings);
             if k == 0 && self.lights_frame == 0 {
                 scene.set_camera(view_proj, self.job.scene.camera.position);
@@ -466,10 +468,8 @@ impl App {
             self.camera_stale = true;
         }
         let refinement = match &self.mean {
-            Some(mean) if mean.frames >= self.accumulate_limit => {
-                format!(", refined ({} frames)", mean.frames)
-            }
-            Some(mean) => format!(", refining {}/{}", mean.frames, self.accumulate_limit),
+            Some(mean) if mean.is_finished() => format!(", refined ({} frames)", mean.frames),
+            Some(mean) => format!(", refining {}/{}", mean.frames, mean.limit),
             None => String::new(),
         };
         target.window.set_title(&format!(
@@ -487,9 +487,7 @@ impl App {
 
     /// A still view whose mean has fewer frames than it will take.
     fn refining(&self) -> bool {
-        self.mean
-            .as_ref()
-            .is_some_and(|m| m.frames < self.accumulate_limit)
+        self.mean.as_ref().is_some_and(|m| !m.is_finished())
     }
 
     fn request_redraw(&self) {
@@ -619,7 +617,7 @@ fn ensure_running_mean(
     if let Some(mut old) = mean.take() {
         old.destroy(ctx);
     }
-    *mean = Some(RunningMean::new(ctx, width, height)?);
+    *mean = Some(RunningMean::new(ctx, width, height, limit)?);
     Ok(())
 }
 

@@ -220,9 +220,10 @@ fn scripted_orbit_reports_every_frame_as_json() {
     }
 }
 
-/// A still view refines itself: every frame blends into the running mean (`accumulate`), and
-/// each frame after the first brings a new light set (its shadow maps are rendered again); a
-/// view that turns every frame starts the mean over and keeps its shadow maps.
+/// A still view refines itself: every frame blends into the running mean (`accumulate`), each
+/// frame after the first brings a new light set (its shadow maps are rendered again), and once
+/// the mean is finished a frame only post-processes it; a view that turns every frame starts
+/// the mean over and keeps its shadow maps.
 #[test]
 fn a_still_view_refines_and_a_moving_one_keeps_its_shadow_maps() {
     if !on_path("xvfb-run") {
@@ -267,11 +268,16 @@ fn a_still_view_refines_and_a_moving_one_keeps_its_shadow_maps() {
             .collect()
     };
     let has = |passes: &[String], name: &str| passes.iter().any(|p| p == name);
-    let still = run(&[]);
-    assert!(still.iter().all(|f| has(f, "accumulate")), "{still:?}");
+    // Refined for 2 frames, then shown again: the third frame only post-processes the mean.
+    let still = run(&["--accumulate", "2"]);
+    assert!(still[..2].iter().all(|f| has(f, "accumulate")), "{still:?}");
     assert!(
-        still.iter().all(|f| has(f, "shadow_maps")),
+        still[..2].iter().all(|f| has(f, "shadow_maps")),
         "new light sets: {still:?}"
+    );
+    assert!(
+        !has(&still[2], "gbuffer") && !has(&still[2], "accumulate") && has(&still[2], "tonemap"),
+        "a finished mean is only tone-mapped: {still:?}"
     );
     let moving = run(&["--orbit", "5"]);
     assert!(has(&moving[0], "shadow_maps"), "{moving:?}");

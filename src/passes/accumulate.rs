@@ -109,13 +109,15 @@ pub struct RunningMean {
     pub epoch: u64,
     /// How many frames the mean holds.
     pub frames: u32,
+    /// The mean is finished at this many frames: later frames only show it.
+    pub limit: u32,
     width: u32,
     height: u32,
 }
 
 impl RunningMean {
-    /// An empty mean for images of `width` x `height`.
-    pub fn new(ctx: &Context, width: u32, height: u32) -> Result<Self> {
+    /// An empty mean of at most `limit` frames for images of `width` x `height`.
+    pub fn new(ctx: &Context, width: u32, height: u32, limit: u32) -> Result<Self> {
         let extent = vk::Extent2D { width, height };
         let image = Image::new(
             ctx,
@@ -139,6 +141,7 @@ impl RunningMean {
             image,
             epoch: 0,
             frames: 0,
+            limit,
             width,
             height,
         })
@@ -156,10 +159,36 @@ impl RunningMean {
         self.history.invalidate();
     }
 
-    /// The frame declared last ran: its image is in the mean.
+    /// Whether the mean holds all the frames it will take.
+    pub fn is_finished(&self) -> bool {
+        self.frames >= self.limit
+    }
+
+    /// A finished mean, imported as it is for a frame that only post-processes and shows it;
+    /// `None` while it is still refining (or its contents are gone).
+    pub fn import_finished<C>(
+        &mut self,
+        graph: &mut RenderGraph<C>,
+    ) -> Option<(ImageHandle, probelight_graph::ResourceId)> {
+        let key = (self.epoch, self.frames);
+        if !self.is_finished() || !self.history.is_valid_for(&key) {
+            return None;
+        }
+        let import = self.history.import(graph, &key);
+        let id = import.handle().id();
+        match import {
+            Import::Kept(h) => Some((h, id)),
+            Import::Stale(_) => unreachable!("checked valid above"),
+        }
+    }
+
+    /// The frame declared last ran: its image is in the mean (a frame that only showed a
+    /// finished mean changed nothing).
     pub fn frame_done(&mut self) {
-        self.frames += 1;
-        self.history.made_from((self.epoch, self.frames));
+        if !self.is_finished() {
+            self.frames += 1;
+            self.history.made_from((self.epoch, self.frames));
+        }
     }
 
     /// The frame declared last failed: the mean starts over.
