@@ -12,7 +12,6 @@ use std::time::Instant;
 
 use anyhow::{anyhow, bail, Context as _, Result};
 use ash::vk;
-use glam::Vec3;
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle, RawDisplayHandle};
 use winit::application::ApplicationHandler;
 use winit::dpi::{PhysicalPosition, PhysicalSize};
@@ -24,16 +23,23 @@ use winit::window::{Window, WindowId};
 use crate::accumulate;
 use crate::frame::FrameCaches;
 use crate::frame::{self, FrameSettings, Output};
-use crate::job::{Job, Overrides, SHADOW_BATCH_BUDGET_BYTES};
+use crate::job::{Job, Overrides};
 use crate::passes::accumulate::RunningMean;
 use crate::passes::glow::GlowSettings;
 use crate::passes::shadow::ShadowCache;
 use crate::renderer::{Renderer, SceneGpu, DEFAULT_HDR_FORMAT};
-use crate::scene::Camera;
 use crate::vk::swapchain::{self, Acquired, Surface, Swapchain};
 use crate::vk::{execute, ContextOptions, ExecuteOptions, Imports};
 
 /// How many frames a still view is refined for by default.
+mod caches;
+mod orbit;
+mod stats;
+
+use caches::{ensure_running_mean, ensure_shadow_cache};
+pub use orbit::Orbit;
+use stats::FrameStats;
+
 const DEFAULT_REFINEMENT_FRAMES: u32 = 64;
 
 /// Each `+` or `-` multiplies or divides the exposure by this (half a stop).
@@ -105,95 +111,6 @@ fn open_display() -> Result<EventLoop<()>> {
         bail!("view needs a display, but neither DISPLAY nor WAYLAND_DISPLAY is set (for a virtual one: xvfb-run -a probelight view)");
     }
     EventLoop::new().map_err(|e| anyhow!("cannot connect to the display: {e}"))
-}
-
-/// A camera on a sphere around its target, +Y up: yaw about +Y, pitch above the horizon.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Orbit {
-    pub target: Vec3,
-    pub distance: f32,
-    /// Radians about +Y; 0 puts the camera on the target's +Z side.
-    pub yaw: f32,
-    /// Radians above the horizontal plane through the target.
-    pub pitch: f32,
-}
-
-impl Orbit {
-    /// Radians of rotation per pixel dragged.
-    const RADIANS_PER_PIXEL: f32 = 0.01;
-    /// Short of straight up or down, where yaw and the view's up vector degenerate.
-    const MAX_PITCH: f32 = 89.0 * std::f32::consts::PI / 180.0;
-    /// Each wheel step moves the camera this fraction of the way to the target.
-    const ZOOM_STEP: f32 = 0.1;
-    const MIN_DISTANCE: f32 = 1e-2;
-
-    pub fn from_camera(camera: &Camera) -> Self {
-        let offset = camera.position - camera.target;
-        let distance = offset.length().max(Self::MIN_DISTANCE);
-        Orbit {
-            target: camera.target,
-            distance,
-            yaw: offset.x.atan2(offset.z),
-            pitch: (offset.y / distance)
-                .clamp(-1.0, 1.0)
-                .asin()
-                .clamp(-Self::MAX_PITCH, Self::MAX_PITCH),
-        }
-    }
-
-    pub fn position(&self) -> Vec3 {
-        let (sin_yaw, cos_yaw) = self.yaw.sin_cos();
-        let (sin_pitch, cos_pitch) = self.pitch.sin_cos();
-        self.target + self.distance * Vec3::new(cos_pitch * sin_yaw, sin_pitch, cos_pitch * cos_yaw)
-    }
-
-    /// Dragging right turns the camera to the left around the target (the scene turns right);
-    /// dragging down raises it.
-    pub fn drag(&mut self, dx_pixels: f32, dy_pixels: f32) {
-        self.yaw -= dx_pixels * Self::RADIANS_PER_PIXEL;
-        self.pitch = (self.pitch + dy_pixels * Self::RADIANS_PER_PIXEL)
-            .clamp(-Self::MAX_PITCH, Self::MAX_PITCH);
-    }
-
-    /// Positive steps move closer.
-    pub fn zoom(&mut self, steps: f32) {
-        self.distance =
-            (self.distance * (1.0 - Self::ZOOM_STEP).powf(steps)).max(Self::MIN_DISTANCE);
-    }
-}
-
-/// Frame times of a run.
-#[derive(Clone, Debug, Default)]
-struct FrameStats {
-    frames: u32,
-    total_ms: f64,
-    /// The window's size at the last frame.
-    width: u32,
-    height: u32,
-    /// Each frame's wall time and GPU timings.
-    timings: Vec<(f64, crate::vk::FrameTimings)>,
-}
-
-impl FrameStats {
-    fn mean_ms(&self) -> Option<f64> {
-        (self.frames > 0).then(|| self.total_ms / self.frames as f64)
-    }
-
-    fn to_json(&self) -> serde_json::Value {
-        let frames: Vec<serde_json::Value> = self
-            .timings
-            .iter()
-            .map(|(wall_ms, t)| {
-                let passes: Vec<serde_json::Value> = t
-                    .passes
-                    .iter()
-                    .map(|(name, ms)| serde_json::json!({"name": name, "gpu_ms": ms}))
-                    .collect();
-                serde_json::json!({"wall_ms": wall_ms, "gpu_ms": t.gpu_total_ms, "passes": passes})
-            })
-            .collect();
-        serde_json::json!({"width": self.width, "height": self.height, "frames": frames})
-    }
 }
 
 /// What a redraw did.
@@ -602,47 +519,6 @@ impl ApplicationHandler for App {
     }
 }
 
-/// Makes `mean` a running mean of `width` x `height` images, or none when `limit` is 1 (no
-/// refinement).
-fn ensure_running_mean(
-    ctx: &crate::vk::Context,
-    mean: &mut Option<RunningMean>,
-    limit: u32,
-    width: u32,
-    height: u32,
-) -> Result<()> {
-    if limit <= 1 || mean.as_ref().is_some_and(|m| m.fits(width, height)) {
-        return Ok(());
-    }
-    if let Some(mut old) = mean.take() {
-        old.destroy(ctx);
-    }
-    *mean = Some(RunningMean::new(ctx, width, height, limit)?);
-    Ok(())
-}
-
-/// Makes `cache` hold `maps` shadow maps of `resolution`^2, or none where they would take more
-/// than one light batch's shadow-map budget (those frames render their maps per batch).
-fn ensure_shadow_cache(
-    ctx: &crate::vk::Context,
-    cache: &mut Option<ShadowCache>,
-    resolution: u32,
-    maps: u32,
-) -> Result<()> {
-    if cache.as_ref().is_some_and(|c| c.fits(resolution, maps)) {
-        return Ok(());
-    }
-    if let Some(mut old) = cache.take() {
-        // The executor waited for the last frame: nothing uses the old maps.
-        old.destroy(ctx);
-    }
-    let bytes = u64::from(resolution).pow(2) * 2 * u64::from(maps.max(1));
-    if bytes <= SHADOW_BATCH_BUDGET_BYTES {
-        *cache = Some(ShadowCache::new(ctx, resolution, maps)?);
-    }
-    Ok(())
-}
-
 fn on_off(on: bool) -> &'static str {
     if on {
         "on"
@@ -655,56 +531,5 @@ fn extent_of(size: PhysicalSize<u32>) -> vk::Extent2D {
     vk::Extent2D {
         width: size.width,
         height: size.height,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn camera() -> Camera {
-        Camera {
-            position: Vec3::new(0.3, 0.6, 1.6),
-            target: Vec3::new(0.0, 0.35, 0.0),
-            up: Vec3::Y,
-            fov_y_deg: 40.0,
-        }
-    }
-
-    #[test]
-    fn orbit_starts_at_the_camera() {
-        let camera = camera();
-        let orbit = Orbit::from_camera(&camera);
-        assert!(
-            (orbit.position() - camera.position).length() < 1e-5,
-            "{:?}",
-            orbit.position()
-        );
-    }
-
-    #[test]
-    fn dragging_keeps_the_distance_and_stops_short_of_the_pole() {
-        let mut orbit = Orbit::from_camera(&camera());
-        let distance = orbit.distance;
-        orbit.drag(123.0, -10_000.0);
-        let offset = orbit.position() - orbit.target;
-        assert!((offset.length() - distance).abs() < 1e-4);
-        assert!(offset.y < 0.0, "dragging up lowers the camera: {offset:?}");
-        assert!(
-            offset.x.abs() + offset.z.abs() > 1e-3,
-            "stopped short of straight down: {offset:?}"
-        );
-    }
-
-    #[test]
-    fn zooming_in_moves_closer_but_never_onto_the_target() {
-        let mut orbit = Orbit::from_camera(&camera());
-        let before = orbit.distance;
-        orbit.zoom(1.0);
-        assert!(orbit.distance < before);
-        orbit.zoom(1e4);
-        assert!(orbit.distance >= Orbit::MIN_DISTANCE);
-        orbit.zoom(-2.0);
-        assert!(orbit.distance > Orbit::MIN_DISTANCE);
     }
 }

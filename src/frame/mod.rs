@@ -8,21 +8,24 @@
 //! gbuffer ─> environment ─> light_batch_0 ─> ... ─> light_batch_k ─> [resolve] ─> [glow] ─> tonemap ─> readback
 //! ```
 
-use anyhow::{Context as _, Result};
 use ash::vk;
 use probelight_graph::{
-    ClearValue, CompileOptions, CompiledGraph, ImageDesc, ImageHandle, Import, LoadOp, PassKind,
-    Plan, RenderGraph, ResourceId,
+    ClearValue, ImageDesc, ImageHandle, Import, LoadOp, PassKind, RenderGraph, ResourceId,
 };
 
-use crate::passes::accumulate::RunningMean;
 use crate::passes::gbuffer::GBufferLayout;
 use crate::passes::glow::GlowSettings;
 use crate::passes::light_batch::Samples;
-use crate::passes::shadow::{ShadowCache, ShadowKey};
-use crate::passes::{present, readback, resolve};
+use crate::passes::shadow::ShadowKey;
+use crate::passes::{present, readback};
 use crate::renderer::{Renderer, SceneGpu};
-use crate::vk::{execute, executor, Buffer, ExecuteOptions, FrameTimings, Imports, RecordCtx};
+use crate::vk::RecordCtx;
+
+mod caches;
+mod render;
+
+pub use caches::FrameCaches;
+pub use render::{chrome_trace, compile, render, render_cached, RenderedFrame};
 
 /// Which image the frame reads back.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -156,52 +159,6 @@ pub fn declare_shaded(
         ldr,
         shadow_import,
         mean_import,
-    }
-}
-
-/// What a frame keeps across frames, each optional: the shadow maps (re-rendered only when
-/// their inputs change) and the running mean of a still view.
-#[derive(Default)]
-pub struct FrameCaches<'a> {
-    pub shadows: Option<&'a mut ShadowCache>,
-    pub mean: Option<&'a mut RunningMean>,
-}
-
-impl FrameCaches<'_> {
-    /// `imports` with the images of the caches the frame imported.
-    pub fn imports(
-        &self,
-        mut imports: Imports,
-        shadow: Option<ResourceId>,
-        mean: Option<ResourceId>,
-    ) -> Imports {
-        if let (Some(id), Some(cache)) = (shadow, self.shadows.as_deref()) {
-            let (image, view) = cache.image();
-            imports.images.push((id, image, view));
-        }
-        if let (Some(id), Some(mean)) = (mean, self.mean.as_deref()) {
-            let (image, view) = mean.image();
-            imports.images.push((id, image, view));
-        }
-        imports
-    }
-
-    /// The frame declared last ran (`ok`) or failed: what the caches now hold.
-    pub fn frame_finished(&mut self, ok: bool) {
-        if let Some(cache) = self.shadows.as_deref_mut() {
-            if ok {
-                cache.maps.filled();
-            } else {
-                cache.maps.invalidate();
-            }
-        }
-        if let Some(mean) = self.mean.as_deref_mut() {
-            if ok {
-                mean.frame_done();
-            } else {
-                mean.frame_failed();
-            }
-        }
     }
 }
 
@@ -404,148 +361,4 @@ fn texel_bytes(format: vk::Format) -> u64 {
         vk::Format::R32G32B32A32_SFLOAT => 16,
         _ => 8,
     }
-}
-
-/// Compiles a declared graph against the device's real image sizes (asked of the device, no
-/// image created), for the output size of `settings`.
-pub fn compile(
-    renderer: &Renderer,
-    graph: RenderGraph<RecordCtx>,
-    settings: &FrameSettings,
-) -> Result<CompiledGraph<RecordCtx>> {
-    let ctx = &renderer.ctx;
-    resolve::check_supersampled_size(
-        &ctx.properties.limits,
-        settings.width,
-        settings.height,
-        settings.ssaa,
-    )?;
-    let sizes = |image: &probelight_graph::PlannedImage| {
-        let r = executor::image_memory_requirements(ctx, image);
-        (r.size, r.alignment)
-    };
-    let options = CompileOptions {
-        output_width: settings.width,
-        output_height: settings.height,
-        image_memory: Some(&sizes),
-        alias_transients: settings.alias_transients,
-    };
-    graph.compile(&options).context("compiling the frame graph")
-}
-
-/// A rendered frame, read back.
-pub struct RenderedFrame {
-    pub width: u32,
-    pub height: u32,
-    /// `Output::Hdr`: RGB f32 per pixel; `Output::Ldr`: empty.
-    pub hdr_rgb: Vec<[f32; 3]>,
-    /// `Output::Ldr`: RGBA8 sRGB per pixel; `Output::Hdr`: empty.
-    pub ldr_rgba: Vec<u8>,
-    pub timings: FrameTimings,
-    pub plan: Plan,
-}
-
-/// Declares, compiles and executes one frame and reads its output back.
-pub fn render(
-    renderer: &Renderer,
-    scene: &SceneGpu,
-    settings: &FrameSettings,
-) -> Result<RenderedFrame> {
-    render_cached(renderer, scene, settings, &mut FrameCaches::default())
-}
-
-/// [`render`] with what `caches` keeps across frames: kept shadow maps (a frame whose lights,
-/// geometry and shadow settings are those of the maps renders no shadow map) and a running mean
-/// (the frame reads back the mean of every frame rendered into it).
-pub fn render_cached(
-    renderer: &Renderer,
-    scene: &SceneGpu,
-    settings: &FrameSettings,
-    caches: &mut FrameCaches,
-) -> Result<RenderedFrame> {
-    let ctx = &renderer.ctx;
-    let FrameGraph {
-        graph,
-        readback: readback_id,
-        readback_bytes,
-        shadow_import,
-        mean_import,
-    } = declare(renderer, scene, settings, caches);
-    let mut compiled = compile(renderer, graph, settings)?;
-    let mut buffer = Buffer::new(
-        ctx,
-        "readback",
-        readback_bytes,
-        vk::BufferUsageFlags::TRANSFER_DST,
-        gpu_allocator::MemoryLocation::GpuToCpu,
-    )?;
-    let imports = caches.imports(
-        Imports {
-            images: Vec::new(),
-            buffers: vec![(readback_id, buffer.buffer)],
-        },
-        shadow_import,
-        mean_import,
-    );
-    let options = ExecuteOptions {
-        poison_transients: settings.poison_transients,
-    };
-    let timings = execute(ctx, &mut compiled, &imports, &options);
-    caches.frame_finished(timings.is_ok());
-    let result = timings.map(|timings| {
-        let bytes = &buffer.mapped()[..readback_bytes as usize];
-        let (hdr_rgb, ldr_rgba) = match settings.output {
-            Output::Hdr => (decode_hdr(bytes, renderer.hdr_format), Vec::new()),
-            Output::Ldr => (Vec::new(), bytes.to_vec()),
-        };
-        RenderedFrame {
-            width: settings.width,
-            height: settings.height,
-            hdr_rgb,
-            ldr_rgba,
-            timings,
-            plan: compiled.plan.clone(),
-        }
-    });
-    buffer.destroy(ctx);
-    result
-}
-
-fn decode_hdr(bytes: &[u8], format: vk::Format) -> Vec<[f32; 3]> {
-    if format == vk::Format::R32G32B32A32_SFLOAT {
-        bytes
-            .chunks_exact(16)
-            .map(|t| {
-                let c = |i: usize| f32::from_le_bytes([t[i], t[i + 1], t[i + 2], t[i + 3]]);
-                [c(0), c(4), c(8)]
-            })
-            .collect()
-    } else {
-        bytes
-            .chunks_exact(8)
-            .map(|t| {
-                let c = |i: usize| half::f16::from_le_bytes([t[i], t[i + 1]]).to_f32();
-                [c(0), c(2), c(4)]
-            })
-            .collect()
-    }
-}
-
-/// Per-pass timings as Chrome trace / Perfetto JSON ("X" events, microseconds): GPU passes on
-/// one track, laid end to end in execution order, and the CPU recording on another.
-pub fn chrome_trace(timings: &FrameTimings) -> serde_json::Value {
-    let mut events = Vec::new();
-    let mut start_us = 0.0;
-    for (name, ms) in &timings.passes {
-        events.push(serde_json::json!({
-            "name": name, "cat": "gpu", "ph": "X", "pid": 1, "tid": 1,
-            "ts": start_us, "dur": ms * 1e3,
-        }));
-        start_us += ms * 1e3;
-    }
-    events.push(serde_json::json!({
-        "name": "record", "cat": "cpu", "ph": "X", "pid": 1, "tid": 2,
-        "ts": 0.0, "dur": timings.cpu_record_ms * 1e3,
-    }));
-    serde_json::json!({ "traceEvents": events, "displayTimeUnit": "ms" })
 }

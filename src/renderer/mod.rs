@@ -1,0 +1,212 @@
+//! The renderer: the Vulkan context, every pass's pipeline, and the scene's data on the GPU.
+//! `render` turns a scene and options into an image by building a frame graph (`frame/`),
+//! compiling it, and executing the plan.
+
+use anyhow::Result;
+use ash::vk;
+
+use crate::passes::{
+    accumulate::AccumulatePass, environment::EnvironmentPass, formats, gbuffer::GBufferPass,
+    glow::GlowPass, light_batch::LightBatchPass, resolve::ResolvePass, shadow::ShadowPass,
+    tonemap::TonemapPass, Samplers,
+};
+use crate::vk::{Context, ContextOptions, Image};
+
+mod scene_gpu;
+
+pub use scene_gpu::{SceneGpu, SceneInputs};
+
+/// The HDR target's format. 16-bit float as in the paper; shading clamps to its finite range.
+pub const DEFAULT_HDR_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
+
+/// Every pipeline of the frame, built once.
+pub struct Passes {
+    pub shadow: ShadowPass,
+    pub accumulate: AccumulatePass,
+    pub gbuffer: GBufferPass,
+    pub environment: EnvironmentPass,
+    pub light_batch: LightBatchPass,
+    pub resolve: ResolvePass,
+    pub glow: GlowPass,
+    pub tonemap: TonemapPass,
+}
+
+pub struct Renderer {
+    pub passes: Passes,
+    pub samplers: Samplers,
+    /// A 1x1 white texture for meshes without a base-colour texture.
+    white_texture: Image,
+    /// A one-layer shadow map that is bound, never sampled, when shadows are off.
+    pub fallback_shadow_map: Image,
+    pub hdr_format: vk::Format,
+    // Declared last: dropped after everything above was destroyed with it.
+    pub ctx: Context,
+}
+
+impl Renderer {
+    pub fn new(options: &ContextOptions, hdr_format: vk::Format) -> Result<Self> {
+        let ctx = Context::new(options)?;
+        let samplers = create_samplers(&ctx)?;
+        let white_texture = Image::with_data(
+            &ctx,
+            "white",
+            vk::Format::R8G8B8A8_UNORM,
+            vk::Extent2D {
+                width: 1,
+                height: 1,
+            },
+            &[255; 4],
+        )?;
+        let fallback_shadow_map = cleared_depth_array(&ctx)?;
+        let passes = Passes {
+            shadow: ShadowPass::new(&ctx)?,
+            accumulate: AccumulatePass::new(&ctx)?,
+            gbuffer: GBufferPass::new(&ctx)?,
+            environment: EnvironmentPass::new(&ctx, hdr_format)?,
+            light_batch: LightBatchPass::new(&ctx, hdr_format)?,
+            resolve: ResolvePass::new(&ctx, hdr_format)?,
+            glow: GlowPass::new(&ctx, hdr_format)?,
+            tonemap: TonemapPass::new(&ctx)?,
+        };
+        Ok(Renderer {
+            passes,
+            samplers,
+            white_texture,
+            fallback_shadow_map,
+            hdr_format,
+            ctx,
+        })
+    }
+
+    pub fn white_texture(&self) -> vk::ImageView {
+        self.white_texture.view
+    }
+}
+
+impl Drop for Renderer {
+    fn drop(&mut self) {
+        let ctx = &self.ctx;
+        unsafe {
+            let _ = ctx.device.device_wait_idle();
+        }
+        self.passes.shadow.destroy(ctx);
+        self.passes.accumulate.destroy(ctx);
+        self.passes.gbuffer.destroy(ctx);
+        self.passes.environment.destroy(ctx);
+        self.passes.light_batch.destroy(ctx);
+        self.passes.resolve.destroy(ctx);
+        self.passes.glow.destroy(ctx);
+        self.passes.tonemap.destroy(ctx);
+        self.white_texture.destroy(ctx);
+        self.fallback_shadow_map.destroy(ctx);
+        unsafe {
+            ctx.device.destroy_sampler(self.samplers.linear, None);
+            ctx.device.destroy_sampler(self.samplers.nearest, None);
+            ctx.device.destroy_sampler(self.samplers.shadow, None);
+        }
+    }
+}
+
+fn create_samplers(ctx: &Context) -> Result<Samplers> {
+    let base = vk::SamplerCreateInfo::default()
+        .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
+        .max_lod(0.0);
+    let linear = base
+        .mipmap_mode(vk::SamplerMipmapMode::LINEAR)
+        .max_lod(vk::LOD_CLAMP_NONE)
+        .mag_filter(vk::Filter::LINEAR)
+        .min_filter(vk::Filter::LINEAR)
+        .address_mode_u(vk::SamplerAddressMode::REPEAT)
+        .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+        .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE);
+    let nearest = base
+        .mag_filter(vk::Filter::NEAREST)
+        .min_filter(vk::Filter::NEAREST)
+        .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+        .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+        .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE);
+    let shadow = nearest
+        .compare_enable(true)
+        .compare_op(vk::CompareOp::LESS_OR_EQUAL);
+    unsafe {
+        Ok(Samplers {
+            linear: ctx.device.create_sampler(&linear, None)?,
+            nearest: ctx.device.create_sampler(&nearest, None)?,
+            shadow: ctx.device.create_sampler(&shadow, None)?,
+        })
+    }
+}
+
+/// A 1x1, one-layer depth array cleared to 1 and left in `READ_ONLY_OPTIMAL`.
+fn cleared_depth_array(ctx: &Context) -> Result<Image> {
+    // A 2D_ARRAY view: the shader samples a sampler2DArrayShadow.
+    let image = Image::array(
+        ctx,
+        "fallback shadow map",
+        formats::SHADOW,
+        vk::Extent2D {
+            width: 1,
+            height: 1,
+        },
+        1,
+        vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+    )?;
+    ctx.run_commands(|cmd| unsafe {
+        let barrier = |old, new, src_stage, src_access, dst_stage, dst_access| {
+            vk::ImageMemoryBarrier2::default()
+                .src_stage_mask(src_stage)
+                .src_access_mask(src_access)
+                .dst_stage_mask(dst_stage)
+                .dst_access_mask(dst_access)
+                .old_layout(old)
+                .new_layout(new)
+                .image(image.image)
+                .subresource_range(depth_range())
+        };
+        let to_clear = [barrier(
+            vk::ImageLayout::UNDEFINED,
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            vk::PipelineStageFlags2::NONE,
+            vk::AccessFlags2::NONE,
+            vk::PipelineStageFlags2::CLEAR,
+            vk::AccessFlags2::TRANSFER_WRITE,
+        )];
+        ctx.device.cmd_pipeline_barrier2(
+            cmd,
+            &vk::DependencyInfo::default().image_memory_barriers(&to_clear),
+        );
+        ctx.device.cmd_clear_depth_stencil_image(
+            cmd,
+            image.image,
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            &vk::ClearDepthStencilValue {
+                depth: 1.0,
+                stencil: 0,
+            },
+            &[depth_range()],
+        );
+        let to_read = [barrier(
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            vk::ImageLayout::READ_ONLY_OPTIMAL,
+            vk::PipelineStageFlags2::CLEAR,
+            vk::AccessFlags2::TRANSFER_WRITE,
+            vk::PipelineStageFlags2::FRAGMENT_SHADER,
+            vk::AccessFlags2::SHADER_SAMPLED_READ,
+        )];
+        ctx.device.cmd_pipeline_barrier2(
+            cmd,
+            &vk::DependencyInfo::default().image_memory_barriers(&to_read),
+        );
+    })?;
+    Ok(image)
+}
+
+fn depth_range() -> vk::ImageSubresourceRange {
+    vk::ImageSubresourceRange {
+        aspect_mask: vk::ImageAspectFlags::DEPTH,
+        base_mip_level: 0,
+        level_count: 1,
+        base_array_layer: 0,
+        layer_count: 1,
+    }
+}
