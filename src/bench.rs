@@ -13,6 +13,7 @@
 //! after another) and `wall_ms` (submit to fence).
 
 mod accuracy;
+mod calibrate;
 mod performance;
 mod plot;
 
@@ -35,6 +36,13 @@ pub struct BenchArgs {
     /// Run time against error on the reference scenes instead of frame time against load.
     #[arg(long)]
     accuracy: bool,
+    /// Measure the calibration that `render --budget-ms` and `--target-error` choose from
+    /// (the reference scenes over a grid of configurations) and write it to --calibration.
+    #[arg(long)]
+    calibrate: bool,
+    /// --calibrate: the calibration file to write.
+    #[arg(long, value_name = "FILE.json", default_value = probelight::budget::DEFAULT_CALIBRATION)]
+    calibration: PathBuf,
     /// A small sweep (well under a minute on 2 CPU cores with lavapipe) instead of the full one.
     #[arg(long)]
     quick: bool,
@@ -108,7 +116,9 @@ pub fn run(args: BenchArgs, options: ContextOptions) -> Result<()> {
         return accuracy::replot(&args, csv);
     }
     let renderer = Renderer::new(&options, DEFAULT_HDR_FORMAT)?;
-    if args.accuracy {
+    if args.calibrate {
+        calibrate::run(&args, &renderer, &args.calibration)
+    } else if args.accuracy {
         accuracy::run(&args, &renderer)
     } else {
         performance::run(&args, &renderer)

@@ -7,6 +7,7 @@
 //! (records and submits it) -> readback -> EXR/PNG.
 
 pub mod accumulate;
+pub mod budget;
 pub mod env;
 pub mod frame;
 pub mod job;

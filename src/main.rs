@@ -7,6 +7,7 @@ use anyhow::{anyhow, Context as _, Result};
 use clap::{Parser, Subcommand};
 
 use probelight::accumulate;
+use probelight::budget;
 use probelight::env::{extract_lights, EnvMap, Hemisphere, Method};
 use probelight::frame::{self, Output};
 use probelight::job::{Job, Overrides};
@@ -68,6 +69,21 @@ struct RenderArgs {
     /// (progressive refinement; 1 = a plain frame).
     #[arg(long, value_name = "K")]
     accumulate: Option<u32>,
+    /// Choose lights, shadow maps, shadow resolution and SSAA for the least error within T ms
+    /// per frame on this device (from --calibration).
+    #[arg(
+        long,
+        value_name = "T",
+        conflicts_with = "target_error",
+        allow_negative_numbers = true
+    )]
+    budget_ms: Option<f64>,
+    /// Choose the fastest configuration whose typical relMSE reaches E (from --calibration).
+    #[arg(long, value_name = "E", allow_negative_numbers = true)]
+    target_error: Option<f64>,
+    /// The calibration that --budget-ms and --target-error choose from (`bench --calibrate`).
+    #[arg(long, value_name = "FILE.json", default_value = probelight::budget::DEFAULT_CALIBRATION)]
+    calibration: PathBuf,
 }
 
 #[derive(clap::Args)]
@@ -160,7 +176,7 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
     if let Some(frames) = args.accumulate {
         accumulate::check_frames(frames)?;
     }
-    let job = Job::prepare(args.scene.as_deref(), &args.overrides)?;
+    let (job, chosen) = prepare_with_target(&args)?;
     let settings = job.settings(output)?;
     let renderer = Renderer::new(
         &context_options(device),
@@ -206,6 +222,7 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
             "shadow_maps": settings.shadow_maps.min(job.lights.lights.len() as u32),
             "ssaa": settings.ssaa,
             "accumulate": args.accumulate.unwrap_or(1),
+            "chosen": chosen,
             "method": job.method.name(),
             "triangles": job.scene.triangle_count(),
             "gpu_ms": frame.timings.gpu_total_ms,
@@ -225,6 +242,48 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The job, with the configuration `--budget-ms` or `--target-error` chose applied to it.
+fn prepare_with_target(args: &RenderArgs) -> Result<(Job, Option<budget::Choice>)> {
+    if let Some(ms) = args.budget_ms {
+        budget::check_budget_ms(ms)?;
+    }
+    if let Some(e) = args.target_error {
+        budget::check_target_error(e)?;
+    }
+    let job = Job::prepare(args.scene.as_deref(), &args.overrides)?;
+    if args.budget_ms.is_none() && args.target_error.is_none() {
+        return Ok((job, None));
+    }
+    let calibration = budget::Calibration::load(&args.calibration)?;
+    let render = &job.scene.file.render;
+    let load = budget::Load {
+        pixels: f64::from(render.width) * f64::from(render.height),
+        triangles: job.scene.triangle_count() as f64,
+    };
+    let choice = match (args.budget_ms, args.target_error) {
+        (Some(ms), _) => calibration.for_budget(ms, &load)?,
+        (None, Some(e)) => calibration.for_target_error(e, &load)?,
+        (None, None) => unreachable!("checked above"),
+    };
+    let c = choice.config;
+    let overrides = Overrides {
+        lights: Some(c.lights),
+        shadow_maps: Some(c.shadow_maps),
+        shadow_res: Some(c.shadow_res),
+        ssaa: Some(c.ssaa),
+        ..args.overrides.clone()
+    };
+    log::info!(
+        "chose {c:?}: predicted {:.1} ms, relMSE {:.4}",
+        choice.predicted_ms,
+        choice.predicted_rel_mse
+    );
+    Ok((
+        Job::prepare(args.scene.as_deref(), &overrides)?,
+        Some(choice),
+    ))
 }
 
 fn lights(args: LightsArgs) -> Result<()> {

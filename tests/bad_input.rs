@@ -257,3 +257,48 @@ fn bad_values_of_the_speed_options() {
         &out,
     );
 }
+
+#[test]
+fn bad_time_and_error_targets() {
+    let dir = temp_dir("targets");
+    let out = dir.join("x.png");
+    let out_arg = out.to_str().unwrap();
+    fails(
+        &["render", "--budget-ms", "0", "--out", out_arg],
+        "--budget-ms",
+        &out,
+    );
+    fails(
+        &["render", "--target-error", "-1", "--out", out_arg],
+        "--target-error",
+        &out,
+    );
+    let missing = dir.join("none.json");
+    fails(
+        &[
+            "render",
+            "--budget-ms",
+            "100",
+            "--calibration",
+            missing.to_str().unwrap(),
+            "--out",
+            out_arg,
+        ],
+        "none.json",
+        &out,
+    );
+    let garbage = write(&dir, "garbage.json", b"{\"device\": 3}");
+    fails(
+        &[
+            "render",
+            "--target-error",
+            "0.01",
+            "--calibration",
+            garbage.to_str().unwrap(),
+            "--out",
+            out_arg,
+        ],
+        "garbage.json",
+        &out,
+    );
+}

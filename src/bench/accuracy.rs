@@ -29,7 +29,7 @@ use probelight::renderer::Renderer;
 const TARGETS: [f64; 2] = [0.01, 0.003];
 /// The method whose batch size, shadow resolution and SSAA are swept.
 const VARIED_METHOD: Method = Method::MedianCut;
-const REFERENCE_DIR: &str = "tests/reference";
+pub(super) const REFERENCE_DIR: &str = "tests/reference";
 const FULL_LIGHTS: [u32; 9] = [4, 8, 16, 32, 64, 128, 256, 512, 1024];
 const QUICK_LIGHTS: [u32; 2] = [16, 64];
 const CSV_HEADER: &str = "scene,setting,method,lights_requested,lights,batch,shadow_res,ssaa,triangles,gpu_ms,wall_ms,rel_mse,rmse,flip,shadow_maps,accumulate";
@@ -39,19 +39,19 @@ const CSV_HEADER_V1: &str = "scene,setting,method,lights_requested,lights,batch,
 
 /// How one curve renders, besides the number of lights. `None`: the scene's own value.
 #[derive(Clone, Debug, PartialEq)]
-struct Setting {
-    method: Method,
-    batch: Option<u32>,
-    shadow_res: Option<u32>,
-    ssaa: Option<u32>,
+pub(super) struct Setting {
+    pub(super) method: Method,
+    pub(super) batch: Option<u32>,
+    pub(super) shadow_res: Option<u32>,
+    pub(super) ssaa: Option<u32>,
     /// At most this many shadow maps (lights beyond share them).
-    shadow_maps: Option<u32>,
+    pub(super) shadow_maps: Option<u32>,
     /// The mean of this many frames (`render --accumulate`).
-    accumulate: Option<u32>,
+    pub(super) accumulate: Option<u32>,
 }
 
 impl Setting {
-    fn of(method: Method) -> Setting {
+    pub(super) fn of(method: Method) -> Setting {
         Setting {
             method,
             batch: None,
@@ -117,20 +117,20 @@ impl Setting {
 }
 
 /// One render of the sweep.
-struct Row {
-    scene: String,
-    setting: Setting,
-    lights_requested: u32,
-    lights: usize,
-    batch: u32,
-    shadow_res: u32,
-    ssaa: u32,
-    shadow_maps: u32,
-    accumulate: u32,
-    triangles: usize,
-    gpu_ms: f64,
-    wall_ms: f64,
-    error: Comparison,
+pub(super) struct Row {
+    pub(super) scene: String,
+    pub(super) setting: Setting,
+    pub(super) lights_requested: u32,
+    pub(super) lights: usize,
+    pub(super) batch: u32,
+    pub(super) shadow_res: u32,
+    pub(super) ssaa: u32,
+    pub(super) shadow_maps: u32,
+    pub(super) accumulate: u32,
+    pub(super) triangles: usize,
+    pub(super) gpu_ms: f64,
+    pub(super) wall_ms: f64,
+    pub(super) error: Comparison,
 }
 
 /// What the sweep covers.
@@ -221,7 +221,7 @@ impl Plan {
 }
 
 /// Every `NAME.toml` in `dir` with a `NAME.exr` beside it, sorted.
-fn reference_scenes(dir: &Path) -> Result<Vec<PathBuf>> {
+pub(super) fn reference_scenes(dir: &Path) -> Result<Vec<PathBuf>> {
     let entries = std::fs::read_dir(dir).with_context(|| {
         format!(
             "{}: cannot list the reference scenes (run from the repository root or pass --scenes)",
@@ -242,13 +242,13 @@ fn reference_scenes(dir: &Path) -> Result<Vec<PathBuf>> {
 }
 
 /// A reference scene, loaded once; each configuration only re-extracts its lights.
-struct Reference {
-    name: String,
-    job: Job,
-    image: Image,
+pub(super) struct Reference {
+    pub(super) name: String,
+    pub(super) job: Job,
+    pub(super) image: Image,
 }
 
-fn load_reference(scene: &Path) -> Result<Reference> {
+pub(super) fn load_reference(scene: &Path) -> Result<Reference> {
     let name = scene
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -351,7 +351,7 @@ fn report(args: &BenchArgs, rows: &[Row], mitsuba: Option<&[MitsubaPoint]>) -> R
 }
 
 /// Renders `reference` with `n` lights placed by `setting` and compares it with its reference.
-fn render_one(
+pub(super) fn render_one(
     renderer: &Renderer,
     reference: &mut Reference,
     setting: &Setting,

@@ -1,0 +1,324 @@
+//! A time or quality target: `render --budget-ms T` picks the configuration (lights, shared
+//! shadow maps, shadow resolution, supersampling) that fits T on this device with the least
+//! error, `--target-error E` the fastest that reaches E, from a calibration that
+//! `probelight bench --calibrate` measured on the reference scenes of this device.
+//!
+//! The calibration holds, for a grid of configurations, the median relMSE over the reference
+//! scenes (the error a typical scene gets; a scene's own error is not known without its ground
+//! truth), and a frame-time model fitted by least squares to every calibration render:
+//!
+//! `t = c0 + c1 * P s^2 + c2 * P N + c3 * M T + c4 * M R^2`
+//!
+//! with P the output pixels, s the SSAA factor, N the lights, M the shadow maps, T the
+//! triangles and R the shadow-map side: a fixed cost, the G-buffer and environment per sample,
+//! the light batches per light and pixel, the shadow passes per map and triangle and per map
+//! texel. The file records how far the model was off on the renders it was fitted to.
+
+use std::path::Path;
+
+use anyhow::{anyhow, bail, Context as _, Result};
+use serde::{Deserialize, Serialize};
+
+/// Where `bench --calibrate` writes the calibration and `render --budget-ms` reads it.
+pub const DEFAULT_CALIBRATION: &str = "probelight-calibration.json";
+
+/// One configuration the calibration measured.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Config {
+    pub lights: u32,
+    pub shadow_maps: u32,
+    pub shadow_res: u32,
+    pub ssaa: u32,
+}
+
+/// What a frame costs: the quantities the time model is linear in.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Load {
+    pub pixels: f64,
+    pub triangles: f64,
+}
+
+/// The calibration's error of a configuration, over the reference scenes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ConfigError {
+    pub config: Config,
+    pub median_rel_mse: f64,
+    pub worst_rel_mse: f64,
+}
+
+/// A device's calibration (`bench --calibrate`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// The Vulkan device it was measured on.
+    pub device: String,
+    /// c0..c4 of the module's time model, in milliseconds per unit.
+    pub time_coefficients: [f64; 5],
+    /// |predicted - measured| / measured over the fitted renders: median and worst.
+    pub time_median_relative_error: f64,
+    pub time_worst_relative_error: f64,
+    pub configs: Vec<ConfigError>,
+}
+
+/// The time model's features of `config` under `load`.
+pub fn features(config: &Config, load: &Load) -> [f64; 5] {
+    let s = f64::from(config.ssaa);
+    let maps = f64::from(config.shadow_maps.min(config.lights));
+    [
+        1.0,
+        load.pixels * s * s,
+        load.pixels * f64::from(config.lights),
+        maps * load.triangles,
+        maps * f64::from(config.shadow_res).powi(2),
+    ]
+}
+
+/// Least-squares coefficients of `ms ~ features . c` (normal equations, Gaussian elimination
+/// with partial pivoting; features scaled to unit size first so that the system stays well
+/// conditioned). `None` without enough independent rows.
+pub fn fit_time_model(rows: &[([f64; 5], f64)]) -> Option<[f64; 5]> {
+    const K: usize = 5;
+    let mut scale = [0.0f64; K];
+    for (x, _) in rows {
+        for (s, v) in scale.iter_mut().zip(x) {
+            *s = s.max(v.abs());
+        }
+    }
+    if scale.contains(&0.0) {
+        return None;
+    }
+    let mut a = [[0.0f64; K + 1]; K];
+    for (x, y) in rows {
+        let x: Vec<f64> = x.iter().zip(&scale).map(|(v, s)| v / s).collect();
+        for i in 0..K {
+            for j in 0..K {
+                a[i][j] += x[i] * x[j];
+            }
+            a[i][K] += x[i] * y;
+        }
+    }
+    for col in 0..K {
+        let pivot = (col..K).max_by(|&p, &q| a[p][col].abs().total_cmp(&a[q][col].abs()))?;
+        if a[pivot][col].abs() < 1e-12 {
+            return None;
+        }
+        a.swap(col, pivot);
+        for row in 0..K {
+            if row != col {
+                let f = a[row][col] / a[col][col];
+                for k in col..=K {
+                    a[row][k] -= f * a[col][k];
+                }
+            }
+        }
+    }
+    let mut c = [0.0; K];
+    for i in 0..K {
+        c[i] = a[i][K] / a[i][i] / scale[i];
+    }
+    Some(c)
+}
+
+impl Calibration {
+    /// Reads a calibration file; errors name the file and say how to make one.
+    pub fn load(path: &Path) -> Result<Calibration> {
+        let text = std::fs::read_to_string(path).with_context(|| {
+            format!(
+                "{}: cannot read the calibration (run `probelight bench --calibrate` to make it)",
+                path.display()
+            )
+        })?;
+        let calibration: Calibration = serde_json::from_str(&text)
+            .map_err(|e| anyhow!("{}: not a probelight calibration: {e}", path.display()))?;
+        if calibration.configs.is_empty()
+            || !calibration.time_coefficients.iter().all(|c| c.is_finite())
+        {
+            bail!(
+                "{}: the calibration has no usable configurations",
+                path.display()
+            );
+        }
+        Ok(calibration)
+    }
+
+    /// Predicted frame time of `config` under `load`, in milliseconds.
+    pub fn predict_ms(&self, config: &Config, load: &Load) -> f64 {
+        features(config, load)
+            .iter()
+            .zip(&self.time_coefficients)
+            .map(|(f, c)| f * c)
+            .sum::<f64>()
+            .max(0.0)
+    }
+
+    /// The configuration with the least median error whose predicted time fits `budget_ms`.
+    pub fn for_budget(&self, budget_ms: f64, load: &Load) -> Result<Choice> {
+        check_budget_ms(budget_ms)?;
+        self.choices(load)
+            .filter(|c| c.predicted_ms <= budget_ms)
+            .min_by(|a, b| a.predicted_rel_mse.total_cmp(&b.predicted_rel_mse))
+            .ok_or_else(|| {
+                let fastest = self
+                    .choices(load)
+                    .map(|c| c.predicted_ms)
+                    .fold(f64::INFINITY, f64::min);
+                anyhow!(
+                    "--budget-ms: no calibrated configuration fits {budget_ms} ms here (the fastest is predicted at {fastest:.1} ms)"
+                )
+            })
+    }
+
+    /// The fastest configuration whose median error reaches `target`.
+    pub fn for_target_error(&self, target: f64, load: &Load) -> Result<Choice> {
+        check_target_error(target)?;
+        self.choices(load)
+            .filter(|c| c.predicted_rel_mse <= target)
+            .min_by(|a, b| a.predicted_ms.total_cmp(&b.predicted_ms))
+            .ok_or_else(|| {
+                let best = self
+                    .configs
+                    .iter()
+                    .map(|c| c.median_rel_mse)
+                    .fold(f64::INFINITY, f64::min);
+                anyhow!(
+                    "--target-error: no calibrated configuration reaches relMSE {target} (the best reaches {best:.4})"
+                )
+            })
+    }
+
+    fn choices<'a>(&'a self, load: &'a Load) -> impl Iterator<Item = Choice> + 'a {
+        self.configs.iter().map(move |c| Choice {
+            config: c.config,
+            predicted_ms: self.predict_ms(&c.config, load),
+            predicted_rel_mse: c.median_rel_mse,
+        })
+    }
+}
+
+/// Refuses a time budget that is not a positive number, naming the option.
+pub fn check_budget_ms(budget_ms: f64) -> Result<()> {
+    if !(budget_ms.is_finite() && budget_ms > 0.0) {
+        bail!("--budget-ms: expected a positive number of milliseconds, got {budget_ms}");
+    }
+    Ok(())
+}
+
+/// Refuses an error target that is not a positive number, naming the option.
+pub fn check_target_error(target: f64) -> Result<()> {
+    if !(target.is_finite() && target > 0.0) {
+        bail!("--target-error: expected a positive relMSE, got {target}");
+    }
+    Ok(())
+}
+
+/// A configuration chosen for a target, with what it is predicted to cost and reach.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Choice {
+    pub config: Config,
+    pub predicted_ms: f64,
+    pub predicted_rel_mse: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config(lights: u32, shadow_maps: u32, shadow_res: u32, ssaa: u32) -> Config {
+        Config {
+            lights,
+            shadow_maps,
+            shadow_res,
+            ssaa,
+        }
+    }
+
+    fn calibration() -> Calibration {
+        let error = |config, e| ConfigError {
+            config,
+            median_rel_mse: e,
+            worst_rel_mse: 2.0 * e,
+        };
+        Calibration {
+            device: "test".into(),
+            time_coefficients: [10.0, 1e-4, 1e-5, 1e-6, 1e-6],
+            time_median_relative_error: 0.1,
+            time_worst_relative_error: 0.3,
+            configs: vec![
+                error(config(16, 8, 256, 1), 0.02),
+                error(config(64, 16, 256, 1), 0.008),
+                error(config(256, 32, 1024, 2), 0.002),
+            ],
+        }
+    }
+
+    const LOAD: Load = Load {
+        pixels: 128.0 * 128.0,
+        triangles: 6000.0,
+    };
+
+    #[test]
+    fn the_time_model_recovers_its_coefficients() {
+        let truth = [5.0, 2e-4, 3e-6, 4e-7, 5e-7];
+        let mut rows = Vec::new();
+        for lights in [8, 32, 128] {
+            for maps in [4, 16] {
+                for res in [256, 1024] {
+                    for ssaa in [1, 2] {
+                        for pixels in [4096.0, 65536.0] {
+                            let load = Load {
+                                pixels,
+                                triangles: 6000.0 + pixels,
+                            };
+                            let x = features(&config(lights, maps, res, ssaa), &load);
+                            let y: f64 = x.iter().zip(&truth).map(|(a, b)| a * b).sum();
+                            rows.push((x, y));
+                        }
+                    }
+                }
+            }
+        }
+        let c = fit_time_model(&rows).expect("a fit");
+        for (got, want) in c.iter().zip(&truth) {
+            assert!((got - want).abs() <= 1e-6 * want.abs().max(1e-9), "{c:?}");
+        }
+        assert_eq!(fit_time_model(&rows[..2]), None);
+    }
+
+    #[test]
+    fn budgets_and_targets_pick_the_right_configuration() {
+        let c = calibration();
+        let all: Vec<f64> = c
+            .configs
+            .iter()
+            .map(|e| c.predict_ms(&e.config, &LOAD))
+            .collect();
+        let picked = c.for_budget(all[1] + 0.01, &LOAD).unwrap();
+        assert_eq!(picked.config, c.configs[1].config, "least error that fits");
+        let picked = c.for_target_error(0.01, &LOAD).unwrap();
+        assert_eq!(
+            picked.config, c.configs[1].config,
+            "fastest that reaches it"
+        );
+        assert!(c.for_budget(0.5 * all[0], &LOAD).is_err());
+        assert!(c.for_target_error(1e-4, &LOAD).is_err());
+        for bad in [0.0, -1.0, f64::NAN] {
+            let e = c.for_budget(bad, &LOAD).unwrap_err().to_string();
+            assert!(e.starts_with("--budget-ms"), "{e}");
+            let e = c.for_target_error(bad, &LOAD).unwrap_err().to_string();
+            assert!(e.starts_with("--target-error"), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_calibration_reads_back() {
+        let dir = std::env::temp_dir().join(format!("probelight-budget-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("calibration.json");
+        std::fs::write(&path, serde_json::to_string(&calibration()).unwrap()).unwrap();
+        assert_eq!(Calibration::load(&path).unwrap(), calibration());
+        std::fs::write(&path, "{}").unwrap();
+        let e = Calibration::load(&path).unwrap_err().to_string();
+        assert!(e.contains("calibration.json"), "{e}");
+        let e = Calibration::load(&dir.join("missing.json")).unwrap_err();
+        assert!(format!("{e:#}").contains("bench --calibrate"), "{e:#}");
+    }
+}
