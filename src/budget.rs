@@ -102,11 +102,12 @@ pub fn fit_time_model(rows: &[([f64; 5], f64)]) -> Option<[f64; 5]> {
             return None;
         }
         a.swap(col, pivot);
-        for row in 0..K {
+        let pivot_row = a[col];
+        for (row, values) in a.iter_mut().enumerate() {
             if row != col {
-                let f = a[row][col] / a[col][col];
-                for k in col..=K {
-                    a[row][k] -= f * a[col][k];
+                let f = values[col] / pivot_row[col];
+                for (v, p) in values[col..].iter_mut().zip(&pivot_row[col..]) {
+                    *v -= f * p;
                 }
             }
         }
