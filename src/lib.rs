@@ -1,7 +1,7 @@
 //! probelight: real-time HDR image-based lighting with deferred shading (Horsch 2008) on Vulkan.
 //!
 //! The way data flows through a frame:
-//! environment file -> [`env`] (cleaned map, N lights) -> [`scene`] (meshes, camera) ->
+//! environment file -> [`env`](mod@env) (cleaned map, N lights) -> [`scene`] (meshes, camera) ->
 //! [`job`] (options resolved) -> [`frame`] (the frame declared as a render graph of
 //! [`passes`]) -> `probelight_graph::compile` (a plain-data plan) -> [`vk::executor`]
 //! (records and submits it) -> readback -> EXR/PNG.
