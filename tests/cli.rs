@@ -1,0 +1,165 @@
+//! Every command-line path through the real binary, on tiny frames: `--trace`, `--json`,
+//! `--dot`, `graph --json`, `compare`, `--device` (index, name, and a bad one),
+//! `PROBELIGHT_SHADER_DIR`, `bench --quick`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const SMALL: [&str; 8] = [
+    "--width",
+    "24",
+    "--height",
+    "16",
+    "--lights",
+    "4",
+    "--shadow-res",
+    "256",
+];
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("probelight-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn probelight(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_probelight"))
+        .args(args)
+        .env("PROBELIGHT_VALIDATION", "1")
+        .env("LP_NUM_THREADS", "2")
+        .output()
+        .expect("run probelight")
+}
+
+/// Runs `probelight ARGS`, which must succeed without a validation message; returns stdout.
+fn succeeds(args: &[&str]) -> String {
+    let output = probelight(args);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{args:?} failed: {stderr}");
+    assert!(!stderr.contains("validation"), "{args:?}: {stderr}");
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+fn path(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn render_writes_its_trace_dot_and_json() {
+    let dir = temp_dir("render");
+    let (out, trace, dot) = (dir.join("x.exr"), dir.join("t.json"), dir.join("f.dot"));
+    let stdout = succeeds(
+        &[
+            &[
+                "render",
+                "--out",
+                path(&out),
+                "--trace",
+                path(&trace),
+                "--dot",
+                path(&dot),
+            ][..],
+            &SMALL,
+            &["--json"],
+        ]
+        .concat(),
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(stdout.lines().last().expect("JSON line")).expect("JSON");
+    for key in ["wall_ms", "gpu_ms", "lights", "passes", "memory"] {
+        assert!(!json[key].is_null(), "--json lacks {key}: {json}");
+    }
+    assert!(json["memory"]["aliased_bytes"].as_u64().is_some(), "{json}");
+    let trace: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&trace).unwrap()).expect("trace JSON");
+    let events = trace["traceEvents"].as_array().expect("traceEvents");
+    assert!(events.iter().any(|e| e["name"] == "gbuffer"), "{trace}");
+    let dot = std::fs::read_to_string(&dot).unwrap();
+    assert!(
+        dot.starts_with("digraph") && dot.contains("gbuffer"),
+        "{dot}"
+    );
+    assert!(out.is_file());
+}
+
+#[test]
+fn graph_and_compare() {
+    let stdout = succeeds(&[&["graph", "--json"][..], &SMALL].concat());
+    let plan: serde_json::Value = serde_json::from_str(&stdout).expect("plan JSON");
+    assert!(
+        plan["memory"]["unaliased_bytes"].as_u64().is_some(),
+        "{plan}"
+    );
+    let dir = temp_dir("compare");
+    let out = dir.join("x.exr");
+    succeeds(&[&["render", "--out", path(&out)][..], &SMALL].concat());
+    let compared = succeeds(&["compare", path(&out), path(&out)]);
+    assert!(compared.contains("relMSE 0.000000"), "{compared}");
+}
+
+#[test]
+fn devices_by_index_and_name_and_a_bad_one() {
+    let dir = temp_dir("device");
+    let out = dir.join("x.png");
+    succeeds(
+        &[
+            &["--device", "0", "render", "--out", path(&out)][..],
+            &SMALL,
+        ]
+        .concat(),
+    );
+    succeeds(
+        &[
+            &["--device", "llvmpipe", "render", "--out", path(&out)][..],
+            &SMALL,
+        ]
+        .concat(),
+    );
+    let bad = dir.join("bad.png");
+    let output = probelight(
+        &[
+            &["--device", "no-such-gpu", "render", "--out", path(&bad)][..],
+            &SMALL,
+        ]
+        .concat(),
+    );
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("no-such-gpu") && stderr.lines().count() == 1,
+        "{stderr}"
+    );
+    assert!(!bad.exists());
+}
+
+#[test]
+fn shaders_compiled_from_disk_give_the_same_image() {
+    let dir = temp_dir("shader-dir");
+    let (built_in, from_disk) = (dir.join("a.exr"), dir.join("b.exr"));
+    succeeds(&[&["render", "--out", path(&built_in)][..], &SMALL].concat());
+    let shaders = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let output = Command::new(env!("CARGO_BIN_EXE_probelight"))
+        .args([&["render", "--out", path(&from_disk)][..], &SMALL].concat())
+        .env("PROBELIGHT_VALIDATION", "1")
+        .env("LP_NUM_THREADS", "2")
+        .env("PROBELIGHT_SHADER_DIR", &shaders)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let compared = succeeds(&["compare", path(&from_disk), path(&built_in)]);
+    assert!(compared.contains("relMSE 0.000000"), "{compared}");
+}
+
+#[test]
+fn bench_quick_writes_its_csv() {
+    let dir = temp_dir("bench");
+    let csv = dir.join("bench.csv");
+    succeeds(&["bench", "--quick", "--csv", path(&csv)]);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.lines().count() > 2, "{text}");
+}
