@@ -120,17 +120,21 @@ pub fn render_accumulated(
     let mut last = None;
     let mut result = Ok(());
     for k in 0..frames {
-        let lights = light_set(job, k);
-        let view_proj = jittered(base_view_proj, jitter(k), settings.width, settings.height);
-        let rendered = scene
-            .set_lights(ctx, &job.scene_inputs(settings, &lights, view_proj))
-            .and_then(|()| {
-                let mut caches = FrameCaches {
-                    shadows: None,
-                    mean: Some(&mut mean),
-                };
-                frame::render_cached(renderer, &scene, settings, &mut caches)
-            });
+        // Frame 0 is the plain frame the upload already holds.
+        let updated = if k == 0 {
+            Ok(())
+        } else {
+            let lights = light_set(job, k);
+            let view_proj = jittered(base_view_proj, jitter(k), settings.width, settings.height);
+            scene.set_lights(ctx, &job.scene_inputs(settings, &lights, view_proj))
+        };
+        let rendered = updated.and_then(|()| {
+            let mut caches = FrameCaches {
+                shadows: None,
+                mean: Some(&mut mean),
+            };
+            frame::render_cached(renderer, &scene, settings, &mut caches)
+        });
         match rendered {
             Ok(frame) => {
                 timings.gpu_total_ms += frame.timings.gpu_total_ms;

@@ -20,7 +20,6 @@ mod plot;
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
-use indicatif::ProgressBar;
 
 use probelight::frame::{self, FrameSettings, RenderedFrame};
 use probelight::job::{Job, Overrides};
@@ -206,10 +205,6 @@ fn measure(
 fn median(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
     values[values.len() / 2]
-}
-
-fn progress_bar(len: usize) -> Result<ProgressBar> {
-    Ok(probelight::progress::bar(len as u64, ""))
 }
 
 /// Prints `rows` (a CSV header and lines) and writes them to `path` when given.

@@ -253,19 +253,24 @@ fn prepare_with_target(args: &RenderArgs) -> Result<(Job, Option<budget::Choice>
         budget::check_target_error(e)?;
     }
     let job = Job::prepare(args.scene.as_deref(), &args.overrides)?;
-    if args.budget_ms.is_none() && args.target_error.is_none() {
-        return Ok((job, None));
+    enum Target {
+        TimeMs(f64),
+        RelMse(f64),
     }
+    let target = match (args.budget_ms, args.target_error) {
+        (None, None) => return Ok((job, None)),
+        (Some(ms), _) => Target::TimeMs(ms),
+        (None, Some(e)) => Target::RelMse(e),
+    };
     let calibration = budget::Calibration::load(&args.calibration)?;
     let render = &job.scene.file.render;
     let load = budget::Load {
         pixels: f64::from(render.width) * f64::from(render.height),
         triangles: job.scene.triangle_count() as f64,
     };
-    let choice = match (args.budget_ms, args.target_error) {
-        (Some(ms), _) => calibration.for_budget(ms, &load)?,
-        (None, Some(e)) => calibration.for_target_error(e, &load)?,
-        (None, None) => unreachable!("checked above"),
+    let choice = match target {
+        Target::TimeMs(ms) => calibration.for_budget(ms, &load)?,
+        Target::RelMse(e) => calibration.for_target_error(e, &load)?,
     };
     let c = choice.config;
     let overrides = Overrides {

@@ -84,26 +84,24 @@ pub fn cluster_lights(lights: &[Light], maps: usize) -> ShadowClusters {
     let dirs: Vec<Vec3> = lights.iter().map(|l| l.dir.normalize()).collect();
     let weights: Vec<f64> = lights.iter().map(weight).collect();
     let centers = lloyd(&dirs, &weights, seed(&dirs, &weights, k));
-    let assignment: Vec<usize> = dirs.iter().map(|&d| nearest(&centers, d)).collect();
-
-    // Clusters in the order of their first light; empty ones dropped.
-    let mut order: Vec<usize> = Vec::new();
-    for &c in &assignment {
-        if !order.contains(&c) {
-            order.push(c);
-        }
-    }
+    // Clusters (centre, members) in the order of their first light; empty ones dropped.
+    let mut groups: Vec<(Vec3, Vec<usize>)> = centers
+        .iter()
+        .copied()
+        .zip(assign(&dirs, &centers))
+        .filter(|(_, members)| !members.is_empty())
+        .collect();
+    groups.sort_by_key(|(_, members)| members[0]);
     let mut result = ShadowClusters {
         lights: Vec::with_capacity(n),
         cluster_of: Vec::with_capacity(n),
-        clusters: Vec::with_capacity(order.len()),
+        clusters: Vec::with_capacity(groups.len()),
     };
-    for (index, &c) in order.iter().enumerate() {
+    for (index, (center, members)) in groups.iter().enumerate() {
         let start = result.lights.len();
-        let members: Vec<usize> = (0..n).filter(|&i| assignment[i] == c).collect();
-        let direction = mean_direction(&dirs, &weights, &members).unwrap_or(centers[c]);
+        let direction = mean_direction(&dirs, &weights, members).unwrap_or(*center);
         let (mut sum_w, mut sum_w_angle2) = (0.0, 0.0);
-        for &i in &members {
+        for &i in members {
             result.lights.push(lights[i]);
             result.cluster_of.push(index as u32);
             let a = angle(dirs[i], direction);
@@ -145,13 +143,21 @@ fn seed(dirs: &[Vec3], weights: &[f64], k: usize) -> Vec<Vec3> {
     centers
 }
 
+/// For each centre, the indices of the directions nearest to it, in increasing order.
+fn assign(dirs: &[Vec3], centers: &[Vec3]) -> Vec<Vec<usize>> {
+    let mut members = vec![Vec::new(); centers.len()];
+    for (i, &d) in dirs.iter().enumerate() {
+        members[nearest(centers, d)].push(i);
+    }
+    members
+}
+
 fn lloyd(dirs: &[Vec3], weights: &[f64], mut centers: Vec<Vec3>) -> Vec<Vec3> {
     for _ in 0..ITERATIONS {
-        let assignment: Vec<usize> = dirs.iter().map(|&d| nearest(&centers, d)).collect();
+        let members = assign(dirs, &centers);
         let mut moved = false;
-        for (c, center) in centers.iter_mut().enumerate() {
-            let members: Vec<usize> = (0..dirs.len()).filter(|&i| assignment[i] == c).collect();
-            if let Some(mean) = mean_direction(dirs, weights, &members) {
+        for (center, members) in centers.iter_mut().zip(&members) {
+            if let Some(mean) = mean_direction(dirs, weights, members) {
                 moved |= mean.dot(*center) < 1.0 - 1e-7;
                 *center = mean;
             }

@@ -81,6 +81,13 @@ impl<K: PartialEq + Clone> Persistent<K> {
         }
     }
 
+    /// Imports the image only if its contents were made from `key` (a frame that merely shows
+    /// them); otherwise declares nothing and returns `None`.
+    pub fn import_kept<C>(&mut self, graph: &mut RenderGraph<C>, key: &K) -> Option<ImageHandle> {
+        self.is_valid_for(key)
+            .then(|| graph.import_image(&self.name, self.desc, self.state, self.state))
+    }
+
     /// The frame declared last has run: a stale image it refilled is now valid for its key.
     pub fn filled(&mut self) {
         if let Some(key) = self.pending.take() {
@@ -164,6 +171,9 @@ mod tests {
         assert_eq!(frame(&mut cache, 1), ["bake", "shade"]);
         cache.filled();
         assert!(cache.is_valid_for(&1) && !cache.is_valid_for(&2));
+        let mut graph = RenderGraph::<()>::new();
+        assert!(cache.import_kept(&mut graph, &1).is_some());
+        assert!(cache.import_kept(&mut graph, &2).is_none());
         cache.invalidate();
         assert_eq!(frame(&mut cache, 1), ["bake", "shade"]);
     }

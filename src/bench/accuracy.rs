@@ -16,7 +16,7 @@ mod summary;
 use summary::{read_mitsuba_csv, summary, MitsubaPoint};
 
 use super::plot::{self, Panel, Series};
-use super::{emit_csv, measure, progress_bar, BenchArgs};
+use super::{emit_csv, measure, BenchArgs};
 use plotters::prelude::SeriesLabelPosition;
 use probelight::accumulate::render_accumulated;
 use probelight::env::{extract_lights, Method};
@@ -279,7 +279,10 @@ pub fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
         bail!("no reference scene could be loaded (see the warnings above)");
     }
 
-    let bar = progress_bar(references.len() * plan.settings.len() * plan.lights.len())?;
+    let bar = probelight::progress::bar(
+        (references.len() * plan.settings.len() * plan.lights.len()) as u64,
+        "",
+    );
     let mut rows = Vec::new();
     let mut left_out = Vec::new();
     for reference in &mut references {

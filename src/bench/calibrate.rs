@@ -8,7 +8,7 @@ use std::path::Path;
 use anyhow::{bail, Result};
 
 use super::accuracy::{load_reference, reference_scenes, render_one, Setting, REFERENCE_DIR};
-use super::{progress_bar, BenchArgs};
+use super::BenchArgs;
 use probelight::budget::{features, fit_time_model, Calibration, Config, ConfigError, Load};
 use probelight::env::Method;
 use probelight::renderer::Renderer;
@@ -47,7 +47,7 @@ pub fn run(args: &BenchArgs, renderer: &Renderer, out: &Path) -> Result<()> {
         bail!("{REFERENCE_DIR}: no reference scenes to calibrate on");
     }
     let configs = grid(args.quick);
-    let bar = progress_bar(references.len() * configs.len())?;
+    let bar = probelight::progress::bar((references.len() * configs.len()) as u64, "");
     let mut time_rows = Vec::new();
     let mut errors: Vec<Vec<f64>> = vec![Vec::new(); configs.len()];
     for reference in &mut references {

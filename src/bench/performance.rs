@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 
 use super::plot::{self, Panel, Series};
-use super::{emit_csv, measure, progress_bar, BenchArgs};
+use super::{emit_csv, measure, BenchArgs};
 use plotters::prelude::SeriesLabelPosition;
 use probelight::frame::Output;
 use probelight::job::{Job, Overrides};
@@ -134,7 +134,7 @@ pub fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
         }
     }
 
-    let bar = progress_bar(configs.len())?;
+    let bar = probelight::progress::bar((configs.len()) as u64, "");
     let mut rows = Vec::new();
     for (sweep, overrides) in &configs {
         bar.set_message(describe(*sweep, overrides));

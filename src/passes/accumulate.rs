@@ -170,16 +170,14 @@ impl RunningMean {
         &mut self,
         graph: &mut RenderGraph<C>,
     ) -> Option<(ImageHandle, probelight_graph::ResourceId)> {
-        let key = (self.epoch, self.frames);
-        if !self.is_finished() || !self.history.is_valid_for(&key) {
+        if !self.is_finished() {
             return None;
         }
-        let import = self.history.import(graph, &key);
-        let id = import.handle().id();
-        match import {
-            Import::Kept(h) => Some((h, id)),
-            Import::Stale(_) => unreachable!("checked valid above"),
-        }
+        let mean = self
+            .history
+            .import_kept(graph, &(self.epoch, self.frames))?;
+        let id = mean.id();
+        Some((mean, id))
     }
 
     /// The frame declared last ran: its image is in the mean (a frame that only showed a
