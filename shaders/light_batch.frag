@@ -73,6 +73,7 @@ float map_visibility(uint map, vec3 p, vec3 n) {
     if (any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(1.0)))) {
         return 1.0;  // outside every caster's footprint
     }
+    uv *= m.params.w;  // the corner of the layer the map was rendered into
     float reference = min(ndc.z, 1.0);
     float layer = float(map - batch.first_map);
     vec2 texel = vec2(1.0 / frame.shadow.y);

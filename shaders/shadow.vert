@@ -12,5 +12,9 @@ layout(location = 0) in vec3 in_position;   // world space
 
 void main() {
     gl_Layer = gl_InstanceIndex;
-    gl_Position = shadow_maps[batch.first_map + gl_InstanceIndex].view_proj * vec4(in_position, 1.0);
+    GpuShadowMap map = shadow_maps[batch.first_map + gl_InstanceIndex];
+    vec4 clip = map.view_proj * vec4(in_position, 1.0);
+    // A map of lower resolution renders into the corner [0, scale)^2 of its layer.
+    clip.xy = (clip.xy + clip.w) * map.params.w - clip.w;
+    gl_Position = clip;
 }

@@ -22,19 +22,22 @@ const METHOD: &str = "median-cut";
 
 /// relMSE of each reference scene at [`LIGHTS`] lights by [`METHOD`], measured on lavapipe
 /// (Mesa 22.3 llvmpipe, 2 cores) on 2026-12-16 with this test, with the default 32 shadow maps
-/// shared by the 256 lights (`src/shadows.rs`). With a map per light (commit c7a49a5) they were
-/// bunny 0.003430, chrome 0.032026, forest 0.002226, metal 0.006894, lobby 0.002325, studio
-/// 0.011654, sunrise 0.001837: sharing costs 2-10% of the error for an eighth of the shadow
-/// maps. The studio scenes are above 0.01 at SSAA 1: silhouette aliasing against the
-/// box-filtered reference (`tools/accuracy_report.md`).
+/// shared by the 256 lights (`src/shadows/`), each at a resolution that follows its energy and
+/// drawn from casters simplified to half a texel (`src/shadows/lod.rs`). Before that level of
+/// detail (commit 446ef2b) they were bunny 0.003663, chrome 0.032958, forest 0.002368, metal
+/// 0.007383, lobby 0.002543, studio 0.012817, sunrise 0.001875 (-3..+3%, for 1.6-3.7x faster
+/// shadow passes); with a map per light (commit c7a49a5) bunny 0.003430, chrome 0.032026,
+/// forest 0.002226, metal 0.006894, lobby 0.002325, studio 0.011654, sunrise 0.001837. The
+/// studio scenes are above 0.01 at SSAA 1: silhouette aliasing against the box-filtered
+/// reference (`tools/accuracy_report.md`).
 const MEASURED: &[(&str, f64)] = &[
-    ("spot_bunny_warehouse", 0.003663),
-    ("spot_chrome_studio", 0.032958),
-    ("spot_forest_noground", 0.002368),
-    ("spot_metal_bridge", 0.007383),
-    ("spot_mixed_lobby", 0.002543),
-    ("spot_studio", 0.012817),
-    ("spot_sunrise", 0.001875),
+    ("spot_bunny_warehouse", 0.003672),
+    ("spot_chrome_studio", 0.033026),
+    ("spot_forest_noground", 0.002433),
+    ("spot_metal_bridge", 0.007370),
+    ("spot_mixed_lobby", 0.002471),
+    ("spot_studio", 0.012867),
+    ("spot_sunrise", 0.001840),
 ];
 
 /// Threshold = measured x 1.2: room for other drivers' rasterisation and shadow-map rounding

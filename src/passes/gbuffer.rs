@@ -88,9 +88,7 @@ impl GBufferPass {
                         ),
                     ],
                     push_constant_bytes: std::mem::size_of::<super::MaterialConstants>() as u32,
-                    vertex_input: VertexInput::Mesh {
-                        positions_only: false,
-                    },
+                    vertex_input: VertexInput::Mesh,
                     color_formats: layout.color_formats(),
                     depth_format: Some(formats::DEPTH),
                     depth_compare: Some(vk::CompareOp::LESS),

@@ -37,6 +37,10 @@ pub struct MeshDraw {
     pub vertices: vk::Buffer,
     pub indices: vk::Buffer,
     pub index_count: u32,
+    /// What the shadow maps draw (`crate::shadows::lod`): packed positions, u32 indices.
+    pub shadow_vertices: vk::Buffer,
+    pub shadow_indices: vk::Buffer,
+    pub shadow_index_count: u32,
     pub material: MaterialConstants,
     pub texture: vk::ImageView,
     pub texture_sampler: vk::Sampler,

@@ -36,9 +36,7 @@ impl ShadowPass {
                     vk::ShaderStageFlags::VERTEX,
                 )],
                 push_constant_bytes: 4,
-                vertex_input: VertexInput::Mesh {
-                    positions_only: true,
-                },
+                vertex_input: VertexInput::Positions,
                 color_formats: &[],
                 depth_format: Some(formats::SHADOW),
                 depth_compare: Some(vk::CompareOp::LESS_OR_EQUAL),
@@ -101,16 +99,16 @@ impl ShadowPass {
             for mesh in &casters {
                 unsafe {
                     rec.device
-                        .cmd_bind_vertex_buffers(rec.cmd, 0, &[mesh.vertices], &[0]);
+                        .cmd_bind_vertex_buffers(rec.cmd, 0, &[mesh.shadow_vertices], &[0]);
                     rec.device.cmd_bind_index_buffer(
                         rec.cmd,
-                        mesh.indices,
+                        mesh.shadow_indices,
                         0,
                         vk::IndexType::UINT32,
                     );
                     rec.device.cmd_draw_indexed(
                         rec.cmd,
-                        mesh.index_count,
+                        mesh.shadow_index_count,
                         maps.len() as u32,
                         0,
                         0,

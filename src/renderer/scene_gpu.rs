@@ -13,7 +13,7 @@ use crate::passes::{
     as_bytes, FrameBindings, FrameData, GpuLight, GpuShadowMap, MaterialConstants, MeshDraw,
 };
 use crate::scene::{Aabb, Mesh, Texture, WrapMode};
-use crate::shadows::{cluster_lights, fit_projection};
+use crate::shadows::{cluster_lights, fit_projection, lod};
 use crate::vk::{Buffer, Context, Image};
 
 /// A scene's meshes, lights, environment and per-frame constants on the GPU.
@@ -116,20 +116,53 @@ impl SceneGpu {
 
     fn fill(&mut self, renderer: &Renderer, inputs: &SceneInputs) -> Result<()> {
         let ctx = &renderer.ctx;
+        let caster_error =
+            lod::ERROR_TEXELS * lod::finest_texel(&inputs.caster_bounds, inputs.shadow_resolution);
+        // Every buffer is owned by `self.buffers` as soon as it exists: a failed upload leaks none.
         for mesh in inputs.meshes {
             let vertices = interleave(mesh);
-            let vb = Buffer::with_data(
+            self.buffers.push(Buffer::with_data(
                 ctx,
                 &format!("{} vertices", mesh.name),
                 as_bytes(&vertices),
                 vk::BufferUsageFlags::VERTEX_BUFFER,
-            )?;
-            let ib = Buffer::with_data(
+            )?);
+            let vertex_buffer = self.buffers[self.buffers.len() - 1].buffer;
+            self.buffers.push(Buffer::with_data(
                 ctx,
                 &format!("{} indices", mesh.name),
                 as_bytes(&mesh.indices),
                 vk::BufferUsageFlags::INDEX_BUFFER,
-            )?;
+            )?);
+            let index_buffer = self.buffers[self.buffers.len() - 1].buffer;
+            // Shadow maps draw a simplified copy (`shadows::lod`); meshes that cast none, none.
+            let (shadow_vertices, shadow_indices, shadow_index_count) =
+                if mesh.casts_shadow && !mesh.indices.is_empty() {
+                    let caster = lod::caster_geometry(mesh, caster_error);
+                    log::debug!(
+                        "{}: {} of {} triangles drawn into the shadow maps",
+                        mesh.name,
+                        caster.indices.len() / 3,
+                        mesh.triangle_count()
+                    );
+                    self.buffers.push(Buffer::with_data(
+                        ctx,
+                        &format!("{} caster positions", mesh.name),
+                        as_bytes(&caster.positions),
+                        vk::BufferUsageFlags::VERTEX_BUFFER,
+                    )?);
+                    let positions = self.buffers[self.buffers.len() - 1].buffer;
+                    self.buffers.push(Buffer::with_data(
+                        ctx,
+                        &format!("{} caster indices", mesh.name),
+                        as_bytes(&caster.indices),
+                        vk::BufferUsageFlags::INDEX_BUFFER,
+                    )?);
+                    let indices = self.buffers[self.buffers.len() - 1].buffer;
+                    (positions, indices, caster.indices.len() as u32)
+                } else {
+                    (vertex_buffer, index_buffer, 0)
+                };
             let (texture, texture_sampler) = match &mesh.material.base_color_texture {
                 Some(t) => {
                     let image = Image::with_data(
@@ -153,9 +186,12 @@ impl SceneGpu {
             };
             let m = &mesh.material;
             self.draws.push(MeshDraw {
-                vertices: vb.buffer,
-                indices: ib.buffer,
+                vertices: vertex_buffer,
+                indices: index_buffer,
                 index_count: mesh.indices.len() as u32,
+                shadow_vertices,
+                shadow_indices,
+                shadow_index_count,
                 material: MaterialConstants {
                     base_color: m.base_color,
                     roughness: m.roughness,
@@ -175,8 +211,6 @@ impl SceneGpu {
                 texture_sampler,
                 casts_shadow: mesh.casts_shadow,
             });
-            self.buffers.push(vb);
-            self.buffers.push(ib);
         }
 
         self.set_lights(ctx, inputs)
@@ -368,10 +402,16 @@ fn gpu_lights(inputs: &SceneInputs) -> (Vec<GpuLight>, Vec<GpuShadowMap>, Vec<u3
             }
         })
         .collect();
+    let max_energy = clusters
+        .clusters
+        .iter()
+        .map(|c| c.energy)
+        .fold(0.0, f64::max);
     let maps = clusters
         .clusters
         .iter()
         .map(|cluster| {
+            let scale = lod::map_scale(cluster.energy, max_energy, inputs.shadow_resolution);
             let projection = fit_projection(
                 cluster.direction,
                 &inputs.caster_bounds,
@@ -383,10 +423,10 @@ fn gpu_lights(inputs: &SceneInputs) -> (Vec<GpuLight>, Vec<GpuShadowMap>, Vec<u3
                 view_proj: projection.view_proj.to_cols_array_2d(),
                 direction: [d.x, d.y, d.z, 0.0],
                 params: [
-                    projection.texel,
+                    projection.texel / scale,
                     cluster.spread.min(1.0).tan(),
                     projection.depth_range,
-                    0.0,
+                    scale,
                 ],
             }
         })

@@ -13,8 +13,10 @@ use super::shaders::create_module;
 pub enum VertexInput {
     /// No vertex buffer (fullscreen triangle from `gl_VertexIndex`).
     None,
-    /// Interleaved position, normal, texcoord (32-byte stride); `positions_only` binds location 0.
-    Mesh { positions_only: bool },
+    /// Interleaved position, normal, texcoord (32-byte stride) at locations 0, 1, 2.
+    Mesh,
+    /// Positions alone, tightly packed (12-byte stride), at location 0: shadow casters.
+    Positions,
 }
 
 /// Byte stride of the interleaved mesh vertex: position (3), normal (3), texcoord (2) floats.
@@ -159,7 +161,10 @@ fn build_pipeline(
 
     let vertex_bindings = [vk::VertexInputBindingDescription {
         binding: 0,
-        stride: MESH_VERTEX_STRIDE,
+        stride: match desc.vertex_input {
+            VertexInput::Positions => 12,
+            _ => MESH_VERTEX_STRIDE,
+        },
         input_rate: vk::VertexInputRate::VERTEX,
     }];
     let all_attributes = [
@@ -184,13 +189,12 @@ fn build_pipeline(
     ];
     let vertex_input = match desc.vertex_input {
         VertexInput::None => vk::PipelineVertexInputStateCreateInfo::default(),
-        VertexInput::Mesh { positions_only } => vk::PipelineVertexInputStateCreateInfo::default()
+        VertexInput::Mesh => vk::PipelineVertexInputStateCreateInfo::default()
             .vertex_binding_descriptions(&vertex_bindings)
-            .vertex_attribute_descriptions(if positions_only {
-                &all_attributes[..1]
-            } else {
-                &all_attributes[..]
-            }),
+            .vertex_attribute_descriptions(&all_attributes),
+        VertexInput::Positions => vk::PipelineVertexInputStateCreateInfo::default()
+            .vertex_binding_descriptions(&vertex_bindings)
+            .vertex_attribute_descriptions(&all_attributes[..1]),
     };
     let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
         .topology(vk::PrimitiveTopology::TRIANGLE_LIST);

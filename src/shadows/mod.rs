@@ -11,6 +11,8 @@
 //! (a percentage-closer soft shadow: the group's soft shadow, not the hard shadow of its mean).
 //! With `maps >= lights` every light has its own map and nothing changes.
 
+pub mod lod;
+
 use std::ops::Range;
 
 use glam::{Mat4, Vec3};
@@ -37,6 +39,8 @@ pub struct Cluster {
     /// Energy-weighted RMS angle (radians) between the cluster's lights and `direction`; 0 for
     /// a single light.
     pub spread: f32,
+    /// The luminance of its lights' irradiance, summed.
+    pub energy: f64,
 }
 
 /// The default number of shadow maps for `light_count` lights: every light its own up to
@@ -77,6 +81,7 @@ pub fn cluster_lights(lights: &[Light], maps: usize) -> ShadowClusters {
                     direction: l.dir.normalize(),
                     lights: i..i + 1,
                     spread: 0.0,
+                    energy: weight(l),
                 })
                 .collect(),
         };
@@ -112,6 +117,7 @@ pub fn cluster_lights(lights: &[Light], maps: usize) -> ShadowClusters {
             direction,
             lights: start..result.lights.len(),
             spread: (sum_w_angle2 / sum_w).sqrt() as f32,
+            energy: sum_w,
         });
     }
     result
