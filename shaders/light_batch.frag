@@ -49,6 +49,8 @@ const float MAX_PENUMBRA_TEXELS = 16.0;
 // direction) +26% sunrise, +12% forest, +21% lobby; 0.3 +5%, +3%, +13%; 0.5 +8%, +5%, +15%;
 // 1.0 +29%, +30%, +30%.
 const float PENUMBRA_SCALE = 0.3;
+// Where the blocker search taps, as a share of the search radius.
+const float BLOCKER_SEARCH_REACH = 0.7;
 
 vec3 octahedral_decode(vec2 e) {
     vec3 n = vec3(e, 1.0 - abs(e.x) - abs(e.y));
@@ -60,7 +62,7 @@ vec3 octahedral_decode(vec2 e) {
 // Fraction of shadow map `map`'s lights that reach `p`: percentage-closer filtering with
 // explicit (2r+1)^2 comparison taps (lavapipe cannot linearly filter depth formats), one texel
 // apart for a map of one light. A map shared by a cluster of lights spreads its taps over the
-// cluster's penumbra, tan(spread) times the distance to the blockers, which a 3x3 search of the
+// cluster's penumbra, tan(spread) times the distance to the blockers, which a 4-tap search of the
 // raw depths estimates first (percentage-closer soft shadows, Fernando 2005).
 float map_visibility(uint map, vec3 p, vec3 n) {
     GpuShadowMap m = shadow_data[map];
@@ -84,9 +86,12 @@ float map_visibility(uint map, vec3 p, vec3 n) {
         float search = clamp(texels_per_depth * reference, 1.0, MAX_PENUMBRA_TEXELS);
         float blockers = 0.0;
         float blocker_depth = 0.0;
-        for (int y = -1; y <= 1; ++y) {
-            for (int x = -1; x <= 1; ++x) {
-                float d = textureLod(shadow_depths, vec3(uv + vec2(x, y) * search * texel, layer), 0.0).r;
+        // Four taps at the corners of the search square, 0.7 of the way out: against the 3x3
+        // grid the light batches took 0.55-0.8x the time on the references at relMSE
+        // +0.2..0.6% (most pixels are lit, and the search is all they pay per map).
+        for (int y = -1; y <= 1; y += 2) {
+            for (int x = -1; x <= 1; x += 2) {
+                float d = textureLod(shadow_depths, vec3(uv + vec2(x, y) * BLOCKER_SEARCH_REACH * search * texel, layer), 0.0).r;
                 if (d < reference) {
                     blockers += 1.0;
                     blocker_depth += d;
