@@ -6,14 +6,17 @@
 //! - With `--accuracy` ([`accuracy`]): run time against error on the Mitsuba references of
 //!   `tests/reference/`, sweeping the number of lights for each light method, and for median
 //!   cut the batch size, shadow resolution and SSAA.
+//! - With `--interactive` ([`interactive`]): what a window's frame costs when only the camera or
+//!   only the exposure changed, against a frame that keeps nothing.
 //!
-//! Both print CSV, and write it (`--csv`), a PNG (`--plot`) and, for `--accuracy`, a Markdown
+//! All print CSV, and write it (`--csv`), a PNG (`--plot`) and, for `--accuracy`, a Markdown
 //! summary (`--summary`). Times are medians over `--frames` frames of `FrameTimings`:
 //! `gpu_total_ms` (GPU timestamps; on lavapipe each timestamp flushes, so the passes run one
 //! after another) and `wall_ms` (submit to fence).
 
 mod accuracy;
 mod calibrate;
+mod interactive;
 mod performance;
 mod plot;
 
@@ -39,6 +42,11 @@ pub struct BenchArgs {
     /// (the reference scenes over a grid of configurations) and write it to --calibration.
     #[arg(long)]
     calibrate: bool,
+    /// What a window's frame costs after a camera move (shadow maps kept) and after an
+    /// exposure change (post-processing alone), against a frame that keeps nothing: medians
+    /// and ratios as CSV.
+    #[arg(long)]
+    interactive: bool,
     /// --calibrate: the calibration file to write.
     #[arg(long, value_name = "FILE.json", default_value = probelight::budget::DEFAULT_CALIBRATION)]
     calibration: PathBuf,
@@ -119,6 +127,8 @@ pub fn run(args: BenchArgs, options: ContextOptions) -> Result<()> {
         calibrate::run(&args, &renderer, &args.calibration)
     } else if args.accuracy {
         accuracy::run(&args, &renderer)
+    } else if args.interactive {
+        interactive::run(&args, &renderer)
     } else {
         performance::run(&args, &renderer)
     }

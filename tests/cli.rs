@@ -1,6 +1,6 @@
 //! Every command-line path through the real binary, on tiny frames: `--trace`, `--json`,
 //! `--dot`, `graph --json`, `compare`, `--device` (index, name, and a bad one),
-//! `PROBELIGHT_SHADER_DIR`, `bench --quick`.
+//! `PROBELIGHT_SHADER_DIR`, `bench --quick`, `bench --interactive`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -162,4 +162,38 @@ fn bench_quick_writes_its_csv() {
     succeeds(&["bench", "--quick", "--csv", path(&csv)]);
     let text = std::fs::read_to_string(&csv).unwrap();
     assert!(text.lines().count() > 2, "{text}");
+}
+
+/// `bench --interactive` times a full frame, a camera-only frame and an exposure-only frame
+/// through the window's caches; it checks each frame's passes itself, and the cheaper kinds
+/// cost less than the full frame.
+#[test]
+fn bench_interactive_reports_the_three_kinds_of_frame() {
+    let dir = temp_dir("interactive");
+    let csv = dir.join("interactive.csv");
+    let args = [
+        &[
+            "bench",
+            "--interactive",
+            "--frames",
+            "1",
+            "--csv",
+            path(&csv),
+        ][..],
+        &SMALL,
+    ]
+    .concat();
+    succeeds(&args);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    let names: Vec<&str> = rows.iter().map(|r| r[0]).collect();
+    assert_eq!(names, ["full", "camera", "exposure"], "{text}");
+    let gpu_ratio = |row: &[&str]| row[3].parse::<f64>().unwrap();
+    assert_eq!(gpu_ratio(&rows[0]), 1.0, "{text}");
+    // Not a timing test: a post-only frame runs a handful of tiny passes against dozens.
+    assert!(gpu_ratio(&rows[2]) < 1.0, "{text}");
 }

@@ -279,6 +279,16 @@ fn a_still_view_refines_and_a_moving_one_keeps_its_shadow_maps() {
         !has(&still[2], "gbuffer") && !has(&still[2], "accumulate") && has(&still[2], "tonemap"),
         "a finished mean is only tone-mapped: {still:?}"
     );
+    // Without refinement the frame's HDR image is still kept: the next frames only post-process
+    // it (an exposure or glow change costs no more).
+    let kept = run(&["--accumulate", "1"]);
+    assert!(has(&kept[0], "gbuffer"), "{kept:?}");
+    assert!(
+        kept[1..]
+            .iter()
+            .all(|f| !has(f, "gbuffer") && has(f, "tonemap")),
+        "a still view without refinement is only tone-mapped again: {kept:?}"
+    );
     let moving = run(&["--orbit", "5"]);
     assert!(has(&moving[0], "shadow_maps"), "{moving:?}");
     assert!(

@@ -1,7 +1,11 @@
-//! What a frame keeps across frames: the shadow maps and a still view's running mean.
+//! What a frame keeps across frames: the shadow maps and a still view's running mean, and
+//! the functions that (re)make them for a size and settings (the window and `bench
+//! --interactive` share them).
 
+use anyhow::Result;
 use probelight_graph::ResourceId;
 
+use crate::job::SHADOW_BATCH_BUDGET_BYTES;
 use crate::passes::accumulate::RunningMean;
 use crate::passes::shadow::ShadowCache;
 use crate::vk::Imports;
@@ -50,4 +54,46 @@ impl FrameCaches<'_> {
             }
         }
     }
+}
+
+/// Makes `mean` a running mean of up to `limit` frames of `width` x `height`. With `limit` 1
+/// (no refinement) it still keeps the frame's HDR image: an exposure or glow change then
+/// re-runs the post-processing alone.
+pub fn ensure_running_mean(
+    ctx: &crate::vk::Context,
+    mean: &mut Option<RunningMean>,
+    limit: u32,
+    width: u32,
+    height: u32,
+) -> Result<()> {
+    if mean.as_ref().is_some_and(|m| m.fits(width, height)) {
+        return Ok(());
+    }
+    if let Some(mut old) = mean.take() {
+        old.destroy(ctx);
+    }
+    *mean = Some(RunningMean::new(ctx, width, height, limit)?);
+    Ok(())
+}
+
+/// Makes `cache` hold `maps` shadow maps of `resolution`^2, or none where they would take more
+/// than one light batch's shadow-map budget (those frames render their maps per batch).
+pub fn ensure_shadow_cache(
+    ctx: &crate::vk::Context,
+    cache: &mut Option<ShadowCache>,
+    resolution: u32,
+    maps: u32,
+) -> Result<()> {
+    if cache.as_ref().is_some_and(|c| c.fits(resolution, maps)) {
+        return Ok(());
+    }
+    if let Some(mut old) = cache.take() {
+        // The executor waited for the last frame: nothing uses the old maps.
+        old.destroy(ctx);
+    }
+    let bytes = u64::from(resolution).pow(2) * 2 * u64::from(maps.max(1));
+    if bytes <= SHADOW_BATCH_BUDGET_BYTES {
+        *cache = Some(ShadowCache::new(ctx, resolution, maps)?);
+    }
+    Ok(())
 }

@@ -24,7 +24,7 @@ use crate::vk::RecordCtx;
 mod caches;
 mod render;
 
-pub use caches::FrameCaches;
+pub use caches::{ensure_running_mean, ensure_shadow_cache, FrameCaches};
 pub use render::{chrome_trace, compile, render, render_cached, RenderedFrame};
 
 /// Which image the frame reads back.

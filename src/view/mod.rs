@@ -21,8 +21,8 @@ use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
 use crate::accumulate;
-use crate::frame::FrameCaches;
 use crate::frame::{self, FrameSettings, Output};
+use crate::frame::{ensure_running_mean, ensure_shadow_cache, FrameCaches};
 use crate::job::{Job, Overrides};
 use crate::passes::accumulate::RunningMean;
 use crate::passes::glow::GlowSettings;
@@ -32,11 +32,9 @@ use crate::vk::swapchain::{self, Acquired, Surface, Swapchain};
 use crate::vk::{execute, ContextOptions, ExecuteOptions, Imports};
 
 /// How many frames a still view is refined for by default.
-mod caches;
 mod orbit;
 mod stats;
 
-use caches::{ensure_running_mean, ensure_shadow_cache};
 pub use orbit::Orbit;
 use stats::FrameStats;
 
@@ -385,6 +383,7 @@ impl App {
             self.camera_stale = true;
         }
         let refinement = match &self.mean {
+            Some(mean) if mean.limit <= 1 => String::new(),
             Some(mean) if mean.is_finished() => format!(", refined ({} frames)", mean.frames),
             Some(mean) => format!(", refining {}/{}", mean.frames, mean.limit),
             None => String::new(),
