@@ -19,7 +19,7 @@ use crate::frame::{self, FrameCaches, RenderedFrame};
 use crate::job::Job;
 use crate::passes::accumulate::RunningMean;
 use crate::renderer::Renderer;
-use crate::vk::FrameTimings;
+use crate::vk::{Executor, FrameTimings};
 
 /// The most frames `--accumulate` takes.
 pub const MAX_FRAMES: u32 = 65536;
@@ -117,6 +117,8 @@ pub fn render_accumulated(
         }
     };
     let mut timings = FrameTimings::default();
+    // One executor for all frames: one plan, one set of transient images.
+    let mut executor = Executor::new();
     let mut last = None;
     let mut result = Ok(());
     for k in 0..frames {
@@ -132,6 +134,7 @@ pub fn render_accumulated(
             let mut caches = FrameCaches {
                 shadows: None,
                 mean: Some(&mut mean),
+                executor: Some(&mut executor),
             };
             frame::render_cached(renderer, &scene, settings, &mut caches)
         });
@@ -150,6 +153,7 @@ pub fn render_accumulated(
         }
         progress(k + 1);
     }
+    executor.destroy(ctx);
     mean.destroy(ctx);
     scene.destroy(ctx);
     result?;

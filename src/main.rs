@@ -336,7 +336,7 @@ fn graph(args: GraphArgs, device: Option<String>) -> Result<()> {
     )?;
     let mut scene = job.upload(&renderer, &settings)?;
     let declared = frame::declare(&renderer, &scene, &settings, &mut Default::default());
-    let compiled = frame::compile(&renderer, declared.graph, &settings);
+    let compiled = frame::compile(&renderer, declared.graph, &settings, None);
     scene.destroy(&renderer.ctx);
     let compiled = compiled?;
     if let Some(dot) = &args.dot {

@@ -230,11 +230,13 @@ fn hdr_of(frame: probelight::frame::RenderedFrame) -> Image {
 
 /// Kept shadow maps (`ShadowCache`, as `probelight view` keeps them): after a camera move the
 /// frame renders no shadow map and equals a frame rendered from scratch; new lights make the
-/// next frame render them again.
+/// next frame render them again. The frames run on one kept `Executor`, as in the window: a
+/// frame of the last frame's shape reuses its plan, and its images equal fresh ones.
 #[test]
 fn kept_shadow_maps_equal_maps_rendered_from_scratch() {
     use probelight::frame::{self, Output};
     use probelight::passes::shadow::ShadowCache;
+    use probelight::vk::Executor;
     let r = common::renderer();
     let job = common::job(
         "spot_studio.toml",
@@ -249,42 +251,57 @@ fn kept_shadow_maps_equal_maps_rendered_from_scratch() {
     let mut scene = job.upload(&r, &settings).unwrap();
     let mut cache =
         ShadowCache::new(&r.ctx, settings.shadow_resolution, scene.shadow_map_count).unwrap();
+    let mut executor = Executor::new();
     let has_shadow_pass = |f: &frame::RenderedFrame| {
         f.timings
             .passes
             .iter()
             .any(|(name, _)| name.starts_with("shadow_maps"))
     };
-    let cached = |cache: &mut ShadowCache, scene: &probelight::renderer::SceneGpu| {
+    let mut cached = |cache: &mut ShadowCache, scene: &probelight::renderer::SceneGpu| {
         let mut caches = frame::FrameCaches {
             shadows: Some(cache),
             mean: None,
+            executor: Some(&mut executor),
         };
         frame::render_cached(&r, scene, &settings, &mut caches).unwrap()
     };
     let first = cached(&mut cache, &scene);
     assert!(has_shadow_pass(&first), "the first frame renders the maps");
-    // The camera moves: the maps are kept.
+    // The camera moves, twice: the maps are kept, the second frame reuses the first's plan.
     let mut moved = job.scene.camera;
-    moved.position += Vec3::new(0.4, 0.1, -0.2);
-    let view_proj = moved.view_projection(1.0, 0.05, 50.0);
-    scene.set_camera(view_proj, moved.position);
-    let kept = cached(&mut cache, &scene);
-    assert!(
-        !has_shadow_pass(&kept),
-        "a camera move renders no shadow map"
-    );
-    let fresh = frame::render(&r, &scene, &settings).unwrap();
-    assert!(has_shadow_pass(&fresh));
-    let (kept, fresh) = (hdr_of(kept), hdr_of(fresh));
-    assert_eq!(kept.rgb, fresh.rgb, "kept maps change the image");
+    for step in [Vec3::new(0.4, 0.1, -0.2), Vec3::new(0.1, 0.0, 0.1)] {
+        moved.position += step;
+        scene.set_camera(moved.view_projection(1.0, 0.05, 50.0), moved.position);
+        let frame = cached(&mut cache, &scene);
+        assert!(
+            !has_shadow_pass(&frame),
+            "a camera move renders no shadow map"
+        );
+        let fresh = frame::render(&r, &scene, &settings).unwrap();
+        assert!(has_shadow_pass(&fresh));
+        assert_eq!(
+            hdr_of(frame).rgb,
+            hdr_of(fresh).rgb,
+            "kept maps or a kept plan change the image"
+        );
+    }
     // New lights: the maps are rendered again.
+    let view_proj = moved.view_projection(1.0, 0.05, 50.0);
     let lights = probelight::accumulate::light_set(&job, 1);
     scene
         .set_lights(&r.ctx, &job.scene_inputs(&settings, &lights, view_proj))
         .unwrap();
     let relit = cached(&mut cache, &scene);
     assert!(has_shadow_pass(&relit), "new lights render the maps again");
+    // first (compiled), moved (compiled), moved again (reused), relit (first's shape: reused).
+    assert_eq!((executor.plans.misses(), executor.plans.hits()), (2, 2));
+    assert!(
+        executor.transient_builds <= 3,
+        "{}",
+        executor.transient_builds
+    );
+    executor.destroy(&r.ctx);
     scene.destroy(&r.ctx);
     cache.destroy(&r.ctx);
     common::assert_no_validation_messages(&r);

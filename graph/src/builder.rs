@@ -55,7 +55,7 @@ pub(crate) struct Declarations {
     pub passes: Vec<PassDecl>,
 }
 
-#[derive(Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub(crate) struct ImageDecl {
     pub name: String,
     pub desc: ImageDesc,
@@ -63,7 +63,7 @@ pub(crate) struct ImageDecl {
     pub import: Option<(ImageState, ImageState)>,
 }
 
-#[derive(Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub(crate) struct BufferDecl {
     pub name: String,
     pub desc: BufferDesc,
@@ -240,6 +240,11 @@ impl<C> RenderGraph<C> {
     pub fn compile(self, options: &CompileOptions) -> Result<CompiledGraph<C>, GraphError> {
         let plan = compile::plan_frame(&self.declared, options)?;
         Ok(CompiledGraph::new(plan, self.callbacks))
+    }
+
+    /// The declarations and the callbacks, for `compile_cached`.
+    pub(crate) fn into_parts(self) -> (Declarations, Vec<Option<Callback<C>>>) {
+        (self.declared, self.callbacks)
     }
 
     fn add_image(&mut self, decl: ImageDecl) -> ImageHandle {

@@ -29,7 +29,9 @@
 //! 3. **Keep** ([`Persistent`]): an image that outlives the frame carries the key of the
 //!    inputs its contents were made from; a frame with the same key imports it readable and
 //!    declares no pass to refill it (shadow maps while only the camera moves).
-//! 4. **Record**: the renderer walks [`Plan::passes`], records each pass's barriers and then
+//! 4. **Reuse** ([`PlanCache`]): a frame declared with the same shape as the last one
+//!    (passes, resources, uses, output size) gets the last plan back without compiling.
+//! 5. **Record**: the renderer walks [`Plan::passes`], records each pass's barriers and then
 //!    [`CompiledGraph::record_pass`]. [`Plan::to_dot`] and [`Plan::to_json`] show the plan.
 //!
 //! # A small frame
@@ -88,6 +90,7 @@
 //! ```
 
 mod builder;
+mod cache;
 mod compile;
 mod dot;
 mod error;
@@ -99,6 +102,7 @@ mod usage;
 pub use ash::vk;
 
 pub use builder::{ClearValue, LoadOp, PassBuilder, PassKind, RenderGraph};
+pub use cache::PlanCache;
 pub use compile::{CompileOptions, ImageMemory, ESTIMATE_ALIGNMENT};
 pub use error::GraphError;
 pub use persistent::{Import, Persistent};

@@ -19,7 +19,7 @@ use probelight::passes::accumulate::RunningMean;
 use probelight::passes::shadow::ShadowCache;
 use probelight::renderer::{Renderer, SceneGpu};
 use probelight::view::Orbit;
-use probelight::vk::FrameTimings;
+use probelight::vk::{Executor, FrameTimings};
 
 /// Degrees the camera turns between two frames that move it.
 const ORBIT_STEP_DEG: f32 = 5.0;
@@ -62,15 +62,16 @@ pub(super) fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
     let mut scene = job.upload(renderer, &settings)?;
     let mut shadows = None;
     let mut mean = None;
+    let mut executor = Executor::new();
     let result = measure(
         args,
         renderer,
         &mut job,
         settings,
         &mut scene,
-        &mut shadows,
-        &mut mean,
+        (&mut shadows, &mut mean, &mut executor),
     );
+    executor.destroy(ctx);
     scene.destroy(ctx);
     if let Some(mut cache) = shadows {
         cache.destroy(ctx);
@@ -82,15 +83,20 @@ pub(super) fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
     emit_csv(&rows, args.csv.as_deref())
 }
 
-#[allow(clippy::too_many_arguments)]
+/// What the frames keep: the shadow maps, the HDR image, the executor's plan and transients.
+type Kept<'a> = (
+    &'a mut Option<ShadowCache>,
+    &'a mut Option<RunningMean>,
+    &'a mut Executor,
+);
+
 fn measure(
     args: &BenchArgs,
     renderer: &Renderer,
     job: &mut Job,
     mut settings: frame::FrameSettings,
     scene: &mut SceneGpu,
-    shadows: &mut Option<ShadowCache>,
-    mean: &mut Option<RunningMean>,
+    (shadows, mean, executor): Kept,
 ) -> Result<Vec<String>> {
     let ctx = &renderer.ctx;
     let (w, h) = (settings.width, settings.height);
@@ -126,6 +132,7 @@ fn measure(
         let mut caches = FrameCaches {
             shadows: shadows.as_mut(),
             mean: mean.as_mut(),
+            executor: Some(&mut *executor),
         };
         let rendered = frame::render_cached(renderer, scene, &settings, &mut caches)?;
         check_passes(change, &rendered.timings)?;
@@ -137,6 +144,12 @@ fn measure(
         bar.inc(1);
     }
     bar.finish_and_clear();
+    eprintln!(
+        "bench --interactive: {} plans compiled, {} reused; {} sets of transient images created",
+        executor.plans.misses(),
+        executor.plans.hits(),
+        executor.transient_builds
+    );
     // The warm-up frame is the first of "full".
     times[0].remove(0);
     let median = |mut values: Vec<f64>| super::median(&mut values);

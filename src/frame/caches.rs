@@ -3,19 +3,21 @@
 //! --interactive` share them).
 
 use anyhow::Result;
-use probelight_graph::ResourceId;
+use probelight_graph::{CompiledGraph, ResourceId};
 
 use crate::job::SHADOW_BATCH_BUDGET_BYTES;
 use crate::passes::accumulate::RunningMean;
 use crate::passes::shadow::ShadowCache;
-use crate::vk::Imports;
+use crate::vk::{Context, ExecuteOptions, Executor, FrameTimings, Imports, RecordCtx};
 
 /// What a frame keeps across frames, each optional: the shadow maps (re-rendered only when
-/// their inputs change) and the running mean of a still view.
+/// their inputs change), the running mean of a still view, and the executor's plan,
+/// transient images and query pool.
 #[derive(Default)]
 pub struct FrameCaches<'a> {
     pub shadows: Option<&'a mut ShadowCache>,
     pub mean: Option<&'a mut RunningMean>,
+    pub executor: Option<&'a mut Executor>,
 }
 
 impl FrameCaches<'_> {
@@ -35,6 +37,20 @@ impl FrameCaches<'_> {
             imports.images.push((id, image, view));
         }
         imports
+    }
+
+    /// Executes `compiled` with the kept executor, or with one made for this frame alone.
+    pub fn execute(
+        &mut self,
+        ctx: &Context,
+        compiled: &mut CompiledGraph<RecordCtx>,
+        imports: &Imports,
+        options: &ExecuteOptions,
+    ) -> Result<FrameTimings> {
+        match self.executor.as_deref_mut() {
+            Some(executor) => executor.execute(ctx, compiled, imports, options),
+            None => crate::vk::execute(ctx, compiled, imports, options),
+        }
     }
 
     /// The frame declared last ran (`ok`) or failed: what the caches now hold.
@@ -60,7 +76,7 @@ impl FrameCaches<'_> {
 /// (no refinement) it still keeps the frame's HDR image: an exposure or glow change then
 /// re-runs the post-processing alone.
 pub fn ensure_running_mean(
-    ctx: &crate::vk::Context,
+    ctx: &Context,
     mean: &mut Option<RunningMean>,
     limit: u32,
     width: u32,
@@ -79,7 +95,7 @@ pub fn ensure_running_mean(
 /// Makes `cache` hold `maps` shadow maps of `resolution`^2, or none where they would take more
 /// than one light batch's shadow-map budget (those frames render their maps per batch).
 pub fn ensure_shadow_cache(
-    ctx: &crate::vk::Context,
+    ctx: &Context,
     cache: &mut Option<ShadowCache>,
     resolution: u32,
     maps: u32,

@@ -2,19 +2,21 @@
 
 use anyhow::{Context as _, Result};
 use ash::vk;
-use probelight_graph::{CompileOptions, CompiledGraph, Plan, RenderGraph};
+use probelight_graph::{CompileOptions, CompiledGraph, Plan, PlanCache, RenderGraph};
 
 use super::{declare, FrameCaches, FrameGraph, FrameSettings, Output};
 use crate::passes::resolve;
 use crate::renderer::{Renderer, SceneGpu};
-use crate::vk::{execute, executor, Buffer, ExecuteOptions, FrameTimings, Imports, RecordCtx};
+use crate::vk::{executor, Buffer, ExecuteOptions, FrameTimings, Imports, RecordCtx};
 
 /// Compiles a declared graph against the device's real image sizes (asked of the device, no
-/// image created), for the output size of `settings`.
+/// image created), for the output size of `settings`; with `plans`, a frame of the last
+/// frame's shape reuses its plan.
 pub fn compile(
     renderer: &Renderer,
     graph: RenderGraph<RecordCtx>,
     settings: &FrameSettings,
+    plans: Option<&mut PlanCache>,
 ) -> Result<CompiledGraph<RecordCtx>> {
     let ctx = &renderer.ctx;
     resolve::check_supersampled_size(
@@ -33,7 +35,11 @@ pub fn compile(
         image_memory: Some(&sizes),
         alias_transients: settings.alias_transients,
     };
-    graph.compile(&options).context("compiling the frame graph")
+    match plans {
+        Some(plans) => graph.compile_cached(&options, plans),
+        None => graph.compile(&options),
+    }
+    .context("compiling the frame graph")
 }
 
 /// A rendered frame, read back.
@@ -74,7 +80,12 @@ pub fn render_cached(
         shadow_import,
         mean_import,
     } = declare(renderer, scene, settings, caches);
-    let mut compiled = compile(renderer, graph, settings)?;
+    let mut compiled = compile(
+        renderer,
+        graph,
+        settings,
+        caches.executor.as_deref_mut().map(|e| &mut e.plans),
+    )?;
     let mut buffer = Buffer::new(
         ctx,
         "readback",
@@ -93,7 +104,7 @@ pub fn render_cached(
     let options = ExecuteOptions {
         poison_transients: settings.poison_transients,
     };
-    let timings = execute(ctx, &mut compiled, &imports, &options);
+    let timings = caches.execute(ctx, &mut compiled, &imports, &options);
     caches.frame_finished(timings.is_ok());
     let result = timings.map(|timings| {
         let bytes = &buffer.mapped()[..readback_bytes as usize];

@@ -1,7 +1,9 @@
 //! `probelight view`: the frame in a window. Every redraw declares the frame as a render graph
-//! that ends in the window's swapchain image (`frame::declare_presented`), compiles, executes
-//! and presents it. The shadow maps live in a [`ShadowCache`] across frames: a redraw after a
-//! camera move or an exposure change renders none.
+//! that ends in the window's swapchain image (`frame::declare_presented`), compiles it (or gets
+//! back the plan of a recent frame of the same shape), executes it on a kept [`Executor`]
+//! (transient images and query pool live across frames) and presents it. The shadow maps live
+//! in a [`ShadowCache`] across frames: a redraw after a camera move renders none; the HDR image
+//! lives in a [`RunningMean`]: a redraw after an exposure or glow change only post-processes it.
 //!
 //! Controls: drag with the left mouse button to orbit around the camera target, the wheel to
 //! zoom, `S` and `G` to toggle shadows and glow, `+`/`-` to change the exposure, `Esc` or `Q` to
@@ -29,7 +31,7 @@ use crate::passes::glow::GlowSettings;
 use crate::passes::shadow::ShadowCache;
 use crate::renderer::{Renderer, SceneGpu, DEFAULT_HDR_FORMAT};
 use crate::vk::swapchain::{self, Acquired, Surface, Swapchain};
-use crate::vk::{execute, ContextOptions, ExecuteOptions, Imports};
+use crate::vk::{ContextOptions, ExecuteOptions, Executor, Imports};
 
 /// How many frames a still view is refined for by default.
 mod orbit;
@@ -144,6 +146,8 @@ struct App {
     shadow_cache: Option<ShadowCache>,
     /// The running mean of a still view (none with `--accumulate 1`).
     mean: Option<RunningMean>,
+    /// The plan, transient images and query pool, kept across frames.
+    executor: Executor,
     /// Refine a still view for at most this many frames.
     accumulate_limit: u32,
     /// Which frame's light set the scene holds (0: the job's own).
@@ -182,6 +186,7 @@ impl App {
             scene: None,
             shadow_cache: None,
             mean: None,
+            executor: Executor::new(),
             accumulate_limit: 1,
             lights_frame: 0,
             camera_stale: true,
@@ -208,6 +213,7 @@ impl App {
         if let Some(mut mean) = self.mean.take() {
             mean.destroy(ctx);
         }
+        self.executor.destroy(ctx);
         if let Some(e) = self.error.take() {
             return Err(e);
         }
@@ -343,6 +349,7 @@ impl App {
         let mut caches = FrameCaches {
             shadows: self.shadow_cache.as_mut(),
             mean: self.mean.as_mut(),
+            executor: Some(&mut self.executor),
         };
         let (shaded, swapchain_id) = frame::declare_presented(
             &self.renderer,
@@ -351,7 +358,12 @@ impl App {
             target.swapchain.format,
             &mut caches,
         );
-        let mut compiled = frame::compile(&self.renderer, shaded.graph, &self.settings)?;
+        let mut compiled = frame::compile(
+            &self.renderer,
+            shaded.graph,
+            &self.settings,
+            caches.executor.as_deref_mut().map(|e| &mut e.plans),
+        )?;
         // No image view: the graph only blits into the swapchain image.
         let imports = caches.imports(
             Imports {
@@ -368,7 +380,7 @@ impl App {
         let options = ExecuteOptions {
             poison_transients: self.settings.poison_transients,
         };
-        let timings = execute(ctx, &mut compiled, &imports, &options);
+        let timings = caches.execute(ctx, &mut compiled, &imports, &options);
         caches.frame_finished(timings.is_ok());
         let timings = timings?;
         target.swapchain.present(ctx, index)?;

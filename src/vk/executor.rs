@@ -1,5 +1,6 @@
 //! Walks a compiled render-graph plan and records it: creates the transient images (placed in
-//! one allocation at the plan's alias offsets), issues each pass's synchronization2 barriers,
+//! one allocation at the plan's alias offsets; an [`Executor`] keeps them across frames),
+//! issues each pass's synchronization2 barriers,
 //! begins dynamic rendering with the pass's attachments, runs the pass's callback, and wraps
 //! every pass in a debug label and a pair of timestamp queries.
 
@@ -11,7 +12,8 @@ use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 use gpu_allocator::MemoryLocation;
 use probelight_graph::{
-    Attachment, ClearValue, CompiledGraph, ImageBarrier, LoadOp, Plan, PlannedImage, ResourceId,
+    Attachment, ClearValue, CompiledGraph, ImageBarrier, LoadOp, Plan, PlanCache, PlannedImage,
+    ResourceId,
 };
 
 use super::context::Context;
@@ -253,21 +255,146 @@ impl Transients {
     }
 }
 
-/// Records the whole plan into one command buffer, submits it and waits. Returns per-pass GPU
-/// times.
+/// One transient image as [`TransientKey`] compares it: id, format, size, layers, mip
+/// levels, usage, and its memory slot (offset, size).
+type TransientShape = (
+    ResourceId,
+    vk::Format,
+    (u32, u32),
+    u32,
+    u32,
+    vk::ImageUsageFlags,
+    (u64, u64),
+);
+
+/// The transient images a plan needs, as plain data: two plans with the same key can share
+/// one set of images and memory.
+#[derive(Clone, Debug, PartialEq)]
+struct TransientKey {
+    poisoned: bool,
+    images: Vec<TransientShape>,
+}
+
+impl TransientKey {
+    fn of(plan: &Plan, options: &ExecuteOptions) -> Self {
+        TransientKey {
+            poisoned: options.poison_transients,
+            images: plan
+                .images
+                .iter()
+                .filter(|i| !i.imported && i.lifetime.is_some())
+                .map(|i| {
+                    let slot = i.alias.as_ref().map_or((0, 0), |s| (s.offset, s.size));
+                    (
+                        i.id,
+                        i.format,
+                        (i.width, i.height),
+                        i.layers,
+                        i.mip_levels,
+                        i.usage,
+                        slot,
+                    )
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Executes plans frame after frame and keeps what they can share: the last compiled plan
+/// ([`PlanCache`]: a frame of the same shape is not compiled again), the transient images
+/// with their memory (kept while the plan's transients are the same) and the timestamp query
+/// pool. Each frame is waited for, so the next one may reuse everything.
+#[derive(Default)]
+pub struct Executor {
+    pub plans: PlanCache,
+    transients: Option<(TransientKey, Transients)>,
+    query_pool: Option<(vk::QueryPool, u32)>,
+    /// Frames that created their transients (the first, and every change of them).
+    pub transient_builds: u64,
+}
+
+impl Executor {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Records the whole plan into one command buffer, submits it and waits. Returns per-pass
+    /// GPU times.
+    pub fn execute(
+        &mut self,
+        ctx: &Context,
+        graph: &mut CompiledGraph<RecordCtx>,
+        imports: &Imports,
+        options: &ExecuteOptions,
+    ) -> Result<FrameTimings> {
+        let wall = Instant::now();
+        let key = TransientKey::of(&graph.plan, options);
+        if self.transients.as_ref().map(|(k, _)| k) != Some(&key) {
+            if let Some((_, mut old)) = self.transients.take() {
+                old.destroy(ctx);
+            }
+            let created = Transients::create(ctx, &graph.plan, options)?;
+            self.transients = Some((key, created));
+            self.transient_builds += 1;
+        }
+        let query_pool = self.query_pool(ctx, (graph.plan.passes.len() as u32 * 2).max(2))?;
+        let (_, transients) = self.transients.as_ref().expect("made above");
+        let result = record_and_submit(ctx, graph, imports, transients, query_pool, options);
+        if result.is_err() {
+            // The device may still hold them (a lost device); nothing reuses them.
+            self.destroy(ctx);
+        }
+        let mut timings = result?;
+        timings.wall_ms = wall.elapsed().as_secs_f64() * 1e3;
+        Ok(timings)
+    }
+
+    /// A pool of at least `count` timestamp queries, reset.
+    fn query_pool(&mut self, ctx: &Context, count: u32) -> Result<vk::QueryPool> {
+        if self.query_pool.is_some_and(|(_, n)| n < count) {
+            let (pool, _) = self.query_pool.take().expect("checked");
+            unsafe { ctx.device.destroy_query_pool(pool, None) };
+        }
+        let (pool, n) = match self.query_pool {
+            Some(pool) => pool,
+            None => {
+                let pool = unsafe {
+                    ctx.device.create_query_pool(
+                        &vk::QueryPoolCreateInfo::default()
+                            .query_type(vk::QueryType::TIMESTAMP)
+                            .query_count(count),
+                        None,
+                    )?
+                };
+                *self.query_pool.insert((pool, count))
+            }
+        };
+        unsafe { ctx.device.reset_query_pool(pool, 0, n) };
+        Ok(pool)
+    }
+
+    /// Destroys the kept images, memory and query pool (the GPU must be done with them).
+    pub fn destroy(&mut self, ctx: &Context) {
+        if let Some((_, mut transients)) = self.transients.take() {
+            transients.destroy(ctx);
+        }
+        if let Some((pool, _)) = self.query_pool.take() {
+            unsafe { ctx.device.destroy_query_pool(pool, None) };
+        }
+    }
+}
+
+/// One frame with nothing kept: [`Executor::execute`] on a new executor, then destroyed.
 pub fn execute(
     ctx: &Context,
     graph: &mut CompiledGraph<RecordCtx>,
     imports: &Imports,
     options: &ExecuteOptions,
 ) -> Result<FrameTimings> {
-    let wall = Instant::now();
-    let mut transients = Transients::create(ctx, &graph.plan, options)?;
-    let result = record_and_submit(ctx, graph, imports, &transients, options);
-    transients.destroy(ctx);
-    let mut timings = result?;
-    timings.wall_ms = wall.elapsed().as_secs_f64() * 1e3;
-    Ok(timings)
+    let mut executor = Executor::new();
+    let result = executor.execute(ctx, graph, imports, options);
+    executor.destroy(ctx);
+    result
 }
 
 fn record_and_submit(
@@ -275,6 +402,7 @@ fn record_and_submit(
     graph: &mut CompiledGraph<RecordCtx>,
     imports: &Imports,
     transients: &Transients,
+    query_pool: vk::QueryPool,
     options: &ExecuteOptions,
 ) -> Result<FrameTimings> {
     let plan = graph.plan.clone();
@@ -307,15 +435,6 @@ fn record_and_submit(
     }
 
     let query_count = (plan.passes.len() as u32 * 2).max(2);
-    let query_pool = unsafe {
-        ctx.device.create_query_pool(
-            &vk::QueryPoolCreateInfo::default()
-                .query_type(vk::QueryType::TIMESTAMP)
-                .query_count(query_count),
-            None,
-        )?
-    };
-    unsafe { ctx.device.reset_query_pool(query_pool, 0, query_count) };
 
     let cpu = Instant::now();
     let push_descriptor = ctx.push_descriptor.clone();
@@ -408,7 +527,6 @@ fn record_and_submit(
             timings.gpu_total_ms = total * 1e-6;
         }
     }
-    unsafe { ctx.device.destroy_query_pool(query_pool, None) };
     submit?;
     Ok(timings)
 }

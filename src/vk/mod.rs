@@ -10,5 +10,5 @@ pub mod shaders;
 pub mod swapchain;
 
 pub use context::{Context, ContextOptions};
-pub use executor::{execute, ExecuteOptions, FrameTimings, Imports, RecordCtx};
+pub use executor::{execute, ExecuteOptions, Executor, FrameTimings, Imports, RecordCtx};
 pub use memory::{Buffer, Image};
