@@ -1,6 +1,6 @@
 //! Every command-line path through the real binary, on tiny frames: `--trace`, `--json`,
 //! `--dot`, `graph --json`, `compare`, `--device` (index, name, and a bad one),
-//! `PROBELIGHT_SHADER_DIR`, `bench --quick`, `bench --interactive`.
+//! `PROBELIGHT_SHADER_DIR` (also a broken shader), `bench --quick`, `bench --interactive`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -196,4 +196,40 @@ fn bench_interactive_reports_the_three_kinds_of_frame() {
     assert_eq!(gpu_ratio(&rows[0]), 1.0, "{text}");
     // Not a timing test: a post-only frame runs a handful of tiny passes against dozens.
     assert!(gpu_ratio(&rows[2]) < 1.0, "{text}");
+}
+
+/// A shader that does not compile (from `PROBELIGHT_SHADER_DIR`) fails the start with its
+/// file and line, writes no output, and leaves nothing behind: every pipeline built before it
+/// is destroyed (the validation layer would report a leaked object at device destruction).
+#[test]
+fn a_broken_shader_fails_with_its_line_and_leaks_nothing() {
+    let dir = temp_dir("broken-shader");
+    let shaders = dir.join("shaders");
+    std::fs::create_dir_all(shaders.join("include")).unwrap();
+    let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    for sub in ["", "include"] {
+        for entry in std::fs::read_dir(source.join(sub)).unwrap() {
+            let entry = entry.unwrap();
+            if entry.file_type().unwrap().is_file() {
+                std::fs::copy(entry.path(), shaders.join(sub).join(entry.file_name())).unwrap();
+            }
+        }
+    }
+    // The last pipeline the renderer builds: all the others exist when it fails.
+    let tonemap = shaders.join("tonemap.frag");
+    let text = std::fs::read_to_string(&tonemap).unwrap();
+    std::fs::write(&tonemap, format!("{text}\nthis is not glsl;\n")).unwrap();
+    let out = dir.join("out.png");
+    let output = Command::new(env!("CARGO_BIN_EXE_probelight"))
+        .args([&["render", "--out", path(&out)][..], &SMALL].concat())
+        .env("PROBELIGHT_VALIDATION", "1")
+        .env("LP_NUM_THREADS", "2")
+        .env("PROBELIGHT_SHADER_DIR", &shaders)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "{stderr}");
+    assert!(stderr.contains("tonemap.frag:"), "{stderr}");
+    assert!(!stderr.to_lowercase().contains("validation"), "{stderr}");
+    assert!(!out.exists());
 }

@@ -124,6 +124,16 @@ mod tests {
     use super::*;
     use crate::{ClearValue, ImageDesc, ImageState, LoadOp};
 
+    /// An imported 8 x 8 image the frame writes (a sink).
+    fn import_target(graph: &mut RenderGraph<()>) -> crate::ImageHandle {
+        graph.import_image(
+            "target",
+            ImageDesc::absolute(vk::Format::R8G8B8A8_UNORM, 8, 8),
+            ImageState::UNDEFINED,
+            ImageState::UNDEFINED,
+        )
+    }
+
     /// A two-pass frame into an imported image; `width` sizes the transient.
     fn frame(width: u32) -> RenderGraph<()> {
         let mut graph = RenderGraph::new();
@@ -131,12 +141,7 @@ mod tests {
             "color",
             ImageDesc::absolute(vk::Format::R8G8B8A8_UNORM, width, 8),
         );
-        let target = graph.import_image(
-            "target",
-            ImageDesc::absolute(vk::Format::R8G8B8A8_UNORM, 8, 8),
-            ImageState::UNDEFINED,
-            ImageState::UNDEFINED,
-        );
+        let target = import_target(&mut graph);
         let mut draw = graph.add_pass("draw", PassKind::Graphics);
         let color = draw.write_color(color, LoadOp::Clear(ClearValue::Color([0.0; 4])));
         drop(draw);
@@ -185,12 +190,7 @@ mod tests {
         let ran = Rc::new(Cell::new(0));
         for frame_number in 1..=2 {
             let mut graph = RenderGraph::<()>::new();
-            let target = graph.import_image(
-                "target",
-                ImageDesc::absolute(vk::Format::R8G8B8A8_UNORM, 8, 8),
-                ImageState::UNDEFINED,
-                ImageState::UNDEFINED,
-            );
+            let target = import_target(&mut graph);
             let mut draw = graph.add_pass("draw", PassKind::Graphics);
             draw.write_color(target, LoadOp::DontCare);
             let sink = ran.clone();

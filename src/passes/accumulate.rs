@@ -14,7 +14,7 @@ use probelight_graph::{
 
 use super::FrameBindings;
 use crate::vk::pipeline::{
-    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, Pipelines, VertexInput,
 };
 use crate::vk::{Context, Image, RecordCtx};
 
@@ -27,8 +27,8 @@ pub struct AccumulatePass {
 }
 
 impl AccumulatePass {
-    pub fn new(ctx: &Context) -> Result<Self> {
-        let pipeline = Pipeline::new(
+    pub fn new(ctx: &Context, pipelines: &mut Pipelines) -> Result<Self> {
+        let pipeline = pipelines.get(
             ctx,
             &PipelineDesc {
                 name: "accumulate",
@@ -50,10 +50,6 @@ impl AccumulatePass {
             },
         )?;
         Ok(AccumulatePass { pipeline })
-    }
-
-    pub fn destroy(&self, ctx: &Context) {
-        self.pipeline.destroy(ctx);
     }
 
     /// Declares the pass that blends `hdr` (output size) into `mean`'s running mean as its

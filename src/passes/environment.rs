@@ -10,7 +10,7 @@ use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, Re
 use super::gbuffer::GBuffer;
 use super::FrameBindings;
 use crate::vk::pipeline::{
-    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, Pipelines, VertexInput,
 };
 use crate::vk::{Context, RecordCtx};
 
@@ -20,12 +20,12 @@ pub struct EnvironmentPass {
 }
 
 impl EnvironmentPass {
-    pub fn new(ctx: &Context, hdr_format: vk::Format) -> Result<Self> {
+    pub fn new(ctx: &Context, pipelines: &mut Pipelines, hdr_format: vk::Format) -> Result<Self> {
         let sampled = (
             vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
             vk::ShaderStageFlags::FRAGMENT,
         );
-        let pipeline = Pipeline::new(
+        let pipeline = pipelines.get(
             ctx,
             &PipelineDesc {
                 name: "environment",
@@ -52,10 +52,6 @@ impl EnvironmentPass {
             },
         )?;
         Ok(EnvironmentPass { pipeline })
-    }
-
-    pub fn destroy(&self, ctx: &Context) {
-        self.pipeline.destroy(ctx);
     }
 
     /// Creates the HDR target (`scale` times the output, as the G-buffer) and fills it.

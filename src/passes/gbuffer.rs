@@ -12,7 +12,7 @@ use probelight_graph::{
 
 use super::{formats, FrameBindings, MeshDraw};
 use crate::vk::pipeline::{
-    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, Pipelines, VertexInput,
 };
 use crate::vk::{Context, RecordCtx};
 
@@ -62,9 +62,9 @@ pub struct GBufferPass {
 }
 
 impl GBufferPass {
-    pub fn new(ctx: &Context) -> Result<Self> {
-        let variant = |layout: GBufferLayout| {
-            Pipeline::new(
+    pub fn new(ctx: &Context, pipelines: &mut Pipelines) -> Result<Self> {
+        let mut variant = |layout: GBufferLayout| {
+            pipelines.get(
                 ctx,
                 &PipelineDesc {
                     name: match layout {
@@ -103,11 +103,6 @@ impl GBufferPass {
             lean: variant(GBufferLayout::Lean)?,
             paper: variant(GBufferLayout::Paper)?,
         })
-    }
-
-    pub fn destroy(&self, ctx: &Context) {
-        self.lean.destroy(ctx);
-        self.paper.destroy(ctx);
     }
 
     /// Declares the G-buffer pass at `scale` times the output size (the SSAA factor).

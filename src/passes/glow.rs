@@ -32,7 +32,7 @@ use probelight_graph::{
 use super::resolve::ResolvePass;
 use super::FrameBindings;
 use crate::vk::pipeline::{
-    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, Pipelines, VertexInput,
 };
 use crate::vk::{Context, RecordCtx};
 
@@ -102,14 +102,20 @@ pub struct GlowPass {
 }
 
 impl GlowPass {
-    /// The glow's pipelines, writing `format` (the HDR format).
-    pub fn new(ctx: &Context, format: vk::Format) -> Result<Self> {
+    /// The glow's pipelines, writing `format` (the HDR format); `upsampler` filters the
+    /// coarser level linearly when it is added to the finer one.
+    pub fn new(
+        ctx: &Context,
+        pipelines: &mut Pipelines,
+        format: vk::Format,
+        upsampler: vk::Sampler,
+    ) -> Result<Self> {
         let sampled = (
             vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
             vk::ShaderStageFlags::FRAGMENT,
         );
-        let pipeline = |name, shader, inputs: usize, push_constant_bytes| {
-            Pipeline::new(
+        let mut pipeline = |name, shader, inputs: usize, push_constant_bytes| {
+            pipelines.get(
                 ctx,
                 &PipelineDesc {
                     name,
@@ -134,42 +140,13 @@ impl GlowPass {
             1,
             std::mem::size_of::<BlurConstants>() as u32,
         )?;
-        let combine = pipeline("glow_combine", "glow_combine.frag", 2, 4);
-        let combine = match combine {
-            Ok(combine) => combine,
-            Err(e) => {
-                blur.destroy(ctx);
-                return Err(e);
-            }
-        };
-        let sampler_info = vk::SamplerCreateInfo::default()
-            .mag_filter(vk::Filter::LINEAR)
-            .min_filter(vk::Filter::LINEAR)
-            .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
-            .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-            .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-            .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-            .max_lod(0.0);
-        let upsampler = match unsafe { ctx.device.create_sampler(&sampler_info, None) } {
-            Ok(sampler) => sampler,
-            Err(e) => {
-                blur.destroy(ctx);
-                combine.destroy(ctx);
-                return Err(e.into());
-            }
-        };
+        let combine = pipeline("glow_combine", "glow_combine.frag", 2, 4)?;
         Ok(GlowPass {
             blur,
             combine,
             upsampler,
             format,
         })
-    }
-
-    pub fn destroy(&self, ctx: &Context) {
-        self.blur.destroy(ctx);
-        self.combine.destroy(ctx);
-        unsafe { ctx.device.destroy_sampler(self.upsampler, None) };
     }
 
     /// Declares the glow of `hdr` (output size): returns a new image, `hdr` with its glow.

@@ -17,7 +17,7 @@ use probelight_graph::{ImageHandle, LoadOp, PassKind, RenderGraph};
 use super::gbuffer::{GBuffer, GBufferLayout};
 use super::{formats, FrameBindings};
 use crate::vk::pipeline::{
-    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, Pipelines, VertexInput,
 };
 use crate::vk::{Context, RecordCtx};
 
@@ -69,7 +69,7 @@ fn variant_index(samples: Samples, shadows: bool, layout: GBufferLayout) -> usiz
 }
 
 impl LightBatchPass {
-    pub fn new(ctx: &Context, hdr_format: vk::Format) -> Result<Self> {
+    pub fn new(ctx: &Context, pipelines: &mut Pipelines, hdr_format: vk::Format) -> Result<Self> {
         let sampled = (
             vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
             vk::ShaderStageFlags::FRAGMENT,
@@ -82,11 +82,11 @@ impl LightBatchPass {
             vk::DescriptorType::UNIFORM_BUFFER,
             vk::ShaderStageFlags::FRAGMENT,
         );
-        let variant = |samples: Samples, shadows: bool, layout: GBufferLayout| {
+        let mut variant = |samples: Samples, shadows: bool, layout: GBufferLayout| {
             // The flat pass runs at the output size, smaller than the G-buffer's depth: it
             // finds the background in the G-buffer instead of by a depth test.
             let depth_test = samples != Samples::FlatPixels;
-            Pipeline::new(
+            pipelines.get(
                 ctx,
                 &PipelineDesc {
                     name: &format!(
@@ -119,15 +119,7 @@ impl LightBatchPass {
         for samples in Samples::ALL {
             for shadows in [false, true] {
                 for layout in [GBufferLayout::Lean, GBufferLayout::Paper] {
-                    match variant(samples, shadows, layout) {
-                        Ok(pipeline) => variants.push(pipeline),
-                        Err(e) => {
-                            for built in &variants {
-                                built.destroy(ctx);
-                            }
-                            return Err(e);
-                        }
-                    }
+                    variants.push(variant(samples, shadows, layout)?);
                 }
             }
         }
@@ -135,12 +127,6 @@ impl LightBatchPass {
             .try_into()
             .unwrap_or_else(|_| unreachable!("3 x 2 x 2 variants"));
         Ok(LightBatchPass { variants })
-    }
-
-    pub fn destroy(&self, ctx: &Context) {
-        for pipeline in &self.variants {
-            pipeline.destroy(ctx);
-        }
     }
 
     /// Declares the light-batch pass of `lights` that shades `samples`, adding into `hdr`

@@ -88,6 +88,16 @@ pub struct Samplers {
     pub nearest: vk::Sampler,
     /// Depth comparison (LESS_OR_EQUAL), point sampled: shadow-map taps.
     pub shadow: vk::Sampler,
+    /// Bilinear, clamped, no mip levels: the glow's upsampling.
+    pub linear_clamp: vk::Sampler,
+}
+
+impl Samplers {
+    pub fn destroy(&self, ctx: &crate::vk::Context) {
+        for sampler in [self.linear, self.nearest, self.shadow, self.linear_clamp] {
+            unsafe { ctx.device.destroy_sampler(sampler, None) };
+        }
+    }
 }
 
 /// `FrameData` of `shaders/include/frame.glsl` (std140).

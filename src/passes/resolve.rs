@@ -11,7 +11,7 @@ use probelight_graph::{
 
 use super::FrameBindings;
 use crate::vk::pipeline::{
-    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, Pipelines, VertexInput,
 };
 use crate::vk::{Context, RecordCtx};
 
@@ -65,9 +65,9 @@ pub struct ResolvePass {
 
 impl ResolvePass {
     /// A box filter writing `format` (the HDR format).
-    pub fn new(ctx: &Context, format: vk::Format) -> Result<Self> {
-        let variant = |name, log_luminance: bool, blend: Blend| {
-            Pipeline::new(
+    pub fn new(ctx: &Context, pipelines: &mut Pipelines, format: vk::Format) -> Result<Self> {
+        let mut variant = |name, log_luminance: bool, blend: Blend| {
+            pipelines.get(
                 ctx,
                 &PipelineDesc {
                     name,
@@ -89,33 +89,12 @@ impl ResolvePass {
                 },
             )
         };
-        let average = variant("resolve", false, Blend::Replace)?;
-        let average_added = match variant("resolve (added)", false, Blend::Additive) {
-            Ok(pipeline) => pipeline,
-            Err(e) => {
-                average.destroy(ctx);
-                return Err(e);
-            }
-        };
-        match variant("log luminance", true, Blend::Replace) {
-            Ok(log_luminance) => Ok(ResolvePass {
-                average,
-                average_added,
-                log_luminance,
-                format,
-            }),
-            Err(e) => {
-                average.destroy(ctx);
-                average_added.destroy(ctx);
-                Err(e)
-            }
-        }
-    }
-
-    pub fn destroy(&self, ctx: &Context) {
-        self.average.destroy(ctx);
-        self.average_added.destroy(ctx);
-        self.log_luminance.destroy(ctx);
+        Ok(ResolvePass {
+            average: variant("resolve", false, Blend::Replace)?,
+            average_added: variant("resolve (added)", false, Blend::Additive)?,
+            log_luminance: variant("log luminance", true, Blend::Replace)?,
+            format,
+        })
     }
 
     /// Resolves the supersampled `hdr` into a new output-sized image.

@@ -14,7 +14,7 @@ use probelight_graph::{
 
 use super::{formats, FrameBindings, MeshDraw};
 use crate::vk::pipeline::{
-    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, Pipelines, VertexInput,
 };
 use crate::vk::{Context, Image, RecordCtx};
 
@@ -24,8 +24,8 @@ pub struct ShadowPass {
 }
 
 impl ShadowPass {
-    pub fn new(ctx: &Context) -> Result<Self> {
-        let pipeline = Pipeline::new(
+    pub fn new(ctx: &Context, pipelines: &mut Pipelines) -> Result<Self> {
+        let pipeline = pipelines.get(
             ctx,
             &PipelineDesc {
                 name: "shadow",
@@ -47,10 +47,6 @@ impl ShadowPass {
             },
         )?;
         Ok(ShadowPass { pipeline })
-    }
-
-    pub fn destroy(&self, ctx: &Context) {
-        self.pipeline.destroy(ctx);
     }
 
     /// Declares the shadow maps `maps` (those of one light batch): an array with one layer per

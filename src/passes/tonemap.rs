@@ -10,7 +10,7 @@ use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, Re
 
 use super::{formats, FrameBindings};
 use crate::vk::pipeline::{
-    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
+    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, Pipelines, VertexInput,
 };
 use crate::vk::{Context, RecordCtx};
 
@@ -21,13 +21,13 @@ pub struct TonemapPass {
 }
 
 impl TonemapPass {
-    pub fn new(ctx: &Context) -> Result<Self> {
+    pub fn new(ctx: &Context, pipelines: &mut Pipelines) -> Result<Self> {
         let sampled = (
             vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
             vk::ShaderStageFlags::FRAGMENT,
         );
-        let variant = |automatic: bool| {
-            Pipeline::new(
+        let mut variant = |automatic: bool| {
+            pipelines.get(
                 ctx,
                 &PipelineDesc {
                     name: if automatic {
@@ -50,19 +50,10 @@ impl TonemapPass {
                 },
             )
         };
-        let fixed = variant(false)?;
-        match variant(true) {
-            Ok(automatic) => Ok(TonemapPass { fixed, automatic }),
-            Err(e) => {
-                fixed.destroy(ctx);
-                Err(e)
-            }
-        }
-    }
-
-    pub fn destroy(&self, ctx: &Context) {
-        self.fixed.destroy(ctx);
-        self.automatic.destroy(ctx);
+        Ok(TonemapPass {
+            fixed: variant(false)?,
+            automatic: variant(true)?,
+        })
     }
 
     /// Tone-maps `hdr` (output size) into a new LDR image with `exposure`, multiplied by the

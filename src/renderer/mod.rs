@@ -10,6 +10,7 @@ use crate::passes::{
     glow::GlowPass, light_batch::LightBatchPass, resolve::ResolvePass, shadow::ShadowPass,
     tonemap::TonemapPass, Samplers,
 };
+use crate::vk::pipeline::Pipelines;
 use crate::vk::{Context, ContextOptions, Image};
 
 mod scene_gpu;
@@ -33,6 +34,8 @@ pub struct Passes {
 
 pub struct Renderer {
     pub passes: Passes,
+    /// Owns every pass's pipelines (the passes keep handles).
+    pipelines: Pipelines,
     pub samplers: Samplers,
     /// A 1x1 white texture for meshes without a base-colour texture.
     white_texture: Image,
@@ -44,10 +47,21 @@ pub struct Renderer {
 }
 
 impl Renderer {
+    /// The device, every pipeline, the samplers and the fallback images. A failure part-way
+    /// destroys what was made.
     pub fn new(options: &ContextOptions, hdr_format: vk::Format) -> Result<Self> {
         let ctx = Context::new(options)?;
         let samplers = create_samplers(&ctx)?;
-        let white_texture = Image::with_data(
+        let mut pipelines = Pipelines::default();
+        let passes = match build_passes(&ctx, &mut pipelines, &samplers, hdr_format) {
+            Ok(passes) => passes,
+            Err(e) => {
+                pipelines.destroy(&ctx);
+                samplers.destroy(&ctx);
+                return Err(e);
+            }
+        };
+        let textures = Image::with_data(
             &ctx,
             "white",
             vk::Format::R8G8B8A8_UNORM,
@@ -56,20 +70,26 @@ impl Renderer {
                 height: 1,
             },
             &[255; 4],
-        )?;
-        let fallback_shadow_map = cleared_depth_array(&ctx)?;
-        let passes = Passes {
-            shadow: ShadowPass::new(&ctx)?,
-            accumulate: AccumulatePass::new(&ctx)?,
-            gbuffer: GBufferPass::new(&ctx)?,
-            environment: EnvironmentPass::new(&ctx, hdr_format)?,
-            light_batch: LightBatchPass::new(&ctx, hdr_format)?,
-            resolve: ResolvePass::new(&ctx, hdr_format)?,
-            glow: GlowPass::new(&ctx, hdr_format)?,
-            tonemap: TonemapPass::new(&ctx)?,
+        )
+        .and_then(|mut white| match cleared_depth_array(&ctx) {
+            Ok(fallback) => Ok((white, fallback)),
+            Err(e) => {
+                white.destroy(&ctx);
+                Err(e)
+            }
+        });
+        let (white_texture, fallback_shadow_map) = match textures {
+            Ok(textures) => textures,
+            Err(e) => {
+                pipelines.destroy(&ctx);
+                samplers.destroy(&ctx);
+                return Err(e);
+            }
         };
+        log::debug!("{} pipelines built", pipelines.len());
         Ok(Renderer {
             passes,
+            pipelines,
             samplers,
             white_texture,
             fallback_shadow_map,
@@ -83,30 +103,38 @@ impl Renderer {
     }
 }
 
+fn build_passes(
+    ctx: &Context,
+    pipelines: &mut Pipelines,
+    samplers: &Samplers,
+    hdr_format: vk::Format,
+) -> Result<Passes> {
+    Ok(Passes {
+        shadow: ShadowPass::new(ctx, pipelines)?,
+        accumulate: AccumulatePass::new(ctx, pipelines)?,
+        gbuffer: GBufferPass::new(ctx, pipelines)?,
+        environment: EnvironmentPass::new(ctx, pipelines, hdr_format)?,
+        light_batch: LightBatchPass::new(ctx, pipelines, hdr_format)?,
+        resolve: ResolvePass::new(ctx, pipelines, hdr_format)?,
+        glow: GlowPass::new(ctx, pipelines, hdr_format, samplers.linear_clamp)?,
+        tonemap: TonemapPass::new(ctx, pipelines)?,
+    })
+}
+
 impl Drop for Renderer {
     fn drop(&mut self) {
         let ctx = &self.ctx;
         unsafe {
             let _ = ctx.device.device_wait_idle();
         }
-        self.passes.shadow.destroy(ctx);
-        self.passes.accumulate.destroy(ctx);
-        self.passes.gbuffer.destroy(ctx);
-        self.passes.environment.destroy(ctx);
-        self.passes.light_batch.destroy(ctx);
-        self.passes.resolve.destroy(ctx);
-        self.passes.glow.destroy(ctx);
-        self.passes.tonemap.destroy(ctx);
+        self.pipelines.destroy(ctx);
         self.white_texture.destroy(ctx);
         self.fallback_shadow_map.destroy(ctx);
-        unsafe {
-            ctx.device.destroy_sampler(self.samplers.linear, None);
-            ctx.device.destroy_sampler(self.samplers.nearest, None);
-            ctx.device.destroy_sampler(self.samplers.shadow, None);
-        }
+        self.samplers.destroy(ctx);
     }
 }
 
+/// The samplers; on failure, destroys those already made.
 fn create_samplers(ctx: &Context) -> Result<Samplers> {
     let base = vk::SamplerCreateInfo::default()
         .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
@@ -128,13 +156,27 @@ fn create_samplers(ctx: &Context) -> Result<Samplers> {
     let shadow = nearest
         .compare_enable(true)
         .compare_op(vk::CompareOp::LESS_OR_EQUAL);
-    unsafe {
-        Ok(Samplers {
-            linear: ctx.device.create_sampler(&linear, None)?,
-            nearest: ctx.device.create_sampler(&nearest, None)?,
-            shadow: ctx.device.create_sampler(&shadow, None)?,
-        })
+    let linear_clamp = nearest
+        .mag_filter(vk::Filter::LINEAR)
+        .min_filter(vk::Filter::LINEAR);
+    let mut made = Vec::new();
+    for info in [linear, nearest, shadow, linear_clamp] {
+        match unsafe { ctx.device.create_sampler(&info, None) } {
+            Ok(sampler) => made.push(sampler),
+            Err(e) => {
+                for sampler in made {
+                    unsafe { ctx.device.destroy_sampler(sampler, None) };
+                }
+                return Err(e.into());
+            }
+        }
     }
+    Ok(Samplers {
+        linear: made[0],
+        nearest: made[1],
+        shadow: made[2],
+        linear_clamp: made[3],
+    })
 }
 
 /// A 1x1, one-layer depth array cleared to 1 and left in `READ_ONLY_OPTIMAL`.

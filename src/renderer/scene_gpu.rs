@@ -114,27 +114,39 @@ impl SceneGpu {
         Ok(gpu)
     }
 
+    /// A buffer holding `bytes`, owned by `self.buffers` as soon as it exists (a failed upload
+    /// later leaks none).
+    fn own_buffer(
+        &mut self,
+        ctx: &Context,
+        name: &str,
+        bytes: &[u8],
+        usage: vk::BufferUsageFlags,
+    ) -> Result<vk::Buffer> {
+        let buffer = Buffer::with_data(ctx, name, bytes, usage)?;
+        let handle = buffer.buffer;
+        self.buffers.push(buffer);
+        Ok(handle)
+    }
+
     fn fill(&mut self, renderer: &Renderer, inputs: &SceneInputs) -> Result<()> {
         let ctx = &renderer.ctx;
         let caster_error =
             lod::ERROR_TEXELS * lod::finest_texel(&inputs.caster_bounds, inputs.shadow_resolution);
-        // Every buffer is owned by `self.buffers` as soon as it exists: a failed upload leaks none.
         for mesh in inputs.meshes {
             let vertices = interleave(mesh);
-            self.buffers.push(Buffer::with_data(
+            let vertex_buffer = self.own_buffer(
                 ctx,
                 &format!("{} vertices", mesh.name),
                 as_bytes(&vertices),
                 vk::BufferUsageFlags::VERTEX_BUFFER,
-            )?);
-            let vertex_buffer = self.buffers[self.buffers.len() - 1].buffer;
-            self.buffers.push(Buffer::with_data(
+            )?;
+            let index_buffer = self.own_buffer(
                 ctx,
                 &format!("{} indices", mesh.name),
                 as_bytes(&mesh.indices),
                 vk::BufferUsageFlags::INDEX_BUFFER,
-            )?);
-            let index_buffer = self.buffers[self.buffers.len() - 1].buffer;
+            )?;
             // Shadow maps draw a simplified copy (`shadows::lod`); meshes that cast none, none.
             let (shadow_vertices, shadow_indices, shadow_index_count) =
                 if mesh.casts_shadow && !mesh.indices.is_empty() {
@@ -145,20 +157,18 @@ impl SceneGpu {
                         caster.indices.len() / 3,
                         mesh.triangle_count()
                     );
-                    self.buffers.push(Buffer::with_data(
+                    let positions = self.own_buffer(
                         ctx,
                         &format!("{} caster positions", mesh.name),
                         as_bytes(&caster.positions),
                         vk::BufferUsageFlags::VERTEX_BUFFER,
-                    )?);
-                    let positions = self.buffers[self.buffers.len() - 1].buffer;
-                    self.buffers.push(Buffer::with_data(
+                    )?;
+                    let indices = self.own_buffer(
                         ctx,
                         &format!("{} caster indices", mesh.name),
                         as_bytes(&caster.indices),
                         vk::BufferUsageFlags::INDEX_BUFFER,
-                    )?);
-                    let indices = self.buffers[self.buffers.len() - 1].buffer;
+                    )?;
                     (positions, indices, caster.indices.len() as u32)
                 } else {
                     (vertex_buffer, index_buffer, 0)

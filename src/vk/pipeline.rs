@@ -1,5 +1,9 @@
 //! Graphics pipelines for dynamic rendering, each with one push-descriptor set: a pass records
 //! its descriptors at record time, when the render graph's images exist.
+//!
+//! [`Pipelines`] owns every pipeline: a pass asks it for the pipeline of a [`PipelineDesc`]
+//! and keeps the returned handle; the same description gives the same pipeline, and the owner
+//! alone destroys them, so no pass has a `destroy()` and a failed build leaks nothing.
 
 use anyhow::Result;
 use ash::vk;
@@ -32,6 +36,7 @@ pub enum Blend {
     RunningMean,
 }
 
+#[derive(Debug)]
 pub struct PipelineDesc<'a> {
     pub name: &'a str,
     pub vertex_shader: &'a str,
@@ -57,69 +62,128 @@ pub struct Pipeline {
     pub set_layout: vk::DescriptorSetLayout,
 }
 
-impl Pipeline {
-    pub fn new(ctx: &Context, desc: &PipelineDesc) -> Result<Self> {
-        let bindings: Vec<_> = desc
-            .bindings
-            .iter()
-            .enumerate()
-            .map(|(i, (ty, stages))| {
-                vk::DescriptorSetLayoutBinding::default()
-                    .binding(i as u32)
-                    .descriptor_type(*ty)
-                    .descriptor_count(1)
-                    .stage_flags(*stages)
-            })
-            .collect();
-        let set_layout = unsafe {
-            ctx.device.create_descriptor_set_layout(
-                &vk::DescriptorSetLayoutCreateInfo::default()
-                    .flags(vk::DescriptorSetLayoutCreateFlags::PUSH_DESCRIPTOR_KHR)
-                    .bindings(&bindings),
-                None,
-            )?
-        };
-        let push_ranges = [vk::PushConstantRange {
-            stage_flags: vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
-            offset: 0,
-            size: desc.push_constant_bytes,
-        }];
-        let set_layouts = [set_layout];
-        let mut layout_info = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
-        if desc.push_constant_bytes > 0 {
-            layout_info = layout_info.push_constant_ranges(&push_ranges);
-        }
-        let layout = unsafe { ctx.device.create_pipeline_layout(&layout_info, None)? };
+/// Every pipeline of the renderer, by description.
+#[derive(Default)]
+pub struct Pipelines {
+    /// (the description as text: every field, so equal text is an equal pipeline; pipeline)
+    built: Vec<(String, Pipeline)>,
+}
 
-        let vertex = create_module(ctx, desc.vertex_shader)?;
-        let fragment = match desc.fragment_shader {
-            Some(name) => Some(create_module(ctx, name)?),
-            None => None,
-        };
-        let result = build_pipeline(ctx, desc, layout, vertex, fragment);
-        unsafe {
-            ctx.device.destroy_shader_module(vertex, None);
-            if let Some(f) = fragment {
-                ctx.device.destroy_shader_module(f, None);
+impl Pipelines {
+    /// The pipeline of `desc`, built on first use.
+    pub fn get(&mut self, ctx: &Context, desc: &PipelineDesc) -> Result<Pipeline> {
+        let key = format!("{desc:?}");
+        if let Some((_, pipeline)) = self.built.iter().find(|(k, _)| *k == key) {
+            return Ok(*pipeline);
+        }
+        let pipeline = build(ctx, desc)?;
+        self.built.push((key, pipeline));
+        Ok(pipeline)
+    }
+
+    /// How many distinct pipelines were built.
+    pub fn len(&self) -> usize {
+        self.built.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.built.is_empty()
+    }
+
+    /// Destroys every pipeline (the GPU must be done with them).
+    pub fn destroy(&mut self, ctx: &Context) {
+        for (_, p) in self.built.drain(..) {
+            unsafe {
+                ctx.device.destroy_pipeline(p.pipeline, None);
+                ctx.device.destroy_pipeline_layout(p.layout, None);
+                ctx.device.destroy_descriptor_set_layout(p.set_layout, None);
             }
         }
-        let pipeline = result?;
-        ctx.set_name(pipeline, desc.name);
-        Ok(Pipeline {
-            pipeline,
-            layout,
-            set_layout,
-        })
     }
+}
 
-    pub fn destroy(&self, ctx: &Context) {
-        unsafe {
-            ctx.device.destroy_pipeline(self.pipeline, None);
-            ctx.device.destroy_pipeline_layout(self.layout, None);
-            ctx.device
-                .destroy_descriptor_set_layout(self.set_layout, None);
+/// Builds the pipeline of `desc`; on failure, destroys what it had created.
+fn build(ctx: &Context, desc: &PipelineDesc) -> Result<Pipeline> {
+    let bindings: Vec<_> = desc
+        .bindings
+        .iter()
+        .enumerate()
+        .map(|(i, (ty, stages))| {
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(i as u32)
+                .descriptor_type(*ty)
+                .descriptor_count(1)
+                .stage_flags(*stages)
+        })
+        .collect();
+    let set_layout = unsafe {
+        ctx.device.create_descriptor_set_layout(
+            &vk::DescriptorSetLayoutCreateInfo::default()
+                .flags(vk::DescriptorSetLayoutCreateFlags::PUSH_DESCRIPTOR_KHR)
+                .bindings(&bindings),
+            None,
+        )?
+    };
+    let push_ranges = [vk::PushConstantRange {
+        stage_flags: vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+        offset: 0,
+        size: desc.push_constant_bytes,
+    }];
+    let set_layouts = [set_layout];
+    let mut layout_info = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
+    if desc.push_constant_bytes > 0 {
+        layout_info = layout_info.push_constant_ranges(&push_ranges);
+    }
+    let layout = match unsafe { ctx.device.create_pipeline_layout(&layout_info, None) } {
+        Ok(layout) => layout,
+        Err(e) => {
+            unsafe { ctx.device.destroy_descriptor_set_layout(set_layout, None) };
+            return Err(e.into());
+        }
+    };
+    let result = build_with_shaders(ctx, desc, layout);
+    match result {
+        Ok(pipeline) => {
+            ctx.set_name(pipeline, desc.name);
+            Ok(Pipeline {
+                pipeline,
+                layout,
+                set_layout,
+            })
+        }
+        Err(e) => {
+            unsafe {
+                ctx.device.destroy_pipeline_layout(layout, None);
+                ctx.device.destroy_descriptor_set_layout(set_layout, None);
+            }
+            Err(e)
         }
     }
+}
+
+/// Compiles `desc`'s shader modules, builds the pipeline, and destroys the modules.
+fn build_with_shaders(
+    ctx: &Context,
+    desc: &PipelineDesc,
+    layout: vk::PipelineLayout,
+) -> Result<vk::Pipeline> {
+    let vertex = create_module(ctx, desc.vertex_shader)?;
+    let fragment = match desc.fragment_shader.map(|name| create_module(ctx, name)) {
+        Some(Ok(module)) => Some(module),
+        Some(Err(e)) => {
+            unsafe { ctx.device.destroy_shader_module(vertex, None) };
+            return Err(e);
+        }
+        None => None,
+    };
+    let result = build_pipeline(ctx, desc, layout, vertex, fragment);
+    unsafe {
+        ctx.device.destroy_shader_module(vertex, None);
+        if let Some(f) = fragment {
+            ctx.device.destroy_shader_module(f, None);
+        }
+    }
+    result
 }
 
 fn build_pipeline(
