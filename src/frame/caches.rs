@@ -86,6 +86,8 @@ pub fn ensure_running_mean(
         return Ok(());
     }
     if let Some(mut old) = mean.take() {
+        // A frame in flight may still read it.
+        unsafe { ctx.device.device_wait_idle()? };
         old.destroy(ctx);
     }
     *mean = Some(RunningMean::new(ctx, width, height, limit)?);
@@ -104,7 +106,8 @@ pub fn ensure_shadow_cache(
         return Ok(());
     }
     if let Some(mut old) = cache.take() {
-        // The executor waited for the last frame: nothing uses the old maps.
+        // A frame in flight may still read them.
+        unsafe { ctx.device.device_wait_idle()? };
         old.destroy(ctx);
     }
     let bytes = u64::from(resolution).pow(2) * 2 * u64::from(maps.max(1));

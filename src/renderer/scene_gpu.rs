@@ -14,7 +14,7 @@ use crate::passes::{
 };
 use crate::scene::{Aabb, Mesh, Texture, WrapMode};
 use crate::shadows::{cluster_lights, fit_projection, lod};
-use crate::vk::{Buffer, Context, Image};
+use crate::vk::{Buffer, Context, Image, FRAMES_IN_FLIGHT};
 
 /// A scene's meshes, lights, environment and per-frame constants on the GPU.
 pub struct SceneGpu {
@@ -24,7 +24,11 @@ pub struct SceneGpu {
     samplers: Vec<vk::Sampler>,
     environment: Image,
     reflected_environment: Image,
-    frame: Buffer,
+    /// One copy of the frame data per frame in flight (`crate::vk::FRAMES_IN_FLIGHT`): the
+    /// window writes the next frame's camera while the GPU still reads the last frame's.
+    frames: Vec<Buffer>,
+    /// The copy this frame writes and binds.
+    frame_copy: usize,
     frame_data: FrameData,
     lights: Buffer,
     shadow_maps: Buffer,
@@ -82,12 +86,17 @@ impl SceneGpu {
                 }
                 .glossy_chain(),
             )?,
-            frame: Buffer::with_data(
-                ctx,
-                "frame",
-                &[0; std::mem::size_of::<FrameData>()],
-                vk::BufferUsageFlags::UNIFORM_BUFFER,
-            )?,
+            frames: (0..FRAMES_IN_FLIGHT)
+                .map(|_| {
+                    Buffer::with_data(
+                        ctx,
+                        "frame",
+                        &[0; std::mem::size_of::<FrameData>()],
+                        vk::BufferUsageFlags::UNIFORM_BUFFER,
+                    )
+                })
+                .collect::<Result<_>>()?,
+            frame_copy: 0,
             frame_data: FrameData::zeroed(),
             lights: Buffer::with_data(
                 ctx,
@@ -283,11 +292,19 @@ impl SceneGpu {
 
     fn write_frame_data(&mut self) {
         let bytes = as_bytes(std::slice::from_ref(&self.frame_data));
-        self.frame.mapped_mut()[..bytes.len()].copy_from_slice(bytes);
+        self.frames[self.frame_copy].mapped_mut()[..bytes.len()].copy_from_slice(bytes);
     }
 
-    /// Moves the camera without uploading anything else (the GPU must not be using the frame
-    /// data: the executor waits for each frame).
+    /// Makes copy `copy` (mod `FRAMES_IN_FLIGHT`) of the frame data the one the next frame
+    /// writes and binds, and fills it: the frame in flight `copy` (its fence waited) renders
+    /// from it.
+    pub fn use_frame_copy(&mut self, copy: usize) {
+        self.frame_copy = copy % FRAMES_IN_FLIGHT;
+        self.write_frame_data();
+    }
+
+    /// Moves the camera without uploading anything else (the GPU must not be using the
+    /// current copy of the frame data: see [`SceneGpu::use_frame_copy`]).
     pub fn set_camera(&mut self, view_proj: Mat4, camera_position: Vec3) {
         self.frame_data.view_proj = view_proj.to_cols_array_2d();
         self.frame_data.inv_view_proj = view_proj.inverse().to_cols_array_2d();
@@ -307,7 +324,7 @@ impl SceneGpu {
 
     pub fn bindings(&self, renderer: &Renderer) -> FrameBindings {
         FrameBindings {
-            frame: self.frame.buffer,
+            frame: self.frames[self.frame_copy].buffer,
             lights: self.lights.buffer,
             light_count: self.light_count,
             shadow_maps: self.shadow_maps.buffer,
@@ -329,7 +346,9 @@ impl SceneGpu {
         }
         self.environment.destroy(ctx);
         self.reflected_environment.destroy(ctx);
-        self.frame.destroy(ctx);
+        for frame in &mut self.frames {
+            frame.destroy(ctx);
+        }
         self.lights.destroy(ctx);
         self.shadow_maps.destroy(ctx);
     }

@@ -1,8 +1,9 @@
 //! `probelight view`: the frame in a window. Every redraw declares the frame as a render graph
 //! that ends in the window's swapchain image (`frame::declare_presented`), compiles it (or gets
-//! back the plan of a recent frame of the same shape), executes it on a kept [`Executor`]
-//! (transient images and query pool live across frames) and presents it. The shadow maps live
-//! in a [`ShadowCache`] across frames: a redraw after a camera move renders none; the HDR image
+//! back the plan of a recent frame of the same shape), and queues it without waiting: two
+//! frames are in flight, each in its own slot (`slots.rs`: command buffer, fence, semaphores,
+//! and an executor that keeps its transient images and query pool). The shadow maps live in a
+//! [`ShadowCache`] across frames: a redraw after a camera move renders none; the HDR image
 //! lives in a [`RunningMean`]: a redraw after an exposure or glow change only post-processes it.
 //!
 //! Controls: drag with the left mouse button to orbit around the camera target, the wheel to
@@ -31,13 +32,15 @@ use crate::passes::glow::GlowSettings;
 use crate::passes::shadow::ShadowCache;
 use crate::renderer::{Renderer, SceneGpu, DEFAULT_HDR_FORMAT};
 use crate::vk::swapchain::{self, Acquired, Surface, Swapchain};
-use crate::vk::{ContextOptions, ExecuteOptions, Executor, Imports};
+use crate::vk::{ContextOptions, ExecuteOptions, Imports, Submission};
 
 /// How many frames a still view is refined for by default.
 mod orbit;
+mod slots;
 mod stats;
 
 pub use orbit::Orbit;
+use slots::FrameSlots;
 use stats::FrameStats;
 
 const DEFAULT_REFINEMENT_FRAMES: u32 = 64;
@@ -84,7 +87,7 @@ pub fn run(args: &ViewArgs, mut context: ContextOptions) -> Result<()> {
             bail!("--orbit: expected a finite number of degrees, got {deg}");
         }
     }
-    let mut app = App::new(job, renderer, settings, display, args.frames);
+    let mut app = App::new(job, renderer, settings, display, args.frames)?;
     app.orbit_per_frame = args.orbit.unwrap_or(0.0).to_radians();
     crate::accumulate::check_frames(args.accumulate)?;
     app.accumulate_limit = args.accumulate;
@@ -146,8 +149,8 @@ struct App {
     shadow_cache: Option<ShadowCache>,
     /// The running mean of a still view (none with `--accumulate 1`).
     mean: Option<RunningMean>,
-    /// The plan, transient images and query pool, kept across frames.
-    executor: Executor,
+    /// The frames in flight: each with its command buffer, fence, semaphores and executor.
+    slots: FrameSlots,
     /// Refine a still view for at most this many frames.
     accumulate_limit: u32,
     /// Which frame's light set the scene holds (0: the job's own).
@@ -172,9 +175,10 @@ impl App {
         settings: FrameSettings,
         display: RawDisplayHandle,
         frame_limit: Option<u32>,
-    ) -> Self {
+    ) -> Result<Self> {
         let orbit = Orbit::from_camera(&job.scene.camera);
-        App {
+        let slots = FrameSlots::new(&renderer.ctx)?;
+        Ok(App {
             job,
             renderer,
             glow: settings.glow.unwrap_or_default(),
@@ -186,7 +190,6 @@ impl App {
             scene: None,
             shadow_cache: None,
             mean: None,
-            executor: Executor::new(),
             accumulate_limit: 1,
             lights_frame: 0,
             camera_stale: true,
@@ -195,13 +198,26 @@ impl App {
             drag_from: None,
             resized: false,
             stats: FrameStats::default(),
+            slots,
             error: None,
-        }
+        })
     }
 
     /// Destroys every Vulkan object (the renderer last), then reports the first error, or the
     /// validation layer's complaints, or the frame times.
     fn finish(mut self) -> Result<FrameStats> {
+        let ctx = &self.renderer.ctx;
+        // The frames in flight complete first; after an error only the device is waited for.
+        if self.error.is_none() {
+            match self.slots.finish(ctx) {
+                Ok(times) => self
+                    .stats
+                    .timings
+                    .extend(times.into_iter().map(|t| (t.wall_ms, t))),
+                Err(e) => self.error = Some(e),
+            }
+        }
+        self.slots.destroy(ctx);
         self.close_window();
         let ctx = &self.renderer.ctx;
         if let Some(mut scene) = self.scene.take() {
@@ -213,7 +229,6 @@ impl App {
         if let Some(mut mean) = self.mean.take() {
             mean.destroy(ctx);
         }
-        self.executor.destroy(ctx);
         if let Some(e) = self.error.take() {
             return Err(e);
         }
@@ -295,6 +310,11 @@ impl App {
             }
         }
         let started = Instant::now();
+        // The next frame slot: its last frame completed; its times arrive now.
+        let (slot, completed) = self.slots.next_slot(ctx)?;
+        if let Some(timings) = completed {
+            self.stats.timings.push((timings.wall_ms, timings));
+        }
         if self.scene.is_none() {
             self.scene = Some(self.job.upload(&self.renderer, &self.settings)?);
         }
@@ -314,10 +334,13 @@ impl App {
             self.camera_stale = false;
         }
         // Frame k of a still view: sub-pixel jitter and light set k (k = 0: the plain frame).
-        // A finished mean is only shown again (post-processing alone). The executor waited for
-        // the GPU after the last frame: nothing reads the old data.
+        // A finished mean is only shown again (post-processing alone).
         let k = self.mean.as_ref().map_or(0, |m| m.frames);
         let finished = self.mean.as_ref().is_some_and(RunningMean::is_finished);
+        if let Some(scene) = self.scene.as_mut() {
+            // This slot's copy of the frame data: the other frame in flight reads its own.
+            scene.use_frame_copy(slot);
+        }
         if let Some(scene) = self.scene.as_mut().filter(|_| !finished) {
             let view_proj = self.job.view_projection(&self.settings);
             if k == 0 && self.lights_frame == 0 {
@@ -326,6 +349,8 @@ impl App {
                 let lights = accumulate::light_set(&self.job, k);
                 let (w, h) = (self.settings.width, self.settings.height);
                 let view_proj = accumulate::jittered(view_proj, accumulate::jitter(k), w, h);
+                // New lights replace buffers the frame in flight may still read.
+                unsafe { ctx.device.device_wait_idle()? };
                 scene.set_lights(
                     ctx,
                     &self.job.scene_inputs(&self.settings, &lights, view_proj),
@@ -336,7 +361,8 @@ impl App {
         let Some(scene) = self.scene.as_ref() else {
             return Ok(Drawn::Hidden);
         };
-        let index = match target.swapchain.acquire(ctx)? {
+        let frame_slot = self.slots.slot(slot);
+        let index = match target.swapchain.acquire(frame_slot.acquired)? {
             Acquired::Image(index) => index,
             Acquired::OutOfDate => return Ok(Drawn::Retry),
         };
@@ -346,10 +372,11 @@ impl App {
             self.settings.shadow_resolution,
             scene.shadow_map_count,
         )?;
+        let frame_slot = self.slots.slot(slot);
         let mut caches = FrameCaches {
             shadows: self.shadow_cache.as_mut(),
             mean: self.mean.as_mut(),
-            executor: Some(&mut self.executor),
+            executor: None,
         };
         let (shaded, swapchain_id) = frame::declare_presented(
             &self.renderer,
@@ -362,7 +389,7 @@ impl App {
             &self.renderer,
             shaded.graph,
             &self.settings,
-            caches.executor.as_deref_mut().map(|e| &mut e.plans),
+            Some(&mut frame_slot.executor.plans),
         )?;
         // No image view: the graph only blits into the swapchain image.
         let imports = caches.imports(
@@ -380,16 +407,31 @@ impl App {
         let options = ExecuteOptions {
             poison_transients: self.settings.poison_transients,
         };
-        let timings = caches.execute(ctx, &mut compiled, &imports, &options);
-        caches.frame_finished(timings.is_ok());
-        let timings = timings?;
-        target.swapchain.present(ctx, index)?;
+        let rendered = self
+            .slots
+            .rendered(ctx, index, target.swapchain.images.len())?;
+        let frame_slot = self.slots.slot(slot);
+        let submitted = frame_slot.executor.submit(
+            ctx,
+            &mut compiled,
+            &imports,
+            &options,
+            &Submission {
+                cmd: frame_slot.cmd,
+                // The first use of the swapchain image (a blit) waits for the acquire.
+                wait: &[(frame_slot.acquired, vk::PipelineStageFlags2::ALL_COMMANDS)],
+                signal: &[rendered],
+                fence: frame_slot.done,
+            },
+        );
+        caches.frame_finished(submitted.is_ok());
+        submitted?;
+        target.swapchain.present(ctx, index, rendered)?;
         let ms = started.elapsed().as_secs_f64() * 1e3;
         self.stats.frames += 1;
         self.stats.total_ms += ms;
         self.stats.width = self.settings.width;
         self.stats.height = self.settings.height;
-        self.stats.timings.push((ms, timings.clone()));
         if self.orbit_per_frame != 0.0 {
             self.orbit.yaw += self.orbit_per_frame;
             self.camera_stale = true;
@@ -400,15 +442,19 @@ impl App {
             Some(mean) => format!(", refining {}/{}", mean.frames, mean.limit),
             None => String::new(),
         };
+        let gpu_ms = self
+            .stats
+            .timings
+            .last()
+            .map_or(0.0, |(_, t)| t.gpu_total_ms);
         target.window.set_title(&format!(
-            "probelight — {}x{}, {} lights, shadows {}, glow {}, exposure {:.2}{refinement} — {ms:.1} ms/frame (GPU {:.1} ms)",
+            "probelight — {}x{}, {} lights, shadows {}, glow {}, exposure {:.2}{refinement} — {ms:.1} ms/frame (GPU {gpu_ms:.1} ms)",
             self.settings.width,
             self.settings.height,
             scene.light_count,
             on_off(self.settings.shadows),
             on_off(self.settings.glow.is_some()),
             self.settings.exposure,
-            timings.gpu_total_ms,
         ));
         Ok(Drawn::Presented)
     }

@@ -300,10 +300,11 @@ impl TransientKey {
     }
 }
 
-/// Executes plans frame after frame and keeps what they can share: the last compiled plan
-/// ([`PlanCache`]: a frame of the same shape is not compiled again), the transient images
-/// with their memory (kept while the plan's transients are the same) and the timestamp query
-/// pool. Each frame is waited for, so the next one may reuse everything.
+/// Executes plans frame after frame and keeps what they can share: the recent plans
+/// ([`PlanCache`]: a frame of a kept shape is not compiled again), the transient images with
+/// their memory (kept while the plan's transients are the same) and the timestamp query pool.
+/// [`Executor::execute`] waits for its frame; [`Executor::submit`] does not (frames in flight:
+/// one executor per frame slot, reused once the slot's fence signalled).
 #[derive(Default)]
 pub struct Executor {
     pub plans: PlanCache,
@@ -311,6 +312,25 @@ pub struct Executor {
     query_pool: Option<(vk::QueryPool, u32)>,
     /// Frames that created their transients (the first, and every change of them).
     pub transient_builds: u64,
+    /// The frame [`Executor::submit`] queued, until [`Executor::completed`] reads its times.
+    pending: Option<Pending>,
+}
+
+/// A frame queued without a host wait (frames in flight): the command buffer to record it in,
+/// the semaphores it waits for (with the stages that wait) and signals, and the fence that
+/// signals when it completed.
+pub struct Submission<'a> {
+    pub cmd: vk::CommandBuffer,
+    pub wait: &'a [(vk::Semaphore, vk::PipelineStageFlags2)],
+    pub signal: &'a [vk::Semaphore],
+    pub fence: vk::Fence,
+}
+
+/// What a queued frame's timings need once it completed.
+struct Pending {
+    names: Vec<String>,
+    cpu_record_ms: f64,
+    submitted: Instant,
 }
 
 impl Executor {
@@ -328,15 +348,7 @@ impl Executor {
         options: &ExecuteOptions,
     ) -> Result<FrameTimings> {
         let wall = Instant::now();
-        let key = TransientKey::of(&graph.plan, options);
-        if self.transients.as_ref().map(|(k, _)| k) != Some(&key) {
-            if let Some((_, mut old)) = self.transients.take() {
-                old.destroy(ctx);
-            }
-            let created = Transients::create(ctx, &graph.plan, options)?;
-            self.transients = Some((key, created));
-            self.transient_builds += 1;
-        }
+        self.ensure_transients(ctx, &graph.plan, options)?;
         let query_pool = self.query_pool(ctx, (graph.plan.passes.len() as u32 * 2).max(2))?;
         let (_, transients) = self.transients.as_ref().expect("made above");
         let result = record_and_submit(ctx, graph, imports, transients, query_pool, options);
@@ -347,6 +359,104 @@ impl Executor {
         let mut timings = result?;
         timings.wall_ms = wall.elapsed().as_secs_f64() * 1e3;
         Ok(timings)
+    }
+
+    /// Records `graph` into `submission.cmd` and queues it as `submission` says, without
+    /// waiting. Until the submission's fence signals, the frame owns this executor's transient
+    /// images and query pool: the caller waits for that fence before the executor's next frame
+    /// (and then reads the frame's times with [`Executor::completed`]).
+    pub fn submit(
+        &mut self,
+        ctx: &Context,
+        graph: &mut CompiledGraph<RecordCtx>,
+        imports: &Imports,
+        options: &ExecuteOptions,
+        submission: &Submission,
+    ) -> Result<()> {
+        let submitted = Instant::now();
+        self.ensure_transients(ctx, &graph.plan, options)?;
+        let query_pool = self.query_pool(ctx, (graph.plan.passes.len() as u32 * 2).max(2))?;
+        let (_, transients) = self.transients.as_ref().expect("made above");
+        let (images, buffers) = bind_resources(&graph.plan, imports, transients)?;
+        let cmd = submission.cmd;
+        let cpu = Instant::now();
+        unsafe {
+            ctx.device.begin_command_buffer(
+                cmd,
+                &vk::CommandBufferBeginInfo::default()
+                    .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+            )?;
+            record(ctx, graph, images, buffers, query_pool, options, cmd);
+            ctx.device.end_command_buffer(cmd)?;
+        }
+        let cpu_record_ms = cpu.elapsed().as_secs_f64() * 1e3;
+        let waits: Vec<_> = submission
+            .wait
+            .iter()
+            .map(|&(semaphore, stages)| {
+                vk::SemaphoreSubmitInfo::default()
+                    .semaphore(semaphore)
+                    .stage_mask(stages)
+            })
+            .collect();
+        let signals: Vec<_> = submission
+            .signal
+            .iter()
+            .map(|&semaphore| {
+                vk::SemaphoreSubmitInfo::default()
+                    .semaphore(semaphore)
+                    .stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+            })
+            .collect();
+        let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(cmd)];
+        let info = vk::SubmitInfo2::default()
+            .wait_semaphore_infos(&waits)
+            .command_buffer_infos(&cmds)
+            .signal_semaphore_infos(&signals);
+        unsafe {
+            // Reset only now: every error above leaves the fence signalled, so whoever waits
+            // for it next does not wait for a frame that was never queued.
+            ctx.device.reset_fences(&[submission.fence])?;
+            ctx.device
+                .queue_submit2(ctx.queue, &[info], submission.fence)
+                .context("vkQueueSubmit2 failed")?;
+        }
+        self.pending = Some(Pending {
+            names: graph.plan.passes.iter().map(|p| p.name.clone()).collect(),
+            cpu_record_ms,
+            submitted,
+        });
+        Ok(())
+    }
+
+    /// The times of the frame last [`Executor::submit`]ted, once its fence has signalled
+    /// (`None` if there is none). `wall_ms` runs from the submit call to this call.
+    pub fn completed(&mut self, ctx: &Context) -> Option<FrameTimings> {
+        let pending = self.pending.take()?;
+        let (pool, _) = self.query_pool?;
+        let mut timings = read_timings(ctx, &pending.names, pool);
+        timings.cpu_record_ms = pending.cpu_record_ms;
+        timings.wall_ms = pending.submitted.elapsed().as_secs_f64() * 1e3;
+        Some(timings)
+    }
+
+    /// Makes the kept transients those of `plan` (the GPU must be done with the old ones).
+    fn ensure_transients(
+        &mut self,
+        ctx: &Context,
+        plan: &Plan,
+        options: &ExecuteOptions,
+    ) -> Result<()> {
+        let key = TransientKey::of(plan, options);
+        if self.transients.as_ref().map(|(k, _)| k) != Some(&key) {
+            if let Some((_, mut old)) = self.transients.take() {
+                old.destroy(ctx);
+            }
+            let created = Transients::create(ctx, plan, options)?;
+            self.transients = Some((key, created));
+            self.transient_builds += 1;
+        }
+        Ok(())
     }
 
     /// A pool of at least `count` timestamp queries, reset.
@@ -405,7 +515,25 @@ fn record_and_submit(
     query_pool: vk::QueryPool,
     options: &ExecuteOptions,
 ) -> Result<FrameTimings> {
-    let plan = graph.plan.clone();
+    let (images, buffers) = bind_resources(&graph.plan, imports, transients)?;
+    let cpu = Instant::now();
+    ctx.run_commands(|cmd| record(ctx, graph, images, buffers, query_pool, options, cmd))?;
+    let cpu_record_ms = cpu.elapsed().as_secs_f64() * 1e3;
+    let names: Vec<String> = graph.plan.passes.iter().map(|p| p.name.clone()).collect();
+    let mut timings = read_timings(ctx, &names, query_pool);
+    timings.cpu_record_ms = cpu_record_ms;
+    Ok(timings)
+}
+
+/// A frame's images and buffers, indexed by `ResourceId` (`None`: not live in this plan).
+type BoundResources = (Vec<Option<BoundImage>>, Vec<Option<vk::Buffer>>);
+
+/// Every image and buffer of the plan, looked up by id: the kept transients and the imports.
+fn bind_resources(
+    plan: &Plan,
+    imports: &Imports,
+    transients: &Transients,
+) -> Result<BoundResources> {
     let mut images = vec![None; plan.images.len()];
     let imported = imports
         .images
@@ -433,102 +561,110 @@ fn record_and_submit(
             bail!("imported image '{}' was not provided", planned.name);
         }
     }
+    Ok((images, buffers))
+}
 
-    let query_count = (plan.passes.len() as u32 * 2).max(2);
-
-    let cpu = Instant::now();
-    let push_descriptor = ctx.push_descriptor.clone();
-    let submit = ctx.run_commands(|cmd| {
-        let mut rec = RecordCtx {
-            device: ctx.device.clone(),
-            push_descriptor,
-            cmd,
-            images,
-            buffers,
-            render_extent: vk::Extent2D::default(),
-        };
-        for (index, pass) in plan.passes.iter().enumerate() {
-            begin_label(ctx, cmd, &pass.name);
-            unsafe {
-                ctx.device.cmd_write_timestamp2(
-                    cmd,
-                    vk::PipelineStageFlags2::TOP_OF_PIPE,
-                    query_pool,
-                    index as u32 * 2,
-                )
-            };
-            issue_barriers(ctx, &rec, &plan, &pass.image_barriers, options);
-            issue_buffer_barriers(ctx, &rec, &pass.buffer_barriers);
-            let rendering = !pass.color_attachments.is_empty() || pass.depth_attachment.is_some();
-            if rendering {
-                let (w, h) = pass
-                    .render_extent
-                    .unwrap_or((plan.output_width, plan.output_height));
-                rec.render_extent = vk::Extent2D {
-                    width: w,
-                    height: h,
-                };
-                begin_rendering(
-                    ctx,
-                    &rec,
-                    &plan,
-                    &pass.color_attachments,
-                    pass.depth_attachment.as_ref(),
-                );
-            }
-            graph.record_pass(pass.id, &mut rec);
-            if rendering {
-                unsafe { ctx.device.cmd_end_rendering(cmd) };
-            }
-            unsafe {
-                ctx.device.cmd_write_timestamp2(
-                    cmd,
-                    vk::PipelineStageFlags2::ALL_COMMANDS,
-                    query_pool,
-                    index as u32 * 2 + 1,
-                )
-            };
-            end_label(ctx, cmd);
-        }
-        // After the last pass: imported images to their final layouts, and imported buffers
-        // made visible to the host (readback).
-        issue_barriers(
-            ctx,
-            &rec,
-            &plan,
-            &plan.final_barriers,
-            &ExecuteOptions::default(),
-        );
-        issue_buffer_barriers(ctx, &rec, &plan.final_buffer_barriers);
-    });
-    let cpu_record_ms = cpu.elapsed().as_secs_f64() * 1e3;
-
-    let mut timings = FrameTimings {
-        cpu_record_ms,
-        ..Default::default()
+/// Records the plan into `cmd`: each pass between two timestamps and in a debug label, its
+/// barriers, its dynamic rendering, its callback; then the final transitions.
+fn record(
+    ctx: &Context,
+    graph: &mut CompiledGraph<RecordCtx>,
+    images: Vec<Option<BoundImage>>,
+    buffers: Vec<Option<vk::Buffer>>,
+    query_pool: vk::QueryPool,
+    options: &ExecuteOptions,
+    cmd: vk::CommandBuffer,
+) {
+    let plan = graph.plan.clone();
+    let mut rec = RecordCtx {
+        device: ctx.device.clone(),
+        push_descriptor: ctx.push_descriptor.clone(),
+        cmd,
+        images,
+        buffers,
+        render_extent: vk::Extent2D::default(),
     };
-    if submit.is_ok() && !plan.passes.is_empty() {
-        let mut stamps = vec![0u64; query_count as usize];
-        let read = unsafe {
-            ctx.device.get_query_pool_results(
+    for (index, pass) in plan.passes.iter().enumerate() {
+        begin_label(ctx, cmd, &pass.name);
+        unsafe {
+            ctx.device.cmd_write_timestamp2(
+                cmd,
+                vk::PipelineStageFlags2::TOP_OF_PIPE,
                 query_pool,
-                0,
-                &mut stamps,
-                vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+                index as u32 * 2,
             )
         };
-        if read.is_ok() {
-            let period = ctx.properties.limits.timestamp_period as f64;
-            for (i, pass) in plan.passes.iter().enumerate() {
-                let ns = stamps[2 * i + 1].saturating_sub(stamps[2 * i]) as f64 * period;
-                timings.passes.push((pass.name.clone(), ns * 1e-6));
-            }
-            let total = stamps[2 * plan.passes.len() - 1].saturating_sub(stamps[0]) as f64 * period;
-            timings.gpu_total_ms = total * 1e-6;
+        issue_barriers(ctx, &rec, &plan, &pass.image_barriers, options);
+        issue_buffer_barriers(ctx, &rec, &pass.buffer_barriers);
+        let rendering = !pass.color_attachments.is_empty() || pass.depth_attachment.is_some();
+        if rendering {
+            let (w, h) = pass
+                .render_extent
+                .unwrap_or((plan.output_width, plan.output_height));
+            rec.render_extent = vk::Extent2D {
+                width: w,
+                height: h,
+            };
+            begin_rendering(
+                ctx,
+                &rec,
+                &plan,
+                &pass.color_attachments,
+                pass.depth_attachment.as_ref(),
+            );
         }
+        graph.record_pass(pass.id, &mut rec);
+        if rendering {
+            unsafe { ctx.device.cmd_end_rendering(cmd) };
+        }
+        unsafe {
+            ctx.device.cmd_write_timestamp2(
+                cmd,
+                vk::PipelineStageFlags2::ALL_COMMANDS,
+                query_pool,
+                index as u32 * 2 + 1,
+            )
+        };
+        end_label(ctx, cmd);
     }
-    submit?;
-    Ok(timings)
+    // After the last pass: imported images to their final layouts, and imported buffers
+    // made visible to the host (readback).
+    issue_barriers(
+        ctx,
+        &rec,
+        &plan,
+        &plan.final_barriers,
+        &ExecuteOptions::default(),
+    );
+    issue_buffer_barriers(ctx, &rec, &plan.final_buffer_barriers);
+}
+
+/// The GPU time of each pass (`names`, in execution order) from a completed frame's
+/// timestamps; empty where they cannot be read.
+fn read_timings(ctx: &Context, names: &[String], query_pool: vk::QueryPool) -> FrameTimings {
+    let mut timings = FrameTimings::default();
+    if names.is_empty() {
+        return timings;
+    }
+    let mut stamps = vec![0u64; names.len() * 2];
+    let read = unsafe {
+        ctx.device.get_query_pool_results(
+            query_pool,
+            0,
+            &mut stamps,
+            vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+        )
+    };
+    if read.is_ok() {
+        let period = ctx.properties.limits.timestamp_period as f64;
+        for (i, name) in names.iter().enumerate() {
+            let ns = stamps[2 * i + 1].saturating_sub(stamps[2 * i]) as f64 * period;
+            timings.passes.push((name.clone(), ns * 1e-6));
+        }
+        let total = stamps[2 * names.len() - 1].saturating_sub(stamps[0]) as f64 * period;
+        timings.gpu_total_ms = total * 1e-6;
+    }
+    timings
 }
 
 fn begin_label(ctx: &Context, cmd: vk::CommandBuffer, name: &str) {

@@ -10,5 +10,10 @@ pub mod shaders;
 pub mod swapchain;
 
 pub use context::{Context, ContextOptions};
-pub use executor::{execute, ExecuteOptions, Executor, FrameTimings, Imports, RecordCtx};
+pub use executor::{
+    execute, ExecuteOptions, Executor, FrameTimings, Imports, RecordCtx, Submission,
+};
 pub use memory::{Buffer, Image};
+
+/// How many frames the window lets the GPU work on while the CPU prepares the next.
+pub const FRAMES_IN_FLIGHT: usize = 2;

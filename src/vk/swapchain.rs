@@ -1,9 +1,9 @@
 //! A window surface and its swapchain: creation, recreation on resize, acquire and present.
 //!
-//! Synchronisation: [`crate::vk::execute`] submits a frame and waits for it on the host, so
-//! there is one frame in flight. The image is acquired with a fence that is waited before
-//! the frame is recorded, and presented without wait semaphores: by then the GPU work that
-//! wrote it has completed (the executor's fence), so nothing is left to wait for.
+//! Synchronisation (frames in flight, `src/view/slots.rs`): an image is acquired with a
+//! semaphore that the frame's submission waits for before it writes the image; the submission
+//! signals a semaphore of that image, which presentation waits for. The host waits for
+//! nothing here.
 
 use anyhow::{anyhow, bail, Context as _, Result};
 use ash::vk;
@@ -76,14 +76,13 @@ pub enum Acquired {
     OutOfDate,
 }
 
-/// The swapchain of a [`Surface`], its images, and the fence that acquires them.
+/// The swapchain of a [`Surface`] and its images.
 pub struct Swapchain {
     loader: ash::khr::swapchain::Device,
     swapchain: vk::SwapchainKHR,
     pub images: Vec<vk::Image>,
     pub format: vk::Format,
     pub extent: vk::Extent2D,
-    acquired: vk::Fence,
     /// See [`Swapchain::is_stale`].
     stale: bool,
 }
@@ -94,17 +93,12 @@ impl Swapchain {
     /// has no area, e.g. a minimised window.
     pub fn new(ctx: &Context, surface: &Surface, extent: vk::Extent2D) -> Result<Self> {
         let loader = ash::khr::swapchain::Device::new(&ctx.instance, &ctx.device);
-        let acquired = unsafe {
-            ctx.device
-                .create_fence(&vk::FenceCreateInfo::default(), None)?
-        };
         let mut swapchain = Swapchain {
             loader,
             swapchain: vk::SwapchainKHR::null(),
             images: Vec::new(),
             format: vk::Format::UNDEFINED,
             extent: vk::Extent2D::default(),
-            acquired,
             stale: true,
         };
         if let Err(e) = swapchain.rebuild(ctx, surface, extent) {
@@ -204,14 +198,15 @@ impl Swapchain {
         Ok(())
     }
 
-    /// Waits for the next image (at most ten seconds).
-    pub fn acquire(&mut self, ctx: &Context) -> Result<Acquired> {
+    /// The next image's index (waiting at most ten seconds for one); `acquired` is signalled
+    /// when the image may be written.
+    pub fn acquire(&mut self, acquired: vk::Semaphore) -> Result<Acquired> {
         let result = unsafe {
             self.loader.acquire_next_image(
                 self.swapchain,
                 ACQUIRE_TIMEOUT_NS,
-                vk::Semaphore::null(),
-                self.acquired,
+                acquired,
+                vk::Fence::null(),
             )
         };
         let index = match result {
@@ -228,21 +223,17 @@ impl Swapchain {
             }
             Err(e) => return Err(anyhow!("vkAcquireNextImageKHR failed: {e}")),
         };
-        unsafe {
-            ctx.device
-                .wait_for_fences(&[self.acquired], true, ACQUIRE_TIMEOUT_NS)
-                .context("waiting for a swapchain image")?;
-            ctx.device.reset_fences(&[self.acquired])?;
-        }
         Ok(Acquired::Image(index))
     }
 
-    /// Queues image `index` for presentation; it must be in `PRESENT_SRC_KHR` and the work that
-    /// wrote it complete.
-    pub fn present(&mut self, ctx: &Context, index: u32) -> Result<()> {
+    /// Queues image `index` for presentation once `rendered` is signalled (by the submission
+    /// that left the image in `PRESENT_SRC_KHR`).
+    pub fn present(&mut self, ctx: &Context, index: u32, rendered: vk::Semaphore) -> Result<()> {
         let swapchains = [self.swapchain];
         let indices = [index];
+        let waits = [rendered];
         let info = vk::PresentInfoKHR::default()
+            .wait_semaphores(&waits)
             .swapchains(&swapchains)
             .image_indices(&indices);
         match unsafe { self.loader.queue_present(ctx.queue, &info) } {
@@ -256,9 +247,7 @@ impl Swapchain {
     pub fn destroy(&mut self, ctx: &Context) {
         unsafe {
             let _ = ctx.device.device_wait_idle();
-            ctx.device.destroy_fence(self.acquired, None);
         }
-        self.acquired = vk::Fence::null();
         self.retire();
     }
 
