@@ -25,6 +25,7 @@ layout(push_constant) uniform Material {
 layout(location = 0) in vec3 in_normal;
 layout(location = 1) in vec2 in_texcoord;
 layout(location = 2) in vec3 in_position;
+layout(location = 3) in vec3 in_color;
 
 layout(location = 0) out vec4 out_albedo_metallic;
 layout(location = 1) out vec4 out_normal_roughness;
@@ -61,7 +62,7 @@ vec3 environment_reflection(vec3 n, vec3 v, vec3 base, float roughness, float me
 }
 
 void main() {
-    vec3 base = material.base_color.rgb;
+    vec3 base = material.base_color.rgb * in_color;
     if (material.has_texture > 0.5) {
         base *= texture(base_color_texture, in_texcoord).rgb;
     }

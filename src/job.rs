@@ -195,7 +195,11 @@ impl Job {
             None => (SceneFile::built_in()?, PathBuf::from(".")),
         };
         overrides.apply(&mut file)?;
-        let scene = Scene::from_file_desc(file, &base_dir)?;
+        let mut scene = Scene::from_file_desc(file, &base_dir)?;
+        // `--model` alone: the built-in camera and ground suit only the built-in spot.
+        if scene_path.is_none() && !overrides.models.is_empty() {
+            scene.frame_objects();
+        }
         Job::from_scene(scene)
     }
 

@@ -371,13 +371,16 @@ fn texture_sampler(ctx: &Context, texture: &Texture) -> Result<vk::Sampler> {
     Ok(unsafe { ctx.device.create_sampler(&info, None)? })
 }
 
-fn interleave(mesh: &Mesh) -> Vec<[f32; 8]> {
+fn interleave(mesh: &Mesh) -> Vec<[f32; 11]> {
     (0..mesh.positions.len())
         .map(|i| {
             let p = mesh.positions[i];
             let n = mesh.normals.get(i).copied().unwrap_or([0.0, 1.0, 0.0]);
             let t = mesh.texcoords.get(i).copied().unwrap_or([0.0, 0.0]);
-            [p[0], p[1], p[2], n[0], n[1], n[2], t[0], t[1]]
+            let c = mesh.colors.get(i).copied().unwrap_or([1.0; 3]);
+            [
+                p[0], p[1], p[2], n[0], n[1], n[2], t[0], t[1], c[0], c[1], c[2],
+            ]
         })
         .collect()
 }

@@ -128,6 +128,8 @@ pub struct Mesh {
     pub normals: Vec<[f32; 3]>,
     /// Empty, or one per vertex.
     pub texcoords: Vec<[f32; 2]>,
+    /// Linear RGB that multiplies the base colour (glTF `COLOR_0`): empty, or one per vertex.
+    pub colors: Vec<[f32; 3]>,
     /// Three per triangle, each `< positions.len()`.
     pub indices: Vec<u32>,
     pub material: Material,
@@ -163,23 +165,35 @@ impl Mesh {
         self.bounds = Aabb::from_points(&self.positions);
     }
 
-    /// Appends `other`'s geometry (its material is dropped). When only one side has
-    /// texture coordinates the other side's vertices get (0, 0).
+    /// Appends `other`'s geometry (its material is dropped). An attribute only one side has is
+    /// filled in on the other: texture coordinates (0, 0), colours white.
     pub fn append(&mut self, other: Mesh) {
         let base = self.positions.len() as u32;
-        if self.texcoords.is_empty() != other.texcoords.is_empty() {
-            self.texcoords.resize(self.positions.len(), [0.0; 2]);
-            let mut theirs = other.texcoords;
-            theirs.resize(other.positions.len(), [0.0; 2]);
-            self.texcoords.extend(theirs);
-        } else {
-            self.texcoords.extend(other.texcoords);
-        }
+        let (ours, theirs) = (self.positions.len(), other.positions.len());
+        append_attribute(&mut self.texcoords, other.texcoords, ours, theirs, [0.0; 2]);
+        append_attribute(&mut self.colors, other.colors, ours, theirs, [1.0; 3]);
         self.positions.extend(other.positions);
         self.normals.extend(other.normals);
         self.indices.extend(other.indices.iter().map(|i| i + base));
         self.bounds = self.bounds.union(&other.bounds);
     }
+}
+
+/// `theirs` (for `their_count` vertices, or empty) after `ours` (for `our_count`, or empty),
+/// filling whichever side is empty with `fill` when the other is not.
+fn append_attribute<T: Copy>(
+    ours: &mut Vec<T>,
+    mut theirs: Vec<T>,
+    our_count: usize,
+    their_count: usize,
+    fill: T,
+) {
+    if ours.is_empty() && theirs.is_empty() {
+        return;
+    }
+    ours.resize(our_count, fill);
+    theirs.resize(their_count, fill);
+    ours.extend(theirs);
 }
 
 /// Area-weighted vertex normals: each vertex gets the normalised sum of the (unnormalised)
@@ -215,6 +229,7 @@ pub fn ground_mesh(ground: &GroundDesc) -> Mesh {
         bounds: Aabb::from_points(&positions),
         normals: vec![[0.0, 1.0, 0.0]; 4],
         texcoords: vec![[0.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0]],
+        colors: Vec::new(),
         positions,
         indices: vec![0, 1, 2, 0, 2, 3],
         material: Material::from(MaterialDesc {

@@ -16,8 +16,10 @@ mod accessor;
 mod camera;
 mod error;
 mod file;
+mod gltf_json;
 mod mesh;
 mod model;
+mod topology;
 
 use std::path::{Path, PathBuf};
 
@@ -127,6 +129,40 @@ impl Scene {
             .iter()
             .filter(|m| !m.is_ground)
             .fold(Aabb::EMPTY, |b, m| b.union(&m.bounds))
+    }
+
+    /// Frames the objects: the camera keeps its direction and field of view but looks at the
+    /// objects' centre from where their bounding sphere fills the view, and the ground (if
+    /// any) moves under them and grows to many times their size. For `--model` without a scene
+    /// file: the built-in camera suits only the built-in spot, and real models come in any scale
+    /// (the Khronos Duck is ~100 units tall).
+    pub fn frame_objects(&mut self) {
+        let objects = self.object_bounds();
+        if objects.is_empty() {
+            return;
+        }
+        let center = objects.center();
+        let radius = (0.5 * (objects.max - objects.min).length()).max(1e-6);
+        let r = &self.file.render;
+        let aspect = r.width as f32 / r.height.max(1) as f32;
+        let half_y = 0.5 * self.camera.fov_y_deg.to_radians();
+        let half = half_y.min((half_y.tan() * aspect).atan());
+        let direction = (self.camera.position - self.camera.target)
+            .try_normalize()
+            .unwrap_or(Vec3::Z);
+        self.camera.target = center;
+        self.camera.position = center + direction * (1.05 * radius / half.sin());
+        self.file.camera.target = self.camera.target;
+        self.file.camera.position = self.camera.position;
+        if let Some(ground) = self.meshes.iter_mut().find(|m| m.is_ground) {
+            self.file.ground.height = objects.min.y;
+            self.file.ground.size = self.file.ground.size.max(20.0 * radius);
+            *ground = ground_mesh(&self.file.ground);
+        }
+        self.bounds = self
+            .meshes
+            .iter()
+            .fold(Aabb::EMPTY, |b, m| b.union(&m.bounds));
     }
 
     /// Near and far planes for the camera that enclose the whole scene.

@@ -1,7 +1,8 @@
 //! glTF 2.0 models (`.gltf` with external or embedded buffers, `.glb`) to [`Mesh`]es.
 //!
 //! The default scene's node tree is walked with its transforms, every triangle primitive is
-//! read (other primitive modes are skipped with a warning), and primitives sharing a glTF
+//! read (lists, strips and fans; points and lines are skipped with a warning; `COLOR_0`
+//! multiplies the base colour; animations are ignored), and primitives sharing a glTF
 //! material are merged into one mesh in model space. Nothing in the file is trusted: every
 //! failure is a [`SceneError`] naming the file, never a panic.
 
@@ -14,7 +15,9 @@ use gltf::Document;
 
 use super::accessor::{read_indices, read_vectors};
 use super::error::SceneError;
+use super::gltf_json::parse_document;
 use super::mesh::{area_weighted_normals, Aabb, Material, Mesh, Texture, WrapMode};
+use super::topology::triangle_list;
 
 /// Loads every triangle of a glTF file, one mesh per material, in model space.
 pub fn load_gltf(path: &Path) -> Result<Vec<Mesh>, SceneError> {
@@ -39,7 +42,7 @@ pub fn load_gltf_bytes(
 }
 
 fn load(bytes: &[u8], base_dir: Option<&Path>, model_name: &str) -> Result<Vec<Mesh>, String> {
-    let (document, blob) = parse_document(bytes)?;
+    let (document, blob) = parse_document(bytes, model_name)?;
     let buffers = load_buffers(&document, blob, base_dir)?;
     triangles_by_material(&document, &buffers, model_name)?
         .into_iter()
@@ -55,17 +58,6 @@ fn load(bytes: &[u8], base_dir: Option<&Path>, model_name: &str) -> Result<Vec<M
             Ok(mesh)
         })
         .collect()
-}
-
-/// The validated document and the GLB binary chunk, if any.
-fn parse_document(bytes: &[u8]) -> Result<(Document, Option<Vec<u8>>), String> {
-    check_glb_header(bytes)?;
-    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(bytes)
-        .map_err(|e| format!("not a valid glTF 2.0 file: {e}"))?;
-    let json = document.into_json();
-    check_before_validation(&json)?;
-    let document = Document::from_json(json).map_err(|e| e.to_string())?;
-    Ok((document, blob))
 }
 
 /// Every triangle primitive of every mesh instance, transformed into model space and merged
@@ -86,7 +78,10 @@ fn triangles_by_material(
             continue;
         }
         for primitive in mesh.primitives() {
-            if primitive.mode() != Mode::Triangles {
+            if !matches!(
+                primitive.mode(),
+                Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+            ) {
                 skipped += 1;
                 continue;
             }
@@ -109,7 +104,7 @@ fn triangles_by_material(
         }
     }
     if skipped > 0 {
-        log::warn!("{model_name}: skipped {skipped} primitive(s) that are not triangle lists");
+        log::warn!("{model_name}: skipped {skipped} primitive(s) of points or lines");
     }
     if groups.is_empty() {
         return Err(format!(
@@ -117,58 +112,6 @@ fn triangles_by_material(
         ));
     }
     Ok(groups)
-}
-
-/// The `gltf` crate's GLB parser subtracts before it checks; refuse a header it would
-/// underflow on.
-fn check_glb_header(bytes: &[u8]) -> Result<(), String> {
-    if !bytes.starts_with(b"glTF") {
-        return Ok(());
-    }
-    let length = bytes
-        .get(8..12)
-        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
-        .ok_or("truncated GLB header")?;
-    if length < 12 || length > bytes.len() {
-        return Err(format!(
-            "truncated or corrupt GLB: header says {length} bytes, file has {}",
-            bytes.len()
-        ));
-    }
-    Ok(())
-}
-
-/// What the `gltf` crate assumes instead of checking (it indexes or unwraps with these): the
-/// version, that a `POSITION` attribute names an existing accessor, and that an image has a
-/// MIME type when it lives in a buffer view and a URI otherwise.
-fn check_before_validation(json: &gltf::json::Root) -> Result<(), String> {
-    if !json.asset.version.starts_with("2.") {
-        let version = &json.asset.version;
-        return Err(format!(
-            "glTF version {version} is not supported (2.x only)"
-        ));
-    }
-    for (m, mesh) in json.meshes.iter().enumerate() {
-        for (p, primitive) in mesh.primitives.iter().enumerate() {
-            let positions = gltf::json::validation::Checked::Valid(Semantic::Positions);
-            if let Some(index) = primitive.attributes.get(&positions) {
-                if index.value() >= json.accessors.len() {
-                    return Err(format!(
-                        "mesh {m} primitive {p}: POSITION accessor {} does not exist",
-                        index.value()
-                    ));
-                }
-            }
-        }
-    }
-    for (i, image) in json.images.iter().enumerate() {
-        match (&image.buffer_view, &image.mime_type, &image.uri) {
-            (Some(_), None, _) => return Err(format!("image {i}: bufferView without mimeType")),
-            (None, _, None) => return Err(format!("image {i}: neither uri nor bufferView")),
-            _ => {}
-        }
-    }
-    Ok(())
 }
 
 /// Reads every buffer: the GLB's binary chunk, `data:` URIs, or files next to the model.
@@ -303,10 +246,11 @@ fn read_primitive(
         return Err(format!("POSITION {i} is not finite: {:?}", positions[i]));
     }
 
-    let indices = match primitive.indices() {
+    let drawn = match primitive.indices() {
         Some(accessor) => read_indices(&accessor, buffers)?,
         None => (0..positions.len() as u32).collect(),
     };
+    let indices = triangle_list(primitive.mode(), &drawn).ok_or("is not made of triangles")?;
     if indices.len() % 3 != 0 {
         return Err(format!(
             "{} indices is not a whole number of triangles",
@@ -371,17 +315,49 @@ fn read_primitive(
         None => Vec::new(),
     };
 
+    let colors = read_colors(primitive, buffers, positions.len())?;
+
     Ok(Mesh {
         name: String::new(),
         bounds: Aabb::from_points(&positions),
         positions,
         normals,
         texcoords,
+        colors,
         indices,
         material: Material::default(),
         casts_shadow: true,
         is_ground: false,
     })
+}
+
+/// `COLOR_0` as linear RGB (its alpha unused: nothing here is transparent), which multiplies
+/// the base colour; empty when the primitive has none.
+fn read_colors(
+    primitive: &gltf::Primitive,
+    buffers: &[gltf::buffer::Data],
+    vertices: usize,
+) -> Result<Vec<[f32; 3]>, String> {
+    let Some(accessor) = primitive.get(&Semantic::Colors(0)) else {
+        return Ok(Vec::new());
+    };
+    let colors: Vec<[f32; 3]> = match accessor.dimensions() {
+        gltf::accessor::Dimensions::Vec4 => read_vectors::<4>(&accessor, buffers, "COLOR_0")?
+            .into_iter()
+            .map(|[r, g, b, _]| [r, g, b])
+            .collect(),
+        _ => read_vectors::<3>(&accessor, buffers, "COLOR_0")?,
+    };
+    if colors.len() != vertices {
+        return Err(format!(
+            "{} COLOR_0 values for {vertices} positions",
+            colors.len()
+        ));
+    }
+    if colors.iter().flatten().any(|c| !c.is_finite()) {
+        return Err("COLOR_0 has non-finite values".to_owned());
+    }
+    Ok(colors)
 }
 
 /// The metallic-roughness factors and base-colour texture of a glTF material.

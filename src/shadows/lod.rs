@@ -141,6 +141,7 @@ mod tests {
             bounds: Aabb::from_points(&positions),
             normals: vec![[0.0, 1.0, 0.0]; positions.len()],
             texcoords: Vec::new(),
+            colors: Vec::new(),
             positions,
             indices,
             material: Material::default(),

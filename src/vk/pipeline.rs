@@ -17,14 +17,15 @@ use super::shaders::create_module;
 pub enum VertexInput {
     /// No vertex buffer (fullscreen triangle from `gl_VertexIndex`).
     None,
-    /// Interleaved position, normal, texcoord (32-byte stride) at locations 0, 1, 2.
+    /// Interleaved position, normal, texcoord, colour (44-byte stride) at locations 0-3.
     Mesh,
     /// Positions alone, tightly packed (12-byte stride), at location 0: shadow casters.
     Positions,
 }
 
-/// Byte stride of the interleaved mesh vertex: position (3), normal (3), texcoord (2) floats.
-pub const MESH_VERTEX_STRIDE: u32 = 32;
+/// Byte stride of the interleaved mesh vertex: position (3), normal (3), texcoord (2) and
+/// colour (3) floats.
+pub const MESH_VERTEX_STRIDE: u32 = 44;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Blend {
@@ -249,6 +250,12 @@ fn build_pipeline(
             binding: 0,
             format: vk::Format::R32G32_SFLOAT,
             offset: 24,
+        },
+        vk::VertexInputAttributeDescription {
+            location: 3,
+            binding: 0,
+            format: vk::Format::R32G32B32_SFLOAT,
+            offset: 32,
         },
     ];
     let vertex_input = match desc.vertex_input {

@@ -263,7 +263,7 @@ pub fn write_gltf(path: &Path, positions: &[[f32; 3]], normals: &[[f32; 3]], ind
     std::fs::write(path, json).unwrap();
 }
 
-fn base64(bytes: &[u8]) -> String {
+pub fn base64(bytes: &[u8]) -> String {
     const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut out = String::new();
     for chunk in bytes.chunks(3) {
