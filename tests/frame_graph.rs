@@ -96,3 +96,47 @@ fn every_object_is_destroyed_at_exit() {
         "the validation layer reported objects left alive (see the log)"
     );
 }
+
+/// A pass may look up only what it declared: asking the recorder for another pass's image is
+/// a panic that names both (debug builds; the tests are one).
+#[test]
+#[should_panic(expected = "pass 'second' looked up image 'first_target', which it did not declare")]
+fn a_pass_cannot_look_up_what_it_did_not_declare() {
+    use probelight::vk::{execute, ExecuteOptions, Imports, RecordCtx};
+    use probelight_graph::{
+        vk, ClearValue, CompileOptions, ImageDesc, LoadOp, PassKind, RenderGraph,
+    };
+    let r = renderer();
+    let mut graph = RenderGraph::<RecordCtx>::new();
+    let desc = ImageDesc::absolute(vk::Format::R8G8B8A8_UNORM, 4, 4);
+    let first = graph.create_image("first_target", desc);
+    let second = graph.create_image("second_target", desc);
+    let mut pass = graph.add_pass("first", PassKind::Graphics);
+    let first = pass.write_color(first, LoadOp::Clear(ClearValue::Color([0.0; 4])));
+    pass.side_effect();
+    pass.execute(|_| {});
+    let first_id = first.id();
+    let mut pass = graph.add_pass("second", PassKind::Graphics);
+    pass.write_color(second, LoadOp::Clear(ClearValue::Color([0.0; 4])));
+    pass.side_effect();
+    pass.execute(move |rec: &mut RecordCtx| {
+        let _ = rec.view(first_id);
+    });
+    // The device's real image sizes, as `frame::compile` asks for them.
+    let sizes = |image: &probelight_graph::PlannedImage| {
+        let req = probelight::vk::executor::image_memory_requirements(&r.ctx, image);
+        (req.size, req.alignment)
+    };
+    let options = CompileOptions {
+        image_memory: Some(&sizes),
+        ..CompileOptions::new(4, 4)
+    };
+    let mut compiled = graph.compile(&options).unwrap();
+    execute(
+        &r.ctx,
+        &mut compiled,
+        &Imports::default(),
+        &ExecuteOptions::default(),
+    )
+    .unwrap();
+}

@@ -1,0 +1,258 @@
+//! Walks a compiled render-graph plan and records it: creates the transient images (placed in
+//! one allocation at the plan's alias offsets; an [`Executor`] keeps them across frames),
+//! issues each pass's synchronization2 barriers, begins dynamic rendering with the pass's
+//! attachments, runs the pass's callback, and wraps every pass in a debug label and a pair of
+//! timestamp queries.
+//!
+//! - `record_ctx.rs`: what a pass callback records with, and the check that it only looks up
+//!   what it declared;
+//! - `transients.rs`: the plan's transient images in one allocation, and the key two plans can
+//!   share them under;
+//! - `commands.rs`: recording a plan into a command buffer, and reading its timestamps back.
+
+mod commands;
+mod record_ctx;
+mod transients;
+
+use std::time::Instant;
+
+use anyhow::{Context as _, Result};
+use ash::vk;
+use probelight_graph::{CompiledGraph, Plan, PlanCache, ResourceId};
+
+use super::context::Context;
+use commands::{bind_resources, read_timings, record, record_and_submit};
+pub use record_ctx::RecordCtx;
+pub use transients::image_memory_requirements;
+use transients::{TransientKey, Transients};
+
+/// Resources the frame owns outside the graph and hands to it by id.
+#[derive(Default)]
+pub struct Imports {
+    pub images: Vec<(ResourceId, vk::Image, vk::ImageView)>,
+    pub buffers: Vec<(ResourceId, vk::Buffer)>,
+}
+
+/// How to execute a plan.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ExecuteOptions {
+    /// Fill every transient image with NaN (colour) or 0.5 (depth) before its first use, so a
+    /// pass that reads what nobody wrote (or what an aliased predecessor left) shows it.
+    pub poison_transients: bool,
+}
+
+/// GPU time of each executed pass, in execution order.
+#[derive(Clone, Debug, Default)]
+pub struct FrameTimings {
+    pub passes: Vec<(String, f64)>,
+    pub gpu_total_ms: f64,
+    pub cpu_record_ms: f64,
+    pub wall_ms: f64,
+}
+
+/// Executes plans frame after frame and keeps what they can share: the recent plans
+/// ([`PlanCache`]: a frame of a kept shape is not compiled again), the transient images with
+/// their memory (kept while the plan's transients are the same) and the timestamp query pool.
+/// [`Executor::execute`] waits for its frame; [`Executor::submit`] does not (frames in flight:
+/// one executor per frame slot, reused once the slot's fence signalled).
+#[derive(Default)]
+pub struct Executor {
+    pub plans: PlanCache,
+    transients: Option<(TransientKey, Transients)>,
+    query_pool: Option<(vk::QueryPool, u32)>,
+    /// Frames that created their transients (the first, and every change of them).
+    pub transient_builds: u64,
+    /// The frame [`Executor::submit`] queued, until [`Executor::completed`] reads its times.
+    pending: Option<Pending>,
+}
+
+/// A frame queued without a host wait (frames in flight): the command buffer to record it in,
+/// the semaphores it waits for (with the stages that wait) and signals, and the fence that
+/// signals when it completed.
+pub struct Submission<'a> {
+    pub cmd: vk::CommandBuffer,
+    pub wait: &'a [(vk::Semaphore, vk::PipelineStageFlags2)],
+    pub signal: &'a [vk::Semaphore],
+    pub fence: vk::Fence,
+}
+
+/// What a queued frame's timings need once it completed.
+struct Pending {
+    names: Vec<String>,
+    cpu_record_ms: f64,
+    submitted: Instant,
+}
+
+impl Executor {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Records the whole plan into one command buffer, submits it and waits. Returns per-pass
+    /// GPU times.
+    pub fn execute(
+        &mut self,
+        ctx: &Context,
+        graph: &mut CompiledGraph<RecordCtx>,
+        imports: &Imports,
+        options: &ExecuteOptions,
+    ) -> Result<FrameTimings> {
+        let wall = Instant::now();
+        self.ensure_transients(ctx, &graph.plan, options)?;
+        let query_pool = self.query_pool(ctx, (graph.plan.passes.len() as u32 * 2).max(2))?;
+        let (_, transients) = self.transients.as_ref().expect("made above");
+        let result = record_and_submit(ctx, graph, imports, transients, query_pool, options);
+        if result.is_err() {
+            // The device may still hold them (a lost device); nothing reuses them.
+            self.destroy(ctx);
+        }
+        let mut timings = result?;
+        timings.wall_ms = wall.elapsed().as_secs_f64() * 1e3;
+        Ok(timings)
+    }
+
+    /// Records `graph` into `submission.cmd` and queues it as `submission` says, without
+    /// waiting. Until the submission's fence signals, the frame owns this executor's transient
+    /// images and query pool: the caller waits for that fence before the executor's next frame
+    /// (and then reads the frame's times with [`Executor::completed`]).
+    pub fn submit(
+        &mut self,
+        ctx: &Context,
+        graph: &mut CompiledGraph<RecordCtx>,
+        imports: &Imports,
+        options: &ExecuteOptions,
+        submission: &Submission,
+    ) -> Result<()> {
+        let submitted = Instant::now();
+        self.ensure_transients(ctx, &graph.plan, options)?;
+        let query_pool = self.query_pool(ctx, (graph.plan.passes.len() as u32 * 2).max(2))?;
+        let (_, transients) = self.transients.as_ref().expect("made above");
+        let (images, buffers) = bind_resources(&graph.plan, imports, transients)?;
+        let cmd = submission.cmd;
+        let cpu = Instant::now();
+        unsafe {
+            ctx.device.begin_command_buffer(
+                cmd,
+                &vk::CommandBufferBeginInfo::default()
+                    .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+            )?;
+            record(ctx, graph, images, buffers, query_pool, options, cmd);
+            ctx.device.end_command_buffer(cmd)?;
+        }
+        let cpu_record_ms = cpu.elapsed().as_secs_f64() * 1e3;
+        let waits: Vec<_> = submission
+            .wait
+            .iter()
+            .map(|&(semaphore, stages)| {
+                vk::SemaphoreSubmitInfo::default()
+                    .semaphore(semaphore)
+                    .stage_mask(stages)
+            })
+            .collect();
+        let signals: Vec<_> = submission
+            .signal
+            .iter()
+            .map(|&semaphore| {
+                vk::SemaphoreSubmitInfo::default()
+                    .semaphore(semaphore)
+                    .stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+            })
+            .collect();
+        let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(cmd)];
+        let info = vk::SubmitInfo2::default()
+            .wait_semaphore_infos(&waits)
+            .command_buffer_infos(&cmds)
+            .signal_semaphore_infos(&signals);
+        unsafe {
+            // Reset only now: every error above leaves the fence signalled, so whoever waits
+            // for it next does not wait for a frame that was never queued.
+            ctx.device.reset_fences(&[submission.fence])?;
+            ctx.device
+                .queue_submit2(ctx.queue, &[info], submission.fence)
+                .context("vkQueueSubmit2 failed")?;
+        }
+        self.pending = Some(Pending {
+            names: graph.plan.passes.iter().map(|p| p.name.clone()).collect(),
+            cpu_record_ms,
+            submitted,
+        });
+        Ok(())
+    }
+
+    /// The times of the frame last [`Executor::submit`]ted, once its fence has signalled
+    /// (`None` if there is none). `wall_ms` runs from the submit call to this call.
+    pub fn completed(&mut self, ctx: &Context) -> Option<FrameTimings> {
+        let pending = self.pending.take()?;
+        let (pool, _) = self.query_pool?;
+        let mut timings = read_timings(ctx, &pending.names, pool);
+        timings.cpu_record_ms = pending.cpu_record_ms;
+        timings.wall_ms = pending.submitted.elapsed().as_secs_f64() * 1e3;
+        Some(timings)
+    }
+
+    /// Makes the kept transients those of `plan` (the GPU must be done with the old ones).
+    fn ensure_transients(
+        &mut self,
+        ctx: &Context,
+        plan: &Plan,
+        options: &ExecuteOptions,
+    ) -> Result<()> {
+        let key = TransientKey::of(plan, options);
+        if self.transients.as_ref().map(|(k, _)| k) != Some(&key) {
+            if let Some((_, mut old)) = self.transients.take() {
+                old.destroy(ctx);
+            }
+            let created = Transients::create(ctx, plan, options)?;
+            self.transients = Some((key, created));
+            self.transient_builds += 1;
+        }
+        Ok(())
+    }
+
+    /// A pool of at least `count` timestamp queries, reset.
+    fn query_pool(&mut self, ctx: &Context, count: u32) -> Result<vk::QueryPool> {
+        if self.query_pool.is_some_and(|(_, n)| n < count) {
+            let (pool, _) = self.query_pool.take().expect("checked");
+            unsafe { ctx.device.destroy_query_pool(pool, None) };
+        }
+        let (pool, n) = match self.query_pool {
+            Some(pool) => pool,
+            None => {
+                let pool = unsafe {
+                    ctx.device.create_query_pool(
+                        &vk::QueryPoolCreateInfo::default()
+                            .query_type(vk::QueryType::TIMESTAMP)
+                            .query_count(count),
+                        None,
+                    )?
+                };
+                *self.query_pool.insert((pool, count))
+            }
+        };
+        unsafe { ctx.device.reset_query_pool(pool, 0, n) };
+        Ok(pool)
+    }
+
+    /// Destroys the kept images, memory and query pool (the GPU must be done with them).
+    pub fn destroy(&mut self, ctx: &Context) {
+        if let Some((_, mut transients)) = self.transients.take() {
+            transients.destroy(ctx);
+        }
+        if let Some((pool, _)) = self.query_pool.take() {
+            unsafe { ctx.device.destroy_query_pool(pool, None) };
+        }
+    }
+}
+
+/// One frame with nothing kept: [`Executor::execute`] on a new executor, then destroyed.
+pub fn execute(
+    ctx: &Context,
+    graph: &mut CompiledGraph<RecordCtx>,
+    imports: &Imports,
+    options: &ExecuteOptions,
+) -> Result<FrameTimings> {
+    let mut executor = Executor::new();
+    let result = executor.execute(ctx, graph, imports, options);
+    executor.destroy(ctx);
+    result
+}
