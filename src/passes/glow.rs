@@ -84,7 +84,7 @@ impl GlowSettings {
 }
 
 #[repr(C)]
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct BlurConstants {
     direction: [i32; 2],
     radius: i32,
@@ -239,7 +239,7 @@ impl GlowPass {
 
     /// Declares pass `name`: `pipeline` draws a fullscreen triangle into a new image of `scale`
     /// times the output size, sampling `inputs` (binding i = inputs[i]) with `constants`.
-    fn fullscreen<T: Copy + 'static>(
+    fn fullscreen<T: bytemuck::Pod>(
         &self,
         graph: &mut RenderGraph<RecordCtx>,
         name: &str,

@@ -48,7 +48,7 @@ impl Samples {
 }
 
 #[repr(C)]
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct BatchConstants {
     first: u32,
     count: u32,

@@ -49,7 +49,7 @@ pub struct MeshDraw {
 
 /// Push constants of the G-buffer fragment shader (`gbuffer.frag`, `Material`).
 #[repr(C)]
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct MaterialConstants {
     pub base_color: [f32; 4],
     pub roughness: f32,
@@ -102,7 +102,7 @@ impl Samplers {
 
 /// `FrameData` of `shaders/include/frame.glsl` (std140).
 #[repr(C)]
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct FrameData {
     pub view_proj: [[f32; 4]; 4],
     pub inv_view_proj: [[f32; 4]; 4],
@@ -122,24 +122,9 @@ pub struct FrameData {
     pub reflection: [f32; 4],
 }
 
-impl FrameData {
-    pub fn zeroed() -> Self {
-        FrameData {
-            view_proj: [[0.0; 4]; 4],
-            inv_view_proj: [[0.0; 4]; 4],
-            camera_pos: [0.0; 4],
-            ground: [0.0; 4],
-            shadow_filter: [0; 4],
-            shadow: [0.0; 4],
-            catcher: [0.0; 4],
-            reflection: [0.0; 4],
-        }
-    }
-}
-
 /// `GpuLight` of `shaders/include/lights.glsl` (std430).
 #[repr(C)]
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuLight {
     /// xyz: unit vector toward the light; w: 1 if the ground hides it.
     pub direction: [f32; 4],
@@ -150,7 +135,7 @@ pub struct GpuLight {
 /// `GpuShadowMap` of `shaders/include/lights.glsl` (std430): one map, shared by a cluster of
 /// lights (`crate::shadows`).
 #[repr(C)]
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuShadowMap {
     pub view_proj: [[f32; 4]; 4],
     /// xyz: the cluster's mean direction toward its lights.
@@ -158,10 +143,4 @@ pub struct GpuShadowMap {
     /// x: texel size (m); y: tan of the cluster's RMS angular spread; z: metres from depth 0
     /// to 1.
     pub params: [f32; 4],
-}
-
-/// The bytes of a slice of plain-data structs, for uploads.
-pub fn as_bytes<T: Copy>(items: &[T]) -> &[u8] {
-    // SAFETY: T is repr(C) plain data at every call site; reading its bytes is sound.
-    unsafe { std::slice::from_raw_parts(items.as_ptr().cast(), std::mem::size_of_val(items)) }
 }

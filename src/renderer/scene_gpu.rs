@@ -10,7 +10,7 @@ use glam::{Mat4, Vec3};
 use super::Renderer;
 use crate::env::{EnvMap, Light};
 use crate::passes::{
-    as_bytes, FrameBindings, FrameData, GpuLight, GpuShadowMap, MaterialConstants, MeshDraw,
+    FrameBindings, FrameData, GpuLight, GpuShadowMap, MaterialConstants, MeshDraw,
 };
 use crate::scene::{Aabb, Mesh, Texture, WrapMode};
 use crate::shadows::{cluster_lights, fit_projection, lod};
@@ -97,7 +97,7 @@ impl SceneGpu {
                 })
                 .collect::<Result<_>>()?,
             frame_copy: 0,
-            frame_data: FrameData::zeroed(),
+            frame_data: bytemuck::Zeroable::zeroed(),
             lights: Buffer::with_data(
                 ctx,
                 "lights",
@@ -147,13 +147,13 @@ impl SceneGpu {
             let vertex_buffer = self.own_buffer(
                 ctx,
                 &format!("{} vertices", mesh.name),
-                as_bytes(&vertices),
+                bytemuck::cast_slice(&vertices),
                 vk::BufferUsageFlags::VERTEX_BUFFER,
             )?;
             let index_buffer = self.own_buffer(
                 ctx,
                 &format!("{} indices", mesh.name),
-                as_bytes(&mesh.indices),
+                bytemuck::cast_slice(&mesh.indices),
                 vk::BufferUsageFlags::INDEX_BUFFER,
             )?;
             // Shadow maps draw a simplified copy (`shadows::lod`); meshes that cast none, none.
@@ -169,13 +169,13 @@ impl SceneGpu {
                     let positions = self.own_buffer(
                         ctx,
                         &format!("{} caster positions", mesh.name),
-                        as_bytes(&caster.positions),
+                        bytemuck::cast_slice(&caster.positions),
                         vk::BufferUsageFlags::VERTEX_BUFFER,
                     )?;
                     let indices = self.own_buffer(
                         ctx,
                         &format!("{} caster indices", mesh.name),
-                        as_bytes(&caster.indices),
+                        bytemuck::cast_slice(&caster.indices),
                         vk::BufferUsageFlags::INDEX_BUFFER,
                     )?;
                     (positions, indices, caster.indices.len() as u32)
@@ -247,7 +247,7 @@ impl SceneGpu {
         self.lights = Buffer::with_data(
             ctx,
             "lights",
-            as_bytes(&lights),
+            bytemuck::cast_slice(&lights),
             vk::BufferUsageFlags::STORAGE_BUFFER,
         )?;
         if !shadow_maps.is_empty() {
@@ -255,7 +255,7 @@ impl SceneGpu {
             self.shadow_maps = Buffer::with_data(
                 ctx,
                 "shadow maps",
-                as_bytes(&shadow_maps),
+                bytemuck::cast_slice(&shadow_maps),
                 vk::BufferUsageFlags::STORAGE_BUFFER,
             )?;
         }
@@ -291,7 +291,7 @@ impl SceneGpu {
     }
 
     fn write_frame_data(&mut self) {
-        let bytes = as_bytes(std::slice::from_ref(&self.frame_data));
+        let bytes = bytemuck::bytes_of(&self.frame_data);
         self.frames[self.frame_copy].mapped_mut()[..bytes.len()].copy_from_slice(bytes);
     }
 
@@ -399,7 +399,7 @@ fn upload_environment(ctx: &Context, name: &str, levels: &[EnvMap]) -> Result<Im
                 .collect()
         })
         .collect();
-    let bytes: Vec<&[u8]> = levels.iter().map(|l| as_bytes(l)).collect();
+    let bytes: Vec<&[u8]> = levels.iter().map(|l| bytemuck::cast_slice(l)).collect();
     Image::with_mips(
         ctx,
         name,

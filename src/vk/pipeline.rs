@@ -417,7 +417,7 @@ pub fn bind(
 
 /// The whole draw of a fullscreen pass: a viewport over the render extent, `pipeline` with
 /// its descriptors and push constants, and the one triangle of `fullscreen.vert`.
-pub fn draw_fullscreen<T: Copy>(
+pub fn draw_fullscreen<T: bytemuck::Pod>(
     rec: &RecordCtx,
     pipeline: &Pipeline,
     descriptors: &[Descriptor],
@@ -438,16 +438,13 @@ pub fn draw_fullscreen<T: Copy>(
 }
 
 /// Pushes `data` as the pipeline's push constants (vertex + fragment stages).
-pub fn push_constants<T: Copy>(
+pub fn push_constants<T: bytemuck::Pod>(
     device: &ash::Device,
     cmd: vk::CommandBuffer,
     pipeline: &Pipeline,
     data: &T,
 ) {
-    // SAFETY: T is plain data (Copy, repr(C) at the call sites); reading its bytes is sound.
-    let bytes = unsafe {
-        std::slice::from_raw_parts((data as *const T).cast::<u8>(), std::mem::size_of::<T>())
-    };
+    let bytes = bytemuck::bytes_of(data);
     unsafe {
         device.cmd_push_constants(
             cmd,
