@@ -133,19 +133,24 @@ fn devices_by_index_and_name_and_a_bad_one() {
     assert!(!bad.exists());
 }
 
+/// A small validated `render --out out` whose shaders are compiled from `shaders` at run time.
+fn render_with_shaders(shaders: &Path, out: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_probelight"))
+        .args([&["render", "--out", path(out)][..], &SMALL].concat())
+        .env("PROBELIGHT_VALIDATION", "1")
+        .env("LP_NUM_THREADS", "2")
+        .env("PROBELIGHT_SHADER_DIR", shaders)
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn shaders_compiled_from_disk_give_the_same_image() {
     let dir = temp_dir("shader-dir");
     let (built_in, from_disk) = (dir.join("a.exr"), dir.join("b.exr"));
     succeeds(&[&["render", "--out", path(&built_in)][..], &SMALL].concat());
     let shaders = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
-    let output = Command::new(env!("CARGO_BIN_EXE_probelight"))
-        .args([&["render", "--out", path(&from_disk)][..], &SMALL].concat())
-        .env("PROBELIGHT_VALIDATION", "1")
-        .env("LP_NUM_THREADS", "2")
-        .env("PROBELIGHT_SHADER_DIR", &shaders)
-        .output()
-        .unwrap();
+    let output = render_with_shaders(&shaders, &from_disk);
     assert!(
         output.status.success(),
         "{}",
@@ -220,13 +225,7 @@ fn a_broken_shader_fails_with_its_line_and_leaks_nothing() {
     let text = std::fs::read_to_string(&tonemap).unwrap();
     std::fs::write(&tonemap, format!("{text}\nthis is not glsl;\n")).unwrap();
     let out = dir.join("out.png");
-    let output = Command::new(env!("CARGO_BIN_EXE_probelight"))
-        .args([&["render", "--out", path(&out)][..], &SMALL].concat())
-        .env("PROBELIGHT_VALIDATION", "1")
-        .env("LP_NUM_THREADS", "2")
-        .env("PROBELIGHT_SHADER_DIR", &shaders)
-        .output()
-        .unwrap();
+    let output = render_with_shaders(&shaders, &out);
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(!output.status.success(), "{stderr}");
     assert!(stderr.contains("tonemap.frag:"), "{stderr}");

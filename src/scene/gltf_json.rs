@@ -23,15 +23,16 @@ pub fn parse_document(
         (bytes.to_vec(), None)
     };
     let json = without_unused_parts(&json, model_name)?;
-    let json = gltf::json::Root::from_slice(&json)
-        .map_err(|e| format!("not a valid glTF 2.0 file: {e}"))?;
+    let json: gltf::json::Root =
+        serde_json::from_value(json).map_err(|e| format!("not a valid glTF 2.0 file: {e}"))?;
     check_before_validation(&json)?;
     let document = Document::from_json(json).map_err(|e| e.to_string())?;
     Ok((document, blob))
 }
 
-/// `json` without the [`UNUSED`] parts, saying once which were dropped.
-fn without_unused_parts(json: &[u8], model_name: &str) -> Result<Vec<u8>, String> {
+/// `json` parsed, without the [`UNUSED`] parts, saying once which were dropped. (Parsed once:
+/// the document is then read from the value, not from text again.)
+fn without_unused_parts(json: &[u8], model_name: &str) -> Result<serde_json::Value, String> {
     let mut root: serde_json::Value =
         serde_json::from_slice(json).map_err(|e| format!("not a valid glTF 2.0 file: {e}"))?;
     let Some(object) = root.as_object_mut() else {
@@ -45,14 +46,13 @@ fn without_unused_parts(json: &[u8], model_name: &str) -> Result<Vec<u8>, String
             (count > 0).then(|| format!("{count} {key}"))
         })
         .collect();
-    if dropped.is_empty() {
-        return Ok(json.to_vec());
+    if !dropped.is_empty() {
+        log::warn!(
+            "{model_name}: ignored {} (probelight renders a still frame)",
+            dropped.join(", ")
+        );
     }
-    log::warn!(
-        "{model_name}: ignored {} (probelight renders a still frame)",
-        dropped.join(", ")
-    );
-    serde_json::to_vec(&root).map_err(|e| e.to_string())
+    Ok(root)
 }
 
 /// The `gltf` crate's GLB parser subtracts before it checks; refuse a header it would
@@ -114,13 +114,13 @@ mod tests {
     #[test]
     fn animations_are_dropped_and_everything_else_kept() {
         let json = br#"{"asset":{"version":"2.0"},"animations":[{"channels":[{"sampler":0,"target":{"path":"pointer"}}],"samplers":[]}],"meshes":[]}"#;
-        let kept = without_unused_parts(json, "test").unwrap();
-        let value: serde_json::Value = serde_json::from_slice(&kept).unwrap();
+        let value = without_unused_parts(json, "test").unwrap();
         assert!(value.get("animations").is_none());
         assert_eq!(value["asset"]["version"], "2.0");
         assert!(value.get("meshes").is_some());
         let plain = br#"{"asset":{"version":"2.0"}}"#;
-        assert_eq!(without_unused_parts(plain, "test").unwrap(), plain.to_vec());
+        let plain_value: serde_json::Value = serde_json::from_slice(plain).unwrap();
+        assert_eq!(without_unused_parts(plain, "test").unwrap(), plain_value);
         assert!(without_unused_parts(b"[1, 2]", "test").is_err());
         assert!(without_unused_parts(b"{ nope", "test").is_err());
     }

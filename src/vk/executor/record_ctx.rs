@@ -28,6 +28,17 @@ pub(super) struct Declared {
 }
 
 impl Declared {
+    /// Panics unless the pass declared resource `id` (an image or a buffer: `what`).
+    fn check(&self, what: &str, declared: &[bool], names: &[String], id: ResourceId) {
+        let i = id.0 as usize;
+        assert!(
+            declared.get(i).copied().unwrap_or(false),
+            "pass '{}' looked up {what} '{}', which it did not declare",
+            self.pass,
+            names.get(i).map_or("<unknown>", String::as_str)
+        );
+    }
+
     pub(super) fn of(plan: &Plan, pass: &PlannedPass) -> Self {
         let mut images = vec![false; plan.images.len()];
         for used in &pass.image_uses {
@@ -63,14 +74,7 @@ impl RecordCtx {
     /// debug builds a lookup of anything else panics, naming the pass and the resource.
     fn bound(&self, id: ResourceId) -> BoundImage {
         if let Some(d) = &self.declared {
-            assert!(
-                d.images.get(id.0 as usize).copied().unwrap_or(false),
-                "pass '{}' looked up image '{}', which it did not declare",
-                d.pass,
-                d.image_names
-                    .get(id.0 as usize)
-                    .map_or("<unknown>", String::as_str)
-            );
+            d.check("image", &d.images, &d.image_names, id);
         }
         self.images[id.0 as usize].expect("image declared by the pass")
     }
@@ -88,14 +92,7 @@ impl RecordCtx {
     }
     pub fn buffer(&self, id: ResourceId) -> vk::Buffer {
         if let Some(d) = &self.declared {
-            assert!(
-                d.buffers.get(id.0 as usize).copied().unwrap_or(false),
-                "pass '{}' looked up buffer '{}', which it did not declare",
-                d.pass,
-                d.buffer_names
-                    .get(id.0 as usize)
-                    .map_or("<unknown>", String::as_str)
-            );
+            d.check("buffer", &d.buffers, &d.buffer_names, id);
         }
         self.buffers[id.0 as usize].expect("buffer declared by the pass")
     }
