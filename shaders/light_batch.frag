@@ -120,22 +120,10 @@ float map_visibility(uint map, vec3 p, vec3 n) {
     return m.params.y > 0.0 ? mix(1.0, visible, clamp(facing / m.params.y, 0.0, 1.0)) : visible;
 }
 
-// Visibility of light `index`, looking its shadow map up once for consecutive lights that share
-// it (the lights are sorted by map): `cached_map`/`cached_visibility` carry the last lookup.
-float visibility(uint index, vec3 p, vec3 n, inout uint cached_map, inout float cached_visibility) {
-    GpuLight light = lights[index];
-    if (light.direction.w > 0.5 && p.y >= frame.ground.x - 1e-4) {
-        return 0.0;
-    }
-    if (!SHADOWS) {
-        return 1.0;
-    }
-    uint map = uint(light.irradiance.w);
-    if (map != cached_map) {
-        cached_map = map;
-        cached_visibility = map_visibility(map, p, n);
-    }
-    return cached_visibility;
+// Whether the ground plane hides light `index` from a point at height `y` (a light of the lower
+// hemisphere in `--hemisphere full`: only what is above the ground sees it).
+bool below_ground(uint index, float y) {
+    return lights[index].direction.w > 0.5 && y >= frame.ground.x - 1e-4;
 }
 
 // The G-buffer's surface at one sample.
@@ -220,34 +208,41 @@ void main() {
     s.light_specular = 1.0 - reflection_weight(s.roughness, frame.reflection.x) * frame.reflection.w;
     vec3 v = normalize(frame.camera_pos.xyz - s.position);
 
+    // The lights are sorted by shadow map: each pass of the outer loop takes the run of lights
+    // that share one map, sums their unshadowed contributions and looks the map up once for all
+    // of them. Looping map by map (rather than light by light with a cached lookup) keeps the
+    // map's index the same for every pixel, which llvmpipe turns into one load instead of a
+    // load per pixel: the light batches took 0.8x the time at 512 x 512.
+    //
+    // A shadow catcher (differential rendering, Debevec 1998) sums the irradiance from the
+    // ground's side instead of shading: it shows the photographed environment behind the
+    // ground, times this batch's share of shadowed over unshadowed irradiance, so that the
+    // batches add up to environment * (shadowed / unshadowed).
+    bool catcher = s.specular < 0.0;
+    uint end = batch.first + batch.count;
     vec3 sum = vec3(0.0);
-    uint cached_map = 0xffffffffu;
-    float cached_visibility = 1.0;
-    if (s.specular < 0.0) {
-        // Shadow catcher (differential rendering, Debevec 1998): the photographed environment
-        // behind the ground, times this batch's share of shadowed over unshadowed irradiance.
-        // The batches add up to environment * (shadowed / unshadowed).
-        vec3 shadowed = vec3(0.0);
-        for (uint i = batch.first; i < batch.first + batch.count; ++i) {
-            float cos_l = max(lights[i].direction.y, 0.0);
-            if (cos_l > 0.0) {
-                shadowed += lights[i].irradiance.rgb * cos_l * visibility(i, s.position, s.normal, cached_map, cached_visibility);
+    for (uint i = batch.first; i < end;) {
+        uint map = uint(lights[i].irradiance.w);
+        vec3 unshadowed = vec3(0.0);
+        for (; i < end && uint(lights[i].irradiance.w) == map; ++i) {
+            if (!below_ground(i, s.position.y)) {
+                vec3 l = lights[i].direction.xyz;
+                vec3 response = catcher ? vec3(max(l.y, 0.0)) : shade_direction(s, v, l);
+                unshadowed += response * lights[i].irradiance.rgb;
             }
         }
+        if (SHADOWS && any(greaterThan(unshadowed, vec3(0.0)))) {
+            unshadowed *= map_visibility(map, s.position, s.normal);
+        }
+        sum += unshadowed;
+    }
+    if (catcher) {
         vec3 behind = textureLod(environment, latlong_uv(-v), 0.0).rgb;
         vec3 unshadowed = frame.catcher.rgb;
         bool first_batch = batch.first == 0u;
-        vec3 ratio = mix(shadowed / max(unshadowed, vec3(1e-30)), vec3(first_batch ? 1.0 : 0.0),
+        vec3 ratio = mix(sum / max(unshadowed, vec3(1e-30)), vec3(first_batch ? 1.0 : 0.0),
                          lessThanEqual(unshadowed, vec3(0.0)));
         sum = behind * ratio;
-    } else {
-        for (uint i = batch.first; i < batch.first + batch.count; ++i) {
-            vec3 l = lights[i].direction.xyz;
-            vec3 term = shade_direction(s, v, l);
-            if (any(greaterThan(term, vec3(0.0)))) {
-                sum += term * lights[i].irradiance.rgb * visibility(i, s.position, s.normal, cached_map, cached_visibility);
-            }
-        }
     }
     out_radiance = vec4(min(finite_or_zero(sum), vec3(HDR_MAX)), 0.0);
 }
