@@ -8,6 +8,8 @@
 //!   cut the batch size, shadow resolution and SSAA.
 //! - With `--interactive` ([`interactive`]): what a window's frame costs when only the camera or
 //!   only the exposure changed, against a frame that keeps nothing.
+//! - With `--paper` ([`paper`]): the paper's results table (64 lights; its models' triangle
+//!   counts, resolutions and SSAA), each row in the paper's configuration and in the default one.
 //!
 //! All print CSV, and write it (`--csv`), a PNG (`--plot`) and, for `--accuracy`, a Markdown
 //! summary (`--summary`). Times are medians over `--frames` frames of `FrameTimings`:
@@ -17,6 +19,7 @@
 mod accuracy;
 mod calibrate;
 mod interactive;
+mod paper;
 mod performance;
 mod plot;
 
@@ -47,6 +50,13 @@ pub struct BenchArgs {
     /// and ratios as CSV.
     #[arg(long)]
     interactive: bool,
+    /// The paper's results table: models of 65k to 1.03M triangles at 800x600 and 1280x1024,
+    /// SSAA off and 2, 64 lights, each in the paper's configuration and the default one.
+    #[arg(long)]
+    paper: bool,
+    /// --paper: print one JSON object (device and rows) instead of CSV.
+    #[arg(long)]
+    json: bool,
     /// --calibrate: the calibration file to write.
     #[arg(long, value_name = "FILE.json", default_value = probelight::budget::DEFAULT_CALIBRATION)]
     calibration: PathBuf,
@@ -63,7 +73,7 @@ pub struct BenchArgs {
     /// Write log-log plots here (--accuracy also writes FILE-settings.png).
     #[arg(long, value_name = "FILE.png")]
     plot: Option<PathBuf>,
-    /// --accuracy: write the Markdown summary tables here.
+    /// --accuracy, --paper: write the Markdown summary tables here.
     #[arg(long, value_name = "FILE.md")]
     summary: Option<PathBuf>,
     // Boxed so that the command-line enum stays small (clippy::large_enum_variant).
@@ -80,8 +90,12 @@ struct SweepArgs {
     /// Output widths to sweep; the height keeps the scene's aspect ratio (default: 128,256,512,1024).
     #[arg(long, value_delimiter = ',')]
     sweep_width: Option<Vec<u32>>,
+    /// --paper: output sizes, WIDTHxHEIGHT (default: 800x600,1280x1024; --quick: 800x600).
+    #[arg(long, value_delimiter = ',', value_parser = paper::parse_size)]
+    sweep_size: Option<Vec<(u32, u32)>>,
     /// Models to sweep for the triangle count (default: spot, beast, ogre and beast-x16 from
-    /// ../shared/assets/models; absent ones are skipped).
+    /// ../shared/assets/models; absent ones are skipped; --paper: beast, nefertiti, ogre and
+    /// beast-x16, each required).
     #[arg(long, value_delimiter = ',')]
     sweep_models: Option<Vec<PathBuf>>,
     /// G-buffer layouts, one curve each.
@@ -99,7 +113,8 @@ struct SweepArgs {
     /// --accuracy: shadow-map sizes tried with median cut besides the scene's.
     #[arg(long, value_delimiter = ',')]
     sweep_shadow_res: Option<Vec<u32>>,
-    /// --accuracy: SSAA factors tried with median cut besides the scene's.
+    /// --accuracy: SSAA factors tried with median cut besides the scene's (--paper: the SSAA
+    /// factors of the table, default 1,2).
     #[arg(long, value_delimiter = ',')]
     sweep_ssaa: Option<Vec<u32>>,
     /// --accuracy: further settings to sweep, each a label as the CSV writes it, separated
@@ -129,6 +144,8 @@ pub fn run(args: BenchArgs, options: ContextOptions) -> Result<()> {
         accuracy::run(&args, &renderer)
     } else if args.interactive {
         interactive::run(&args, &renderer)
+    } else if args.paper {
+        paper::run(&args, &renderer)
     } else {
         performance::run(&args, &renderer)
     }
@@ -182,6 +199,26 @@ fn measure(
     settings: &FrameSettings,
     frames: usize,
 ) -> Result<Measured> {
+    let (frame, timings) = render_frames(renderer, job, settings, frames)?;
+    let median_of = |time: &dyn Fn(&FrameTimings) -> f64| {
+        median(&mut timings.iter().map(time).collect::<Vec<_>>())
+    };
+    Ok(Measured {
+        frame,
+        gpu_ms: median_of(&|t| t.gpu_total_ms),
+        wall_ms: median_of(&|t| t.wall_ms),
+        stage_ms: Stage::ALL.map(|stage| median_of(&|t| stage.ms(t))),
+    })
+}
+
+/// Uploads `job`, renders it `frames` times (at least once) and frees it again: the first
+/// frame and every frame's timings.
+fn render_frames(
+    renderer: &Renderer,
+    job: &Job,
+    settings: &FrameSettings,
+    frames: usize,
+) -> Result<(RenderedFrame, Vec<FrameTimings>)> {
     let mut scene = job.upload(renderer, settings)?;
     let mut timings = Vec::new();
     let mut first = None;
@@ -200,16 +237,7 @@ fn measure(
     }
     scene.destroy(&renderer.ctx);
     result?;
-    let frame = first.expect("at least one frame rendered");
-    let median_of = |time: &dyn Fn(&FrameTimings) -> f64| {
-        median(&mut timings.iter().map(time).collect::<Vec<_>>())
-    };
-    Ok(Measured {
-        frame,
-        gpu_ms: median_of(&|t| t.gpu_total_ms),
-        wall_ms: median_of(&|t| t.wall_ms),
-        stage_ms: Stage::ALL.map(|stage| median_of(&|t| stage.ms(t))),
-    })
+    Ok((first.expect("at least one frame rendered"), timings))
 }
 
 fn median(values: &mut [f64]) -> f64 {

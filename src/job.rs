@@ -79,6 +79,9 @@ pub struct Overrides {
     /// Switch shadows off (no shadow pass in the graph).
     #[arg(long = "no-shadows")]
     pub no_shadows: bool,
+    /// Every shadow map at full resolution with every caster triangle (no shadow level of detail).
+    #[arg(long = "no-shadow-lod")]
+    pub no_shadow_lod: bool,
 }
 
 impl Overrides {
@@ -153,6 +156,9 @@ impl Overrides {
         }
         if self.no_shadows {
             r.shadows = false;
+        }
+        if self.no_shadow_lod {
+            r.shadow_lod = false;
         }
         Ok(())
     }
@@ -329,6 +335,7 @@ impl Job {
             },
             shadow_resolution: settings.shadow_resolution,
             shadow_maps: settings.shadow_maps,
+            shadow_lod: scene.file.render.shadow_lod,
             pcf_radius: 1,
             caster_bounds: scene.object_bounds(),
             receiver_bounds: scene.bounds,

@@ -204,7 +204,10 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
         Output::Ldr => write_ldr_png(&args.out, frame.width, frame.height, &frame.ldr_rgba)?,
     }
     if let Some(trace) = &args.trace {
-        let json = probelight::frame::chrome_trace(&frame.timings);
+        let json = probelight::frame::chrome_trace(
+            &frame.timings,
+            &probelight::vk::DeviceInfo::of(&renderer.ctx),
+        );
         write_atomically(trace, |tmp| Ok(std::fs::write(tmp, json.to_string())?))?;
     }
     if let Some(dot) = &args.dot {
@@ -229,6 +232,7 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
             "wall_ms": frame.timings.wall_ms,
             "passes": frame.timings.passes.iter().map(|(n, ms)| serde_json::json!({"name": n, "gpu_ms": ms})).collect::<Vec<_>>(),
             "memory": frame.plan.memory,
+            "device": probelight::vk::DeviceInfo::of(&renderer.ctx),
         });
         println!("{summary}");
     } else {

@@ -1,13 +1,16 @@
 //! Declaring a frame: resources, and passes that say how they use them.
 //!
 //! Declaration records; it never fails. Every check happens in `compile()`, which can then
-//! name all the passes involved in a mistake.
+//! name all the passes involved in a mistake. Each declaring method is `#[track_caller]`: the
+//! declaration keeps its caller's source location, which the errors print.
+
+use std::panic::Location;
 
 use ash::vk;
 use serde::Serialize;
 
 use crate::compile::{self, CompileOptions};
-use crate::error::GraphError;
+use crate::error::{GraphError, Site};
 use crate::plan::CompiledGraph;
 use crate::resource::{
     BufferDesc, BufferHandle, GraphTag, Handle, ImageDesc, ImageHandle, ImageState, ResourceId,
@@ -61,6 +64,7 @@ pub(crate) struct ImageDecl {
     pub desc: ImageDesc,
     /// `Some((initial, final))` for an imported image.
     pub import: Option<(ImageState, ImageState)>,
+    pub at: &'static Location<'static>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -68,6 +72,7 @@ pub(crate) struct BufferDecl {
     pub name: String,
     pub desc: BufferDesc,
     pub imported: bool,
+    pub at: &'static Location<'static>,
 }
 
 #[derive(Debug)]
@@ -76,6 +81,7 @@ pub(crate) struct PassDecl {
     pub kind: PassKind,
     pub accesses: Vec<Access>,
     pub side_effect: bool,
+    pub at: &'static Location<'static>,
 }
 
 /// One builder call: which version of which resource, used how.
@@ -85,6 +91,7 @@ pub(crate) struct Access {
     pub resource: ResourceKey,
     pub version: u32,
     pub usage: Usage,
+    pub at: &'static Location<'static>,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -140,6 +147,23 @@ impl Declarations {
         name.unwrap_or("<unknown>")
     }
 
+    /// Where the image or buffer called `name` was declared, for error messages.
+    pub fn resource_site(&self, name: &str) -> Option<Site> {
+        let image = self.images.iter().find(|i| i.name == name);
+        let buffer = self.buffers.iter().find(|b| b.name == name);
+        match (image, buffer) {
+            (Some(image), _) => Some(Site {
+                what: format!("image '{name}'"),
+                at: image.at,
+            }),
+            (None, Some(buffer)) => Some(Site {
+                what: format!("buffer '{name}'"),
+                at: buffer.at,
+            }),
+            (None, None) => None,
+        }
+    }
+
     pub fn is_imported(&self, key: ResourceKey) -> bool {
         match key {
             ResourceKey::Image(id) => self
@@ -179,16 +203,19 @@ impl<C> RenderGraph<C> {
     }
 
     /// A transient image: the graph decides its memory; contents live within the frame.
+    #[track_caller]
     pub fn create_image(&mut self, name: &str, desc: ImageDesc) -> ImageHandle {
         self.add_image(ImageDecl {
             name: name.to_owned(),
             desc,
             import: None,
+            at: Location::caller(),
         })
     }
 
     /// An image that lives outside the frame (swapchain image, history buffer, environment
     /// map). Its final version is a sink: passes writing it are never culled.
+    #[track_caller]
     pub fn import_image(
         &mut self,
         name: &str,
@@ -200,34 +227,41 @@ impl<C> RenderGraph<C> {
             name: name.to_owned(),
             desc,
             import: Some((initial, final_state)),
+            at: Location::caller(),
         })
     }
 
     /// A transient buffer.
+    #[track_caller]
     pub fn create_buffer(&mut self, name: &str, desc: BufferDesc) -> BufferHandle {
         self.add_buffer(BufferDecl {
             name: name.to_owned(),
             desc,
             imported: false,
+            at: Location::caller(),
         })
     }
 
     /// A buffer that lives outside the frame, e.g. a readback target: a sink.
+    #[track_caller]
     pub fn import_buffer(&mut self, name: &str, desc: BufferDesc) -> BufferHandle {
         self.add_buffer(BufferDecl {
             name: name.to_owned(),
             desc,
             imported: true,
+            at: Location::caller(),
         })
     }
 
     /// Declares a pass; it is registered when the builder is dropped or `execute` is called.
+    #[track_caller]
     pub fn add_pass(&mut self, name: &str, kind: PassKind) -> PassBuilder<'_, C> {
         let pass = PassDecl {
             name: name.to_owned(),
             kind,
             accesses: Vec::new(),
             side_effect: false,
+            at: Location::caller(),
         };
         PassBuilder {
             graph: self,
@@ -270,12 +304,14 @@ pub struct PassBuilder<'g, C> {
 
 impl<C> PassBuilder<'_, C> {
     /// Renders into a colour attachment (ATTACHMENT_OPTIMAL).
+    #[track_caller]
     pub fn write_color(&mut self, image: ImageHandle, load: LoadOp) -> ImageHandle {
         self.use_image(&image, ImageUsage::ColorAttachment { load });
         image.next_version()
     }
 
     /// Depth test and depth write (ATTACHMENT_OPTIMAL).
+    #[track_caller]
     pub fn write_depth(&mut self, image: ImageHandle, load: LoadOp) -> ImageHandle {
         self.use_image(&image, ImageUsage::DepthAttachment { load });
         image.next_version()
@@ -283,22 +319,26 @@ impl<C> PassBuilder<'_, C> {
 
     /// Depth test without depth write: a read-only attachment (READ_ONLY_OPTIMAL), which the
     /// same pass may also sample.
+    #[track_caller]
     pub fn read_depth(&mut self, image: &ImageHandle) {
         self.use_image(image, ImageUsage::ReadOnlyDepth);
     }
 
     /// Sampled in shaders of `stages` (READ_ONLY_OPTIMAL).
+    #[track_caller]
     pub fn read_sampled(&mut self, image: &ImageHandle, stages: vk::PipelineStageFlags2) {
         self.use_image(image, ImageUsage::Sampled { stages });
     }
 
     /// Read as a storage image in `stages` (GENERAL).
+    #[track_caller]
     pub fn read_storage(&mut self, image: &ImageHandle, stages: vk::PipelineStageFlags2) {
         self.use_image(image, ImageUsage::StorageRead { stages });
     }
 
     /// Written as a storage image in `stages` (GENERAL). Declare `read_storage` of the same
     /// handle too for read-modify-write.
+    #[track_caller]
     pub fn write_storage(
         &mut self,
         image: ImageHandle,
@@ -309,16 +349,19 @@ impl<C> PassBuilder<'_, C> {
     }
 
     /// Copy/blit source (TRANSFER_SRC_OPTIMAL).
+    #[track_caller]
     pub fn read_transfer(&mut self, image: &ImageHandle) {
         self.use_image(image, ImageUsage::TransferRead);
     }
 
     /// Copy/blit/clear destination (TRANSFER_DST_OPTIMAL).
+    #[track_caller]
     pub fn write_transfer(&mut self, image: ImageHandle) -> ImageHandle {
         self.use_image(&image, ImageUsage::TransferWrite);
         image.next_version()
     }
 
+    #[track_caller]
     pub fn read_buffer(
         &mut self,
         buffer: &BufferHandle,
@@ -335,6 +378,7 @@ impl<C> PassBuilder<'_, C> {
         );
     }
 
+    #[track_caller]
     pub fn write_buffer(
         &mut self,
         buffer: BufferHandle,
@@ -353,6 +397,7 @@ impl<C> PassBuilder<'_, C> {
     }
 
     /// Hands the image to presentation (PRESENT_SRC_KHR). A sink: this pass is never culled.
+    #[track_caller]
     pub fn present(&mut self, image: ImageHandle) {
         self.use_image(&image, ImageUsage::Present);
     }
@@ -370,16 +415,19 @@ impl<C> PassBuilder<'_, C> {
         self.record = Some(Box::new(record));
     }
 
+    #[track_caller]
     fn use_image(&mut self, image: &ImageHandle, usage: ImageUsage) {
         let resource = ResourceKey::Image(image.id);
         self.record_access(image.graph, resource, image.version, Usage::Image(usage));
     }
 
+    #[track_caller]
     fn use_buffer(&mut self, buffer: &BufferHandle, usage: BufferUsage) {
         let resource = ResourceKey::Buffer(buffer.id);
         self.record_access(buffer.graph, resource, buffer.version, Usage::Buffer(usage));
     }
 
+    #[track_caller]
     fn record_access(
         &mut self,
         graph: GraphTag,
@@ -393,6 +441,7 @@ impl<C> PassBuilder<'_, C> {
                 resource,
                 version,
                 usage,
+                at: Location::caller(),
             });
         }
     }

@@ -34,6 +34,11 @@
 //! 5. **Record**: the renderer walks [`Plan::passes`], records each pass's barriers and then
 //!    [`CompiledGraph::record_pass`]. [`Plan::to_dot`] and [`Plan::to_json`] show the plan.
 //!
+//! A mistake is a [`GraphError`]: its [`ErrorKind`] names the passes and resources, and its
+//! [`Site`]s say which source lines declared them (every declaring method is
+//! `#[track_caller]`), e.g. `pass 'tonemap' reads 'hdr', but no pass wrote it [pass 'tonemap'
+//! at src/frame.rs:40; its use of 'hdr' at src/frame.rs:41; image 'hdr' at src/frame.rs:12]`.
+//!
 //! # A small frame
 //!
 //! ```
@@ -104,7 +109,7 @@ pub use ash::vk;
 pub use builder::{ClearValue, LoadOp, PassBuilder, PassKind, RenderGraph};
 pub use cache::PlanCache;
 pub use compile::{CompileOptions, ImageMemory, ESTIMATE_ALIGNMENT};
-pub use error::GraphError;
+pub use error::{ErrorKind, GraphError, Site};
 pub use persistent::{Import, Persistent};
 pub use plan::{
     AliasSlot, Attachment, BufferBarrier, CompiledGraph, CulledPass, ImageBarrier, ImageUse,

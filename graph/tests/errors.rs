@@ -15,10 +15,10 @@ fn output<C>(graph: &mut RenderGraph<C>) -> ImageHandle {
 
 #[test]
 fn zero_output_size() {
-    let error = graph().compile(&CompileOptions::new(0, 720)).unwrap_err();
+    let error = graph().compile(&CompileOptions::new(0, 720)).unwrap_err().kind;
     assert_eq!(
         error,
-        GraphError::InvalidOutputSize {
+        ErrorKind::InvalidOutputSize {
             width: 0,
             height: 720
         }
@@ -81,7 +81,7 @@ fn a_handle_from_another_graph() {
     drop(p);
     let error = compile_error(g);
     assert!(
-        matches!(&error, GraphError::ForeignHandle { pass, .. } if pass == "blit"),
+        matches!(&error, ErrorKind::ForeignHandle { pass, .. } if pass == "blit"),
         "{error}"
     );
     assert!(error.to_string().contains("another render graph"));
@@ -145,7 +145,7 @@ fn reading_a_stale_clone_names_both_passes() {
     let error = compile_error(g);
     assert_eq!(
         error,
-        GraphError::StaleVersion {
+        ErrorKind::StaleVersion {
             pass: "tonemap".into(),
             resource: "hdr".into(),
             version: 1,
@@ -182,7 +182,7 @@ fn a_pass_reading_its_own_output_is_a_cycle() {
     let error = compile_error(g);
     assert_eq!(
         error,
-        GraphError::Cycle {
+        ErrorKind::Cycle {
             passes: vec!["loop".into()]
         }
     );
@@ -202,7 +202,7 @@ fn a_forgotten_builder_leaves_an_unknown_version() {
     p.write_color(out, clear_color());
     drop(p);
     assert!(
-        matches!(compile_error(g), GraphError::UnknownVersion { pass, version: 1, .. } if pass == "reader")
+        matches!(compile_error(g), ErrorKind::UnknownVersion { pass, version: 1, .. } if pass == "reader")
     );
 }
 
@@ -239,7 +239,7 @@ fn sampling_the_depth_being_written_is_a_feedback_loop() {
     drop(p);
     let error = compile_error(g);
     assert!(
-        matches!(&error, GraphError::IncompatibleUsage { pass, resource, .. } if pass == "draw" && resource == "depth"),
+        matches!(&error, ErrorKind::IncompatibleUsage { pass, resource, .. } if pass == "draw" && resource == "depth"),
         "{error}"
     );
 }
@@ -305,7 +305,7 @@ fn colour_usage_of_a_depth_format_and_back() {
     drop(p);
     let error = compile_error(g);
     assert!(
-        matches!(&error, GraphError::FormatMismatch { expected: "depth", resource, .. } if resource == "albedo"),
+        matches!(&error, ErrorKind::FormatMismatch { expected: "depth", resource, .. } if resource == "albedo"),
         "{error}"
     );
 }
@@ -357,7 +357,7 @@ fn one_image_as_two_attachments() {
     // read_depth of a colour image fails on the format first.
     assert!(matches!(
         compile_error(g),
-        GraphError::FormatMismatch { .. }
+        ErrorKind::FormatMismatch { .. }
     ));
 
     let mut g = graph();
@@ -387,7 +387,7 @@ fn no_memory_estimate_for_compressed_formats() {
     drop(p);
     let error = compile_error(g);
     assert!(
-        matches!(&error, GraphError::UnknownFormatSize { image, .. } if image == "bc7"),
+        matches!(&error, ErrorKind::UnknownFormatSize { image, .. } if image == "bc7"),
         "{error}"
     );
 }
@@ -420,4 +420,73 @@ fn absurd_sizes_do_not_panic() {
     let plan = compile(g);
     assert_eq!(plan.images[0].width, u32::MAX);
     assert_eq!(plan.memory.aliased_bytes, u64::MAX);
+}
+
+/// `file:line` of a declaration in this file.
+fn here(line: u32) -> String {
+    format!("{}:{line}", file!())
+}
+
+#[test]
+fn errors_point_at_the_lines_that_declared_what_they_name() {
+    let mut g = graph();
+    let (hdr, hdr_line) = (g.create_image("hdr", rgba8()), line!());
+    let out = output(&mut g);
+    let (mut light, light_line) = (g.add_pass("light", PassKind::Graphics), line!());
+    let hdr = light.write_color(hdr, clear_color());
+    drop(light);
+    let kept = hdr.clone();
+    let (mut glow, glow_line) = (g.add_pass("glow", PassKind::Graphics), line!());
+    let (hdr, glow_use_line) = (glow.write_color(hdr, LoadOp::Load), line!());
+    drop(glow);
+    let (mut tonemap, tonemap_line) = (g.add_pass("tonemap", PassKind::Graphics), line!());
+    let stale_line = line!();
+    tonemap.read_sampled(&kept, FRAGMENT);
+    tonemap.read_sampled(&hdr, FRAGMENT);
+    tonemap.write_color(out, clear_color());
+    drop(tonemap);
+    let error = located_compile_error(g);
+    assert_eq!(
+        error.to_string(),
+        format!(
+            "pass 'tonemap' uses version 1 of 'hdr', but pass 'glow' already wrote a newer \
+             version (the handle is a stale clone) [pass 'tonemap' at {}; its use of 'hdr' at \
+             {}; pass 'glow' at {}; its use of 'hdr' at {}; image 'hdr' at {}]",
+            here(tonemap_line),
+            here(stale_line + 1),
+            here(glow_line),
+            here(glow_use_line),
+            here(hdr_line),
+        )
+    );
+    assert!(!error.to_string().contains(&here(light_line)), "{error}");
+}
+
+#[test]
+fn passes_declared_in_a_loop_point_at_the_loop() {
+    let mut g = graph();
+    let mut target = g.create_image("target", rgba8());
+    let out = output(&mut g);
+    let mut loop_line = 0;
+    for i in 0..3 {
+        // Each batch adds onto "target"; the first loads what nobody wrote.
+        let mut batch = g.add_pass(&format!("batch_{i}"), PassKind::Graphics);
+        loop_line = line!() - 1;
+        target = batch.write_color(target, LoadOp::Load);
+    }
+    let mut copy = g.add_pass("copy", PassKind::Transfer);
+    copy.read_transfer(&target);
+    copy.write_transfer(out);
+    drop(copy);
+    let error = located_compile_error(g);
+    assert_eq!(
+        error.kind,
+        ErrorKind::LoadBeforeWrite {
+            pass: "batch_0".into(),
+            resource: "target".into()
+        }
+    );
+    let text = error.to_string();
+    assert!(text.contains(&format!("pass 'batch_0' at {}", here(loop_line))), "{text}");
+    assert!(text.contains(&format!("its use of 'target' at {}", here(loop_line + 2))), "{text}");
 }

@@ -7,7 +7,7 @@ use probelight_graph::{CompileOptions, CompiledGraph, Plan, PlanCache, RenderGra
 use super::{declare, FrameCaches, FrameGraph, FrameSettings, Output};
 use crate::passes::resolve;
 use crate::renderer::{Renderer, SceneGpu};
-use crate::vk::{executor, Buffer, ExecuteOptions, FrameTimings, Imports, RecordCtx};
+use crate::vk::{executor, Buffer, DeviceInfo, ExecuteOptions, FrameTimings, Imports, RecordCtx};
 
 /// Compiles a declared graph against the device's real image sizes (asked of the device, no
 /// image created), for the output size of `settings`; with `plans`, a frame of the last
@@ -146,8 +146,9 @@ fn decode_hdr(bytes: &[u8], format: vk::Format) -> Vec<[f32; 3]> {
 }
 
 /// Per-pass timings as Chrome trace / Perfetto JSON ("X" events, microseconds): GPU passes on
-/// one track, laid end to end in execution order, and the CPU recording on another.
-pub fn chrome_trace(timings: &FrameTimings) -> serde_json::Value {
+/// one track, laid end to end in execution order, and the CPU recording on another. The device
+/// it ran on is in `otherData`.
+pub fn chrome_trace(timings: &FrameTimings, device: &DeviceInfo) -> serde_json::Value {
     let mut events = Vec::new();
     let mut start_us = 0.0;
     for (name, ms) in &timings.passes {
@@ -161,5 +162,9 @@ pub fn chrome_trace(timings: &FrameTimings) -> serde_json::Value {
         "name": "record", "cat": "cpu", "ph": "X", "pid": 1, "tid": 2,
         "ts": 0.0, "dur": timings.cpu_record_ms * 1e3,
     }));
-    serde_json::json!({ "traceEvents": events, "displayTimeUnit": "ms" })
+    serde_json::json!({
+        "traceEvents": events,
+        "displayTimeUnit": "ms",
+        "otherData": { "device": device },
+    })
 }

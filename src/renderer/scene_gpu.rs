@@ -59,6 +59,8 @@ pub struct SceneInputs<'a> {
     pub shadow_resolution: u32,
     /// At most this many shadow maps: lights beyond it share maps (`crate::shadows`).
     pub shadow_maps: u32,
+    /// Simplified casters and dim maps at lower resolution (`crate::shadows::lod`).
+    pub shadow_lod: bool,
     pub pcf_radius: u32,
     /// Bounds of everything that casts shadows, and of everything that receives them.
     pub caster_bounds: Aabb,
@@ -140,8 +142,12 @@ impl SceneGpu {
 
     fn fill(&mut self, renderer: &Renderer, inputs: &SceneInputs) -> Result<()> {
         let ctx = &renderer.ctx;
-        let caster_error =
-            lod::ERROR_TEXELS * lod::finest_texel(&inputs.caster_bounds, inputs.shadow_resolution);
+        // Without level of detail the casters are only merged by position (no error allowed).
+        let caster_error = if inputs.shadow_lod {
+            lod::ERROR_TEXELS * lod::finest_texel(&inputs.caster_bounds, inputs.shadow_resolution)
+        } else {
+            0.0
+        };
         for mesh in inputs.meshes {
             let vertices = interleave(mesh);
             let vertex_buffer = self.own_buffer(
@@ -443,7 +449,11 @@ fn gpu_lights(inputs: &SceneInputs) -> (Vec<GpuLight>, Vec<GpuShadowMap>, Vec<u3
         .clusters
         .iter()
         .map(|cluster| {
-            let scale = lod::map_scale(cluster.energy, max_energy, inputs.shadow_resolution);
+            let scale = if inputs.shadow_lod {
+                lod::map_scale(cluster.energy, max_energy, inputs.shadow_resolution)
+            } else {
+                1.0
+            };
             let projection = fit_projection(
                 cluster.direction,
                 &inputs.caster_bounds,

@@ -20,6 +20,7 @@ mod gltf_json;
 mod mesh;
 mod model;
 mod topology;
+mod validate;
 
 use std::path::{Path, PathBuf};
 

@@ -2,6 +2,7 @@
 //! Nothing here knows which passes exist.
 
 pub mod context;
+pub mod device_info;
 pub mod executor;
 pub mod memory;
 pub mod pipeline;
@@ -10,6 +11,7 @@ pub mod shaders;
 pub mod swapchain;
 
 pub use context::{Context, ContextOptions};
+pub use device_info::DeviceInfo;
 pub use executor::{
     execute, ExecuteOptions, Executor, FrameTimings, Imports, RecordCtx, Submission,
 };

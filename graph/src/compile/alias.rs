@@ -3,7 +3,7 @@
 //! overlap.
 
 use super::{CompileOptions, ESTIMATE_ALIGNMENT};
-use crate::error::GraphError;
+use crate::error::ErrorKind;
 use crate::plan::{AliasSlot, MemoryReport, PlannedImage};
 use crate::resource::ResourceId;
 use crate::usage::texel_bytes;
@@ -16,7 +16,7 @@ pub(crate) type Occupancy = Vec<Vec<ResourceId>>;
 pub(crate) fn place_transients(
     images: &mut [PlannedImage],
     options: &CompileOptions,
-) -> Result<(MemoryReport, Occupancy), GraphError> {
+) -> Result<(MemoryReport, Occupancy), ErrorKind> {
     let transients: Vec<usize> = (0..images.len())
         .filter(|&i| !images[i].imported && images[i].lifetime.is_some())
         .collect();
@@ -35,7 +35,7 @@ pub(crate) fn place_transients(
                 alignment: alignment.max(1),
             })
         })
-        .collect::<Result<Vec<_>, GraphError>>()?;
+        .collect::<Result<Vec<_>, ErrorKind>>()?;
     let aliased = place_aliased(&intervals);
     let unaliased = place_consecutive(&intervals);
     let chosen = if options.alias_transients {
@@ -68,8 +68,8 @@ pub(crate) fn place_transients(
 }
 
 /// Texel size times texels over all mips and layers; alignment [`ESTIMATE_ALIGNMENT`].
-fn estimate_memory(image: &PlannedImage) -> Result<(u64, u64), GraphError> {
-    let texel = texel_bytes(image.format).ok_or_else(|| GraphError::UnknownFormatSize {
+fn estimate_memory(image: &PlannedImage) -> Result<(u64, u64), ErrorKind> {
+    let texel = texel_bytes(image.format).ok_or_else(|| ErrorKind::UnknownFormatSize {
         image: image.name.clone(),
         format: format!("{:?}", image.format),
     })?;

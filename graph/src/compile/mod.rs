@@ -16,7 +16,7 @@ use std::collections::BinaryHeap;
 use ash::vk;
 
 use crate::builder::{Declarations, ImageDecl, ResourceKey};
-use crate::error::GraphError;
+use crate::error::{ErrorKind, GraphError};
 use crate::plan::{Plan, PlannedImage};
 use crate::resource::{ImageExtent, ResourceId};
 
@@ -52,11 +52,17 @@ impl CompileOptions<'_> {
 /// Alignment of the estimated image memory when the device is not asked.
 pub const ESTIMATE_ALIGNMENT: u64 = 4096;
 
-/// The chapter plan: each phase in the order it runs.
+/// The frame's plan, or the first mistake found with the source lines of the declarations it
+/// names.
 pub(crate) fn plan_frame(
     declared: &Declarations,
     options: &CompileOptions,
 ) -> Result<Plan, GraphError> {
+    run_phases(declared, options).map_err(|kind| GraphError::locate(kind, declared))
+}
+
+/// The chapter plan: each phase in the order it runs.
+fn run_phases(declared: &Declarations, options: &CompileOptions) -> Result<Plan, ErrorKind> {
     let extents = resolve_descriptions(declared, options)?;
     let versions = versions::link_versions(declared)?;
     let dependencies = find_dependencies(&versions);
@@ -90,10 +96,10 @@ pub(crate) fn plan_frame(
 fn resolve_descriptions(
     declared: &Declarations,
     options: &CompileOptions,
-) -> Result<Vec<(u32, u32)>, GraphError> {
+) -> Result<Vec<(u32, u32)>, ErrorKind> {
     let output = (options.output_width, options.output_height);
     if output.0 == 0 || output.1 == 0 {
-        return Err(GraphError::InvalidOutputSize {
+        return Err(ErrorKind::InvalidOutputSize {
             width: output.0,
             height: output.1,
         });
@@ -110,7 +116,7 @@ fn resolve_descriptions(
         .collect()
 }
 
-fn resolve_image(image: &ImageDecl, output: (u32, u32)) -> Result<(u32, u32), GraphError> {
+fn resolve_image(image: &ImageDecl, output: (u32, u32)) -> Result<(u32, u32), ErrorKind> {
     let desc = &image.desc;
     let problem = match desc.extent {
         _ if desc.format == vk::Format::UNDEFINED => Some("format is UNDEFINED".to_owned()),
@@ -138,8 +144,8 @@ fn resolve_image(image: &ImageDecl, output: (u32, u32)) -> Result<(u32, u32), Gr
     Ok((width, height))
 }
 
-fn invalid(resource: &str, problem: String) -> GraphError {
-    GraphError::InvalidDescription {
+fn invalid(resource: &str, problem: String) -> ErrorKind {
+    ErrorKind::InvalidDescription {
         resource: resource.to_owned(),
         problem,
     }
@@ -201,7 +207,7 @@ fn find_dependencies(versions: &VersionTable) -> Vec<Dependency> {
 pub(crate) fn order_passes(
     declared: &Declarations,
     dependencies: &[Dependency],
-) -> Result<Vec<usize>, GraphError> {
+) -> Result<Vec<usize>, ErrorKind> {
     let count = declared.passes.len();
     let mut waiting_on = vec![0usize; count];
     let mut successors = vec![Vec::new(); count];
@@ -229,7 +235,7 @@ pub(crate) fn order_passes(
             .into_iter()
             .map(|p| declared.passes[p].name.clone())
             .collect();
-        return Err(GraphError::Cycle { passes });
+        return Err(ErrorKind::Cycle { passes });
     }
     Ok(order)
 }
@@ -379,6 +385,7 @@ mod tests {
             kind: PassKind::Graphics,
             accesses: Vec::new(),
             side_effect: false,
+            at: std::panic::Location::caller(),
         };
         Declarations {
             tag: GraphTag::fresh(),
@@ -405,7 +412,7 @@ mod tests {
         let error = order_passes(&declared, &dependencies).unwrap_err();
         assert_eq!(
             error,
-            GraphError::Cycle {
+            ErrorKind::Cycle {
                 passes: vec!["b".into(), "c".into(), "a".into()]
             }
         );

@@ -1,7 +1,7 @@
 //! Phase 5 of `compile()`: each pass's uses of each resource, checked and merged.
 
 use crate::builder::{Declarations, LoadOp, PassDecl, ResourceKey, Usage};
-use crate::error::GraphError;
+use crate::error::ErrorKind;
 use crate::resource::ResourceId;
 use crate::usage::{format_class, write_bits, BufferUsage, FormatClass, ImageSync, ImageUsage};
 
@@ -48,7 +48,7 @@ pub(crate) struct PassUses {
 pub(crate) fn merge_usages(
     declared: &Declarations,
     extents: &[(u32, u32)],
-) -> Result<Vec<PassUses>, GraphError> {
+) -> Result<Vec<PassUses>, ErrorKind> {
     declared
         .passes
         .iter()
@@ -60,7 +60,7 @@ fn merge_pass_usages(
     declared: &Declarations,
     extents: &[(u32, u32)],
     pass: &PassDecl,
-) -> Result<PassUses, GraphError> {
+) -> Result<PassUses, ErrorKind> {
     let mut uses = PassUses::default();
     for access in &pass.accesses {
         match (&access.usage, access.resource) {
@@ -86,16 +86,16 @@ impl PassUses {
         image: ResourceId,
         version: u32,
         usage: &ImageUsage,
-    ) -> Result<(), GraphError> {
+    ) -> Result<(), ErrorKind> {
         let decl = &declared.images[image.0 as usize];
-        let incompatible = |problem: String| GraphError::IncompatibleUsage {
+        let incompatible = |problem: String| ErrorKind::IncompatibleUsage {
             pass: pass.name.clone(),
             resource: decl.name.clone(),
             problem,
         };
         if let Some(needed) = usage.format_class() {
             if needed != format_class(decl.desc.format) {
-                return Err(GraphError::FormatMismatch {
+                return Err(ErrorKind::FormatMismatch {
                     pass: pass.name.clone(),
                     resource: decl.name.clone(),
                     usage: usage.describe(),
@@ -172,7 +172,7 @@ impl PassUses {
         };
         if let Some(depth) = depth {
             if let Some(first) = &self.depth_attachment {
-                return Err(GraphError::TwoDepthAttachments {
+                return Err(ErrorKind::TwoDepthAttachments {
                     pass: pass.name.clone(),
                     first: declared.images[first.image.0 as usize].name.clone(),
                     second: decl.name.clone(),
@@ -189,8 +189,8 @@ impl PassUses {
         pass: &PassDecl,
         buffer: ResourceId,
         usage: BufferUsage,
-    ) -> Result<(), GraphError> {
-        let incompatible = |problem: String| GraphError::IncompatibleUsage {
+    ) -> Result<(), ErrorKind> {
+        let incompatible = |problem: String| ErrorKind::IncompatibleUsage {
             pass: pass.name.clone(),
             resource: declared.buffers[buffer.0 as usize].name.clone(),
             problem,
@@ -234,7 +234,7 @@ fn attachment_extent(
     extents: &[(u32, u32)],
     pass: &PassDecl,
     uses: &PassUses,
-) -> Result<Option<(u32, u32)>, GraphError> {
+) -> Result<Option<(u32, u32)>, ErrorKind> {
     let mut attachments = uses.attachments().map(|a| a.image);
     let Some(first) = attachments.next() else {
         return Ok(None);
@@ -243,7 +243,7 @@ fn attachment_extent(
     for other in attachments {
         let other_size = extents[other.0 as usize];
         if other_size != size {
-            return Err(GraphError::AttachmentSizeMismatch {
+            return Err(ErrorKind::AttachmentSizeMismatch {
                 pass: pass.name.clone(),
                 first: declared.images[first.0 as usize].name.clone(),
                 first_size: size,

@@ -1,7 +1,7 @@
 //! Phase 2 of `compile()`: following the versioned handles.
 
 use crate::builder::{Access, Declarations, ResourceKey};
-use crate::error::GraphError;
+use crate::error::ErrorKind;
 use crate::resource::ResourceId;
 
 /// Who produced one version of a resource, and who read it.
@@ -44,7 +44,7 @@ impl VersionTable {
 /// Follows the handles in declaration order. A write must consume the newest version (else
 /// two passes write one version); a read must name the newest version, unless its own pass is
 /// the one that superseded it (read-modify-write).
-pub(crate) fn link_versions(declared: &Declarations) -> Result<VersionTable, GraphError> {
+pub(crate) fn link_versions(declared: &Declarations) -> Result<VersionTable, ErrorKind> {
     let initial = || vec![Version::default()];
     let mut table = VersionTable {
         images: declared.images.iter().map(|_| initial()).collect(),
@@ -53,7 +53,7 @@ pub(crate) fn link_versions(declared: &Declarations) -> Result<VersionTable, Gra
     for (pass, decl) in declared.passes.iter().enumerate() {
         if let Some(access) = decl.accesses.iter().find(|a| a.is_foreign(declared)) {
             let resource = ResourceId(access.resource.index() as u32);
-            return Err(GraphError::ForeignHandle {
+            return Err(ErrorKind::ForeignHandle {
                 pass: decl.name.clone(),
                 resource,
             });
@@ -78,11 +78,11 @@ fn accessed_version<'t>(
     table: &'t mut VersionTable,
     pass: usize,
     access: &Access,
-) -> Result<(&'t mut Vec<Version>, usize), GraphError> {
+) -> Result<(&'t mut Vec<Version>, usize), ErrorKind> {
     let versions = table.of_mut(access.resource);
     let version = access.version as usize;
     if version >= versions.len() {
-        return Err(GraphError::UnknownVersion {
+        return Err(ErrorKind::UnknownVersion {
             pass: declared.passes[pass].name.clone(),
             resource: declared.name_of(access.resource).to_owned(),
             version: access.version,
@@ -96,19 +96,19 @@ fn link_write(
     table: &mut VersionTable,
     pass: usize,
     access: &Access,
-) -> Result<(), GraphError> {
+) -> Result<(), ErrorKind> {
     let name = |p: usize| declared.passes[p].name.clone();
     let resource = declared.name_of(access.resource).to_owned();
     let (versions, version) = accessed_version(declared, table, pass, access)?;
     let newest = versions.len() - 1;
     if version < newest {
         return match versions[version + 1].writer {
-            Some(first) if first == pass => Err(GraphError::IncompatibleUsage {
+            Some(first) if first == pass => Err(ErrorKind::IncompatibleUsage {
                 pass: name(pass),
                 resource,
                 problem: format!("version {} is written twice", access.version),
             }),
-            first => Err(GraphError::TwoWriters {
+            first => Err(ErrorKind::TwoWriters {
                 resource,
                 version: access.version + 1,
                 first: first.map_or_else(|| "<none>".into(), name),
@@ -120,7 +120,7 @@ fn link_write(
         && versions[version].writer.is_none()
         && !declared.is_imported(access.resource)
     {
-        return Err(GraphError::LoadBeforeWrite {
+        return Err(ErrorKind::LoadBeforeWrite {
             pass: name(pass),
             resource,
         });
@@ -138,7 +138,7 @@ fn link_read(
     table: &mut VersionTable,
     pass: usize,
     access: &Access,
-) -> Result<(), GraphError> {
+) -> Result<(), ErrorKind> {
     let name = |p: usize| declared.passes[p].name.clone();
     let resource = declared.name_of(access.resource).to_owned();
     let (versions, version) = accessed_version(declared, table, pass, access)?;
@@ -150,7 +150,7 @@ fn link_read(
                 next.writer_keeps_previous = true;
                 Ok(())
             }
-            writer => Err(GraphError::StaleVersion {
+            writer => Err(ErrorKind::StaleVersion {
                 pass: name(pass),
                 resource,
                 version: access.version,
@@ -159,7 +159,7 @@ fn link_read(
         };
     }
     if versions[version].writer.is_none() && !declared.is_imported(access.resource) {
-        return Err(GraphError::ReadBeforeWrite {
+        return Err(ErrorKind::ReadBeforeWrite {
             pass: name(pass),
             resource,
         });

@@ -52,7 +52,13 @@ pub fn compile<C>(graph: RenderGraph<C>) -> Plan {
     }
 }
 
-pub fn compile_error<C>(graph: RenderGraph<C>) -> GraphError {
+/// Why the graph does not compile (the reason without the declarations' source lines).
+pub fn compile_error<C>(graph: RenderGraph<C>) -> ErrorKind {
+    located_compile_error(graph).kind
+}
+
+/// The whole error, with the source lines of the declarations it names.
+pub fn located_compile_error<C>(graph: RenderGraph<C>) -> GraphError {
     match graph.compile(&options()) {
         Ok(_) => panic!("the graph should not compile"),
         Err(error) => error,
