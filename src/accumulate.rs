@@ -14,7 +14,7 @@
 use anyhow::{bail, Result};
 use glam::{Mat3, Mat4, Vec3};
 
-use crate::env::{extract_lights, Light};
+use crate::env::Light;
 use crate::frame::{self, FrameCaches, RenderedFrame};
 use crate::job::Job;
 use crate::passes::accumulate::RunningMean;
@@ -76,7 +76,7 @@ pub fn light_set(job: &Job, k: u32) -> Vec<Light> {
     // stands for the map's direction turned by +d in azimuth, i.e. by -d about +Y.
     let turned = map.rotated_y(degrees as f32);
     let requested = job.scene.file.render.lights as usize;
-    let set = extract_lights(&turned, requested, job.method, job.hemisphere);
+    let set = job.extract_lights(&turned, requested);
     let back = Mat3::from_rotation_y(-(degrees.to_radians() as f32));
     set.lights
         .into_iter()

@@ -6,14 +6,16 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Result};
 
-use crate::env::{extract_lights, EnvMap, Hemisphere, Light, LightSet, Method};
+use crate::env::{
+    extract_lights_with, EnvMap, ExtractOptions, Hemisphere, Light, LightSet, Method,
+};
 use clap::ValueEnum as _;
 
 use crate::frame::{FrameSettings, Output, SsaaShading};
 use crate::passes::gbuffer::GBufferLayout;
 use crate::passes::glow::GlowSettings;
 use crate::renderer::{Renderer, SceneGpu, SceneInputs};
-use crate::scene::{EnvironmentSource, ObjectDesc, Scene, SceneFile};
+use crate::scene::{EnvironmentSource, ObjectDesc, RenderDesc, Scene, SceneFile};
 use crate::shadows::default_shadow_maps;
 
 /// Options that override the scene file (the contract's shared options). `None` = keep.
@@ -82,6 +84,9 @@ pub struct Overrides {
     /// Every shadow map at full resolution with every caster triangle (no shadow level of detail).
     #[arg(long = "no-shadow-lod")]
     pub no_shadow_lod: bool,
+    /// Keep every light the method places, also those of black regions (the paper's full grid).
+    #[arg(long)]
+    pub keep_dim_lights: bool,
 }
 
 impl Overrides {
@@ -160,6 +165,9 @@ impl Overrides {
         if self.no_shadow_lod {
             r.shadow_lod = false;
         }
+        if self.keep_dim_lights {
+            r.merge_dim_lights = false;
+        }
         Ok(())
     }
 }
@@ -189,7 +197,22 @@ pub struct Job {
     pub hemisphere: Hemisphere,
 }
 
+/// How the scene's render settings place lights.
+fn extract_options(render: &RenderDesc) -> ExtractOptions {
+    if render.merge_dim_lights {
+        ExtractOptions::default()
+    } else {
+        ExtractOptions { dim_fraction: 0.0 }
+    }
+}
+
 impl Job {
+    /// Extracts `n` lights from `map` with this job's method, hemisphere and settings.
+    pub fn extract_lights(&self, map: &EnvMap, n: usize) -> LightSet {
+        let options = extract_options(&self.scene.file.render);
+        extract_lights_with(map, n, self.method, self.hemisphere, &options)
+    }
+
     /// Loads `scene_path` (or the built-in default scene), applies `overrides`, loads the map
     /// and extracts the lights.
     pub fn prepare(scene_path: Option<&Path>, overrides: &Overrides) -> Result<Job> {
@@ -238,7 +261,9 @@ impl Job {
         };
         let env = &scene.file.environment;
         let map = map.scaled(env.intensity).rotated_y(env.rotation_deg);
-        let lights = extract_lights(&map, render.lights as usize, method, hemisphere);
+        let options = extract_options(render);
+        let lights =
+            extract_lights_with(&map, render.lights as usize, method, hemisphere, &options);
         Ok(Job {
             scene,
             environment: map,

@@ -1,6 +1,7 @@
 //! Every command-line path through the real binary, on tiny frames: `--trace`, `--json`,
 //! `--dot`, `graph --json`, `compare`, `--device` (index, name, and a bad one),
-//! `PROBELIGHT_SHADER_DIR` (also a broken shader), `bench --quick`, `bench --interactive`.
+//! `PROBELIGHT_SHADER_DIR` (also a broken shader), `bench --quick`, `bench --interactive`,
+//! `bench --paper`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -67,14 +68,22 @@ fn render_writes_its_trace_dot_and_json() {
     );
     let json: serde_json::Value =
         serde_json::from_str(stdout.lines().last().expect("JSON line")).expect("JSON");
-    for key in ["wall_ms", "gpu_ms", "lights", "passes", "memory"] {
+    for key in ["wall_ms", "gpu_ms", "lights", "passes", "memory", "device"] {
         assert!(!json[key].is_null(), "--json lacks {key}: {json}");
     }
     assert!(json["memory"]["aliased_bytes"].as_u64().is_some(), "{json}");
+    // Which device made the numbers: its name, kind and driver.
+    for key in ["name", "kind", "api_version", "driver"] {
+        assert!(
+            json["device"][key].is_string(),
+            "--json's device lacks {key}: {json}"
+        );
+    }
     let trace: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&trace).unwrap()).expect("trace JSON");
     let events = trace["traceEvents"].as_array().expect("traceEvents");
     assert!(events.iter().any(|e| e["name"] == "gbuffer"), "{trace}");
+    assert_eq!(trace["otherData"]["device"], json["device"], "{trace}");
     let dot = std::fs::read_to_string(&dot).unwrap();
     assert!(
         dot.starts_with("digraph") && dot.contains("gbuffer"),
@@ -201,6 +210,106 @@ fn bench_interactive_reports_the_three_kinds_of_frame() {
     assert_eq!(gpu_ratio(&rows[0]), 1.0, "{text}");
     // Not a timing test: a post-only frame runs a handful of tiny passes against dozens.
     assert!(gpu_ratio(&rows[2]) < 1.0, "{text}");
+}
+
+/// `bench --paper` on a tiny configuration: every row in both configurations, the device in
+/// the JSON, and a Markdown table with one line per row pair.
+#[test]
+fn bench_paper_has_both_configurations_for_every_row() {
+    let dir = temp_dir("paper");
+    let summary = dir.join("paper.md");
+    let stdout = succeeds(&[
+        "bench",
+        "--paper",
+        "--sweep-models",
+        "assets/spot.glb",
+        "--sweep-size",
+        "32x24",
+        "--sweep-ssaa",
+        "1,2",
+        "--frames",
+        "1",
+        "--shadow-res",
+        "256",
+        "--json",
+        "--summary",
+        path(&summary),
+    ]);
+    let json: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    assert!(
+        json["device"]["name"]
+            .as_str()
+            .is_some_and(|n| !n.is_empty()),
+        "{json}"
+    );
+    assert!(json["device"]["api_version"].as_str().is_some(), "{json}");
+    let rows = json["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4, "{json}");
+    for ssaa in [1, 2] {
+        let configs: Vec<&str> = rows
+            .iter()
+            .filter(|r| r["ssaa"] == ssaa)
+            .map(|r| r["config"].as_str().unwrap())
+            .collect();
+        assert_eq!(configs, ["paper", "default"], "{json}");
+    }
+    for row in rows {
+        assert_eq!(
+            (row["width"].as_u64(), row["height"].as_u64()),
+            (Some(32), Some(24))
+        );
+        assert_eq!(row["model"], "spot");
+        assert!(row["triangles"].as_u64().unwrap() > 5000, "{row}");
+        let (min, median, max) = (
+            row["min_ms"].as_f64(),
+            row["median_ms"].as_f64(),
+            row["max_ms"].as_f64(),
+        );
+        assert!(min <= median && median <= max && min > Some(0.0), "{row}");
+        let passes = row["passes"].as_object().unwrap();
+        assert!(
+            passes.contains_key("gbuffer") && passes.contains_key("tonemap"),
+            "{row}"
+        );
+        // The paper's configuration: 4 lights per pass, so several light batches.
+        let batches = passes
+            .keys()
+            .filter(|k| {
+                k.strip_prefix("light_batch_")
+                    .is_some_and(|i| i.parse::<u32>().is_ok())
+            })
+            .count();
+        if row["config"] == "paper" {
+            assert!(batches > 1, "{row}");
+        } else {
+            assert_eq!(batches, 1, "{row}");
+        }
+    }
+    let table = std::fs::read_to_string(&summary).unwrap();
+    assert_eq!(
+        table.lines().filter(|l| l.starts_with("| spot")).count(),
+        2,
+        "{table}"
+    );
+    assert!(table.starts_with("Device: "), "{table}");
+}
+
+#[test]
+fn bench_paper_without_its_models_names_the_missing_file() {
+    let output = probelight(&["bench", "--paper", "--sweep-models", "no/such/model.glb"]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success());
+    assert!(
+        stderr.contains("no/such/model.glb: model not found"),
+        "{stderr}"
+    );
+    let output = probelight(&["bench", "--paper", "--sweep-size", "800"]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success());
+    assert!(
+        stderr.contains("--sweep-size") && stderr.contains("WIDTHxHEIGHT"),
+        "{stderr}"
+    );
 }
 
 /// A shader that does not compile (from `PROBELIGHT_SHADER_DIR`) fails the start with its

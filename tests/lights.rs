@@ -802,3 +802,32 @@ fn bad_scene_numbers_do_not_poison_the_map() {
     let capped = extract_lights(&map, usize::MAX, Method::Uniform, Hemisphere::Full);
     assert!(capped.lights.len() <= probelight::env::MAX_LIGHTS);
 }
+
+/// `--keep-dim-lights` (`render.merge_dim_lights = false`) keeps the paper's whole grid: on the
+/// built-in map, whose lower sky is dark, the uniform grid of 64 merges some of its lights into
+/// their neighbours by default, and keeps all 64 with the option; the energy is the same.
+#[test]
+fn keeping_dim_lights_keeps_the_whole_grid() {
+    use probelight::job::{Job, Overrides};
+    let uniform = Overrides {
+        lights: Some(64),
+        method: Some("uniform".into()),
+        ..Overrides::default()
+    };
+    let merged = Job::prepare(None, &uniform).unwrap().lights;
+    let kept = Job::prepare(
+        None,
+        &Overrides {
+            keep_dim_lights: true,
+            ..uniform
+        },
+    )
+    .unwrap()
+    .lights;
+    assert_eq!(kept.lights.len(), 64);
+    assert!(merged.lights.len() < 64, "{} lights", merged.lights.len());
+    for c in 0..3 {
+        let (a, b) = (merged.total_rgb[c], kept.total_rgb[c]);
+        assert!((a - b).abs() <= 1e-5 * b, "channel {c}: {a} vs {b}");
+    }
+}

@@ -306,3 +306,32 @@ fn kept_shadow_maps_equal_maps_rendered_from_scratch() {
     cache.destroy(&r.ctx);
     common::assert_no_validation_messages(&r);
 }
+
+/// Shadow level of detail changes what the shadow maps cost, not the picture: the studio
+/// rendered with it (the default) and without it (`--no-shadow-lod`: every map at full
+/// resolution with every caster triangle, as the paper did) differ, but by little.
+#[test]
+fn shadow_level_of_detail_keeps_the_image() {
+    let scene = common::scene_path("spot_studio.toml");
+    let small = Overrides {
+        width: Some(64),
+        height: Some(64),
+        lights: Some(16),
+        ..Overrides::default()
+    };
+    let with_lod = render(&scene, &small);
+    let without = render(
+        &scene,
+        &Overrides {
+            no_shadow_lod: true,
+            ..small.clone()
+        },
+    );
+    let error = probelight::metrics::rel_mse(&with_lod, &without).unwrap();
+    assert!(error > 0.0, "--no-shadow-lod changed nothing");
+    // Measured 0.00049 (lavapipe).
+    assert!(
+        error < 0.0015,
+        "level of detail moved the image by relMSE {error}"
+    );
+}

@@ -17,7 +17,8 @@ use crate::resource::ResourceId;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{kind}{}", SitesText(.sites))]
 pub struct GraphError {
-    pub kind: ErrorKind,
+    // Boxed: a `Result<Plan, GraphError>` stays small.
+    pub kind: Box<ErrorKind>,
     /// The declarations involved, in the order the message names them.
     pub sites: Vec<Site>,
 }
@@ -150,7 +151,9 @@ impl ErrorKind {
             | LoadBeforeWrite { pass, resource }
             | UnknownVersion { pass, resource, .. }
             | IncompatibleUsage { pass, resource, .. }
-            | FormatMismatch { pass, resource, .. } => vec![(pass.as_str(), Some(resource.as_str()))],
+            | FormatMismatch { pass, resource, .. } => {
+                vec![(pass.as_str(), Some(resource.as_str()))]
+            }
             StaleVersion {
                 pass,
                 resource,
@@ -180,7 +183,10 @@ impl ErrorKind {
                 pass,
                 first,
                 second,
-            } => vec![(pass.as_str(), Some(first.as_str())), (pass.as_str(), Some(second.as_str()))],
+            } => vec![
+                (pass.as_str(), Some(first.as_str())),
+                (pass.as_str(), Some(second.as_str())),
+            ],
         }
     }
 
@@ -241,7 +247,10 @@ impl GraphError {
                 add(site);
             }
         }
-        GraphError { kind, sites }
+        GraphError {
+            kind: Box::new(kind),
+            sites,
+        }
     }
 }
 
@@ -252,7 +261,13 @@ impl fmt::Display for SitesText<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         for (i, site) in self.0.iter().enumerate() {
             let separator = if i == 0 { " [" } else { "; " };
-            write!(f, "{separator}{} at {}:{}", site.what, site.at.file(), site.at.line())?;
+            write!(
+                f,
+                "{separator}{} at {}:{}",
+                site.what,
+                site.at.file(),
+                site.at.line()
+            )?;
         }
         if !self.0.is_empty() {
             write!(f, "]")?;

@@ -15,7 +15,10 @@ fn output<C>(graph: &mut RenderGraph<C>) -> ImageHandle {
 
 #[test]
 fn zero_output_size() {
-    let error = graph().compile(&CompileOptions::new(0, 720)).unwrap_err().kind;
+    let error = *graph()
+        .compile(&CompileOptions::new(0, 720))
+        .unwrap_err()
+        .kind;
     assert_eq!(
         error,
         ErrorKind::InvalidOutputSize {
@@ -355,10 +358,7 @@ fn one_image_as_two_attachments() {
     p.read_depth(&copy);
     drop(p);
     // read_depth of a colour image fails on the format first.
-    assert!(matches!(
-        compile_error(g),
-        ErrorKind::FormatMismatch { .. }
-    ));
+    assert!(matches!(compile_error(g), ErrorKind::FormatMismatch { .. }));
 
     let mut g = graph();
     let depth = g.create_image("depth", full(vk::Format::D32_SFLOAT));
@@ -480,13 +480,19 @@ fn passes_declared_in_a_loop_point_at_the_loop() {
     drop(copy);
     let error = located_compile_error(g);
     assert_eq!(
-        error.kind,
+        *error.kind,
         ErrorKind::LoadBeforeWrite {
             pass: "batch_0".into(),
             resource: "target".into()
         }
     );
     let text = error.to_string();
-    assert!(text.contains(&format!("pass 'batch_0' at {}", here(loop_line))), "{text}");
-    assert!(text.contains(&format!("its use of 'target' at {}", here(loop_line + 2))), "{text}");
+    assert!(
+        text.contains(&format!("pass 'batch_0' at {}", here(loop_line))),
+        "{text}"
+    );
+    assert!(
+        text.contains(&format!("its use of 'target' at {}", here(loop_line + 2))),
+        "{text}"
+    );
 }

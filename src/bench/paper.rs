@@ -6,7 +6,8 @@
 //! 65k), nefertiti and ogre (100k-124k) and beast-x16 (1.03M, the 1.1M). Every row is rendered
 //! twice, in one run:
 //!
-//! - **paper**: what the paper did: the uniform grid of lights, 4 lights per light-batch pass,
+//! - **paper**: what the paper did: the uniform grid of 64 lights (all of them, also where the
+//!   map is black), 4 lights per light-batch pass,
 //!   the paper's four RGBA16F G-buffer targets, a full-resolution shadow map per light with every
 //!   caster triangle, every supersample shaded;
 //! - **default**: the renderer's defaults (median cut, shared shadow maps with level of detail,
@@ -75,6 +76,7 @@ impl Config {
         o.lights = Some(LIGHTS);
         if self == Config::Paper {
             o.method = Some("uniform".into());
+            o.keep_dim_lights = true;
             o.batch = Some(4);
             o.gbuffer = Some("paper".into());
             o.shadow_maps = Some(LIGHTS);
@@ -109,7 +111,9 @@ pub(super) fn parse_size(text: &str) -> Result<(u32, u32), String> {
         .and_then(|(w, h)| Some((w.trim().parse().ok()?, h.trim().parse().ok()?)));
     match parsed {
         Some((w, h)) if w > 0 && h > 0 => Ok((w, h)),
-        _ => Err(format!("expected WIDTHxHEIGHT with both at least 1, got '{text}'")),
+        _ => Err(format!(
+            "expected WIDTHxHEIGHT with both at least 1, got '{text}'"
+        )),
     }
 }
 
@@ -204,8 +208,10 @@ pub(super) fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
 }
 
 fn model_name(path: &Path) -> String {
-    path.file_stem()
-        .map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into_owned())
+    path.file_stem().map_or_else(
+        || path.display().to_string(),
+        |s| s.to_string_lossy().into_owned(),
+    )
 }
 
 fn csv(rows: &[Row]) -> Vec<String> {
@@ -246,8 +252,9 @@ fn paper_fps(triangles: usize, width: u32, ssaa: u32) -> Option<f64> {
 fn markdown(device: &DeviceInfo, rows: &[Row]) -> Result<String> {
     let mut text = format!(
         "Device: {}\n\n\
-         | model | triangles | size | SSAA | paper config ms (fps) | default ms (fps) | \
-         default speed-up | paper's 8800 GTS fps |\n|---|---|---|---|---|---|---|---|\n",
+         | model | triangles | size | SSAA | lights (paper / default) | paper config ms (fps) | \
+         default ms (fps) | default speed-up | paper's 8800 GTS fps |\n\
+         |---|---|---|---|---|---|---|---|---|\n",
         device.summary()
     );
     for paper in rows.iter().filter(|r| r.config == Config::Paper) {
@@ -260,13 +267,16 @@ fn markdown(device: &DeviceInfo, rows: &[Row]) -> Result<String> {
             })
             .ok_or_else(|| anyhow!("no default row for {}", paper.model))?;
         let fps = |ms: f64| 1000.0 / ms;
-        text += &format!(
-            "| {} | {} | {}x{} | {} | {:.0} ({:.2}) | {:.0} ({:.2}) | {:.1}x | {} |\n",
+        text +=
+            &format!(
+            "| {} | {} | {}x{} | {} | {} / {} | {:.0} ({:.2}) | {:.0} ({:.2}) | {:.1}x | {} |\n",
             paper.model,
             paper.triangles,
             paper.width,
             paper.height,
             if paper.ssaa > 1 { format!("{}", paper.ssaa) } else { "off".into() },
+            paper.lights,
+            default.lights,
             paper.median_ms,
             fps(paper.median_ms),
             default.median_ms,

@@ -205,6 +205,10 @@ pub struct RenderDesc {
     pub lights: u32,
     /// Light placement method, checked by the lights module. Default `"median-cut"`.
     pub method: String,
+    /// Lights dimmer than 1% of the mean light are merged into their nearest neighbour
+    /// (`probelight::env::ExtractOptions`). Default true; false keeps every light the method
+    /// places (the paper's full grid).
+    pub merge_dim_lights: bool,
     /// `"upper"` or `"full"`, checked by the lights module. Default: none, meaning upper when
     /// the ground is enabled, else full.
     pub hemisphere: Option<String>,
@@ -253,6 +257,7 @@ impl Default for RenderDesc {
             height: 256,
             lights: 64,
             method: "median-cut".to_owned(),
+            merge_dim_lights: true,
             hemisphere: None,
             batch: None,
             shadow_res: 1024,

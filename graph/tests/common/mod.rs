@@ -54,7 +54,7 @@ pub fn compile<C>(graph: RenderGraph<C>) -> Plan {
 
 /// Why the graph does not compile (the reason without the declarations' source lines).
 pub fn compile_error<C>(graph: RenderGraph<C>) -> ErrorKind {
-    located_compile_error(graph).kind
+    *located_compile_error(graph).kind
 }
 
 /// The whole error, with the source lines of the declarations it names.
