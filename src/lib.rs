@@ -10,6 +10,7 @@ pub mod accumulate;
 pub mod budget;
 pub mod env;
 pub mod frame;
+pub mod fuzz;
 pub mod job;
 pub mod metrics;
 pub mod output;

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Instant;
 
 use anyhow::{anyhow, Context as _, Result};
 use clap::{Parser, Subcommand};
@@ -13,9 +14,10 @@ use probelight::frame::{self, Output};
 use probelight::job::{Job, Overrides};
 use probelight::output::{output_kind, write_atomically, write_hdr_exr, write_ldr_png};
 use probelight::renderer::Renderer;
-use probelight::vk::ContextOptions;
+use probelight::vk::{ContextOptions, CpuScope};
 
 mod bench;
+mod fuzz_command;
 
 #[derive(Parser)]
 #[command(
@@ -45,6 +47,8 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Compare two EXR images (relMSE, RMSE, FLIP).
     Compare(CompareArgs),
+    /// Mutation-fuzz the loaders (.hdr, .exr, glTF, scene files) and the map-to-lights path.
+    Fuzz(fuzz_command::FuzzArgs),
 }
 
 #[derive(clap::Args)]
@@ -152,6 +156,10 @@ fn main() -> ExitCode {
     }
 }
 
+fn scope(name: &'static str, start: Instant, end: Instant) -> CpuScope {
+    CpuScope { name, start, end }
+}
+
 fn context_options(device: Option<String>) -> ContextOptions {
     let mut options = ContextOptions::from_environment();
     if device.is_some() {
@@ -168,6 +176,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Graph(args) => graph(args, cli.device),
         Command::Bench(args) => bench::run(args, context_options(cli.device)),
         Command::Compare(args) => compare(args),
+        Command::Fuzz(args) => fuzz_command::run(args),
     }
 }
 
@@ -176,13 +185,16 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
     if let Some(frames) = args.accumulate {
         accumulate::check_frames(frames)?;
     }
+    let preparing = Instant::now();
     let (job, chosen) = prepare_with_target(&args)?;
     let settings = job.settings(output)?;
+    let prepared = Instant::now();
     let renderer = Renderer::new(
         &context_options(device),
         probelight::renderer::DEFAULT_HDR_FORMAT,
     )?;
-    let frame = match args.accumulate {
+    let uploading = Instant::now();
+    let mut frame = match args.accumulate {
         Some(frames) => {
             let bar = probelight::progress::bar(u64::from(frames), "accumulating");
             let frame = accumulate::render_accumulated(&renderer, &job, &settings, frames, |k| {
@@ -193,11 +205,22 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
         }
         None => {
             let mut scene = job.upload(&renderer, &settings)?;
+            let uploaded = Instant::now();
             let result = frame::render(&renderer, &scene, &settings);
             scene.destroy(&renderer.ctx);
-            result?
+            let mut frame = result?;
+            frame
+                .timings
+                .cpu_scopes
+                .insert(0, scope("upload", uploading, uploaded));
+            frame
         }
     };
+    // The trace's CPU track starts with loading the scene and extracting its lights.
+    frame
+        .timings
+        .cpu_scopes
+        .insert(0, scope("scene, map and lights", preparing, prepared));
     renderer.ctx.check_validation()?;
     match output {
         Output::Hdr => write_hdr_exr(&args.out, frame.width, frame.height, &frame.hdr_rgb)?,

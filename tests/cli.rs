@@ -82,8 +82,67 @@ fn render_writes_its_trace_dot_and_json() {
     let trace: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&trace).unwrap()).expect("trace JSON");
     let events = trace["traceEvents"].as_array().expect("traceEvents");
-    assert!(events.iter().any(|e| e["name"] == "gbuffer"), "{trace}");
     assert_eq!(trace["otherData"]["device"], json["device"], "{trace}");
+    assert!(trace["otherData"]["gpu_clock"].is_string(), "{trace}");
+    // Every executed pass once on the GPU track, for as long as its timestamps say, and no
+    // two passes of the one queue overlap.
+    let mut gpu: Vec<(f64, f64, &str)> = events
+        .iter()
+        .filter(|e| e["cat"] == "gpu")
+        .map(|e| {
+            (
+                e["ts"].as_f64().unwrap(),
+                e["dur"].as_f64().unwrap(),
+                e["name"].as_str().unwrap(),
+            )
+        })
+        .collect();
+    let passes = json["passes"].as_array().unwrap();
+    assert_eq!(gpu.len(), passes.len(), "{trace}");
+    for pass in passes {
+        let name = pass["name"].as_str().unwrap();
+        let on_track: Vec<_> = gpu.iter().filter(|e| e.2 == name).collect();
+        assert_eq!(on_track.len(), 1, "{name}: {trace}");
+        let ms = pass["gpu_ms"].as_f64().unwrap();
+        assert!(
+            (on_track[0].1 - ms * 1e3).abs() <= 1e-6 * ms * 1e3 + 1e-9,
+            "{name}: {trace}"
+        );
+    }
+    gpu.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for pair in gpu.windows(2) {
+        assert!(
+            pair[0].0 + pair[0].1 <= pair[1].0 + 1e-3,
+            "{pair:?} overlap"
+        );
+    }
+    // The CPU track: the frame's phases, each once, the GPU work within the frame.
+    let cpu: Vec<&str> = events
+        .iter()
+        .filter(|e| e["cat"] == "cpu")
+        .map(|e| e["name"].as_str().unwrap())
+        .collect();
+    for phase in [
+        "scene, map and lights",
+        "upload",
+        "declare",
+        "compile",
+        "record",
+        "submit and wait",
+        "readback",
+    ] {
+        assert_eq!(
+            cpu.iter().filter(|&&n| n == phase).count(),
+            1,
+            "{phase}: {trace}"
+        );
+    }
+    assert!(
+        events
+            .iter()
+            .any(|e| e["ph"] == "i" && e["name"] == "frame"),
+        "{trace}"
+    );
     let dot = std::fs::read_to_string(&dot).unwrap();
     assert!(
         dot.starts_with("digraph") && dot.contains("gbuffer"),

@@ -568,6 +568,33 @@ fn negative_texels_borrow_from_neighbours_deterministically() {
     assert_eq!(a, b);
 }
 
+/// Radiance near f32's top (an RGBE exponent of 127: found by `probelight fuzz`) would sum to
+/// infinite lights: it is clamped to MAX_RADIANCE, and every method's lights stay finite.
+#[test]
+fn radiance_near_the_top_of_f32_is_clamped_and_lights_stay_finite() {
+    let mut map = EnvMap::constant(16, 8, [3e38, 1.0, 3e38]);
+    map.texels[5] = [f32::INFINITY, 2e38, 1.0];
+    let report = map.sanitize();
+    // Red and blue of every texel but the fifth, and its green (its red is the infinity).
+    assert_eq!(report.too_bright, 127 + 127 + 1, "{report}");
+    assert_eq!(report.infinite, 1, "{report}");
+    assert!(report.to_string().contains("clamped"), "{report}");
+    assert!(map
+        .texels
+        .iter()
+        .flatten()
+        .all(|&c| c <= probelight::env::MAX_RADIANCE));
+    for method in [Method::Uniform, Method::MedianCut, Method::VarianceMin] {
+        let set = extract_lights(&map, 16, method, Hemisphere::Full);
+        assert!(
+            set.lights
+                .iter()
+                .all(|l| l.rgb.iter().all(|c| c.is_finite())),
+            "{method:?}"
+        );
+    }
+}
+
 #[test]
 fn a_channel_with_negative_integral_becomes_black() {
     let mut map = EnvMap::constant(8, 4, [-1.0, 1.0, 1.0]);

@@ -50,4 +50,4 @@ pub use lights::{
 pub use load::MAX_PIXELS;
 pub use map::{direction_from_uv, luminance, uv_from_direction, EnvMap, Hemisphere};
 pub use plot::plot_lights;
-pub use sanitize::SanitizeReport;
+pub use sanitize::{SanitizeReport, MAX_RADIANCE};

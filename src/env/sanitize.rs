@@ -3,7 +3,9 @@
 //! The rule, per colour channel, deterministic (texels are visited in row-major order):
 //!
 //! 1. NaN and -inf become 0. +inf (typically a sun that overflowed fp16) becomes the largest
-//!    finite value of that channel in the map (0 if there is none).
+//!    finite value of that channel in the map (0 if there is none). Values above
+//!    [`MAX_RADIANCE`] become it: summed over a light's region in f32 they would overflow to
+//!    infinite light (the loaders' fuzzer found this with RGBE exponents near the top).
 //! 2. A negative texel `p` (lossy DWA compression rings around bright sources) becomes 0 and
 //!    its energy deficit `D = -L(p) dw(p)` is taken from the positive texels around it: in a
 //!    square window of radius 1, 2, 4 or 8 texels (wrapping around in `u`, clipped at the
@@ -15,6 +17,10 @@
 //!    energy cannot cover it, the channel's integral was negative and the channel becomes 0.
 
 use super::map::EnvMap;
+
+/// The brightest radiance kept (about 1e13 times the sun's): a map of 2^26 texels all at it
+/// still integrates to a finite f32.
+pub const MAX_RADIANCE: f32 = 1e18;
 
 /// The window radii tried, in order, around a negative texel.
 const WINDOW_RADII: [usize; 4] = [1, 2, 4, 8];
@@ -28,6 +34,8 @@ pub struct SanitizeReport {
     pub infinite: usize,
     /// Channel values that were finite and negative.
     pub negative: usize,
+    /// Channel values above [`MAX_RADIANCE`] (before it replaced +inf), clamped to it.
+    pub too_bright: usize,
     /// Per channel, the energy (`sum |L| dw`) of the negative values, taken from their
     /// neighbours.
     pub negative_energy: [f64; 3],
@@ -39,7 +47,7 @@ pub struct SanitizeReport {
 impl SanitizeReport {
     /// True when the map needed no change.
     pub fn is_clean(&self) -> bool {
-        self.nan == 0 && self.infinite == 0 && self.negative == 0
+        self.nan == 0 && self.infinite == 0 && self.negative == 0 && self.too_bright == 0
     }
 }
 
@@ -50,6 +58,9 @@ impl std::fmt::Display for SanitizeReport {
             "replaced {} NaN, {} infinite and {} negative channel values",
             self.nan, self.infinite, self.negative
         )?;
+        if self.too_bright > 0 {
+            write!(f, "; clamped {} above {MAX_RADIANCE:e}", self.too_bright)?;
+        }
         if self.negative > 0 {
             let [r, g, b] = self.negative_energy;
             write!(
@@ -88,7 +99,8 @@ impl EnvMap {
             .iter()
             .map(|t| t[channel])
             .filter(|v| v.is_finite())
-            .fold(0.0f32, f32::max);
+            .fold(0.0f32, f32::max)
+            .min(MAX_RADIANCE);
         let mut negatives = Vec::new();
         for (i, texel) in self.texels.iter_mut().enumerate() {
             let v = &mut texel[channel];
@@ -101,6 +113,9 @@ impl EnvMap {
             } else if *v < 0.0 {
                 report.negative += 1;
                 negatives.push(i);
+            } else if *v > MAX_RADIANCE {
+                report.too_bright += 1;
+                *v = MAX_RADIANCE;
             }
         }
         negatives

@@ -62,6 +62,9 @@ pub struct Context {
     pub queue_family: u32,
     pub push_descriptor: ash::khr::push_descriptor::Device,
     pub debug_utils: Option<ash::ext::debug_utils::Device>,
+    /// `VK_EXT_calibrated_timestamps` where the device can read its timestamp clock on demand
+    /// ([`Context::device_clock_now`]): what places GPU work on the CPU's timeline.
+    calibrated_timestamps: Option<ash::ext::calibrated_timestamps::Device>,
     pub allocator: ManuallyDrop<Mutex<Allocator>>,
     pub properties: vk::PhysicalDeviceProperties,
     pub device_name: String,
@@ -200,6 +203,10 @@ impl Context {
         if !options.surface_extensions.is_empty() {
             device_extensions.push(ash::khr::swapchain::NAME.as_ptr());
         }
+        let calibrated = can_read_device_clock(&entry, &instance, physical_device);
+        if calibrated {
+            device_extensions.push(ash::ext::calibrated_timestamps::NAME.as_ptr());
+        }
         let mut features13 = vk::PhysicalDeviceVulkan13Features::default()
             .dynamic_rendering(true)
             .synchronization2(true)
@@ -224,6 +231,8 @@ impl Context {
         let push_descriptor = ash::khr::push_descriptor::Device::new(&instance, &device);
         let debug_utils =
             has_debug_utils.then(|| ash::ext::debug_utils::Device::new(&instance, &device));
+        let calibrated_timestamps =
+            calibrated.then(|| ash::ext::calibrated_timestamps::Device::new(&instance, &device));
 
         let allocator = Allocator::new(&AllocatorCreateDesc {
             instance: instance.clone(),
@@ -251,6 +260,7 @@ impl Context {
             queue_family,
             push_descriptor,
             debug_utils,
+            calibrated_timestamps,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             properties,
             device_name,
@@ -411,5 +421,40 @@ fn pick_device(
                 }
             )
         }
+    }
+}
+
+/// Whether the device has `VK_EXT_calibrated_timestamps` with its own timestamp clock among the
+/// calibrateable time domains.
+fn can_read_device_clock(
+    entry: &ash::Entry,
+    instance: &ash::Instance,
+    physical_device: vk::PhysicalDevice,
+) -> bool {
+    // SAFETY: the physical device belongs to `instance`; both calls only read properties.
+    let extensions = unsafe { instance.enumerate_device_extension_properties(physical_device) }
+        .unwrap_or_default();
+    if !extensions
+        .iter()
+        .any(|e| e.extension_name_as_c_str() == Ok(ash::ext::calibrated_timestamps::NAME))
+    {
+        return false;
+    }
+    let loader = ash::ext::calibrated_timestamps::Instance::new(entry, instance);
+    unsafe { loader.get_physical_device_calibrateable_time_domains(physical_device) }
+        .is_ok_and(|domains| domains.contains(&vk::TimeDomainEXT::DEVICE))
+}
+
+impl Context {
+    /// The device's timestamp clock now (the clock of `vkCmdWriteTimestamp2`, in ticks of
+    /// `timestamp_period` ns) and the reading's maximum deviation in ns; `None` without
+    /// `VK_EXT_calibrated_timestamps`.
+    pub fn device_clock_now(&self) -> Option<(u64, u64)> {
+        let calibrated = self.calibrated_timestamps.as_ref()?;
+        let info =
+            [vk::CalibratedTimestampInfoEXT::default().time_domain(vk::TimeDomainEXT::DEVICE)];
+        // SAFETY: the extension was enabled on this device with the DEVICE time domain.
+        let (stamps, deviation) = unsafe { calibrated.get_calibrated_timestamps(&info) }.ok()?;
+        stamps.first().map(|&now| (now, deviation))
     }
 }

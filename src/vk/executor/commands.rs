@@ -2,7 +2,7 @@
 //! labels and timestamps), and reading the timestamps back.
 
 use std::ffi::CString;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use anyhow::{bail, Result};
 use ash::vk;
@@ -12,7 +12,7 @@ use probelight_graph::{
 
 use super::record_ctx::{BoundImage, Declared, RecordCtx};
 use super::transients::Transients;
-use super::{ExecuteOptions, FrameTimings, Imports};
+use super::{CpuScope, ExecuteOptions, FrameTimings, GpuClock, Imports};
 use crate::vk::context::Context;
 use crate::vk::memory::is_depth_format;
 
@@ -26,11 +26,43 @@ pub(super) fn record_and_submit(
 ) -> Result<FrameTimings> {
     let (images, buffers) = bind_resources(&graph.plan, imports, transients)?;
     let cpu = Instant::now();
-    ctx.run_commands(|cmd| record(ctx, graph, images, buffers, query_pool, options, cmd))?;
-    let cpu_record_ms = cpu.elapsed().as_secs_f64() * 1e3;
+    let recorded = ctx.run_commands(|cmd| {
+        record(ctx, graph, images, buffers, query_pool, options, cmd);
+        Instant::now()
+    })?;
+    let done = Instant::now();
+    let clock = ctx.device_clock_now().map(|now| (now, Instant::now()));
     let names: Vec<String> = graph.plan.passes.iter().map(|p| p.name.clone()).collect();
-    let mut timings = read_timings(ctx, &names, query_pool);
-    timings.cpu_record_ms = cpu_record_ms;
+    let (mut timings, first_stamp) = read_timings(ctx, &names, query_pool);
+    timings.cpu_record_ms = (recorded - cpu).as_secs_f64() * 1e3;
+    timings.cpu_scopes.push(CpuScope {
+        name: "record",
+        start: cpu,
+        end: recorded,
+    });
+    timings.cpu_scopes.push(CpuScope {
+        name: "submit and wait",
+        start: recorded,
+        end: done,
+    });
+    timings.gpu_clock = first_stamp.and_then(|first| {
+        let period_ns = f64::from(ctx.properties.limits.timestamp_period);
+        match clock {
+            Some(((now, deviation), at)) => {
+                let ago =
+                    Duration::from_nanos((now.saturating_sub(first) as f64 * period_ns) as u64);
+                Some(GpuClock {
+                    first_timestamp: at.checked_sub(ago)?,
+                    calibration_deviation_ns: Some(deviation),
+                })
+            }
+            None => Some(GpuClock {
+                first_timestamp: done
+                    .checked_sub(Duration::from_secs_f64(timings.gpu_total_ms * 1e-3))?,
+                calibration_deviation_ns: None,
+            }),
+        }
+    });
     Ok(timings)
 }
 
@@ -154,15 +186,15 @@ pub(super) fn record(
 }
 
 /// The GPU time of each pass (`names`, in execution order) from a completed frame's
-/// timestamps; empty where they cannot be read.
+/// timestamps, and the first timestamp; empty where they cannot be read.
 pub(super) fn read_timings(
     ctx: &Context,
     names: &[String],
     query_pool: vk::QueryPool,
-) -> FrameTimings {
+) -> (FrameTimings, Option<u64>) {
     let mut timings = FrameTimings::default();
     if names.is_empty() {
-        return timings;
+        return (timings, None);
     }
     let mut stamps = vec![0u64; names.len() * 2];
     let read = unsafe {
@@ -175,14 +207,17 @@ pub(super) fn read_timings(
     };
     if read.is_ok() {
         let period = ctx.properties.limits.timestamp_period as f64;
+        let ms = |from: u64, to: u64| to.saturating_sub(from) as f64 * period * 1e-6;
         for (i, name) in names.iter().enumerate() {
-            let ns = stamps[2 * i + 1].saturating_sub(stamps[2 * i]) as f64 * period;
-            timings.passes.push((name.clone(), ns * 1e-6));
+            timings
+                .passes
+                .push((name.clone(), ms(stamps[2 * i], stamps[2 * i + 1])));
+            timings.pass_start_ms.push(ms(stamps[0], stamps[2 * i]));
         }
-        let total = stamps[2 * names.len() - 1].saturating_sub(stamps[0]) as f64 * period;
-        timings.gpu_total_ms = total * 1e-6;
+        timings.gpu_total_ms = ms(stamps[0], stamps[2 * names.len() - 1]);
+        return (timings, Some(stamps[0]));
     }
-    timings
+    (timings, None)
 }
 
 fn begin_label(ctx: &Context, cmd: vk::CommandBuffer, name: &str) {

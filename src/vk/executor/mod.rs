@@ -41,13 +41,39 @@ pub struct ExecuteOptions {
     pub poison_transients: bool,
 }
 
-/// GPU time of each executed pass, in execution order.
+/// GPU time of each executed pass, in execution order, and where the frame's work fell on
+/// the CPU's clock.
 #[derive(Clone, Debug, Default)]
 pub struct FrameTimings {
     pub passes: Vec<(String, f64)>,
+    /// When each pass began, ms after the frame's first timestamp (the order of `passes`).
+    pub pass_start_ms: Vec<f64>,
     pub gpu_total_ms: f64,
     pub cpu_record_ms: f64,
     pub wall_ms: f64,
+    /// What the CPU did for the frame, in order (filled by the executor and its callers).
+    pub cpu_scopes: Vec<CpuScope>,
+    /// Where the frame's first timestamp fell on the CPU's clock.
+    pub gpu_clock: Option<GpuClock>,
+}
+
+/// One stretch of CPU work: declaring, compiling, recording, submitting and waiting...
+#[derive(Clone, Debug)]
+pub struct CpuScope {
+    pub name: &'static str,
+    pub start: Instant,
+    pub end: Instant,
+}
+
+/// The CPU instant of the frame's first GPU timestamp, and how it was found.
+#[derive(Clone, Debug)]
+pub struct GpuClock {
+    pub first_timestamp: Instant,
+    /// `Some(max deviation in ns)`: read through `VK_EXT_calibrated_timestamps` right after
+    /// the frame; `None`: without it, the frame's last timestamp is taken to be when the
+    /// wait for its fence returned (an upper bound: the GPU track is drawn late by the wake-up
+    /// latency).
+    pub calibration_deviation_ns: Option<u64>,
 }
 
 /// Executes plans frame after frame and keeps what they can share: the recent plans
@@ -184,7 +210,7 @@ impl Executor {
     pub fn completed(&mut self, ctx: &Context) -> Option<FrameTimings> {
         let pending = self.pending.take()?;
         let (pool, _) = self.query_pool?;
-        let mut timings = read_timings(ctx, &pending.names, pool);
+        let (mut timings, _) = read_timings(ctx, &pending.names, pool);
         timings.cpu_record_ms = pending.cpu_record_ms;
         timings.wall_ms = pending.submitted.elapsed().as_secs_f64() * 1e3;
         Some(timings)
