@@ -316,6 +316,7 @@ impl Job {
             output,
             alias_transients: true,
             poison_transients: false,
+            pipeline_statistics: false,
         })
     }
 

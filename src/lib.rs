@@ -15,6 +15,7 @@ pub mod job;
 pub mod metrics;
 pub mod output;
 pub mod passes;
+pub mod profile;
 pub mod progress;
 pub mod renderer;
 pub mod scene;

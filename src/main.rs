@@ -13,8 +13,9 @@ use probelight::env::{extract_lights, EnvMap, Hemisphere, Method};
 use probelight::frame::{self, Output};
 use probelight::job::{Job, Overrides};
 use probelight::output::{output_kind, write_atomically, write_hdr_exr, write_ldr_png};
+use probelight::profile;
 use probelight::renderer::Renderer;
-use probelight::vk::{ContextOptions, CpuScope};
+use probelight::vk::{ContextOptions, CpuScope, DeviceInfo};
 
 mod bench;
 mod fuzz_command;
@@ -69,6 +70,10 @@ struct RenderArgs {
     /// Print a machine-readable summary on stdout.
     #[arg(long)]
     json: bool,
+    /// Count each pass's primitives, vertex and fragment shader invocations (pipeline
+    /// statistics) into --json, --trace and --dot, where the device has the queries.
+    #[arg(long)]
+    stats: bool,
     /// Write the mean of K still frames, each with a new sub-pixel jitter and light set
     /// (progressive refinement; 1 = a plain frame).
     #[arg(long, value_name = "K")]
@@ -156,6 +161,15 @@ fn main() -> ExitCode {
     }
 }
 
+/// `--json`'s "stats": whether each pass's counters are there, or why not.
+fn statistics_status(asked: bool, available: bool) -> &'static str {
+    match (asked, available) {
+        (false, _) => "not asked for (--stats)",
+        (true, true) => "counted: each pass's \"stats\"",
+        (true, false) => "not available: the device has no pipeline-statistics queries",
+    }
+}
+
 fn scope(name: &'static str, start: Instant, end: Instant) -> CpuScope {
     CpuScope { name, start, end }
 }
@@ -187,7 +201,8 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
     }
     let preparing = Instant::now();
     let (job, chosen) = prepare_with_target(&args)?;
-    let settings = job.settings(output)?;
+    let mut settings = job.settings(output)?;
+    settings.pipeline_statistics = args.stats;
     let prepared = Instant::now();
     let renderer = Renderer::new(
         &context_options(device),
@@ -226,17 +241,13 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
         Output::Hdr => write_hdr_exr(&args.out, frame.width, frame.height, &frame.hdr_rgb)?,
         Output::Ldr => write_ldr_png(&args.out, frame.width, frame.height, &frame.ldr_rgba)?,
     }
+    let device = DeviceInfo::of(&renderer.ctx);
     if let Some(trace) = &args.trace {
-        let json = probelight::frame::chrome_trace(
-            &frame.timings,
-            &probelight::vk::DeviceInfo::of(&renderer.ctx),
-        );
+        let json = profile::chrome_trace(&frame.timings, &device);
         write_atomically(trace, |tmp| Ok(std::fs::write(tmp, json.to_string())?))?;
     }
     if let Some(dot) = &args.dot {
-        let gpu_ms: std::collections::HashMap<String, f64> =
-            frame.timings.passes.iter().cloned().collect();
-        let text = frame.plan.to_dot(Some(&gpu_ms));
+        let text = frame.plan.to_dot(Some(&profile::dot_notes(&frame.timings)));
         write_atomically(dot, |tmp| Ok(std::fs::write(tmp, text)?))?;
     }
     if args.json {
@@ -253,9 +264,10 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
             "triangles": job.scene.triangle_count(),
             "gpu_ms": frame.timings.gpu_total_ms,
             "wall_ms": frame.timings.wall_ms,
-            "passes": frame.timings.passes.iter().map(|(n, ms)| serde_json::json!({"name": n, "gpu_ms": ms})).collect::<Vec<_>>(),
+            "passes": profile::passes_json(&frame.timings),
+            "stats": statistics_status(args.stats, renderer.ctx.pipeline_statistics),
             "memory": frame.plan.memory,
-            "device": probelight::vk::DeviceInfo::of(&renderer.ctx),
+            "device": device,
         });
         println!("{summary}");
     } else {

@@ -1,5 +1,5 @@
 //! Every command-line path through the real binary, on tiny frames: `--trace`, `--json`,
-//! `--dot`, `graph --json`, `compare`, `--device` (index, name, and a bad one),
+//! `--dot`, `--stats`, `graph --json`, `compare`, `--device` (index, name, and a bad one),
 //! `PROBELIGHT_SHADER_DIR` (also a broken shader), `bench --quick`, `bench --interactive`,
 //! `bench --paper`.
 
@@ -149,6 +149,86 @@ fn render_writes_its_trace_dot_and_json() {
         "{dot}"
     );
     assert!(out.is_file());
+}
+
+/// `--stats`: each pass's pipeline statistics in the JSON, the trace and the DOT (lavapipe has
+/// the queries); without it, the JSON says they were not asked for.
+#[test]
+fn render_stats_counts_each_pass() {
+    let dir = temp_dir("stats");
+    let (out, trace, dot) = (dir.join("x.png"), dir.join("t.json"), dir.join("f.dot"));
+    let args = [
+        &[
+            "render",
+            "--stats",
+            "--json",
+            "--out",
+            path(&out),
+            "--trace",
+            path(&trace),
+        ][..],
+        &["--dot", path(&dot)],
+        &SMALL,
+    ]
+    .concat();
+    let stdout = succeeds(&args);
+    let json: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    assert!(
+        json["stats"].as_str().unwrap().starts_with("counted"),
+        "{json}"
+    );
+    let pass = |name: &str| {
+        json["passes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == name)
+            .unwrap_or_else(|| panic!("no pass {name}: {json}"))
+            .clone()
+    };
+    let gbuffer = pass("gbuffer");
+    // spot.glb's triangles, each drawn once; every pixel of 24 x 16 covered at most a few times.
+    let primitives = gbuffer["stats"]["input_assembly_primitives"]
+        .as_u64()
+        .unwrap();
+    assert!(primitives > 5000, "{gbuffer}");
+    assert!(
+        gbuffer["stats"]["vertex_shader_invocations"]
+            .as_u64()
+            .unwrap()
+            > 0,
+        "{gbuffer}"
+    );
+    let fragments = gbuffer["stats"]["fragment_shader_invocations"]
+        .as_u64()
+        .unwrap();
+    assert!(fragments > 0 && fragments < 24 * 16 * 16, "{gbuffer}");
+    // A fullscreen pass is one triangle.
+    assert_eq!(
+        pass("tonemap")["stats"]["input_assembly_primitives"],
+        1,
+        "{json}"
+    );
+    let trace: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&trace).unwrap()).unwrap();
+    let traced = trace["traceEvents"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["name"] == "gbuffer")
+        .unwrap();
+    assert_eq!(traced["args"]["stats"], gbuffer["stats"], "{trace}");
+    assert!(std::fs::read_to_string(&dot)
+        .unwrap()
+        .contains("primitives"));
+
+    let plain = succeeds(&[&["render", "--json", "--out", path(&out)][..], &SMALL].concat());
+    let json: serde_json::Value = serde_json::from_str(plain.lines().last().unwrap()).unwrap();
+    assert!(
+        json["stats"].as_str().unwrap().starts_with("not asked"),
+        "{json}"
+    );
+    assert!(json["passes"][0]["stats"].is_null(), "{json}");
 }
 
 #[test]

@@ -12,9 +12,9 @@ use crate::plan::{vk_text, ImageBarrier, Plan, PlannedImage, PlannedPass};
 use crate::resource::ResourceId;
 
 impl Plan {
-    /// Graphviz DOT of the plan; `gpu_ms` (pass name -> milliseconds, from a trace) adds each
-    /// pass's GPU time to its box.
-    pub fn to_dot(&self, gpu_ms: Option<&HashMap<String, f64>>) -> String {
+    /// Graphviz DOT of the plan; `notes` (pass name -> text, e.g. its GPU time and pipeline
+    /// statistics from a run) adds lines to each pass's box.
+    pub fn to_dot(&self, notes: Option<&HashMap<String, String>>) -> String {
         let mut dot = String::new();
         // Writing into a String cannot fail; the results are ignored below for that reason.
         let _ = writeln!(dot, "digraph render_graph {{");
@@ -27,8 +27,8 @@ impl Plan {
             if let Some((width, height)) = pass.render_extent {
                 let _ = write!(label, " {width}x{height}");
             }
-            if let Some(ms) = gpu_ms.and_then(|times| times.get(&pass.name)) {
-                let _ = write!(label, "\nGPU {ms:.3} ms");
+            if let Some(note) = notes.and_then(|notes| notes.get(&pass.name)) {
+                let _ = write!(label, "\n{note}");
             }
             let _ = writeln!(
                 dot,

@@ -42,8 +42,8 @@ fn plan() -> Plan {
 #[test]
 fn dot_shows_passes_resources_barriers_aliases_and_culling() {
     let plan = plan();
-    let times = HashMap::from([("lighting".to_owned(), 1.25)]);
-    let dot = plan.to_dot(Some(&times));
+    let notes = HashMap::from([("lighting".to_owned(), "GPU 1.250 ms".to_owned())]);
+    let dot = plan.to_dot(Some(&notes));
     assert!(dot.starts_with("digraph render_graph {"));
     assert!(dot.trim_end().ends_with('}'));
     for name in ["gbuffer", "lighting", "glow", "tonemap", "present"] {

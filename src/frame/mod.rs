@@ -25,7 +25,7 @@ mod caches;
 mod render;
 
 pub use caches::{ensure_running_mean, ensure_shadow_cache, FrameCaches};
-pub use render::{chrome_trace, compile, render, render_cached, RenderedFrame};
+pub use render::{compile, render, render_cached, RenderedFrame};
 
 /// Which image the frame reads back.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -82,6 +82,8 @@ pub struct FrameSettings {
     pub output: Output,
     pub alias_transients: bool,
     pub poison_transients: bool,
+    /// Count each pass's primitives and shader invocations (`render --stats`).
+    pub pipeline_statistics: bool,
 }
 
 /// The frame's graph and the id of the buffer its last pass fills.

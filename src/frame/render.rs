@@ -9,9 +9,7 @@ use probelight_graph::{CompileOptions, CompiledGraph, Plan, PlanCache, RenderGra
 use super::{declare, FrameCaches, FrameGraph, FrameSettings, Output};
 use crate::passes::resolve;
 use crate::renderer::{Renderer, SceneGpu};
-use crate::vk::{
-    executor, Buffer, CpuScope, DeviceInfo, ExecuteOptions, FrameTimings, Imports, RecordCtx,
-};
+use crate::vk::{executor, Buffer, CpuScope, ExecuteOptions, FrameTimings, Imports, RecordCtx};
 
 /// Compiles a declared graph against the device's real image sizes (asked of the device, no
 /// image created), for the output size of `settings`; with `plans`, a frame of the last
@@ -110,6 +108,7 @@ pub fn render_cached(
     );
     let options = ExecuteOptions {
         poison_transients: settings.poison_transients,
+        pipeline_statistics: settings.pipeline_statistics,
     };
     let timings = caches.execute(ctx, &mut compiled, &imports, &options);
     caches.frame_finished(timings.is_ok());
@@ -162,73 +161,4 @@ fn decode_hdr(bytes: &[u8], format: vk::Format) -> Vec<[f32; 3]> {
             })
             .collect()
     }
-}
-
-/// A frame as Chrome trace / Perfetto JSON ("X" events, microseconds from the first CPU scope):
-/// the GPU passes on one track at their own begin and end timestamps, placed on the CPU's
-/// clock by `timings.gpu_clock`; the CPU's scopes on another; a frame marker. `otherData`
-/// names the device and says how the GPU clock was placed.
-pub fn chrome_trace(timings: &FrameTimings, device: &DeviceInfo) -> serde_json::Value {
-    let origin = timings
-        .cpu_scopes
-        .iter()
-        .map(|s| s.start)
-        .chain(timings.gpu_clock.as_ref().map(|c| c.first_timestamp))
-        .min();
-    // Microseconds from the origin (an instant before it, from a clock skew, is negative).
-    let us = |at: Instant| {
-        origin.map_or(0.0, |o| {
-            if at >= o {
-                (at - o).as_secs_f64() * 1e6
-            } else {
-                -((o - at).as_secs_f64() * 1e6)
-            }
-        })
-    };
-    let track = |tid: u32, name: &str| serde_json::json!({"name": "thread_name", "ph": "M", "pid": 1, "tid": tid, "args": {"name": name}});
-    let mut events = vec![track(1, "GPU queue"), track(2, "CPU")];
-    events.push(serde_json::json!({
-        "name": "frame", "cat": "frame", "ph": "i", "s": "p", "pid": 1, "tid": 2, "ts": 0.0,
-    }));
-    let gpu_origin_us = timings
-        .gpu_clock
-        .as_ref()
-        .map_or(0.0, |c| us(c.first_timestamp));
-    for ((name, ms), start_ms) in timings.passes.iter().zip(&timings.pass_start_ms) {
-        events.push(serde_json::json!({
-            "name": name, "cat": "gpu", "ph": "X", "pid": 1, "tid": 1,
-            "ts": gpu_origin_us + start_ms * 1e3, "dur": ms * 1e3,
-        }));
-    }
-    for scope in &timings.cpu_scopes {
-        events.push(serde_json::json!({
-            "name": scope.name, "cat": "cpu", "ph": "X", "pid": 1, "tid": 2,
-            "ts": us(scope.start), "dur": (scope.end - scope.start).as_secs_f64() * 1e6,
-        }));
-    }
-    let clock = match timings
-        .gpu_clock
-        .as_ref()
-        .map(|c| c.calibration_deviation_ns)
-    {
-        Some(Some(deviation)) => format!(
-            "GPU timestamps placed on the CPU clock with VK_EXT_calibrated_timestamps \
-             (max deviation {deviation} ns)"
-        ),
-        Some(None) => "no calibrated timestamps: the last GPU timestamp is placed where the \
-                       wait for the frame's fence returned"
-            .to_owned(),
-        None => "no GPU timestamps".to_owned(),
-    };
-    let serialised = if device.kind == "cpu" {
-        "a CPU device (lavapipe): each timestamp flushes the work before it, so the passes run \
-         one after another and their times add up to the frame"
-    } else {
-        "passes may overlap on the GPU; the timestamps bound each pass's work"
-    };
-    serde_json::json!({
-        "traceEvents": events,
-        "displayTimeUnit": "ms",
-        "otherData": { "device": device, "gpu_clock": clock, "timestamps": serialised },
-    })
 }

@@ -404,6 +404,7 @@ impl App {
         );
         let options = ExecuteOptions {
             poison_transients: self.settings.poison_transients,
+            pipeline_statistics: false,
         };
         let rendered = self
             .slots

@@ -62,6 +62,8 @@ pub struct Context {
     pub queue_family: u32,
     pub push_descriptor: ash::khr::push_descriptor::Device,
     pub debug_utils: Option<ash::ext::debug_utils::Device>,
+    /// Whether pipeline-statistics queries are enabled (the device has them).
+    pub pipeline_statistics: bool,
     /// `VK_EXT_calibrated_timestamps` where the device can read its timestamp clock on demand
     /// ([`Context::device_clock_now`]): what places GPU work on the CPU's timeline.
     calibrated_timestamps: Option<ash::ext::calibrated_timestamps::Device>,
@@ -218,7 +220,10 @@ impl Context {
         let mut features12 = vk::PhysicalDeviceVulkan12Features::default()
             .shader_output_layer(true)
             .host_query_reset(true);
-        let features = vk::PhysicalDeviceFeatures::default();
+        let supported = unsafe { instance.get_physical_device_features(physical_device) };
+        let pipeline_statistics = supported.pipeline_statistics_query == vk::TRUE;
+        let features =
+            vk::PhysicalDeviceFeatures::default().pipeline_statistics_query(pipeline_statistics);
         let device_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_infos)
             .enabled_extension_names(&device_extensions)
@@ -260,6 +265,7 @@ impl Context {
             queue_family,
             push_descriptor,
             debug_utils,
+            pipeline_statistics,
             calibrated_timestamps,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             properties,

@@ -13,8 +13,8 @@ pub mod swapchain;
 pub use context::{Context, ContextOptions};
 pub use device_info::DeviceInfo;
 pub use executor::{
-    execute, CpuScope, ExecuteOptions, Executor, FrameTimings, GpuClock, Imports, RecordCtx,
-    Submission,
+    execute, CpuScope, ExecuteOptions, Executor, FrameTimings, GpuClock, Imports,
+    PipelineStatistics, RecordCtx, Submission,
 };
 pub use memory::{Buffer, Image};
 

@@ -12,7 +12,9 @@ use probelight_graph::{
 
 use super::record_ctx::{BoundImage, Declared, RecordCtx};
 use super::transients::Transients;
-use super::{CpuScope, ExecuteOptions, FrameTimings, GpuClock, Imports};
+use super::{
+    CpuScope, ExecuteOptions, FrameTimings, GpuClock, Imports, PipelineStatistics, Queries,
+};
 use crate::vk::context::Context;
 use crate::vk::memory::is_depth_format;
 
@@ -21,19 +23,20 @@ pub(super) fn record_and_submit(
     graph: &mut CompiledGraph<RecordCtx>,
     imports: &Imports,
     transients: &Transients,
-    query_pool: vk::QueryPool,
+    queries: Queries,
     options: &ExecuteOptions,
 ) -> Result<FrameTimings> {
     let (images, buffers) = bind_resources(&graph.plan, imports, transients)?;
     let cpu = Instant::now();
     let recorded = ctx.run_commands(|cmd| {
-        record(ctx, graph, images, buffers, query_pool, options, cmd);
+        record(ctx, graph, images, buffers, queries, options, cmd);
         Instant::now()
     })?;
     let done = Instant::now();
     let clock = ctx.device_clock_now().map(|now| (now, Instant::now()));
     let names: Vec<String> = graph.plan.passes.iter().map(|p| p.name.clone()).collect();
-    let (mut timings, first_stamp) = read_timings(ctx, &names, query_pool);
+    let (mut timings, first_stamp) =
+        read_timings(ctx, &names, queries.timestamps, queries.statistics);
     timings.cpu_record_ms = (recorded - cpu).as_secs_f64() * 1e3;
     timings.cpu_scopes.push(CpuScope {
         name: "record",
@@ -106,13 +109,14 @@ pub(super) fn bind_resources(
 }
 
 /// Records the plan into `cmd`: each pass between two timestamps and in a debug label, its
-/// barriers, its dynamic rendering, its callback; then the final transitions.
+/// barriers, its dynamic rendering and callback (inside a pipeline-statistics query where
+/// asked for); then the final transitions.
 pub(super) fn record(
     ctx: &Context,
     graph: &mut CompiledGraph<RecordCtx>,
     images: Vec<Option<BoundImage>>,
     buffers: Vec<Option<vk::Buffer>>,
-    query_pool: vk::QueryPool,
+    queries: Queries,
     options: &ExecuteOptions,
     cmd: vk::CommandBuffer,
 ) {
@@ -132,12 +136,16 @@ pub(super) fn record(
             ctx.device.cmd_write_timestamp2(
                 cmd,
                 vk::PipelineStageFlags2::TOP_OF_PIPE,
-                query_pool,
+                queries.timestamps,
                 index as u32 * 2,
             )
         };
         issue_barriers(ctx, &rec, &plan, &pass.image_barriers, options);
         issue_buffer_barriers(ctx, &rec, &pass.buffer_barriers);
+        if let Some(pool) = queries.statistics {
+            let flags = vk::QueryControlFlags::empty();
+            unsafe { ctx.device.cmd_begin_query(cmd, pool, index as u32, flags) };
+        }
         let rendering = !pass.color_attachments.is_empty() || pass.depth_attachment.is_some();
         if rendering {
             let (w, h) = pass
@@ -163,11 +171,14 @@ pub(super) fn record(
         if rendering {
             unsafe { ctx.device.cmd_end_rendering(cmd) };
         }
+        if let Some(pool) = queries.statistics {
+            unsafe { ctx.device.cmd_end_query(cmd, pool, index as u32) };
+        }
         unsafe {
             ctx.device.cmd_write_timestamp2(
                 cmd,
                 vk::PipelineStageFlags2::ALL_COMMANDS,
-                query_pool,
+                queries.timestamps,
                 index as u32 * 2 + 1,
             )
         };
@@ -186,11 +197,13 @@ pub(super) fn record(
 }
 
 /// The GPU time of each pass (`names`, in execution order) from a completed frame's
-/// timestamps, and the first timestamp; empty where they cannot be read.
+/// timestamps, and the first timestamp; with `statistics`, each pass's pipeline statistics;
+/// empty where they cannot be read.
 pub(super) fn read_timings(
     ctx: &Context,
     names: &[String],
     query_pool: vk::QueryPool,
+    statistics: Option<vk::QueryPool>,
 ) -> (FrameTimings, Option<u64>) {
     let mut timings = FrameTimings::default();
     if names.is_empty() {
@@ -205,6 +218,24 @@ pub(super) fn read_timings(
             vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
         )
     };
+    if let Some(pool) = statistics {
+        // One element per query: ash counts the queries by the slice's length.
+        let mut counts = vec![[0u64; PipelineStatistics::COUNTERS]; names.len()];
+        let read = unsafe {
+            ctx.device.get_query_pool_results(
+                pool,
+                0,
+                &mut counts,
+                vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+            )
+        };
+        if read.is_ok() {
+            timings.statistics = counts
+                .iter()
+                .map(PipelineStatistics::from_results)
+                .collect();
+        }
+    }
     if read.is_ok() {
         let period = ctx.properties.limits.timestamp_period as f64;
         let ms = |from: u64, to: u64| to.saturating_sub(from) as f64 * period * 1e-6;

@@ -39,6 +39,54 @@ pub struct ExecuteOptions {
     /// Fill every transient image with NaN (colour) or 0.5 (depth) before its first use, so a
     /// pass that reads what nobody wrote (or what an aliased predecessor left) shows it.
     pub poison_transients: bool,
+    /// Count each pass's primitives and shader invocations (pipeline-statistics queries),
+    /// where the device has them (`FrameTimings::statistics`).
+    pub pipeline_statistics: bool,
+}
+
+/// One pass's pipeline statistics.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct PipelineStatistics {
+    pub input_assembly_primitives: u64,
+    pub vertex_shader_invocations: u64,
+    /// Primitives that reached clipping, and those that came out of it.
+    pub clipping_invocations: u64,
+    pub clipping_primitives: u64,
+    pub fragment_shader_invocations: u64,
+    pub compute_shader_invocations: u64,
+}
+
+impl PipelineStatistics {
+    /// What the queries count, in the order the results come back (bit order).
+    pub(super) const FLAGS: vk::QueryPipelineStatisticFlags =
+        vk::QueryPipelineStatisticFlags::from_raw(
+            vk::QueryPipelineStatisticFlags::INPUT_ASSEMBLY_PRIMITIVES.as_raw()
+                | vk::QueryPipelineStatisticFlags::VERTEX_SHADER_INVOCATIONS.as_raw()
+                | vk::QueryPipelineStatisticFlags::CLIPPING_INVOCATIONS.as_raw()
+                | vk::QueryPipelineStatisticFlags::CLIPPING_PRIMITIVES.as_raw()
+                | vk::QueryPipelineStatisticFlags::FRAGMENT_SHADER_INVOCATIONS.as_raw()
+                | vk::QueryPipelineStatisticFlags::COMPUTE_SHADER_INVOCATIONS.as_raw(),
+        );
+    pub(super) const COUNTERS: usize = 6;
+
+    pub(super) fn from_results(r: &[u64; Self::COUNTERS]) -> Self {
+        PipelineStatistics {
+            input_assembly_primitives: r[0],
+            vertex_shader_invocations: r[1],
+            clipping_invocations: r[2],
+            clipping_primitives: r[3],
+            fragment_shader_invocations: r[4],
+            compute_shader_invocations: r[5],
+        }
+    }
+}
+
+/// The query pools a frame records into: two timestamps per pass, and with pipeline
+/// statistics asked for (and available) one statistics query per pass.
+#[derive(Clone, Copy)]
+pub(super) struct Queries {
+    pub timestamps: vk::QueryPool,
+    pub statistics: Option<vk::QueryPool>,
 }
 
 /// GPU time of each executed pass, in execution order, and where the frame's work fell on
@@ -55,6 +103,9 @@ pub struct FrameTimings {
     pub cpu_scopes: Vec<CpuScope>,
     /// Where the frame's first timestamp fell on the CPU's clock.
     pub gpu_clock: Option<GpuClock>,
+    /// Each pass's pipeline statistics (the order of `passes`); empty unless asked for and
+    /// the device has them.
+    pub statistics: Vec<PipelineStatistics>,
 }
 
 /// One stretch of CPU work: declaring, compiling, recording, submitting and waiting...
@@ -86,6 +137,7 @@ pub struct Executor {
     pub plans: PlanCache,
     transients: Option<(TransientKey, Transients)>,
     query_pool: Option<(vk::QueryPool, u32)>,
+    statistics_pool: Option<(vk::QueryPool, u32)>,
     /// Frames that created their transients (the first, and every change of them).
     pub transient_builds: u64,
     /// The frame [`Executor::submit`] queued, until [`Executor::completed`] reads its times.
@@ -125,9 +177,9 @@ impl Executor {
     ) -> Result<FrameTimings> {
         let wall = Instant::now();
         self.ensure_transients(ctx, &graph.plan, options)?;
-        let query_pool = self.query_pool(ctx, (graph.plan.passes.len() as u32 * 2).max(2))?;
+        let queries = self.queries(ctx, &graph.plan, options)?;
         let (_, transients) = self.transients.as_ref().expect("made above");
-        let result = record_and_submit(ctx, graph, imports, transients, query_pool, options);
+        let result = record_and_submit(ctx, graph, imports, transients, queries, options);
         if result.is_err() {
             // The device may still hold them (a lost device); nothing reuses them.
             self.destroy(ctx);
@@ -151,7 +203,7 @@ impl Executor {
     ) -> Result<()> {
         let submitted = Instant::now();
         self.ensure_transients(ctx, &graph.plan, options)?;
-        let query_pool = self.query_pool(ctx, (graph.plan.passes.len() as u32 * 2).max(2))?;
+        let queries = self.queries(ctx, &graph.plan, options)?;
         let (_, transients) = self.transients.as_ref().expect("made above");
         let (images, buffers) = bind_resources(&graph.plan, imports, transients)?;
         let cmd = submission.cmd;
@@ -162,7 +214,7 @@ impl Executor {
                 &vk::CommandBufferBeginInfo::default()
                     .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
             )?;
-            record(ctx, graph, images, buffers, query_pool, options, cmd);
+            record(ctx, graph, images, buffers, queries, options, cmd);
             ctx.device.end_command_buffer(cmd)?;
         }
         let cpu_record_ms = cpu.elapsed().as_secs_f64() * 1e3;
@@ -210,7 +262,7 @@ impl Executor {
     pub fn completed(&mut self, ctx: &Context) -> Option<FrameTimings> {
         let pending = self.pending.take()?;
         let (pool, _) = self.query_pool?;
-        let (mut timings, _) = read_timings(ctx, &pending.names, pool);
+        let (mut timings, _) = read_timings(ctx, &pending.names, pool, None);
         timings.cpu_record_ms = pending.cpu_record_ms;
         timings.wall_ms = pending.submitted.elapsed().as_secs_f64() * 1e3;
         Some(timings)
@@ -235,28 +287,31 @@ impl Executor {
         Ok(())
     }
 
-    /// A pool of at least `count` timestamp queries, reset.
-    fn query_pool(&mut self, ctx: &Context, count: u32) -> Result<vk::QueryPool> {
-        if self.query_pool.is_some_and(|(_, n)| n < count) {
-            let (pool, _) = self.query_pool.take().expect("checked");
-            unsafe { ctx.device.destroy_query_pool(pool, None) };
-        }
-        let (pool, n) = match self.query_pool {
-            Some(pool) => pool,
-            None => {
-                let pool = unsafe {
-                    ctx.device.create_query_pool(
-                        &vk::QueryPoolCreateInfo::default()
-                            .query_type(vk::QueryType::TIMESTAMP)
-                            .query_count(count),
-                        None,
-                    )?
-                };
-                *self.query_pool.insert((pool, count))
-            }
+    /// The frame's query pools for `plan`, reset.
+    fn queries(&mut self, ctx: &Context, plan: &Plan, options: &ExecuteOptions) -> Result<Queries> {
+        let passes = plan.passes.len() as u32;
+        let timestamps = query_pool(
+            ctx,
+            &mut self.query_pool,
+            vk::QueryType::TIMESTAMP,
+            vk::QueryPipelineStatisticFlags::empty(),
+            (passes * 2).max(2),
+        )?;
+        let statistics = if options.pipeline_statistics && ctx.pipeline_statistics {
+            Some(query_pool(
+                ctx,
+                &mut self.statistics_pool,
+                vk::QueryType::PIPELINE_STATISTICS,
+                PipelineStatistics::FLAGS,
+                passes.max(1),
+            )?)
+        } else {
+            None
         };
-        unsafe { ctx.device.reset_query_pool(pool, 0, n) };
-        Ok(pool)
+        Ok(Queries {
+            timestamps,
+            statistics,
+        })
     }
 
     /// Destroys the kept images, memory and query pool (the GPU must be done with them).
@@ -264,7 +319,10 @@ impl Executor {
         if let Some((_, mut transients)) = self.transients.take() {
             transients.destroy(ctx);
         }
-        if let Some((pool, _)) = self.query_pool.take() {
+        for (pool, _) in [self.query_pool.take(), self.statistics_pool.take()]
+            .into_iter()
+            .flatten()
+        {
             unsafe { ctx.device.destroy_query_pool(pool, None) };
         }
     }
@@ -281,4 +339,35 @@ pub fn execute(
     let result = executor.execute(ctx, graph, imports, options);
     executor.destroy(ctx);
     result
+}
+
+/// The pool kept in `slot`, grown to at least `count` queries of `kind`, reset.
+fn query_pool(
+    ctx: &Context,
+    slot: &mut Option<(vk::QueryPool, u32)>,
+    kind: vk::QueryType,
+    statistics: vk::QueryPipelineStatisticFlags,
+    count: u32,
+) -> Result<vk::QueryPool> {
+    if slot.is_some_and(|(_, n)| n < count) {
+        let (pool, _) = slot.take().expect("checked");
+        unsafe { ctx.device.destroy_query_pool(pool, None) };
+    }
+    let (pool, n) = match *slot {
+        Some(pool) => pool,
+        None => {
+            let pool = unsafe {
+                ctx.device.create_query_pool(
+                    &vk::QueryPoolCreateInfo::default()
+                        .query_type(kind)
+                        .pipeline_statistics(statistics)
+                        .query_count(count),
+                    None,
+                )?
+            };
+            *slot.insert((pool, count))
+        }
+    };
+    unsafe { ctx.device.reset_query_pool(pool, 0, n) };
+    Ok(pool)
 }
