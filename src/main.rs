@@ -19,6 +19,7 @@ use probelight::vk::{ContextOptions, CpuScope, DeviceInfo};
 
 mod bench;
 mod fuzz_command;
+mod renderdoc_capture;
 
 #[derive(Parser)]
 #[command(
@@ -74,6 +75,9 @@ struct RenderArgs {
     /// statistics) into --json, --trace and --dot, where the device has the queries.
     #[arg(long)]
     stats: bool,
+    /// Capture the rendered frame when running under RenderDoc (an in-application capture).
+    #[arg(long, conflicts_with = "accumulate")]
+    renderdoc_capture: bool,
     /// Write the mean of K still frames, each with a new sub-pixel jitter and light set
     /// (progressive refinement; 1 = a plain frame).
     #[arg(long, value_name = "K")]
@@ -221,7 +225,14 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
         None => {
             let mut scene = job.upload(&renderer, &settings)?;
             let uploaded = Instant::now();
+            let capture = args
+                .renderdoc_capture
+                .then(renderdoc_capture::Capture::begin)
+                .flatten();
             let result = frame::render(&renderer, &scene, &settings);
+            if let Some(capture) = capture {
+                capture.end();
+            }
             scene.destroy(&renderer.ctx);
             let mut frame = result?;
             frame

@@ -231,6 +231,27 @@ fn render_stats_counts_each_pass() {
     assert!(json["passes"][0]["stats"].is_null(), "{json}");
 }
 
+/// Outside RenderDoc, `--renderdoc-capture` renders as usual and says why nothing was captured.
+#[test]
+fn renderdoc_capture_outside_renderdoc_warns_and_renders() {
+    let dir = temp_dir("renderdoc");
+    let out = dir.join("x.png");
+    let output = probelight(
+        &[
+            &["render", "--renderdoc-capture", "--out", path(&out)][..],
+            &SMALL,
+        ]
+        .concat(),
+    );
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("--renderdoc-capture: not running under RenderDoc"),
+        "{stderr}"
+    );
+    assert!(out.is_file());
+}
+
 #[test]
 fn graph_and_compare() {
     let stdout = succeeds(&[&["graph", "--json"][..], &SMALL].concat());
