@@ -302,3 +302,37 @@ fn bad_time_and_error_targets() {
         &out,
     );
 }
+
+/// A frame too large for the device's memory (16384^2 samples: 8 GiB of transient images on
+/// lavapipe's 2 GiB heap) ends with one line that says how much, the largest image and the
+/// settings to lower; no crash, no validation message, no output file. (On lavapipe: a GPU
+/// may have the memory.)
+#[test]
+fn a_frame_larger_than_device_memory_names_the_settings() {
+    let dir = temp_dir("out-of-memory");
+    let out = dir.join("x.png");
+    let err = fails(
+        &[
+            "render",
+            "--device",
+            "llvmpipe",
+            "--width",
+            "4096",
+            "--height",
+            "4096",
+            "--ssaa",
+            "4",
+            "--lights",
+            "4",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "transient images",
+        &out,
+    );
+    assert!(
+        err.contains("--ssaa") && err.contains("16384x16384"),
+        "{err}"
+    );
+    assert!(!err.contains("alidation"), "{err}");
+}

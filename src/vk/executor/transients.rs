@@ -120,7 +120,7 @@ impl Transients {
                 linear: false,
                 allocation_scheme: AllocationScheme::GpuAllocatorManaged,
             })
-            .context("cannot allocate the render graph's transient memory")?;
+            .map_err(|e| out_of_memory(plan, heap_size, e))?;
         for (i, (id, handle, offset)) in placed.into_iter().enumerate() {
             unsafe {
                 ctx.device.bind_image_memory(
@@ -201,4 +201,35 @@ impl TransientKey {
                 .collect(),
         }
     }
+}
+
+/// The one-line error of a frame whose transient images do not fit: how much, the largest
+/// image, and the settings that size them.
+fn out_of_memory(plan: &Plan, bytes: u64, error: gpu_allocator::AllocationError) -> anyhow::Error {
+    let mib = |b: u64| b as f64 / (1 << 20) as f64;
+    let largest = plan
+        .images
+        .iter()
+        .filter(|i| !i.imported && i.lifetime.is_some())
+        .filter_map(|i| Some((i, i.alias.as_ref()?.size)))
+        .max_by_key(|(_, size)| *size);
+    let largest = largest.map_or(String::new(), |(image, size)| {
+        let layers = if image.layers > 1 {
+            format!(" x {} layers", image.layers)
+        } else {
+            String::new()
+        };
+        format!(
+            " (the largest: '{}', {}x{}{layers}, {:.0} MiB)",
+            image.name,
+            image.width,
+            image.height,
+            mib(size)
+        )
+    });
+    anyhow::anyhow!(
+        "cannot allocate the frame's {:.0} MiB of transient images{largest}: {error}; \
+         lower --ssaa, --width/--height, --shadow-res or --shadow-maps",
+        mib(bytes)
+    )
 }
