@@ -8,6 +8,7 @@
 //!   cut the batch size, shadow resolution and SSAA.
 //! - With `--interactive` ([`interactive`]): what a window's frame costs when only the camera or
 //!   only the exposure changed, against a frame that keeps nothing.
+//! - With `--soak` ([`soak`]): memory over many frames in one process.
 //! - With `--paper` ([`paper`]): the paper's results table (64 lights; its models' triangle
 //!   counts, resolutions and SSAA), each row in the paper's configuration and in the default one.
 //!
@@ -22,6 +23,7 @@ mod interactive;
 mod paper;
 mod performance;
 mod plot;
+mod soak;
 
 use std::path::{Path, PathBuf};
 
@@ -54,6 +56,10 @@ pub struct BenchArgs {
     /// SSAA off and 2, 64 lights, each in the paper's configuration and the default one.
     #[arg(long)]
     paper: bool,
+    /// Render --frames headless frames (default 200) in one process, each from scratch, and
+    /// report the resident and device memory after each (a leak shows as growth).
+    #[arg(long)]
+    soak: bool,
     /// --paper: print one JSON object (device and rows) instead of CSV.
     #[arg(long)]
     json: bool,
@@ -146,6 +152,8 @@ pub fn run(args: BenchArgs, options: ContextOptions) -> Result<()> {
         interactive::run(&args, &renderer)
     } else if args.paper {
         paper::run(&args, &renderer)
+    } else if args.soak {
+        soak::run(&args, &renderer)
     } else {
         performance::run(&args, &renderer)
     }

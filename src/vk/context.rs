@@ -287,6 +287,14 @@ impl Context {
         self.validation_errors.clone()
     }
 
+    /// Bytes of device memory allocated through the allocator now (buffers, images, the
+    /// frame's transients): what a soak watches for growth.
+    pub fn device_memory_in_use(&self) -> u64 {
+        self.allocator
+            .lock()
+            .map_or(0, |a| a.generate_report().total_allocated_bytes)
+    }
+
     /// An error if the validation layer reported anything so far.
     pub fn check_validation(&self) -> Result<()> {
         match self.validation_errors() {
