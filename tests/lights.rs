@@ -1,7 +1,8 @@
 //! CPU tests of `probelight::env`: loading, cleaning, light extraction and its energy.
 //!
 //! The real maps are read from `../shared/assets/hdri` (or `$PROBELIGHT_SHARED_ASSETS/hdri`);
-//! tests that need them print a message and pass when they are absent.
+//! where they are absent, tests that need them fail under CI and say what they skipped
+//! elsewhere (`common::missing_input`).
 
 mod common;
 

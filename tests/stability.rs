@@ -77,8 +77,8 @@ fn pathological_maps() -> Vec<(String, PathBuf)> {
             }
         }
     } else {
-        eprintln!(
-            "../shared/assets is absent: only the repository's sunrise and studio maps are tested"
+        common::missing_input(
+            "../shared/assets (only the repository's sunrise and studio maps are tested)",
         );
     }
     let synthetic = [
