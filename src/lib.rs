@@ -8,6 +8,7 @@
 
 pub mod accumulate;
 pub mod budget;
+pub mod decoder_guard;
 pub mod env;
 pub mod frame;
 pub mod fuzz;

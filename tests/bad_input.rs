@@ -336,3 +336,33 @@ fn a_frame_larger_than_device_memory_names_the_settings() {
     );
     assert!(!err.contains("alidation"), "{err}");
 }
+
+/// Files on which the exr crate panics (found by `probelight fuzz`, kept in tests/fuzz/exr) and
+/// one whose channel name holds a line break: one line naming the file, no panic message.
+#[test]
+fn exr_files_that_break_the_decoder_end_in_one_line() {
+    let dir = temp_dir("fuzzed-exr");
+    let out = dir.join("x.png");
+    let kept = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz/exr");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&kept)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    assert!(files.len() >= 2, "{}", kept.display());
+    for file in files {
+        let name = file.file_name().unwrap().to_str().unwrap().to_owned();
+        let err = fails(
+            &[
+                "render",
+                "--env",
+                file.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            &name,
+            &out,
+        );
+        assert!(err.contains("not a readable OpenEXR file"), "{err}");
+    }
+}

@@ -51,10 +51,21 @@ impl EnvMap {
     /// extension picks the format, as in [`EnvMap::load`]. What cleaning replaced is in the
     /// report, for the caller to tell the user about.
     pub fn from_bytes(bytes: &[u8], name: &str) -> Result<(EnvMap, SanitizeReport), EnvError> {
-        let mut map = match format_of(name)? {
-            Format::Hdr => decode_hdr(bytes, name)?,
-            Format::Exr => decode_exr(bytes, name)?,
-        };
+        let format = format_of(name)?;
+        let decoded = crate::decoder_guard::run(|| match format {
+            Format::Hdr => decode_hdr(bytes, name),
+            Format::Exr => decode_exr(bytes, name),
+        });
+        let mut map = decoded.map_err(|reason| match format {
+            Format::Hdr => EnvError::Hdr {
+                name: name.to_owned(),
+                reason,
+            },
+            Format::Exr => EnvError::Exr {
+                name: name.to_owned(),
+                reason,
+            },
+        })??;
         let report = map.sanitize();
         Ok((map, report))
     }
@@ -183,7 +194,11 @@ fn decode_exr(bytes: &[u8], name: &str) -> Result<EnvMap, EnvError> {
         (_, _, _, Some(y)) => [&y.sample_data; 3],
         _ if channels.len() == 1 => [&channels[0].sample_data; 3],
         _ => {
-            let names: Vec<String> = channels.iter().map(|c| c.name.to_string()).collect();
+            // Escaped: a corrupt name may hold line breaks, and the error is one line.
+            let names: Vec<String> = channels
+                .iter()
+                .map(|c| c.name.to_string().escape_debug().to_string())
+                .collect();
             return Err(exr_error(format!(
                 "no R, G, B or Y channel (channels: {})",
                 names.join(", ")

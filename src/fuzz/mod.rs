@@ -344,9 +344,18 @@ fn input_hash(input: &[u8]) -> u64 {
     hasher.finish()
 }
 
+/// `DIR/TARGET-HASH.EXT`, the extension the loader picks the format by, so that the finding
+/// replays through the command line (`probelight render --env DIR/exr-....exr`).
 fn write_finding(dir: &Path, target: Target, input: &[u8]) -> Result<PathBuf> {
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-    let path = dir.join(format!("{}-{:016x}", target.name(), input_hash(input)));
+    let extension = Path::new(target.input_name(input))
+        .extension()
+        .map_or(String::new(), |e| e.to_string_lossy().into_owned());
+    let path = dir.join(format!(
+        "{}-{:016x}.{extension}",
+        target.name(),
+        input_hash(input)
+    ));
     std::fs::write(&path, input).with_context(|| format!("{}: cannot write", path.display()))?;
     Ok(path)
 }

@@ -38,7 +38,9 @@ pub fn load_gltf_bytes(
     let model_name = name
         .file_stem()
         .map_or_else(|| "model".to_owned(), |s| s.to_string_lossy().into_owned());
-    load(bytes, base_dir, &model_name).map_err(|message| SceneError::model(name, message))
+    crate::decoder_guard::run(|| load(bytes, base_dir, &model_name))
+        .and_then(|loaded| loaded)
+        .map_err(|message| SceneError::model(name, message))
 }
 
 fn load(bytes: &[u8], base_dir: Option<&Path>, model_name: &str) -> Result<Vec<Mesh>, String> {
