@@ -1,15 +1,15 @@
 //! `probelight bench`: timed renders.
 //!
-//! - Without `--accuracy` ([`performance`]): frame time of one scene (default: the built-in
+//! - Without `--accuracy` (`bench/performance.rs`): frame time of one scene (default: the built-in
 //!   one) while one parameter moves: the number of lights, the resolution, the triangle count
 //!   (models), each for both G-buffer layouts.
-//! - With `--accuracy` ([`accuracy`]): run time against error on the Mitsuba references of
+//! - With `--accuracy` (`bench/accuracy.rs`): run time against error on the Mitsuba references of
 //!   `tests/reference/`, sweeping the number of lights for each light method, and for median
 //!   cut the batch size, shadow resolution and SSAA.
-//! - With `--interactive` ([`interactive`]): what a window's frame costs when only the camera or
+//! - With `--interactive` (`bench/interactive.rs`): what a window's frame costs when only the camera or
 //!   only the exposure changed, against a frame that keeps nothing.
-//! - With `--soak` ([`soak`]): memory over many frames in one process.
-//! - With `--paper` ([`paper`]): the paper's results table (64 lights; its models' triangle
+//! - With `--soak` (`bench/soak.rs`): memory over many frames in one process.
+//! - With `--paper` (`bench/paper.rs`): the paper's results table (64 lights; its models' triangle
 //!   counts, resolutions and SSAA), each row in the paper's configuration and in the default one.
 //!
 //! All print CSV, and write it (`--csv`), a PNG (`--plot`) and, for `--accuracy`, a Markdown
@@ -29,10 +29,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 
-use probelight::frame::{self, FrameSettings, RenderedFrame};
-use probelight::job::{Job, Overrides};
-use probelight::renderer::{Renderer, DEFAULT_HDR_FORMAT};
-use probelight::vk::{ContextOptions, FrameTimings};
+use crate::frame::{self, FrameSettings, RenderedFrame};
+use crate::job::{Job, Overrides};
+use crate::renderer::{Renderer, DEFAULT_HDR_FORMAT};
+use crate::vk::{ContextOptions, FrameTimings};
 
 #[derive(clap::Args)]
 pub struct BenchArgs {
@@ -64,7 +64,7 @@ pub struct BenchArgs {
     #[arg(long)]
     json: bool,
     /// --calibrate: the calibration file to write.
-    #[arg(long, value_name = "FILE.json", default_value = probelight::budget::DEFAULT_CALIBRATION)]
+    #[arg(long, value_name = "FILE.json", default_value = crate::budget::DEFAULT_CALIBRATION)]
     calibration: PathBuf,
     /// A small sweep (well under a minute on 2 CPU cores with lavapipe) instead of the full one.
     #[arg(long)]
@@ -259,7 +259,7 @@ fn emit_csv(rows: &[String], path: Option<&Path>) -> Result<()> {
         println!("{row}");
     }
     if let Some(path) = path {
-        probelight::output::write_atomically(path, |tmp| {
+        crate::output::write_atomically(path, |tmp| {
             Ok(std::fs::write(tmp, rows.join("\n") + "\n")?)
         })?;
     }

@@ -7,6 +7,7 @@
 //! (records and submits it) -> readback -> EXR/PNG.
 
 pub mod accumulate;
+pub mod bench;
 pub mod budget;
 pub mod decoder_guard;
 pub mod env;

@@ -17,7 +17,6 @@ use probelight::profile;
 use probelight::renderer::Renderer;
 use probelight::vk::{ContextOptions, CpuScope, DeviceInfo};
 
-mod bench;
 mod fuzz_command;
 mod renderdoc_capture;
 
@@ -46,7 +45,7 @@ enum Command {
     /// Write the compiled render graph of a scene as Graphviz DOT or JSON.
     Graph(GraphArgs),
     /// Timed runs: frame time against lights, resolution and triangles.
-    Bench(bench::BenchArgs),
+    Bench(probelight::bench::BenchArgs),
     /// Compare two EXR images (relMSE, RMSE, FLIP).
     Compare(CompareArgs),
     /// Mutation-fuzz the loaders (.hdr, .exr, glTF, scene files) and the map-to-lights path.
@@ -193,7 +192,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::View(args) => probelight::view::run(&args, context_options(cli.device)),
         Command::Lights(args) => lights(args),
         Command::Graph(args) => graph(args, cli.device),
-        Command::Bench(args) => bench::run(args, context_options(cli.device)),
+        Command::Bench(args) => probelight::bench::run(args, context_options(cli.device)),
         Command::Compare(args) => compare(args),
         Command::Fuzz(args) => fuzz_command::run(args),
     }

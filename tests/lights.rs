@@ -828,7 +828,7 @@ fn bad_scene_numbers_do_not_poison_the_map() {
         .all(|c| c.is_finite()));
     assert_eq!(map.rotated_y(f32::INFINITY), map);
     let capped = extract_lights(&map, usize::MAX, Method::Uniform, Hemisphere::Full);
-    assert!(capped.lights.len() <= probelight::env::MAX_LIGHTS);
+    assert!(capped.lights.len() <= probelight::env::MAX_EXTRACTED_LIGHTS);
 }
 
 /// `--keep-dim-lights` (`render.merge_dim_lights = false`) keeps the paper's whole grid: on the

@@ -19,13 +19,13 @@ use summary::{read_mitsuba_csv, summary, MitsubaPoint};
 
 use super::plot::{self, Panel, Series};
 use super::{emit_csv, measure, BenchArgs};
+use crate::accumulate::render_accumulated;
+use crate::env::{extract_lights, Method};
+use crate::frame::Output;
+use crate::job::{Job, Overrides};
+use crate::metrics::{compare, read_exr, Comparison, Image};
+use crate::renderer::Renderer;
 use plotters::prelude::SeriesLabelPosition;
-use probelight::accumulate::render_accumulated;
-use probelight::env::{extract_lights, Method};
-use probelight::frame::Output;
-use probelight::job::{Job, Overrides};
-use probelight::metrics::{compare, read_exr, Comparison, Image};
-use probelight::renderer::Renderer;
 
 /// The errors the summary asks each scene to reach (issue: time to 0.01 and to 0.003).
 const TARGETS: [f64; 2] = [0.01, 0.003];
@@ -277,7 +277,7 @@ pub fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
         bail!("no reference scene could be loaded (see the warnings above)");
     }
 
-    let bar = probelight::progress::bar(
+    let bar = crate::progress::bar(
         (references.len() * plan.settings.len() * plan.lights.len()) as u64,
         "",
     );
@@ -346,7 +346,7 @@ fn report(args: &BenchArgs, rows: &[Row], mitsuba: Option<&[MitsubaPoint]>) -> R
     let summary = summary(&scenes, rows, mitsuba);
     eprintln!("{summary}");
     if let Some(path) = &args.summary {
-        probelight::output::write_atomically(path, |tmp| Ok(std::fs::write(tmp, &summary)?))?;
+        crate::output::write_atomically(path, |tmp| Ok(std::fs::write(tmp, &summary)?))?;
     }
     Ok(())
 }

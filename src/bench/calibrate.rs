@@ -1,5 +1,5 @@
 //! `probelight bench --calibrate`: the calibration that `render --budget-ms` and
-//! `--target-error` choose from (`probelight::budget`): every reference scene of
+//! `--target-error` choose from (`crate::budget`): every reference scene of
 //! `tests/reference/` rendered over a grid of configurations; the median and worst relMSE of
 //! each configuration, and the frame-time model fitted to all the renders, written as JSON.
 
@@ -9,9 +9,9 @@ use anyhow::{bail, Result};
 
 use super::accuracy::{load_reference, reference_scenes, render_one, Setting, REFERENCE_DIR};
 use super::BenchArgs;
-use probelight::budget::{features, fit_time_model, Calibration, Config, ConfigError, Load};
-use probelight::env::Method;
-use probelight::renderer::Renderer;
+use crate::budget::{features, fit_time_model, Calibration, Config, ConfigError, Load};
+use crate::env::Method;
+use crate::renderer::Renderer;
 
 /// The grid: lights, shared shadow maps, shadow-map side, SSAA.
 fn grid(quick: bool) -> Vec<Config> {
@@ -47,7 +47,7 @@ pub fn run(args: &BenchArgs, renderer: &Renderer, out: &Path) -> Result<()> {
         bail!("{REFERENCE_DIR}: no reference scenes to calibrate on");
     }
     let configs = grid(args.quick);
-    let bar = probelight::progress::bar((references.len() * configs.len()) as u64, "");
+    let bar = crate::progress::bar((references.len() * configs.len()) as u64, "");
     let mut time_rows = Vec::new();
     let mut errors: Vec<Vec<f64>> = vec![Vec::new(); configs.len()];
     for reference in &mut references {
@@ -100,7 +100,7 @@ pub fn run(args: &BenchArgs, renderer: &Renderer, out: &Path) -> Result<()> {
             .collect(),
     };
     let json = serde_json::to_string_pretty(&calibration)?;
-    probelight::output::write_atomically(out, |tmp| Ok(std::fs::write(tmp, &json)?))?;
+    crate::output::write_atomically(out, |tmp| Ok(std::fs::write(tmp, &json)?))?;
     eprintln!(
         "wrote {} ({} configurations x {} scenes on {}); frame-time model off by {:.0}% (median), {:.0}% (worst) on these renders",
         out.display(),

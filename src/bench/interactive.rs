@@ -13,13 +13,13 @@
 use anyhow::{bail, Result};
 
 use super::{emit_csv, BenchArgs};
-use probelight::frame::{self, ensure_running_mean, ensure_shadow_cache, FrameCaches, Output};
-use probelight::job::Job;
-use probelight::passes::accumulate::RunningMean;
-use probelight::passes::shadow::ShadowCache;
-use probelight::renderer::{Renderer, SceneGpu};
-use probelight::view::Orbit;
-use probelight::vk::{Executor, FrameTimings};
+use crate::frame::{self, ensure_running_mean, ensure_shadow_cache, FrameCaches, Output};
+use crate::job::Job;
+use crate::passes::accumulate::RunningMean;
+use crate::passes::shadow::ShadowCache;
+use crate::renderer::{Renderer, SceneGpu};
+use crate::view::Orbit;
+use crate::vk::{Executor, FrameTimings};
 
 /// Degrees the camera turns between two frames that move it.
 const ORBIT_STEP_DEG: f32 = 5.0;
@@ -113,7 +113,7 @@ fn measure(
     let mut orbit = Orbit::from_camera(&job.scene.camera);
     let frames = args.frames.unwrap_or(5).max(1);
     let mut times: Vec<Vec<FrameTimings>> = vec![Vec::new(); Change::ALL.len()];
-    let bar = probelight::progress::bar((frames * Change::ALL.len()) as u64, "frames");
+    let bar = crate::progress::bar((frames * Change::ALL.len()) as u64, "frames");
     // One untimed full frame first: pipelines, caches and memory warm.
     for change in std::iter::once(Change::Full).chain((0..frames).flat_map(|_| Change::ALL)) {
         let kept_mean = mean.as_mut().expect("made above");

@@ -24,10 +24,10 @@ use anyhow::{anyhow, bail, Result};
 use serde::Serialize;
 
 use super::{emit_csv, median, render_frames, BenchArgs};
-use probelight::frame::Output;
-use probelight::job::{Job, Overrides};
-use probelight::renderer::Renderer;
-use probelight::vk::DeviceInfo;
+use crate::frame::Output;
+use crate::job::{Job, Overrides};
+use crate::renderer::Renderer;
+use crate::vk::DeviceInfo;
 
 /// The paper's light count.
 const LIGHTS: u32 = 64;
@@ -147,7 +147,7 @@ pub(super) fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
             }
         }
     }
-    let bar = probelight::progress::bar(configs.len() as u64, "");
+    let bar = crate::progress::bar(configs.len() as u64, "");
     let mut rows = Vec::new();
     for (model, (width, height), ssaa, config) in configs {
         bar.set_message(format!(
@@ -202,7 +202,7 @@ pub(super) fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
     }
     if let Some(path) = &args.summary {
         let text = markdown(&device, &rows)?;
-        probelight::output::write_atomically(path, |tmp| Ok(std::fs::write(tmp, text)?))?;
+        crate::output::write_atomically(path, |tmp| Ok(std::fs::write(tmp, text)?))?;
     }
     Ok(())
 }

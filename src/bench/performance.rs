@@ -8,10 +8,10 @@ use anyhow::Result;
 
 use super::plot::{self, Panel, Series};
 use super::{emit_csv, measure, BenchArgs};
+use crate::frame::Output;
+use crate::job::{Job, Overrides};
+use crate::renderer::Renderer;
 use plotters::prelude::SeriesLabelPosition;
-use probelight::frame::Output;
-use probelight::job::{Job, Overrides};
-use probelight::renderer::Renderer;
 
 const CSV_HEADER: &str =
     "sweep,gbuffer,lights,width,height,triangles,gpu_ms,wall_ms,shadow_ms,gbuffer_ms,lighting_ms";
@@ -134,7 +134,7 @@ pub fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
         }
     }
 
-    let bar = probelight::progress::bar((configs.len()) as u64, "");
+    let bar = crate::progress::bar((configs.len()) as u64, "");
     let mut rows = Vec::new();
     for (sweep, overrides) in &configs {
         bar.set_message(describe(*sweep, overrides));

@@ -62,7 +62,7 @@ pub fn write_png(path: &Path, panels: &[Panel], columns: usize) -> Result<()> {
         }
         root.present().map_err(|e| drawing_error(&e))?;
     }
-    probelight::output::write_atomically(path, |tmp| {
+    crate::output::write_atomically(path, |tmp| {
         image::save_buffer_with_format(
             tmp,
             &pixels,

@@ -7,9 +7,9 @@
 use anyhow::{bail, Result};
 
 use super::{emit_csv, BenchArgs};
-use probelight::frame::{self, Output};
-use probelight::job::Job;
-use probelight::renderer::Renderer;
+use crate::frame::{self, Output};
+use crate::job::Job;
+use crate::renderer::Renderer;
 
 /// Frames between two uploads of the scene.
 const UPLOAD_EVERY: usize = 10;
@@ -35,7 +35,7 @@ pub(super) fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
     let job = Job::prepare(args.scene.as_deref(), &args.overrides)?;
     let settings = job.settings(Output::Ldr)?;
     let ctx = &renderer.ctx;
-    let bar = probelight::progress::bar(frames as u64, "soak");
+    let bar = crate::progress::bar(frames as u64, "soak");
     let mut rows = vec!["frame,resident_kib,device_bytes,gpu_ms".to_owned()];
     let mut samples = Vec::new();
     let mut scene = job.upload(renderer, &settings)?;

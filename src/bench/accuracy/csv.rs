@@ -5,8 +5,8 @@ use anyhow::{anyhow, bail, Context as _, Result};
 use std::path::Path;
 
 use super::{Row, Setting};
-use probelight::env::Method;
-use probelight::metrics::Comparison;
+use crate::env::Method;
+use crate::metrics::Comparison;
 
 pub(super) const CSV_HEADER: &str = "scene,setting,method,lights_requested,lights,batch,shadow_res,ssaa,triangles,gpu_ms,wall_ms,rel_mse,rmse,flip,shadow_maps,accumulate";
 /// The header of sweeps from before shared shadow maps and accumulation (every light its own

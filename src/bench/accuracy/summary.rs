@@ -3,8 +3,8 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use crate::env::Method;
 use anyhow::{anyhow, bail, Context as _, Result};
-use probelight::env::Method;
 
 use super::{Row, Setting, TARGETS, VARIED_METHOD};
 

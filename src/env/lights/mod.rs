@@ -112,10 +112,10 @@ pub fn extract_lights(map: &EnvMap, n: usize, method: Method, hemisphere: Hemisp
 
 /// The most lights [`extract_lights`] places; more are warned about and capped. (Each light
 /// is a shadow map: far fewer are useful.)
-pub const MAX_LIGHTS: usize = 1 << 16;
+pub const MAX_EXTRACTED_LIGHTS: usize = 1 << 16;
 
 /// Places (at most) `n` lights on `map` by `method` over `hemisphere`; `n = 0` is taken as 1
-/// and `n` above [`MAX_LIGHTS`] as [`MAX_LIGHTS`].
+/// and `n` above [`MAX_EXTRACTED_LIGHTS`] as [`MAX_EXTRACTED_LIGHTS`].
 pub fn extract_lights_with(
     map: &EnvMap,
     n: usize,
@@ -123,10 +123,10 @@ pub fn extract_lights_with(
     hemisphere: Hemisphere,
     options: &ExtractOptions,
 ) -> LightSet {
-    if n > MAX_LIGHTS {
-        log::warn!("{n} lights requested; placing at most {MAX_LIGHTS}");
+    if n > MAX_EXTRACTED_LIGHTS {
+        log::warn!("{n} lights requested; placing at most {MAX_EXTRACTED_LIGHTS}");
     }
-    let n = n.clamp(1, MAX_LIGHTS);
+    let n = n.clamp(1, MAX_EXTRACTED_LIGHTS);
     let raw = match method {
         Method::Uniform => uniform::lights(map, n, hemisphere),
         Method::MedianCut => median_cut::lights(map, n, hemisphere),
