@@ -6,6 +6,7 @@
 
 use std::io::Cursor;
 
+use exr::image::IntoSample;
 use exr::prelude::{
     Blocks, Compression, Encoding, Image, Layer, LayerAttributes, LineOrder, SpecificChannels,
     Vec2, WritableImage,
@@ -81,33 +82,35 @@ fn exr_seeds() -> Vec<Vec<u8>> {
 
 /// An RGB OpenEXR file, f32 channels or (`half`) f16 ones.
 fn exr(width: usize, height: usize, encoding: Encoding, half: bool) -> Vec<u8> {
-    let mut bytes = Cursor::new(Vec::new());
-    let result = if half {
-        let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
-            let [r, g, b] = texel(x, y, width, height);
-            (f16::from_f32(r), f16::from_f32(g), f16::from_f32(b))
-        });
-        let layer = Layer::new(
-            (width, height),
-            LayerAttributes::default(),
-            encoding,
-            channels,
-        );
-        Image::from_layer(layer).write().to_buffered(&mut bytes)
+    if half {
+        exr_of(width, height, encoding, f16::from_f32)
     } else {
-        let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
-            let [r, g, b] = texel(x, y, width, height);
-            (r, g, b)
-        });
-        let layer = Layer::new(
-            (width, height),
-            LayerAttributes::default(),
-            encoding,
-            channels,
-        );
-        Image::from_layer(layer).write().to_buffered(&mut bytes)
-    };
-    result.expect("encoding a small map in memory");
+        exr_of(width, height, encoding, |v| v)
+    }
+}
+
+/// An RGB OpenEXR file whose samples are `sample(value)`.
+fn exr_of<T: IntoSample>(
+    width: usize,
+    height: usize,
+    encoding: Encoding,
+    sample: impl Fn(f32) -> T + Sync,
+) -> Vec<u8> {
+    let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
+        let [r, g, b] = texel(x, y, width, height);
+        (sample(r), sample(g), sample(b))
+    });
+    let layer = Layer::new(
+        (width, height),
+        LayerAttributes::default(),
+        encoding,
+        channels,
+    );
+    let mut bytes = Cursor::new(Vec::new());
+    Image::from_layer(layer)
+        .write()
+        .to_buffered(&mut bytes)
+        .expect("encoding a small map in memory");
     bytes.into_inner()
 }
 
