@@ -254,7 +254,7 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
     }
     let device = DeviceInfo::of(&renderer.ctx);
     if let Some(trace) = &args.trace {
-        let json = profile::chrome_trace(&frame.timings, &device);
+        let json = profile::chrome_trace(std::slice::from_ref(&frame.timings), &device);
         write_atomically(trace, |tmp| Ok(std::fs::write(tmp, json.to_string())?))?;
     }
     if let Some(dot) = &args.dot {

@@ -59,17 +59,12 @@ fn statistics_text(s: &PipelineStatistics) -> String {
     parts.join(", ")
 }
 
-/// A frame as Chrome trace / Perfetto JSON ("X" events, microseconds from the first CPU scope):
-/// the GPU passes on one track at their own begin and end timestamps, placed on the CPU's
-/// clock by `timings.gpu_clock`; the CPU's scopes on another; a frame marker. `otherData`
-/// names the device and says how the GPU clock was placed.
-pub fn chrome_trace(timings: &FrameTimings, device: &DeviceInfo) -> serde_json::Value {
-    let origin = timings
-        .cpu_scopes
-        .iter()
-        .map(|s| s.start)
-        .chain(timings.gpu_clock.as_ref().map(|c| c.first_timestamp))
-        .min();
+/// Frames as Chrome trace / Perfetto JSON ("X" events, microseconds from the first thing any
+/// frame did): each frame's GPU passes on one track at their own begin and end timestamps,
+/// placed on the CPU's clock by its `gpu_clock`; the CPU's scopes on another; a marker where
+/// each frame began. `otherData` names the device and says how the GPU clock was placed.
+pub fn chrome_trace(frames: &[FrameTimings], device: &DeviceInfo) -> serde_json::Value {
+    let origin = frames.iter().filter_map(frame_start).min();
     // Microseconds from the origin (an instant before it, from a clock skew, is negative).
     let us = |at: Instant| {
         origin.map_or(0.0, |o| {
@@ -82,45 +77,46 @@ pub fn chrome_trace(timings: &FrameTimings, device: &DeviceInfo) -> serde_json::
     };
     let track = |tid: u32, name: &str| serde_json::json!({"name": "thread_name", "ph": "M", "pid": 1, "tid": tid, "args": {"name": name}});
     let mut events = vec![track(1, "GPU queue"), track(2, "CPU")];
-    events.push(serde_json::json!({
-        "name": "frame", "cat": "frame", "ph": "i", "s": "p", "pid": 1, "tid": 2, "ts": 0.0,
-    }));
-    let gpu_origin_us = timings
-        .gpu_clock
-        .as_ref()
-        .map_or(0.0, |c| us(c.first_timestamp));
-    for (i, ((name, ms), start_ms)) in timings
-        .passes
-        .iter()
-        .zip(&timings.pass_start_ms)
-        .enumerate()
-    {
-        let mut event = serde_json::json!({
-            "name": name, "cat": "gpu", "ph": "X", "pid": 1, "tid": 1,
-            "ts": gpu_origin_us + start_ms * 1e3, "dur": ms * 1e3,
-        });
-        if let Some(stats) = timings.statistics.get(i) {
-            event["args"] = serde_json::json!({ "stats": stats });
-        }
-        events.push(event);
-    }
-    for scope in &timings.cpu_scopes {
+    for (frame, timings) in frames.iter().enumerate() {
         events.push(serde_json::json!({
-            "name": scope.name, "cat": "cpu", "ph": "X", "pid": 1, "tid": 2,
-            "ts": us(scope.start), "dur": (scope.end - scope.start).as_secs_f64() * 1e6,
+            "name": format!("frame {frame}"), "cat": "frame", "ph": "i", "s": "p", "pid": 1,
+            "tid": 2, "ts": frame_start(timings).map_or(0.0, us),
         }));
+        let gpu_origin_us = timings
+            .gpu_clock
+            .as_ref()
+            .map_or(0.0, |c| us(c.first_timestamp));
+        let passes = timings.passes.iter().zip(&timings.pass_start_ms);
+        for (i, ((name, ms), start_ms)) in passes.enumerate() {
+            let mut event = serde_json::json!({
+                "name": name, "cat": "gpu", "ph": "X", "pid": 1, "tid": 1,
+                "ts": gpu_origin_us + start_ms * 1e3, "dur": ms * 1e3,
+                "args": { "frame": frame },
+            });
+            if let Some(stats) = timings.statistics.get(i) {
+                event["args"]["stats"] = serde_json::json!(stats);
+            }
+            events.push(event);
+        }
+        for scope in &timings.cpu_scopes {
+            events.push(serde_json::json!({
+                "name": scope.name, "cat": "cpu", "ph": "X", "pid": 1, "tid": 2,
+                "ts": us(scope.start), "dur": (scope.end - scope.start).as_secs_f64() * 1e6,
+                "args": { "frame": frame },
+            }));
+        }
     }
-    let clock = match timings
-        .gpu_clock
-        .as_ref()
-        .map(|c| c.calibration_deviation_ns)
-    {
+    let deviation = frames
+        .iter()
+        .find_map(|t| t.gpu_clock.as_ref())
+        .map(|c| c.calibration_deviation_ns);
+    let clock = match deviation {
         Some(Some(deviation)) => format!(
             "GPU timestamps placed on the CPU clock with VK_EXT_calibrated_timestamps \
              (max deviation {deviation} ns)"
         ),
-        Some(None) => "no calibrated timestamps: the last GPU timestamp is placed where the \
-                       wait for the frame's fence returned"
+        Some(None) => "no calibrated timestamps: each frame's last GPU timestamp is placed \
+                       where its fence was found signalled"
             .to_owned(),
         None => "no GPU timestamps".to_owned(),
     };
@@ -135,4 +131,14 @@ pub fn chrome_trace(timings: &FrameTimings, device: &DeviceInfo) -> serde_json::
         "displayTimeUnit": "ms",
         "otherData": { "device": device, "gpu_clock": clock, "timestamps": serialised },
     })
+}
+
+/// The first thing a frame did: its first CPU scope, or its first GPU timestamp.
+fn frame_start(timings: &FrameTimings) -> Option<Instant> {
+    timings
+        .cpu_scopes
+        .iter()
+        .map(|s| s.start)
+        .chain(timings.gpu_clock.as_ref().map(|c| c.first_timestamp))
+        .min()
 }

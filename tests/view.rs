@@ -172,16 +172,18 @@ fn interactive_session_in_a_virtual_window() {
     assert!(stderr.contains(" frames, "), "no frame report: {stderr}");
 }
 
-/// A scripted run (`view --frames N --orbit DEG --json`): one JSON object on stdout with the
-/// window's size and every frame's times and passes; the orbit changes the image (the
-/// G-buffer pass runs every frame, and the last frame differs from the first only by the
-/// camera).
+/// A scripted run (`view --frames N --orbit DEG --json --trace t.json`): one JSON object on
+/// stdout with the window's size and every frame's times and passes; the orbit changes the
+/// image (the G-buffer pass runs every frame, and the last frame differs from the first only
+/// by the camera); the trace has every frame's passes at their timestamps, one after another
+/// on the queue, and each frame's recording.
 #[test]
 fn scripted_orbit_reports_every_frame_as_json() {
     if !on_path("xvfb-run") {
         common::missing_input("xvfb-run (Debian packages xvfb and xauth; tools/setup.sh)");
         return;
     }
+    let trace = common::temp_dir("view-trace").join("trace.json");
     let (stdout, _) = xvfb_run_output(
         &[
             PROBELIGHT,
@@ -191,6 +193,8 @@ fn scripted_orbit_reports_every_frame_as_json() {
             "--orbit",
             "10",
             "--json",
+            "--trace",
+            trace.to_str().unwrap(),
             "--width",
             "72",
             "--height",
@@ -217,6 +221,36 @@ fn scripted_orbit_reports_every_frame_as_json() {
         let passes = frame["passes"].as_array().expect("passes");
         assert!(passes.iter().any(|p| p["name"] == "gbuffer"), "{frame}");
         assert!(passes.iter().any(|p| p["name"] == "present"), "{frame}");
+    }
+    let trace: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&trace).unwrap()).expect("trace JSON");
+    let events = trace["traceEvents"].as_array().unwrap();
+    let of = |cat: &str| {
+        events
+            .iter()
+            .filter(|e| e["cat"] == cat)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(of("frame").len(), frames.len(), "{trace}");
+    assert_eq!(
+        of("cpu").iter().filter(|e| e["name"] == "record").count(),
+        frames.len()
+    );
+    let passes: usize = frames
+        .iter()
+        .map(|f| f["passes"].as_array().unwrap().len())
+        .sum();
+    let mut gpu: Vec<(f64, f64)> = of("gpu")
+        .iter()
+        .map(|e| (e["ts"].as_f64().unwrap(), e["dur"].as_f64().unwrap()))
+        .collect();
+    assert_eq!(gpu.len(), passes, "{trace}");
+    gpu.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for pair in gpu.windows(2) {
+        assert!(
+            pair[0].0 + pair[0].1 <= pair[1].0 + 1.0,
+            "{pair:?} overlap on one queue"
+        );
     }
 }
 

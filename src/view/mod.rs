@@ -67,6 +67,11 @@ pub struct ViewArgs {
     /// its passes, `{"width","height","frames":[{"wall_ms","gpu_ms","passes":[{"name","gpu_ms"}]}]}`.
     #[arg(long)]
     pub json: bool,
+    /// At exit, write every timed frame as Chrome trace / Perfetto JSON: the GPU passes at
+    /// their timestamps, the CPU's recording and submission, a marker per frame (frames in
+    /// flight show where they overlap).
+    #[arg(long, value_name = "FILE.json")]
+    pub trace: Option<PathBuf>,
 }
 
 /// Opens the window and runs until it is closed (or `--frames` were rendered).
@@ -85,6 +90,7 @@ pub fn run(args: &ViewArgs, mut context: ContextOptions) -> Result<()> {
             bail!("--orbit: expected a finite number of degrees, got {deg}");
         }
     }
+    let device = crate::vk::DeviceInfo::of(&renderer.ctx);
     let mut app = App::new(job, renderer, settings, display, args.frames)?;
     app.orbit_per_frame = args.orbit.unwrap_or(0.0).to_radians();
     crate::accumulate::check_frames(args.accumulate)?;
@@ -95,6 +101,11 @@ pub fn run(args: &ViewArgs, mut context: ContextOptions) -> Result<()> {
     let stats = stats?;
     if args.json {
         println!("{}", stats.to_json());
+    }
+    if let Some(path) = &args.trace {
+        let frames: Vec<_> = stats.timings.iter().map(|(_, t)| t.clone()).collect();
+        let trace = crate::profile::chrome_trace(&frames, &device);
+        crate::output::write_atomically(path, |tmp| Ok(std::fs::write(tmp, trace.to_string())?))?;
     }
     if let Some(mean) = stats.mean_ms() {
         eprintln!(

@@ -2,7 +2,7 @@
 //! labels and timestamps), and reading the timestamps back.
 
 use std::ffi::CString;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use anyhow::{bail, Result};
 use ash::vk;
@@ -13,7 +13,7 @@ use probelight_graph::{
 use super::record_ctx::{BoundImage, Declared, RecordCtx};
 use super::transients::Transients;
 use super::{
-    CpuScope, ExecuteOptions, FrameTimings, GpuClock, Imports, PipelineStatistics, Queries,
+    gpu_clock, CpuScope, ExecuteOptions, FrameTimings, Imports, PipelineStatistics, Queries,
 };
 use crate::vk::context::Context;
 use crate::vk::memory::is_depth_format;
@@ -48,24 +48,7 @@ pub(super) fn record_and_submit(
         start: recorded,
         end: done,
     });
-    timings.gpu_clock = first_stamp.and_then(|first| {
-        let period_ns = f64::from(ctx.properties.limits.timestamp_period);
-        match clock {
-            Some(((now, deviation), at)) => {
-                let ago =
-                    Duration::from_nanos((now.saturating_sub(first) as f64 * period_ns) as u64);
-                Some(GpuClock {
-                    first_timestamp: at.checked_sub(ago)?,
-                    calibration_deviation_ns: Some(deviation),
-                })
-            }
-            None => Some(GpuClock {
-                first_timestamp: done
-                    .checked_sub(Duration::from_secs_f64(timings.gpu_total_ms * 1e-3))?,
-                calibration_deviation_ns: None,
-            }),
-        }
-    });
+    timings.gpu_clock = first_stamp.and_then(|first| gpu_clock(ctx, &timings, first, clock, done));
     Ok(timings)
 }
 

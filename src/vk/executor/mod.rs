@@ -157,7 +157,8 @@ pub struct Submission<'a> {
 /// What a queued frame's timings need once it completed.
 struct Pending {
     names: Vec<String>,
-    cpu_record_ms: f64,
+    /// When recording began and ended, and when the submission was queued.
+    recording: (Instant, Instant),
     submitted: Instant,
 }
 
@@ -201,7 +202,6 @@ impl Executor {
         options: &ExecuteOptions,
         submission: &Submission,
     ) -> Result<()> {
-        let submitted = Instant::now();
         self.ensure_transients(ctx, &graph.plan, options)?;
         let queries = self.queries(ctx, &graph.plan, options)?;
         let (_, transients) = self.transients.as_ref().expect("made above");
@@ -217,7 +217,7 @@ impl Executor {
             record(ctx, graph, images, buffers, queries, options, cmd);
             ctx.device.end_command_buffer(cmd)?;
         }
-        let cpu_record_ms = cpu.elapsed().as_secs_f64() * 1e3;
+        let recorded = Instant::now();
         let waits: Vec<_> = submission
             .wait
             .iter()
@@ -251,8 +251,8 @@ impl Executor {
         }
         self.pending = Some(Pending {
             names: graph.plan.passes.iter().map(|p| p.name.clone()).collect(),
-            cpu_record_ms,
-            submitted,
+            recording: (cpu, recorded),
+            submitted: Instant::now(),
         });
         Ok(())
     }
@@ -262,9 +262,28 @@ impl Executor {
     pub fn completed(&mut self, ctx: &Context) -> Option<FrameTimings> {
         let pending = self.pending.take()?;
         let (pool, _) = self.query_pool?;
-        let (mut timings, _) = read_timings(ctx, &pending.names, pool, None);
-        timings.cpu_record_ms = pending.cpu_record_ms;
-        timings.wall_ms = pending.submitted.elapsed().as_secs_f64() * 1e3;
+        let now = Instant::now();
+        let clock = ctx
+            .device_clock_now()
+            .map(|reading| (reading, Instant::now()));
+        let (mut timings, first_stamp) = read_timings(ctx, &pending.names, pool, None);
+        let (record_start, record_end) = pending.recording;
+        timings.cpu_record_ms = (record_end - record_start).as_secs_f64() * 1e3;
+        timings.wall_ms = (now - record_start).as_secs_f64() * 1e3;
+        timings.cpu_scopes.push(CpuScope {
+            name: "record",
+            start: record_start,
+            end: record_end,
+        });
+        timings.cpu_scopes.push(CpuScope {
+            name: "submit",
+            start: record_end,
+            end: pending.submitted,
+        });
+        // The frame finished before this call (its fence had signalled): without a calibrated
+        // clock, this call is an upper bound of when.
+        timings.gpu_clock =
+            first_stamp.and_then(|first| gpu_clock(ctx, &timings, first, clock, now));
         Some(timings)
     }
 
@@ -370,4 +389,34 @@ fn query_pool(
     };
     unsafe { ctx.device.reset_query_pool(pool, 0, n) };
     Ok(pool)
+}
+
+/// Where a frame's first timestamp `first` fell on the CPU clock: from a calibrated reading of
+/// the device clock (`clock`: ticks and deviation, and when it was read), or else taking the
+/// frame's last timestamp to be at `finished` (an upper bound).
+pub(super) fn gpu_clock(
+    ctx: &Context,
+    timings: &FrameTimings,
+    first: u64,
+    clock: Option<((u64, u64), Instant)>,
+    finished: Instant,
+) -> Option<GpuClock> {
+    let period_ns = f64::from(ctx.properties.limits.timestamp_period);
+    match clock {
+        Some(((now, deviation), at)) => {
+            let ago = std::time::Duration::from_nanos(
+                (now.saturating_sub(first) as f64 * period_ns) as u64,
+            );
+            Some(GpuClock {
+                first_timestamp: at.checked_sub(ago)?,
+                calibration_deviation_ns: Some(deviation),
+            })
+        }
+        None => Some(GpuClock {
+            first_timestamp: finished.checked_sub(std::time::Duration::from_secs_f64(
+                timings.gpu_total_ms * 1e-3,
+            ))?,
+            calibration_deviation_ns: None,
+        }),
+    }
 }
