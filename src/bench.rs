@@ -34,108 +34,111 @@ use crate::job::{Job, Overrides};
 use crate::renderer::{Renderer, DEFAULT_HDR_FORMAT};
 use crate::vk::{ContextOptions, FrameTimings};
 
-#[derive(clap::Args)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
 pub struct BenchArgs {
     /// Scene file; default: the built-in scene (ignored with --accuracy, which uses --scenes).
     scene: Option<PathBuf>,
-    #[command(flatten)]
+    #[cfg_attr(feature = "cli", command(flatten))]
     overrides: Overrides,
     /// Run time against error on the reference scenes instead of frame time against load.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     accuracy: bool,
     /// Measure the calibration that `render --budget-ms` and `--target-error` choose from
     /// (the reference scenes over a grid of configurations) and write it to --calibration.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     calibrate: bool,
     /// What a window's frame costs after a camera move (shadow maps kept) and after an
     /// exposure change (post-processing alone), against a frame that keeps nothing: medians
     /// and ratios as CSV.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     interactive: bool,
     /// The paper's results table: models of 65k to 1.03M triangles at 800x600 and 1280x1024,
     /// SSAA off and 2, 64 lights, each in the paper's configuration and the default one.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     paper: bool,
     /// Render --frames headless frames (default 200) in one process, each from scratch, and
     /// report the resident and device memory after each (a leak shows as growth).
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     soak: bool,
     /// --paper: print one JSON object (device and rows) instead of CSV.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     json: bool,
     /// --calibrate: the calibration file to write.
-    #[arg(long, value_name = "FILE.json", default_value = crate::budget::DEFAULT_CALIBRATION)]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "FILE.json", default_value = crate::budget::DEFAULT_CALIBRATION))]
     calibration: PathBuf,
     /// A small sweep (well under a minute on 2 CPU cores with lavapipe) instead of the full one.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     quick: bool,
     /// Timed frames per configuration; the median is reported (default: 3; --accuracy: 1, as
     /// the error is deterministic and its large configurations take seconds each).
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     frames: Option<usize>,
     /// Write the results as CSV here.
-    #[arg(long, value_name = "FILE.csv")]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "FILE.csv"))]
     csv: Option<PathBuf>,
     /// Write log-log plots here (--accuracy also writes FILE-settings.png).
-    #[arg(long, value_name = "FILE.png")]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "FILE.png"))]
     plot: Option<PathBuf>,
     /// --accuracy, --paper: write the Markdown summary tables here.
-    #[arg(long, value_name = "FILE.md")]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "FILE.md"))]
     summary: Option<PathBuf>,
     // Boxed so that the command-line enum stays small (clippy::large_enum_variant).
-    #[command(flatten)]
+    #[cfg_attr(feature = "cli", command(flatten))]
     sweep: Box<SweepArgs>,
 }
 
 /// What the sweeps cover; each list has a default for the full and the `--quick` sweep.
-#[derive(clap::Args)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
 struct SweepArgs {
     /// Light counts to sweep (default: 4,16,64,256,1024; --accuracy: 4,8,...,1024).
-    #[arg(long, value_delimiter = ',')]
+    #[cfg_attr(feature = "cli", arg(long, value_delimiter = ','))]
     sweep_lights: Option<Vec<u32>>,
     /// Output widths to sweep; the height keeps the scene's aspect ratio (default: 128,256,512,1024).
-    #[arg(long, value_delimiter = ',')]
+    #[cfg_attr(feature = "cli", arg(long, value_delimiter = ','))]
     sweep_width: Option<Vec<u32>>,
     /// --paper: output sizes, WIDTHxHEIGHT (default: 800x600,1280x1024; --quick: 800x600).
-    #[arg(long, value_delimiter = ',', value_parser = paper::parse_size)]
+    #[cfg_attr(feature = "cli", arg(long, value_delimiter = ',', value_parser = paper::parse_size))]
     sweep_size: Option<Vec<(u32, u32)>>,
     /// Models to sweep for the triangle count (default: spot, beast, ogre and beast-x16 from
     /// ../shared/assets/models; absent ones are skipped; --paper: beast, nefertiti, ogre and
     /// beast-x16, each required).
-    #[arg(long, value_delimiter = ',')]
+    #[cfg_attr(feature = "cli", arg(long, value_delimiter = ','))]
     sweep_models: Option<Vec<PathBuf>>,
     /// G-buffer layouts, one curve each.
-    #[arg(long, value_delimiter = ',', default_value = "lean,paper")]
+    #[cfg_attr(
+        feature = "cli",
+        arg(long, value_delimiter = ',', default_value = "lean,paper")
+    )]
     sweep_gbuffer: Vec<String>,
     /// --accuracy: reference scenes (default: every tests/reference/*.toml with an .exr beside it).
-    #[arg(long, value_delimiter = ',')]
+    #[cfg_attr(feature = "cli", arg(long, value_delimiter = ','))]
     scenes: Option<Vec<PathBuf>>,
     /// --accuracy: light methods, one curve each (default: all).
-    #[arg(long, value_delimiter = ',')]
+    #[cfg_attr(feature = "cli", arg(long, value_delimiter = ','))]
     methods: Option<Vec<String>>,
     /// --accuracy: batch sizes tried with median cut besides all lights in one pass.
-    #[arg(long, value_delimiter = ',')]
+    #[cfg_attr(feature = "cli", arg(long, value_delimiter = ','))]
     sweep_batch: Option<Vec<u32>>,
     /// --accuracy: shadow-map sizes tried with median cut besides the scene's.
-    #[arg(long, value_delimiter = ',')]
+    #[cfg_attr(feature = "cli", arg(long, value_delimiter = ','))]
     sweep_shadow_res: Option<Vec<u32>>,
     /// --accuracy: SSAA factors tried with median cut besides the scene's (--paper: the SSAA
     /// factors of the table, default 1,2).
-    #[arg(long, value_delimiter = ',')]
+    #[cfg_attr(feature = "cli", arg(long, value_delimiter = ','))]
     sweep_ssaa: Option<Vec<u32>>,
     /// --accuracy: further settings to sweep, each a label as the CSV writes it, separated
     /// by ';' (e.g. "median-cut, maps 8;median-cut, maps 8, accumulate 4").
-    #[arg(long, value_delimiter = ';')]
+    #[cfg_attr(feature = "cli", arg(long, value_delimiter = ';'))]
     sweep_settings: Option<Vec<String>>,
     /// --accuracy: only one curve per method, none of median cut's batch, shadow or SSAA variants.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     methods_only: bool,
     /// --accuracy: redraw the plots and summary of an earlier sweep from its CSV, rendering nothing.
-    #[arg(long, value_name = "FILE.csv")]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "FILE.csv"))]
     replot: Option<PathBuf>,
     /// --accuracy: Mitsuba's time against error (CSV of tools/mitsuba_time_to_error.py), for
     /// the time Mitsuba needs to reach the renderer's error.
-    #[arg(long, value_name = "FILE.csv")]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "FILE.csv"))]
     mitsuba_csv: Option<PathBuf>,
 }
 

@@ -9,7 +9,6 @@ use anyhow::{anyhow, Result};
 use crate::env::{
     extract_lights_with, EnvMap, ExtractOptions, Hemisphere, Light, LightSet, Method,
 };
-use clap::ValueEnum as _;
 
 use crate::frame::{FrameSettings, Output, SsaaShading};
 use crate::passes::gbuffer::GBufferLayout;
@@ -19,73 +18,74 @@ use crate::scene::{EnvironmentSource, ObjectDesc, RenderDesc, Scene, SceneFile};
 use crate::shadows::default_shadow_maps;
 
 /// Options that override the scene file (the contract's shared options). `None` = keep.
-#[derive(Clone, Debug, Default, clap::Args)]
+#[derive(Clone, Debug, Default)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
 pub struct Overrides {
     /// Environment map (.hdr or .exr).
-    #[arg(long, value_name = "FILE")]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "FILE"))]
     pub env: Option<PathBuf>,
     /// glTF 2.0 model (.gltf/.glb); repeatable; replaces the scene's objects.
-    #[arg(long = "model", value_name = "FILE")]
+    #[cfg_attr(feature = "cli", arg(long = "model", value_name = "FILE"))]
     pub models: Vec<PathBuf>,
     /// Number of lights.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub lights: Option<u32>,
     /// Light placement: uniform (the paper's grid), median-cut, or the others `lights --help` lists.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub method: Option<String>,
     /// Where lights may be placed: upper or full (default: upper with a ground plane).
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub hemisphere: Option<String>,
     /// Lights per light-batch pass (the paper used 4; default: all in one pass).
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub batch: Option<u32>,
     /// G-buffer layout: lean (default) or paper (the paper's four RGBA16F targets).
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub gbuffer: Option<String>,
     /// Shadow-map size in texels.
-    #[arg(long = "shadow-res")]
+    #[cfg_attr(feature = "cli", arg(long = "shadow-res"))]
     pub shadow_res: Option<u32>,
     /// At most this many shadow maps; dim lights share a map with their neighbours (default:
     /// see `render.shadow_maps`; a number >= --lights gives every light its own).
-    #[arg(long = "shadow-maps")]
+    #[cfg_attr(feature = "cli", arg(long = "shadow-maps"))]
     pub shadow_maps: Option<u32>,
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub width: Option<u32>,
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub height: Option<u32>,
     /// Supersampling factor (1 = off).
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub ssaa: Option<u32>,
     /// Which supersamples are shaded: edges (default: every sample only where a pixel spans
     /// a silhouette, crease or material edge) or all.
-    #[arg(long = "ssaa-shading", value_name = "edges|all")]
+    #[cfg_attr(feature = "cli", arg(long = "ssaa-shading", value_name = "edges|all"))]
     pub ssaa_shading: Option<String>,
     /// Exposure E of the tone mapping C = 1 - exp(-E * C0).
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub exposure: Option<f32>,
     /// Share of the image the glow redistributes (0..1).
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub glow_strength: Option<f32>,
     /// Number of glow levels (1..8).
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub glow_levels: Option<u32>,
     /// Exposure from the image's log-average luminance, scaled by --exposure.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub auto_exposure: bool,
     /// Switch glow off (its passes are then not in the graph).
-    #[arg(long = "no-glow")]
+    #[cfg_attr(feature = "cli", arg(long = "no-glow"))]
     pub no_glow: bool,
     /// Let the lights carry every specular lobe (no environment reflection on glossy surfaces).
-    #[arg(long = "no-reflection")]
+    #[cfg_attr(feature = "cli", arg(long = "no-reflection"))]
     pub no_reflection: bool,
     /// Switch shadows off (no shadow pass in the graph).
-    #[arg(long = "no-shadows")]
+    #[cfg_attr(feature = "cli", arg(long = "no-shadows"))]
     pub no_shadows: bool,
     /// Every shadow map at full resolution with every caster triangle (no shadow level of detail).
-    #[arg(long = "no-shadow-lod")]
+    #[cfg_attr(feature = "cli", arg(long = "no-shadow-lod"))]
     pub no_shadow_lod: bool,
     /// Keep every light the method places, also those of black regions (the paper's full grid).
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub keep_dim_lights: bool,
 }
 
@@ -277,7 +277,7 @@ impl Job {
     pub fn settings(&self, output: Output) -> Result<FrameSettings> {
         let r = &self.scene.file.render;
         let light_count = self.lights.lights.len() as u32;
-        let gbuffer = GBufferLayout::from_str(&r.gbuffer, true).map_err(|_| {
+        let gbuffer = r.gbuffer.parse::<GBufferLayout>().map_err(|_| {
             anyhow!(
                 "{}: render.gbuffer: expected lean or paper, got '{}'",
                 self.scene.file.origin.display(),

@@ -140,7 +140,7 @@ fn render_writes_its_trace_dot_and_json() {
     assert!(
         events
             .iter()
-            .any(|e| e["ph"] == "i" && e["name"] == "frame"),
+            .any(|e| e["ph"] == "i" && e["name"] == "frame 0"),
         "{trace}"
     );
     let dot = std::fs::read_to_string(&dot).unwrap();

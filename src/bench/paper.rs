@@ -104,7 +104,8 @@ struct Row {
     passes: BTreeMap<String, f64>,
 }
 
-/// `"800x600"` as (800, 600).
+/// `"800x600"` as (800, 600): `--sweep-size`'s parser.
+#[cfg(feature = "cli")]
 pub(super) fn parse_size(text: &str) -> Result<(u32, u32), String> {
     let parsed = text
         .split_once('x')
@@ -293,6 +294,7 @@ fn markdown(device: &DeviceInfo, rows: &[Row]) -> Result<String> {
 mod tests {
     use super::*;
 
+    #[cfg(feature = "cli")]
     #[test]
     fn sizes_parse_and_bad_ones_are_named() {
         assert_eq!(parse_size("800x600"), Ok((800, 600)));

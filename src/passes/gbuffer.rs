@@ -17,7 +17,7 @@ use crate::vk::pipeline::{
 use crate::vk::{Context, RecordCtx};
 
 /// What the G-buffer stores.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum GBufferLayout {
     /// The paper's outlook: depth instead of positions, an octahedral normal, 8 bits where
     /// they suffice. Base colour + metallic (RGBA8), normal + roughness + specular (RGBA16F).
@@ -26,6 +26,19 @@ pub enum GBufferLayout {
     /// The paper's four RGBA16F targets: colour + reflectivity, normal + glossiness,
     /// environment, position (+ specular weight).
     Paper,
+}
+
+impl std::str::FromStr for GBufferLayout {
+    type Err = String;
+
+    /// `lean` or `paper`, in any case.
+    fn from_str(name: &str) -> Result<Self, String> {
+        match name.to_ascii_lowercase().as_str() {
+            "lean" => Ok(GBufferLayout::Lean),
+            "paper" => Ok(GBufferLayout::Paper),
+            _ => Err(format!("expected lean or paper, got '{name}'")),
+        }
+    }
 }
 
 impl GBufferLayout {

@@ -41,36 +41,38 @@ pub use orbit::Orbit;
 use slots::FrameSlots;
 use stats::FrameStats;
 
-const DEFAULT_REFINEMENT_FRAMES: u32 = 64;
+/// Frames a still view refines itself for, unless `--accumulate` says otherwise.
+pub const DEFAULT_REFINEMENT_FRAMES: u32 = 64;
 
 /// Each `+` or `-` multiplies or divides the exposure by this (half a stop).
 const EXPOSURE_STEP: f32 = std::f32::consts::SQRT_2;
 
 /// The options of `probelight view`.
-#[derive(Clone, Debug, clap::Args)]
+#[derive(Clone, Debug)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
 pub struct ViewArgs {
     /// Scene file (TOML); default: the built-in scene.
     pub scene: Option<PathBuf>,
-    #[command(flatten)]
+    #[cfg_attr(feature = "cli", command(flatten))]
     pub overrides: Overrides,
     /// Render this many frames, print their mean time and exit (tests, profiling).
-    #[arg(long, value_name = "N")]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "N"))]
     pub frames: Option<u32>,
     /// Turn the camera this many degrees about the target after every frame (scripted runs).
-    #[arg(long, value_name = "DEG")]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "DEG"))]
     pub orbit: Option<f32>,
     /// While the view stands still, refine it for up to K frames (each with a new sub-pixel
     /// jitter and light set, averaged); 1 = no refinement.
-    #[arg(long, value_name = "K", default_value_t = DEFAULT_REFINEMENT_FRAMES)]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "K", default_value_t = DEFAULT_REFINEMENT_FRAMES))]
     pub accumulate: u32,
     /// Print one JSON object at exit: the window size and each frame's wall and GPU time with
     /// its passes, `{"width","height","frames":[{"wall_ms","gpu_ms","passes":[{"name","gpu_ms"}]}]}`.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub json: bool,
     /// At exit, write every timed frame as Chrome trace / Perfetto JSON: the GPU passes at
     /// their timestamps, the CPU's recording and submission, a marker per frame (frames in
     /// flight show where they overlap).
-    #[arg(long, value_name = "FILE.json")]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "FILE.json"))]
     pub trace: Option<PathBuf>,
 }
 
