@@ -17,18 +17,17 @@ pub fn run<T>(decode: impl FnOnce() -> T) -> Result<T, String> {
     let outer = GUARDED.with(|g| g.replace(true));
     let result = panic::catch_unwind(AssertUnwindSafe(decode));
     GUARDED.with(|g| g.set(outer));
-    result.map_err(|payload| {
-        let message = payload
-            .downcast_ref::<&str>()
-            .map(|s| s.to_string())
-            .or_else(|| payload.downcast_ref::<String>().cloned())
-            .unwrap_or_else(|| "no message".into());
-        // Assertion messages span lines; the user sees one.
-        format!(
-            "the decoder failed ({})",
-            message.split_whitespace().collect::<Vec<_>>().join(" ")
-        )
-    })
+    result.map_err(|payload| format!("the decoder failed ({})", panic_message(payload.as_ref())))
+}
+
+/// A panic's message on one line (assertion messages span lines).
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    let message = payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "no message".into());
+    message.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
 /// Wraps the panic hook so that panics caught by [`run`] print nothing; every other panic is

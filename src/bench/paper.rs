@@ -166,7 +166,8 @@ pub(super) fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
         let job = Job::prepare(None, &config.overrides(&base))?;
         let settings = job.settings(Output::Ldr)?;
         let (_, timings) = render_frames(renderer, &job, &settings, WARM_UP_FRAMES + frames)?;
-        let timed = &timings[WARM_UP_FRAMES.min(timings.len() - 1)..];
+        // `render_frames` returns every frame or an error.
+        let timed = &timings[WARM_UP_FRAMES..];
         let mut frame_ms: Vec<f64> = timed.iter().map(|t| t.gpu_total_ms).collect();
         let mut by_pass: BTreeMap<String, Vec<f64>> = BTreeMap::new();
         for t in timed {

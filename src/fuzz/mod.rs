@@ -119,14 +119,10 @@ pub enum Outcome {
 pub fn execute(target: Target, input: &[u8]) -> Outcome {
     match panic::catch_unwind(AssertUnwindSafe(|| check(target, input))) {
         Ok(outcome) => outcome,
-        Err(payload) => {
-            let message = payload
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "(no message)".into());
-            Outcome::Finding(format!("panic: {message}"))
-        }
+        Err(payload) => Outcome::Finding(format!(
+            "panic: {}",
+            crate::decoder_guard::panic_message(payload.as_ref())
+        )),
     }
 }
 

@@ -2,7 +2,7 @@
 //! labels and timestamps), and reading the timestamps back.
 
 use std::ffi::CString;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use anyhow::{bail, Result};
 use ash::vk;
@@ -13,7 +13,7 @@ use probelight_graph::{
 use super::record_ctx::{BoundImage, Declared, RecordCtx};
 use super::transients::Transients;
 use super::{
-    gpu_clock, CpuScope, ExecuteOptions, FrameTimings, Imports, PipelineStatistics, Queries,
+    CpuScope, ExecuteOptions, FrameTimings, GpuClock, Imports, PipelineStatistics, Queries,
 };
 use crate::vk::context::Context;
 use crate::vk::memory::is_depth_format;
@@ -33,23 +33,74 @@ pub(super) fn record_and_submit(
         Instant::now()
     })?;
     let done = Instant::now();
-    let clock = ctx.device_clock_now().map(|now| (now, Instant::now()));
     let names: Vec<String> = graph.plan.passes.iter().map(|p| p.name.clone()).collect();
+    Ok(finished_frame_timings(
+        ctx,
+        &names,
+        queries,
+        (cpu, recorded),
+        ("submit and wait", done),
+        done,
+    ))
+}
+
+/// The times of a frame the device has finished: its passes' timestamps (and statistics, where
+/// counted), its recording (`recording`: start and end) and what followed it up to `after`'s
+/// instant on the CPU track, and where its GPU work fell on the CPU clock, read through
+/// calibrated timestamps now or else taken to have ended at `finished`.
+pub(super) fn finished_frame_timings(
+    ctx: &Context,
+    names: &[String],
+    queries: Queries,
+    recording: (Instant, Instant),
+    after: (&'static str, Instant),
+    finished: Instant,
+) -> FrameTimings {
+    let clock = ctx.device_clock_now().map(|now| (now, Instant::now()));
     let (mut timings, first_stamp) =
-        read_timings(ctx, &names, queries.timestamps, queries.statistics);
-    timings.cpu_record_ms = (recorded - cpu).as_secs_f64() * 1e3;
+        read_timings(ctx, names, queries.timestamps, queries.statistics);
+    let (start, end) = recording;
+    timings.cpu_record_ms = (end - start).as_secs_f64() * 1e3;
     timings.cpu_scopes.push(CpuScope {
         name: "record",
-        start: cpu,
-        end: recorded,
+        start,
+        end,
     });
     timings.cpu_scopes.push(CpuScope {
-        name: "submit and wait",
-        start: recorded,
-        end: done,
+        name: after.0,
+        start: end,
+        end: after.1,
     });
-    timings.gpu_clock = first_stamp.and_then(|first| gpu_clock(ctx, &timings, first, clock, done));
-    Ok(timings)
+    timings.gpu_clock =
+        first_stamp.and_then(|first| gpu_clock(ctx, &timings, first, clock, finished));
+    timings
+}
+
+/// Where a frame's first timestamp `first` fell on the CPU clock: from a calibrated reading of
+/// the device clock (`clock`: ticks and deviation, and when it was read), or else taking the
+/// frame's last timestamp to be at `finished` (an upper bound).
+fn gpu_clock(
+    ctx: &Context,
+    timings: &FrameTimings,
+    first: u64,
+    clock: Option<((u64, u64), Instant)>,
+    finished: Instant,
+) -> Option<GpuClock> {
+    let period_ns = f64::from(ctx.properties.limits.timestamp_period);
+    match clock {
+        Some(((now, deviation), at)) => {
+            let ago = Duration::from_nanos((now.saturating_sub(first) as f64 * period_ns) as u64);
+            Some(GpuClock {
+                first_timestamp: at.checked_sub(ago)?,
+                calibration_deviation_ns: Some(deviation),
+            })
+        }
+        None => Some(GpuClock {
+            first_timestamp: finished
+                .checked_sub(Duration::from_secs_f64(timings.gpu_total_ms * 1e-3))?,
+            calibration_deviation_ns: None,
+        }),
+    }
 }
 
 /// A frame's images and buffers, indexed by `ResourceId` (`None`: not live in this plan).
@@ -182,7 +233,7 @@ pub(super) fn record(
 /// The GPU time of each pass (`names`, in execution order) from a completed frame's
 /// timestamps, and the first timestamp; with `statistics`, each pass's pipeline statistics;
 /// empty where they cannot be read.
-pub(super) fn read_timings(
+fn read_timings(
     ctx: &Context,
     names: &[String],
     query_pool: vk::QueryPool,

@@ -21,7 +21,7 @@ use ash::vk;
 use probelight_graph::{CompiledGraph, Plan, PlanCache, ResourceId};
 
 use super::context::Context;
-use commands::{bind_resources, read_timings, record, record_and_submit};
+use commands::{bind_resources, finished_frame_timings, record, record_and_submit};
 pub use record_ctx::RecordCtx;
 pub use transients::image_memory_requirements;
 use transients::{TransientKey, Transients};
@@ -258,32 +258,26 @@ impl Executor {
     }
 
     /// The times of the frame last [`Executor::submit`]ted, once its fence has signalled
-    /// (`None` if there is none). `wall_ms` runs from the submit call to this call.
+    /// (`None` if there is none). `wall_ms` runs from the start of its recording to this call.
     pub fn completed(&mut self, ctx: &Context) -> Option<FrameTimings> {
         let pending = self.pending.take()?;
         let (pool, _) = self.query_pool?;
-        let now = Instant::now();
-        let clock = ctx
-            .device_clock_now()
-            .map(|reading| (reading, Instant::now()));
-        let (mut timings, first_stamp) = read_timings(ctx, &pending.names, pool, None);
-        let (record_start, record_end) = pending.recording;
-        timings.cpu_record_ms = (record_end - record_start).as_secs_f64() * 1e3;
-        timings.wall_ms = (now - record_start).as_secs_f64() * 1e3;
-        timings.cpu_scopes.push(CpuScope {
-            name: "record",
-            start: record_start,
-            end: record_end,
-        });
-        timings.cpu_scopes.push(CpuScope {
-            name: "submit",
-            start: record_end,
-            end: pending.submitted,
-        });
+        let queries = Queries {
+            timestamps: pool,
+            statistics: None,
+        };
         // The frame finished before this call (its fence had signalled): without a calibrated
         // clock, this call is an upper bound of when.
-        timings.gpu_clock =
-            first_stamp.and_then(|first| gpu_clock(ctx, &timings, first, clock, now));
+        let now = Instant::now();
+        let mut timings = finished_frame_timings(
+            ctx,
+            &pending.names,
+            queries,
+            pending.recording,
+            ("submit", pending.submitted),
+            now,
+        );
+        timings.wall_ms = (now - pending.recording.0).as_secs_f64() * 1e3;
         Some(timings)
     }
 
@@ -389,34 +383,4 @@ fn query_pool(
     };
     unsafe { ctx.device.reset_query_pool(pool, 0, n) };
     Ok(pool)
-}
-
-/// Where a frame's first timestamp `first` fell on the CPU clock: from a calibrated reading of
-/// the device clock (`clock`: ticks and deviation, and when it was read), or else taking the
-/// frame's last timestamp to be at `finished` (an upper bound).
-pub(super) fn gpu_clock(
-    ctx: &Context,
-    timings: &FrameTimings,
-    first: u64,
-    clock: Option<((u64, u64), Instant)>,
-    finished: Instant,
-) -> Option<GpuClock> {
-    let period_ns = f64::from(ctx.properties.limits.timestamp_period);
-    match clock {
-        Some(((now, deviation), at)) => {
-            let ago = std::time::Duration::from_nanos(
-                (now.saturating_sub(first) as f64 * period_ns) as u64,
-            );
-            Some(GpuClock {
-                first_timestamp: at.checked_sub(ago)?,
-                calibration_deviation_ns: Some(deviation),
-            })
-        }
-        None => Some(GpuClock {
-            first_timestamp: finished.checked_sub(std::time::Duration::from_secs_f64(
-                timings.gpu_total_ms * 1e-3,
-            ))?,
-            calibration_deviation_ns: None,
-        }),
-    }
 }
