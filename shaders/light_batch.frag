@@ -120,10 +120,16 @@ float map_visibility(uint map, vec3 p, vec3 n) {
     return m.params.y > 0.0 ? mix(1.0, visible, clamp(facing / m.params.y, 0.0, 1.0)) : visible;
 }
 
-// Whether the ground plane hides light `index` from a point at height `y` (a light of the lower
-// hemisphere in `--hemisphere full`: only what is above the ground sees it).
-bool below_ground(uint index, float y) {
-    return lights[index].direction.w > 0.5 && y >= frame.ground.x - 1e-4;
+// Whether the ground hides light `index` from point `p`: a light below the horizon reaches a
+// point above the ground only past the ground's edge (the ground is a square of half side
+// frame.ground.z centred under the origin, as in the reference renders).
+bool hidden_by_ground(uint index, vec3 p) {
+    vec3 l = lights[index].direction.xyz;
+    if (lights[index].direction.w < 0.5 || p.y < frame.ground.x - 1e-4) {
+        return false;
+    }
+    vec2 hit = p.xz + l.xz * ((p.y - frame.ground.x) / -l.y);
+    return all(lessThanEqual(abs(hit), vec2(frame.ground.z)));
 }
 
 // The G-buffer's surface at one sample.
@@ -225,7 +231,7 @@ void main() {
         uint map = uint(lights[i].irradiance.w);
         vec3 unshadowed = vec3(0.0);
         for (; i < end && uint(lights[i].irradiance.w) == map; ++i) {
-            if (!below_ground(i, s.position.y)) {
+            if (!hidden_by_ground(i, s.position)) {
                 vec3 l = lights[i].direction.xyz;
                 vec3 response = catcher ? vec3(max(l.y, 0.0)) : shade_direction(s, v, l);
                 unshadowed += response * lights[i].irradiance.rgb;

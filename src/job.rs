@@ -13,8 +13,8 @@ use crate::env::{
 use crate::frame::{FrameSettings, Output, SsaaShading};
 use crate::passes::gbuffer::GBufferLayout;
 use crate::passes::glow::GlowSettings;
-use crate::renderer::{Renderer, SceneGpu, SceneInputs};
-use crate::scene::{EnvironmentSource, ObjectDesc, RenderDesc, Scene, SceneFile};
+use crate::renderer::{GroundPlane, Renderer, SceneGpu, SceneInputs};
+use crate::scene::{EnvironmentSource, ObjectDesc, Scene, SceneFile};
 use crate::shadows::default_shadow_maps;
 
 /// Options that override the scene file (the contract's shared options). `None` = keep.
@@ -197,20 +197,29 @@ pub struct Job {
     pub hemisphere: Hemisphere,
 }
 
-/// How the scene's render settings place lights.
-fn extract_options(render: &RenderDesc) -> ExtractOptions {
-    if render.merge_dim_lights {
-        ExtractOptions::default()
-    } else {
-        ExtractOptions { dim_fraction: 0.0 }
+/// How the scene places lights: its render settings, and the band under the horizon that
+/// its objects see past a finite ground.
+fn extract_options(scene: &Scene) -> ExtractOptions {
+    ExtractOptions {
+        dim_fraction: if scene.file.render.merge_dim_lights {
+            ExtractOptions::default().dim_fraction
+        } else {
+            0.0
+        },
+        below_horizon: f64::from(scene.horizon_band()),
     }
 }
 
 impl Job {
     /// Extracts `n` lights from `map` with this job's method, hemisphere and settings.
     pub fn extract_lights(&self, map: &EnvMap, n: usize) -> LightSet {
-        let options = extract_options(&self.scene.file.render);
-        extract_lights_with(map, n, self.method, self.hemisphere, &options)
+        self.extract_lights_by(map, n, self.method)
+    }
+
+    /// [`Job::extract_lights`] with another placement `method`.
+    pub fn extract_lights_by(&self, map: &EnvMap, n: usize, method: Method) -> LightSet {
+        let options = extract_options(&self.scene);
+        extract_lights_with(map, n, method, self.hemisphere, &options)
     }
 
     /// Loads `scene_path` (or the built-in default scene), applies `overrides`, loads the map
@@ -261,7 +270,7 @@ impl Job {
         };
         let env = &scene.file.environment;
         let map = map.scaled(env.intensity).rotated_y(env.rotation_deg);
-        let options = extract_options(render);
+        let options = extract_options(&scene);
         let lights =
             extract_lights_with(&map, render.lights as usize, method, hemisphere, &options);
         Ok(Job {
@@ -352,13 +361,13 @@ impl Job {
             lights,
             view_proj,
             camera_position: scene.camera.position,
-            ground_height: ground.enabled.then_some(ground.height),
+            ground: ground.enabled.then_some(GroundPlane {
+                height: ground.height,
+                half_size: 0.5 * ground.size,
+            }),
             shadow_catcher: ground.enabled && ground.shadow_catcher,
             environment_reflection: scene.file.render.reflection,
-            hemisphere_solid_angle: match self.hemisphere {
-                Hemisphere::Upper => 2.0 * std::f32::consts::PI,
-                Hemisphere::Full => 4.0 * std::f32::consts::PI,
-            },
+            hemisphere_solid_angle: self.lights.cap.solid_angle() as f32,
             shadow_resolution: settings.shadow_resolution,
             shadow_maps: settings.shadow_maps,
             shadow_lod: scene.file.render.shadow_lod,

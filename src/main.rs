@@ -148,6 +148,10 @@ struct CompareArgs {
     reference: PathBuf,
     #[arg(long, default_value_t = 1.0)]
     exposure: f32,
+    /// Also write where the error sits, as a PNG: red where IMAGE is brighter than REFERENCE,
+    /// blue where darker, saturated at a 25% error per pixel.
+    #[arg(long, value_name = "FILE.png")]
+    error_map: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -405,7 +409,29 @@ fn graph(args: GraphArgs, device: Option<String>) -> Result<()> {
 }
 
 fn compare(args: CompareArgs) -> Result<()> {
-    let c = probelight::metrics::compare_exr_files(&args.image, &args.reference, args.exposure)?;
+    use probelight::metrics;
+    let c = metrics::compare_exr_files(&args.image, &args.reference, args.exposure)?;
     println!("{c}");
+    if let Some(path) = &args.error_map {
+        if probelight::output::output_kind(path)? != probelight::frame::Output::Ldr {
+            anyhow::bail!("{}: --error-map writes a .png", path.display());
+        }
+        // Both files were read and checked by the comparison above.
+        let map = metrics::error_map(
+            &metrics::read_exr(&args.image)?,
+            &metrics::read_exr(&args.reference)?,
+        )?;
+        println!(
+            "worst 1% of pixels: {:.0}% of the relMSE, worst 10%: {:.0}%",
+            100.0 * map.share_of_worst(0.01),
+            100.0 * map.share_of_worst(0.1)
+        );
+        probelight::output::write_ldr_png(
+            path,
+            map.width as u32,
+            map.height as u32,
+            &map.to_rgba8(),
+        )?;
+    }
     Ok(())
 }

@@ -197,6 +197,82 @@ pub fn tone_map_srgb8(image: &Image, exposure: f32) -> Result<Vec<u8>, MetricsEr
         .collect())
 }
 
+/// Where an image's error sits: each pixel's share of the relMSE, signed by whether the pixel is
+/// brighter or darker than the reference.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ErrorMap {
+    pub width: usize,
+    pub height: usize,
+    /// Per pixel, `mean over channels of (x - r)^2 / (r^2 + 0.01)`: the image's relMSE is the
+    /// mean of these.
+    pub rel_se: Vec<f64>,
+    /// Per pixel, the sum over channels of `x - r`: positive where the image is brighter.
+    pub signed_difference: Vec<f64>,
+}
+
+/// The relative squared error of one pixel at which [`ErrorMap::to_rgba8`] saturates: a 25%
+/// error.
+pub const ERROR_MAP_SATURATION: f64 = 0.0625;
+
+impl ErrorMap {
+    /// The fraction of the image's relMSE carried by its worst `fraction` of pixels (1.0 when the
+    /// image is exact).
+    pub fn share_of_worst(&self, fraction: f64) -> f64 {
+        let mut sorted = self.rel_se.clone();
+        sorted.sort_by(|a, b| b.total_cmp(a));
+        let total: f64 = sorted.iter().sum();
+        if total <= 0.0 {
+            return 1.0;
+        }
+        let count = ((sorted.len() as f64 * fraction).ceil() as usize).min(sorted.len());
+        sorted[..count].iter().sum::<f64>() / total
+    }
+
+    /// A picture of the map: red where the image is brighter than the reference, blue where it
+    /// is darker, black where it is exact; the brightness is the relative error, linear up to
+    /// [`ERROR_MAP_SATURATION`] (so maps of different images compare directly).
+    pub fn to_rgba8(&self) -> Vec<u8> {
+        self.rel_se
+            .iter()
+            .zip(&self.signed_difference)
+            .flat_map(|(&e, &d)| {
+                let level = ((e / ERROR_MAP_SATURATION).sqrt().min(1.0) * 255.0).round() as u8;
+                if d >= 0.0 {
+                    [level, 0, 0, 255]
+                } else {
+                    [0, level / 3, level, 255]
+                }
+            })
+            .collect()
+    }
+}
+
+/// The per-pixel error of `x` against `reference` (see [`ErrorMap`]).
+pub fn error_map(x: &Image, reference: &Image) -> Result<ErrorMap, MetricsError> {
+    check_pair(x, TEST_NAME, reference, REFERENCE_NAME)?;
+    let (rel_se, signed_difference) = x
+        .rgb
+        .iter()
+        .zip(&reference.rgb)
+        .map(|(x, r)| {
+            let mut rel_se = 0.0;
+            let mut difference = 0.0;
+            for (&x, &r) in x.iter().zip(r) {
+                let (x, r) = (f64::from(x), f64::from(r));
+                rel_se += (x - r).powi(2) / (r * r + REL_MSE_EPSILON) / 3.0;
+                difference += x - r;
+            }
+            (rel_se, difference)
+        })
+        .unzip();
+    Ok(ErrorMap {
+        width: x.width,
+        height: x.height,
+        rel_se,
+        signed_difference,
+    })
+}
+
 /// The sRGB transfer function (IEC 61966-2-1) from linear [0, 1] to encoded [0, 1].
 fn srgb_encode(linear: f32) -> f32 {
     if linear <= 0.003_130_8 {

@@ -23,22 +23,26 @@ const METHOD: &str = "median-cut";
 /// relMSE of each reference scene at [`LIGHTS`] lights by [`METHOD`], measured on lavapipe
 /// (Mesa 22.3 llvmpipe, 2 cores) on 2026-12-16 with this test, with the default 32 shadow maps
 /// shared by the 256 lights (`src/shadows/`), each at a resolution that follows its energy and
-/// drawn from casters simplified to half a texel (`src/shadows/lod.rs`), and a 4-tap blocker
-/// search (`shaders/light_batch.frag`: +0.0..1.5% against 3x3). Before that level of
+/// drawn from casters simplified to half a texel (`src/shadows/lod.rs`), a 4-tap blocker
+/// search (`shaders/light_batch.frag`), and lights also in the band under the horizon that the
+/// objects see past the ground's edge (`Scene::horizon_band`, the ground tested as the finite
+/// square it is). The band lowered the errors by 0..8% (studio 0.012868 -> 0.012107, lobby
+/// 0.002467 -> 0.002275) except the metal's, +5% (0.007389 -> 0.007775): the glossy reflection
+/// switches over at the lights' spacing, which the wider cap raises (with a shadow map per
+/// light and SSAA 2 the metal is unchanged, 0.002744 -> 0.002746). Before shadow level of
 /// detail (commit 446ef2b) they were bunny 0.003663, chrome 0.032958, forest 0.002368, metal
-/// 0.007383, lobby 0.002543, studio 0.012817, sunrise 0.001875 (-3..+3%, for 1.6-3.7x faster
-/// shadow passes); with a map per light (commit c7a49a5) bunny 0.003430, chrome 0.032026,
-/// forest 0.002226, metal 0.006894, lobby 0.002325, studio 0.011654, sunrise 0.001837. The
-/// studio scenes are above 0.01 at SSAA 1: silhouette aliasing against the box-filtered
-/// reference (`tools/accuracy_report.md`).
+/// 0.007383, lobby 0.002543, studio 0.012817, sunrise 0.001875; with a map per light (commit
+/// c7a49a5) bunny 0.003430, chrome 0.032026, forest 0.002226, metal 0.006894, lobby 0.002325,
+/// studio 0.011654, sunrise 0.001837. The studio scenes are above 0.01 at SSAA 1: silhouette
+/// aliasing against the box-filtered reference (`tools/accuracy_report.md`).
 const MEASURED: &[(&str, f64)] = &[
-    ("spot_bunny_warehouse", 0.003685),
-    ("spot_chrome_studio", 0.033032),
+    ("spot_bunny_warehouse", 0.003665),
+    ("spot_chrome_studio", 0.033034),
     ("spot_forest_noground", 0.002470),
-    ("spot_metal_bridge", 0.007389),
-    ("spot_mixed_lobby", 0.002467),
-    ("spot_studio", 0.012868),
-    ("spot_sunrise", 0.001848),
+    ("spot_metal_bridge", 0.007775),
+    ("spot_mixed_lobby", 0.002275),
+    ("spot_studio", 0.012107),
+    ("spot_sunrise", 0.001807),
 ];
 
 /// Threshold = measured x 1.2: room for other drivers' rasterisation and shadow-map rounding

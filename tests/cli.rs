@@ -265,6 +265,50 @@ fn graph_and_compare() {
     succeeds(&[&["render", "--out", path(&out)][..], &SMALL].concat());
     let compared = succeeds(&["compare", path(&out), path(&out)]);
     assert!(compared.contains("relMSE 0.000000"), "{compared}");
+    // Where the error of a coarser render sits, as a picture of the render's size.
+    let coarse = dir.join("coarse.exr");
+    succeeds(
+        &[
+            &["render", "--method", "uniform", "--out", path(&coarse)][..],
+            &SMALL,
+        ]
+        .concat(),
+    );
+    let map = dir.join("error.png");
+    let compared = succeeds(&[
+        "compare",
+        path(&coarse),
+        path(&out),
+        "--error-map",
+        path(&map),
+    ]);
+    assert!(compared.contains("worst 1% of pixels: "), "{compared}");
+    let picture = image::open(&map).expect("error map PNG").to_rgba8();
+    let rendered = probelight::metrics::read_exr(&out).unwrap();
+    assert_eq!(
+        (picture.width() as usize, picture.height() as usize),
+        (rendered.width, rendered.height)
+    );
+    assert!(
+        picture.pixels().any(|p| p[0] > 0 || p[2] > 0),
+        "the grid differs from median cut somewhere"
+    );
+    // A map that is not a PNG: one line naming it, nothing written.
+    let jpeg = dir.join("error.jpg");
+    let output = probelight(&[
+        "compare",
+        path(&coarse),
+        path(&out),
+        "--error-map",
+        path(&jpeg),
+    ]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        !output.status.success() && stderr.trim().lines().count() == 1,
+        "{stderr}"
+    );
+    assert!(stderr.contains("error.jpg"), "{stderr}");
+    assert!(!jpeg.exists());
 }
 
 #[test]

@@ -226,14 +226,17 @@ fn dim_lights_are_merged_and_energy_kept() {
             map.texels[y * width + x] = [5.0; 3];
         }
     }
-    let options = ExtractOptions { dim_fraction: 0.01 };
+    let options = ExtractOptions::default();
     for method in Method::ALL {
         let all = extract_lights_with(
             &map,
             64,
             method,
             Hemisphere::Full,
-            &ExtractOptions { dim_fraction: 0.0 },
+            &ExtractOptions {
+                dim_fraction: 0.0,
+                ..ExtractOptions::default()
+            },
         );
         let merged = extract_lights_with(&map, 64, method, Hemisphere::Full, &options);
         assert!(merged.lights.len() <= all.lights.len(), "{method}");
@@ -858,4 +861,61 @@ fn keeping_dim_lights_keeps_the_whole_grid() {
         let (a, b) = (merged.total_rgb[c], kept.total_rgb[c]);
         assert!((a - b).abs() <= 1e-5 * b, "channel {c}: {a} vs {b}");
     }
+}
+
+/// With a band under the horizon (a finite ground's, `Scene::horizon_band`), the partitioning
+/// methods place lights over the hemisphere and the band apart: every light lies on one side
+/// of the horizon, the lights under it carry exactly the band's energy, and together they
+/// carry the widened cap's. The uniform grid keeps to the hemisphere.
+#[test]
+fn band_under_the_horizon_gets_lights_of_its_own() {
+    let band = 0.2f64;
+    let mut map = EnvMap::constant(256, 128, [1.0; 3]);
+    // A bright row just above the horizon and one in the band: regions across the horizon
+    // would pull light from one side to the other.
+    for x in 0..map.width {
+        map.texels[63 * map.width + x] = [20.0; 3];
+        map.texels[65 * map.width + x] = [20.0; 3];
+    }
+    let options = ExtractOptions {
+        below_horizon: band,
+        ..ExtractOptions::default()
+    };
+    let cap = Hemisphere::Upper.widened(band);
+    let upper_rows = Hemisphere::Upper.rows(map.height);
+    let band_energy = luminance(map.integral_over(cap).map(|c| c as f32))
+        - luminance(map.integral(Hemisphere::Upper).map(|c| c as f32));
+    for method in PARTITIONING {
+        let set = extract_lights_with(&map, 64, method, Hemisphere::Upper, &options);
+        assert_eq!(set.cap, cap, "{method}");
+        let below: Vec<_> = set.lights.iter().filter(|l| l.dir.y < 0.0).collect();
+        assert!(!below.is_empty(), "{method}: no light under the horizon");
+        let lowest = set.lights.iter().map(|l| l.dir.y).fold(1.0f32, f32::min);
+        assert!(
+            f64::from(lowest) >= -band.sin() - 1e-6,
+            "{method}: a light at y = {lowest} is below the band"
+        );
+        let below_energy: f64 = below.iter().map(|l| luminance(l.rgb)).sum();
+        assert!(
+            (below_energy - band_energy).abs() <= 1e-4 * band_energy,
+            "{method}: lights under the horizon carry {below_energy}, the band {band_energy}"
+        );
+        for c in 0..3 {
+            let (total, integral) = (set.total_rgb[c], set.map_integral_rgb[c]);
+            assert!(
+                (total - integral).abs() <= 1e-5 * integral,
+                "{method}: {total} vs {integral}"
+            );
+        }
+    }
+    let grid = extract_lights_with(&map, 64, Method::Uniform, Hemisphere::Upper, &options);
+    assert_eq!(grid.cap, Hemisphere::Upper.cap());
+    assert!(grid.lights.iter().all(|l| l.dir.y >= 0.0));
+    // The caps' rows: an odd height's middle row is on the horizon and counts as upper.
+    assert_eq!(
+        (Hemisphere::Upper.rows(4), Hemisphere::Upper.rows(5)),
+        (2, 3)
+    );
+    assert_eq!(Hemisphere::Upper.widened(10.0).rows(5), 5);
+    assert_eq!(upper_rows, 64);
 }

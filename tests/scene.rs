@@ -224,6 +224,26 @@ fn default_scene_has_spot_on_the_ground_and_the_embedded_map() {
     }
 }
 
+/// The band under the horizon the objects see past the ground's edge: `atan(top / gap)`.
+#[test]
+fn horizon_band_follows_the_objects_and_the_ground() {
+    let mut scene = Scene::default_scene().unwrap();
+    let objects = scene.object_bounds();
+    let reach = objects.min.abs().max(objects.max.abs());
+    let gap = 10.0 - reach.x.max(reach.z);
+    let expected = (objects.max.y / gap).atan();
+    assert!((scene.horizon_band() - expected).abs() < 1e-6);
+    assert!(scene.horizon_band() > 0.05 && scene.horizon_band() < 0.2);
+    // A ground no larger than the objects' footprint: the whole lower hemisphere.
+    scene.file.ground.size = reach.x.min(reach.z);
+    assert_eq!(scene.horizon_band(), std::f32::consts::FRAC_PI_2);
+    // Objects below the ground, or no ground: no band.
+    scene.file.ground.height = objects.max.y + 1.0;
+    assert_eq!(scene.horizon_band(), 0.0);
+    scene.file.ground.enabled = false;
+    assert_eq!(scene.horizon_band(), 0.0);
+}
+
 #[test]
 fn default_camera_frames_the_whole_model() {
     let scene = Scene::default_scene().unwrap();

@@ -1,6 +1,6 @@
 // One extracted light as the light-batch and shadow passes see it (std430).
 struct GpuLight {
-    vec4 direction;   // xyz: unit vector toward the light; w: 1 if the ground hides it
+    vec4 direction;   // xyz: unit vector toward the light; w: 1 if below the horizon of a ground
     vec4 irradiance;  // rgb: E_i, the light's integral of radiance; w: index of its shadow map
 };
 

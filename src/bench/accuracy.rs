@@ -20,7 +20,7 @@ use summary::{read_mitsuba_csv, summary, MitsubaPoint};
 use super::plot::{self, Panel, Series};
 use super::{emit_csv, measure, BenchArgs};
 use crate::accumulate::render_accumulated;
-use crate::env::{extract_lights, Method};
+use crate::env::Method;
 use crate::frame::Output;
 use crate::job::{Job, Overrides};
 use crate::metrics::{compare, read_exr, Comparison, Image};
@@ -360,7 +360,7 @@ pub(super) fn render_one(
     frames: usize,
 ) -> Result<Row> {
     let job = &mut reference.job;
-    job.lights = extract_lights(&job.environment, n as usize, setting.method, job.hemisphere);
+    job.lights = job.extract_lights_by(&job.environment, n as usize, setting.method);
     job.scene.file.render.lights = n;
     job.method = setting.method;
     let mut settings = job.settings(Output::Hdr)?;

@@ -40,9 +40,22 @@ impl Hemisphere {
 
     /// How many rows of a map of `height` rows, counted from the top, lie in this hemisphere.
     pub fn rows(self, height: usize) -> usize {
-        match self {
-            Hemisphere::Upper => height.div_ceil(2),
-            Hemisphere::Full => height,
+        self.cap().rows(height)
+    }
+
+    /// This hemisphere as a polar cap.
+    pub fn cap(self) -> PolarCap {
+        PolarCap {
+            max_theta: self.max_theta(),
+        }
+    }
+
+    /// The upper hemisphere widened `below_horizon` radians under the horizon (at most to the
+    /// whole sphere): the directions objects above a finite ground also see past its edge.
+    /// The full sphere stays whole.
+    pub fn widened(self, below_horizon: f64) -> PolarCap {
+        PolarCap {
+            max_theta: (self.max_theta() + below_horizon.max(0.0)).min(PI),
         }
     }
 
@@ -52,6 +65,31 @@ impl Hemisphere {
             Hemisphere::Upper => PI / 2.0,
             Hemisphere::Full => PI,
         }
+    }
+}
+
+/// The directions `theta <= max_theta` (polar angle from +Y) that lights are placed in and
+/// integrals run over: a [`Hemisphere`], or the upper one widened under the horizon
+/// ([`Hemisphere::widened`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PolarCap {
+    pub max_theta: f64,
+}
+
+impl PolarCap {
+    /// How many rows of a map of `height` rows, counted from the top, have their centre in the
+    /// cap (for the upper hemisphere and an odd height, the middle row, centred on the horizon,
+    /// counts).
+    pub fn rows(self, height: usize) -> usize {
+        // Row y's centre lies at theta = pi (y + 0.5) / height; the tolerance keeps a centre
+        // exactly on the boundary inside.
+        let rows = (self.max_theta / PI * height as f64 + 0.5 + 1e-9).floor();
+        (rows.max(0.0) as usize).min(height)
+    }
+
+    /// The cap's solid angle, `2 pi (1 - cos max_theta)`.
+    pub fn solid_angle(self) -> f64 {
+        2.0 * PI * (1.0 - self.max_theta.cos())
     }
 }
 
@@ -199,8 +237,13 @@ impl EnvMap {
 
     /// `sum L(p) dw(p)` over the texels of `hemisphere`, per channel.
     pub fn integral(&self, hemisphere: Hemisphere) -> [f64; 3] {
+        self.integral_over(hemisphere.cap())
+    }
+
+    /// `sum L(p) dw(p)` over the texels of `cap`, per channel.
+    pub fn integral_over(&self, cap: PolarCap) -> [f64; 3] {
         let mut sum = [0.0; 3];
-        let rows = hemisphere.rows(self.height);
+        let rows = cap.rows(self.height);
         for (y, row) in self.texels.chunks_exact(self.width).take(rows).enumerate() {
             let dw = self.texel_solid_angle(y);
             let mut row_sum = [0.0; 3];

@@ -49,6 +49,6 @@ pub use lights::{
     MAX_EXTRACTED_LIGHTS,
 };
 pub use load::MAX_PIXELS;
-pub use map::{direction_from_uv, luminance, uv_from_direction, EnvMap, Hemisphere};
+pub use map::{direction_from_uv, luminance, uv_from_direction, EnvMap, Hemisphere, PolarCap};
 pub use plot::plot_lights;
 pub use sanitize::{SanitizeReport, MAX_RADIANCE};

@@ -13,7 +13,7 @@ use crate::passes::{
     FrameBindings, FrameData, GpuLight, GpuShadowMap, MaterialConstants, MeshDraw,
 };
 use crate::scene::{Aabb, Mesh, Texture, WrapMode};
-use crate::shadows::{cluster_lights, fit_projection, lod};
+use crate::shadows::{cluster_lights, cluster_lights_above_ground, fit_projection, lod};
 use crate::vk::{Buffer, Context, Image, FRAMES_IN_FLIGHT};
 
 /// A scene's meshes, lights, environment and per-frame constants on the GPU.
@@ -42,6 +42,14 @@ pub struct SceneGpu {
     pub shadow_generation: u64,
 }
 
+/// The ground: a square of side `2 * half_size` at `y = height`, centred under the origin.
+/// Light from below the horizon reaches an object only past its edge.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GroundPlane {
+    pub height: f32,
+    pub half_size: f32,
+}
+
 /// What the GPU scene is built from.
 pub struct SceneInputs<'a> {
     pub meshes: &'a [Mesh],
@@ -49,7 +57,7 @@ pub struct SceneInputs<'a> {
     pub lights: &'a [Light],
     pub view_proj: Mat4,
     pub camera_position: Vec3,
-    pub ground_height: Option<f32>,
+    pub ground: Option<GroundPlane>,
     /// The ground shows the environment behind it, darkened by shadows (differential rendering).
     pub shadow_catcher: bool,
     /// Glossy lobes narrower than the lights' spacing reflect the prefiltered environment.
@@ -82,7 +90,7 @@ impl SceneGpu {
             reflected_environment: upload_environment(
                 ctx,
                 "reflected environment",
-                &match inputs.ground_height {
+                &match inputs.ground {
                     Some(_) => inputs.environment.without_lower_hemisphere(),
                     None => inputs.environment.clone(),
                 }
@@ -271,12 +279,10 @@ impl SceneGpu {
             view_proj: inputs.view_proj.to_cols_array_2d(),
             inv_view_proj: inputs.view_proj.inverse().to_cols_array_2d(),
             camera_pos: inputs.camera_position.extend(1.0).to_array(),
-            ground: [
-                inputs.ground_height.unwrap_or(0.0),
-                inputs.ground_height.map_or(0.0, |_| 1.0),
-                0.0,
-                0.0,
-            ],
+            ground: match inputs.ground {
+                Some(ground) => [ground.height, 1.0, ground.half_size, 0.0],
+                None => [0.0; 4],
+            },
             shadow_filter: [inputs.pcf_radius, 0, 0, 0],
             shadow: [1.5, inputs.shadow_resolution as f32, 0.0, 0.0],
             catcher: upward_irradiance(inputs.lights),
@@ -421,14 +427,18 @@ fn upload_environment(ctx: &Context, name: &str, levels: &[EnvMap]) -> Result<Im
 /// The lights sorted by the shadow map they share, the maps (each with its orthographic
 /// projection fitted to the casters and receivers), and each light's map.
 fn gpu_lights(inputs: &SceneInputs) -> (Vec<GpuLight>, Vec<GpuShadowMap>, Vec<u32>) {
-    let clusters = cluster_lights(inputs.lights, inputs.shadow_maps as usize);
+    let clusters = if inputs.ground.is_some() {
+        cluster_lights_above_ground(inputs.lights, inputs.shadow_maps as usize)
+    } else {
+        cluster_lights(inputs.lights, inputs.shadow_maps as usize)
+    };
     let lights = clusters
         .lights
         .iter()
         .zip(&clusters.cluster_of)
         .map(|(light, &map)| {
             let dir = light.dir.normalize();
-            let hidden_by_ground = inputs.ground_height.is_some() && dir.y < 0.0;
+            let hidden_by_ground = inputs.ground.is_some() && dir.y < 0.0;
             GpuLight {
                 direction: [
                     dir.x,

@@ -132,6 +132,31 @@ impl Scene {
             .fold(Aabb::EMPTY, |b, m| b.union(&m.bounds))
     }
 
+    /// How far under the horizon (radians) the objects can see the environment past the
+    /// ground's edge: `atan(top / gap)`, with `top` the objects' highest point above the ground
+    /// and `gap` the least distance from their footprint to the ground's edge, so every
+    /// direction some object point sees is inside. 0 without a ground or objects; the whole
+    /// lower hemisphere (`pi / 2`) when the objects reach past the edge. Which points see each
+    /// of these directions is the light batch's exact test against the ground's square.
+    pub fn horizon_band(&self) -> f32 {
+        let ground = &self.file.ground;
+        let objects = self.object_bounds();
+        if !ground.enabled || objects.is_empty() {
+            return 0.0;
+        }
+        let top = objects.max.y - ground.height;
+        if top <= 0.0 {
+            return 0.0;
+        }
+        let reach = objects.min.abs().max(objects.max.abs());
+        let gap = 0.5 * ground.size - reach.x.max(reach.z);
+        if gap <= 0.0 {
+            std::f32::consts::FRAC_PI_2
+        } else {
+            (top / gap).atan()
+        }
+    }
+
     /// Frames the objects: the camera keeps its direction and field of view but looks at the
     /// objects' centre from where their bounding sphere fills the view, and the ground (if
     /// any) moves under them and grows to many times their size. For `--model` without a scene

@@ -123,6 +123,33 @@ pub fn cluster_lights(lights: &[Light], maps: usize) -> ShadowClusters {
     result
 }
 
+/// [`cluster_lights`] for a scene with a ground: the lights above and below the horizon are
+/// clustered apart (the maps shared out by light count, at least one each), so that no map
+/// mixes light that reaches the whole scene with light that reaches the objects only past the
+/// ground's edge (`Scene::horizon_band`).
+pub fn cluster_lights_above_ground(lights: &[Light], maps: usize) -> ShadowClusters {
+    let (above, below): (Vec<Light>, Vec<Light>) = lights.iter().partition(|l| l.dir.y >= 0.0);
+    if above.is_empty() || below.is_empty() || maps < 2 {
+        return cluster_lights(lights, maps);
+    }
+    let below_maps = ((maps * below.len()) as f64 / lights.len() as f64).round() as usize;
+    let below_maps = below_maps.clamp(1, maps - 1);
+    let mut clusters = cluster_lights(&above, maps - below_maps);
+    let below = cluster_lights(&below, below_maps);
+    let (light_offset, cluster_offset) = (clusters.lights.len(), clusters.clusters.len() as u32);
+    clusters.lights.extend(below.lights);
+    clusters
+        .cluster_of
+        .extend(below.cluster_of.iter().map(|c| c + cluster_offset));
+    clusters
+        .clusters
+        .extend(below.clusters.into_iter().map(|c| Cluster {
+            lights: c.lights.start + light_offset..c.lights.end + light_offset,
+            ..c
+        }));
+    clusters
+}
+
 /// Weighted farthest-point seeding: the brightest light first, then each time the light with
 /// the largest `weight * angle^2` to its nearest centre (k-means++ without the randomness).
 fn seed(dirs: &[Vec3], weights: &[f64], k: usize) -> Vec<Vec3> {

@@ -9,10 +9,11 @@
 
 use super::region::{partition, Geometry, Rect, Sat, Split};
 use super::Light;
-use crate::env::map::{luminance, EnvMap, Hemisphere};
+use crate::env::map::{luminance, EnvMap};
 
-pub(super) fn lights(map: &EnvMap, n: usize, hemisphere: Hemisphere) -> Vec<Light> {
-    let geometry = &Geometry::new(map, hemisphere);
+/// `n` lights over the map's rows `rows`.
+pub(super) fn lights(map: &EnvMap, n: usize, rows: std::ops::Range<usize>) -> Vec<Light> {
+    let geometry = &Geometry::new(map, rows);
     let energy = Sat::<1>::build(map, geometry, |_, y, texel| {
         [luminance(texel) * geometry.dw[y]]
     });

@@ -26,7 +26,7 @@ use std::str::FromStr;
 
 use glam::Vec3;
 
-use super::map::{EnvMap, Hemisphere};
+use super::map::{EnvMap, Hemisphere, PolarCap};
 
 /// A directional light: `dir` points from the scene toward the light (unit length), `rgb` is
 /// `E_i`, the integral of radiance over the solid angle it stands for.
@@ -44,6 +44,9 @@ pub struct LightSet {
     pub total_rgb: [f64; 3],
     /// `sum L dw` of the map over the hemisphere the lights were placed in.
     pub map_integral_rgb: [f64; 3],
+    /// The directions the lights stand for: the hemisphere, or the upper one widened under a
+    /// finite ground's horizon ([`ExtractOptions::below_horizon`]).
+    pub cap: PolarCap,
 }
 
 /// How lights are placed; `FromStr` and `Display` use the command-line names.
@@ -96,12 +99,19 @@ pub struct ExtractOptions {
     /// all lights before merging) is merged into its nearest neighbour. 0 keeps all lights
     /// except black ones.
     pub dim_fraction: f64,
+    /// With [`Hemisphere::Upper`], lights are also placed this many radians under the horizon:
+    /// the band that objects above a finite ground see past its edge (`Scene::horizon_band`).
+    /// 0 for the hemisphere alone.
+    pub below_horizon: f64,
 }
 
 impl Default for ExtractOptions {
     /// Merges lights below 1% of the mean light.
     fn default() -> Self {
-        ExtractOptions { dim_fraction: 0.01 }
+        ExtractOptions {
+            dim_fraction: 0.01,
+            below_horizon: 0.0,
+        }
     }
 }
 
@@ -127,19 +137,54 @@ pub fn extract_lights_with(
         log::warn!("{n} lights requested; placing at most {MAX_EXTRACTED_LIGHTS}");
     }
     let n = n.clamp(1, MAX_EXTRACTED_LIGHTS);
-    let raw = match method {
-        Method::Uniform => uniform::lights(map, n, hemisphere),
-        Method::MedianCut => median_cut::lights(map, n, hemisphere),
-        Method::VarianceMin => variance::lights(map, n, hemisphere),
-    };
+    let (raw, cap) = place(map, n, method, hemisphere, options.below_horizon);
     let total: f64 = raw.iter().map(|l| super::map::luminance(l.rgb)).sum();
     let lights = merge::merge_dim(raw, options.dim_fraction * total / n as f64);
-    LightSet::new(lights, map.integral(hemisphere))
+    LightSet::new(lights, map, cap)
+}
+
+/// The lights before merging, and the polar cap they stand for. With a band under the
+/// horizon, the partitioning methods split the hemisphere and the band separately, the lights
+/// shared out by energy: a region across the horizon would put the band's light above it,
+/// where it also reaches the ground and the objects' lowest points. The uniform grid keeps to
+/// the hemisphere (its cells would straddle the horizon).
+fn place(
+    map: &EnvMap,
+    n: usize,
+    method: Method,
+    hemisphere: Hemisphere,
+    below_horizon: f64,
+) -> (Vec<Light>, PolarCap) {
+    let partition = |n: usize, rows: std::ops::Range<usize>| match method {
+        Method::MedianCut => median_cut::lights(map, n, rows),
+        _ => variance::lights(map, n, rows),
+    };
+    let upper = hemisphere.cap();
+    if method == Method::Uniform {
+        return (uniform::lights(map, n, upper), upper);
+    }
+    let widened = hemisphere.widened(below_horizon);
+    let (upper_rows, band_rows) = (upper.rows(map.height), widened.rows(map.height));
+    let luminance_of =
+        |cap: PolarCap| super::map::luminance(map.integral_over(cap).map(|c| c as f32));
+    let band_energy = luminance_of(widened) - luminance_of(upper);
+    let total = luminance_of(widened);
+    let band_lights = if band_rows > upper_rows && band_energy > 0.0 && n >= 2 {
+        ((n as f64 * band_energy / total).round() as usize).clamp(1, n - 1)
+    } else {
+        0
+    };
+    if band_lights == 0 {
+        return (partition(n, 0..upper_rows), upper);
+    }
+    let mut lights = partition(n - band_lights, 0..upper_rows);
+    lights.extend(partition(band_lights, upper_rows..band_rows));
+    (lights, widened)
 }
 
 impl LightSet {
-    /// Wraps `lights`, summing their energy.
-    pub fn new(lights: Vec<Light>, map_integral_rgb: [f64; 3]) -> LightSet {
+    /// Wraps `lights` placed over `cap` of `map`, summing their energy and the map's.
+    pub fn new(lights: Vec<Light>, map: &EnvMap, cap: PolarCap) -> LightSet {
         let mut total_rgb = [0.0; 3];
         for light in &lights {
             for (sum, &c) in total_rgb.iter_mut().zip(&light.rgb) {
@@ -149,7 +194,8 @@ impl LightSet {
         LightSet {
             lights,
             total_rgb,
-            map_integral_rgb,
+            map_integral_rgb: map.integral_over(cap),
+            cap,
         }
     }
 

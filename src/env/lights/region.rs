@@ -7,13 +7,15 @@ use std::collections::BinaryHeap;
 use glam::DVec3;
 
 use super::Light;
-use crate::env::map::{luminance, EnvMap, Hemisphere};
+use crate::env::map::{luminance, EnvMap};
 
-/// Per-row and per-column trigonometry of the texels of the map's rows in a hemisphere, so
-/// that per-texel directions and solid angles cost no trigonometry.
+/// Per-row and per-column trigonometry of a band of the map's rows, so that per-texel
+/// directions and solid angles cost no trigonometry.
 pub(super) struct Geometry {
     pub width: usize,
-    /// Rows of the map that lie in the hemisphere, counted from the top.
+    /// The first row of the band (the rows above it are in the tables but never partitioned).
+    first_row: usize,
+    /// The end of the band: the rows `0..rows` of the map, counted from the top, are tabled.
     pub rows: usize,
     /// Texel solid angle `dw` of each row.
     pub dw: Vec<f64>,
@@ -24,12 +26,14 @@ pub(super) struct Geometry {
 }
 
 impl Geometry {
-    pub fn new(map: &EnvMap, hemisphere: Hemisphere) -> Geometry {
-        let rows = hemisphere.rows(map.height);
+    /// The rows `rows` of `map` (a polar cap from the top, or a band under the horizon).
+    pub fn new(map: &EnvMap, rows: std::ops::Range<usize>) -> Geometry {
+        let (first_row, rows) = (rows.start, rows.end);
         let theta = |y: usize| std::f64::consts::PI * (y as f64 + 0.5) / map.height as f64;
         let phi = |x: usize| std::f64::consts::TAU * (x as f64 + 0.5) / map.width as f64;
         Geometry {
             width: map.width,
+            first_row,
             rows,
             dw: (0..rows).map(|y| map.texel_solid_angle(y)).collect(),
             sin_theta: (0..rows).map(|y| theta(y).sin()).collect(),
@@ -49,7 +53,7 @@ impl Geometry {
         Rect {
             x0: 0,
             x1: self.width,
-            y0: 0,
+            y0: self.first_row,
             y1: self.rows,
         }
     }

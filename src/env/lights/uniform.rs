@@ -15,11 +15,14 @@
 use std::f64::consts::TAU;
 
 use super::Light;
-use crate::env::map::{direction_from_uv, EnvMap, Hemisphere};
+use crate::env::map::{direction_from_uv, EnvMap, Hemisphere, PolarCap};
 
 /// Rows and the column count of each row, top row first, for `n >= 1` lights.
 pub fn grid(n: usize, hemisphere: Hemisphere) -> Vec<usize> {
-    let theta_max = hemisphere.max_theta();
+    grid_in(n, hemisphere.max_theta())
+}
+
+fn grid_in(n: usize, theta_max: f64) -> Vec<usize> {
     let rows = ((n as f64 * theta_max / TAU).sqrt().round() as usize).clamp(1, n);
     let d_theta = theta_max / rows as f64;
     let solid_angle = |r: usize| (d_theta * r as f64).cos() - (d_theta * (r + 1) as f64).cos();
@@ -33,9 +36,9 @@ pub fn grid(n: usize, hemisphere: Hemisphere) -> Vec<usize> {
     columns
 }
 
-pub(super) fn lights(map: &EnvMap, n: usize, hemisphere: Hemisphere) -> Vec<Light> {
-    let columns = grid(n, hemisphere);
-    let d_theta = hemisphere.max_theta() / columns.len() as f64;
+pub(super) fn lights(map: &EnvMap, n: usize, cap: PolarCap) -> Vec<Light> {
+    let columns = grid_in(n, cap.max_theta);
+    let d_theta = cap.max_theta / columns.len() as f64;
     let mut lights = Vec::with_capacity(n);
     for (r, &count) in columns.iter().enumerate() {
         let (theta0, theta1) = (d_theta * r as f64, d_theta * (r + 1) as f64);
