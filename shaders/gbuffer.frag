@@ -44,8 +44,9 @@ vec2 octahedral_encode(vec3 n) {
 // The environment reflected by the part of the specular lobe the lights cannot carry
 // (`reflection_weight`), from the prefiltered chain (`src/env/glossy.rs`): level k stands for
 // alpha = pi 2^k / (2 H). Unshadowed; with
-// a ground plane the chain was made from the map with its lower hemisphere black, as the
-// ground hides it (and a direct-lighting renderer does not count light the ground reflects).
+// a ground plane the chain was made from the map black under the horizon except the band the
+// objects see past the ground's edge, as the ground hides the rest (and a direct-lighting
+// renderer does not count light the ground reflects).
 vec3 environment_reflection(vec3 n, vec3 v, vec3 base, float roughness, float metallic, float specular) {
     float weight = reflection_weight(roughness, frame.reflection.x) * frame.reflection.w;
     vec3 r = reflect(-v, n);

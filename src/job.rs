@@ -367,7 +367,7 @@ impl Job {
             }),
             shadow_catcher: ground.enabled && ground.shadow_catcher,
             environment_reflection: scene.file.render.reflection,
-            hemisphere_solid_angle: self.lights.cap.solid_angle() as f32,
+            light_cap: self.lights.cap,
             shadow_resolution: settings.shadow_resolution,
             shadow_maps: settings.shadow_maps,
             shadow_lod: scene.file.render.shadow_lod,

@@ -15,11 +15,11 @@ impl EnvMap {
         levels
     }
 
-    /// The map with every row below the horizon black: what a ground plane leaves visible.
-    pub fn without_lower_hemisphere(&self) -> EnvMap {
+    /// The map with every row outside `cap` black: what a ground plane leaves visible of it
+    /// (the upper hemisphere, and the band under the horizon past the ground's edge).
+    pub fn only_within(&self, cap: crate::env::PolarCap) -> EnvMap {
         let mut map = self.clone();
-        let upper_rows = crate::env::Hemisphere::Upper.rows(self.height);
-        for texel in &mut map.texels[upper_rows * self.width..] {
+        for texel in &mut map.texels[cap.rows(self.height) * self.width..] {
             *texel = [0.0; 3];
         }
         map

@@ -74,8 +74,8 @@ pub struct FrameBindings {
     pub shadow_maps: vk::Buffer,
     /// The map as the background shows it (one mip level).
     pub environment: vk::ImageView,
-    /// The map as glossy surfaces reflect it: a mip chain, with the lower hemisphere black when
-    /// a ground plane hides it.
+    /// The map as glossy surfaces reflect it: a mip chain, black where a ground plane hides
+    /// it (under the horizon, except the band the objects see past the ground's edge).
     pub reflected_environment: vk::ImageView,
     pub samplers: Samplers,
 }

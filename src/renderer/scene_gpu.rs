@@ -8,7 +8,7 @@ use ash::vk;
 use glam::{Mat4, Vec3};
 
 use super::Renderer;
-use crate::env::{EnvMap, Light};
+use crate::env::{EnvMap, Light, PolarCap};
 use crate::passes::{
     FrameBindings, FrameData, GpuLight, GpuShadowMap, MaterialConstants, MeshDraw,
 };
@@ -62,8 +62,9 @@ pub struct SceneInputs<'a> {
     pub shadow_catcher: bool,
     /// Glossy lobes narrower than the lights' spacing reflect the prefiltered environment.
     pub environment_reflection: bool,
-    /// Solid angle the lights were spread over (2 pi for the upper hemisphere, 4 pi for all).
-    pub hemisphere_solid_angle: f32,
+    /// The directions the lights were spread over (`LightSet::cap`): their spacing, and with
+    /// a ground what the objects' reflections can see.
+    pub light_cap: PolarCap,
     pub shadow_resolution: u32,
     /// At most this many shadow maps: lights beyond it share maps (`crate::shadows`).
     pub shadow_maps: u32,
@@ -91,7 +92,7 @@ impl SceneGpu {
                 ctx,
                 "reflected environment",
                 &match inputs.ground {
-                    Some(_) => inputs.environment.without_lower_hemisphere(),
+                    Some(_) => inputs.environment.only_within(inputs.light_cap),
                     None => inputs.environment.clone(),
                 }
                 .glossy_chain(),
@@ -287,7 +288,7 @@ impl SceneGpu {
             shadow: [1.5, inputs.shadow_resolution as f32, 0.0, 0.0],
             catcher: upward_irradiance(inputs.lights),
             reflection: [
-                light_spacing(inputs.lights.len(), inputs.hemisphere_solid_angle),
+                light_spacing(inputs.lights.len(), inputs.light_cap.solid_angle() as f32),
                 inputs.environment.mip_chain_len() as f32,
                 inputs.environment.height as f32,
                 if inputs.environment_reflection {
