@@ -2,19 +2,20 @@
 //! sub-pixel jitter and a new light set (`render --accumulate K`).
 //!
 //! One frame has two error floors that more lights cannot lower: the silhouettes, sampled once
-//! per pixel (or S x S times with SSAA) where the reference box-filters them, and the light
-//! set's partition of the map, whose cells stay where they are. Frame k therefore moves the
-//! camera by a sub-pixel offset (the Halton (2, 3) sequence: the offsets cover the pixel
-//! evenly for any K, so the mean converges to the box filter) and extracts its lights from the
-//! map turned about +Y by a whole number of texel columns (no resampling; the partition's cells
-//! fall elsewhere each time), turning the lights back by the same angle. Frame 0 is the plain
-//! frame: `--accumulate 1` is a plain render. The mean is kept on the GPU
+//! per pixel (or S x S times with SSAA) where the reference box-filters them, and each light
+//! standing at its region's centroid: a surface that sees part of a region (a clamped cosine,
+//! a penumbra) gets all or none of it. Frame k therefore moves the camera by a sub-pixel
+//! offset (the Halton (2, 3) sequence: the offsets cover the pixel evenly for any K, so the
+//! mean converges to the box filter) and moves each region's light to a texel drawn from the
+//! region's energy, stratified over the frames and reweighted so that the mean of the frames
+//! is unbiased ([`light_set`]). Frame 0 is the plain frame: `--accumulate 1` is a plain
+//! render. The mean is kept on the GPU
 //! (`passes::accumulate`), as in the window, so that the PNG is the tone-mapped mean.
 
 use anyhow::{bail, Result};
-use glam::{Mat3, Mat4, Vec3};
+use glam::{Mat4, Vec3};
 
-use crate::env::Light;
+use crate::env::{Light, LightPosition};
 use crate::frame::{self, FrameCaches, RenderedFrame};
 use crate::job::Job;
 use crate::passes::accumulate::RunningMean;
@@ -55,36 +56,21 @@ pub fn jittered(view_proj: Mat4, offset: (f32, f32), width: u32, height: u32) ->
     Mat4::from_translation(ndc) * view_proj
 }
 
-/// How many texel columns frame k turns a map of `width` columns: 0 for the first frame, then
-/// the golden-ratio sequence (each new turn far from the earlier ones).
-pub fn column_shift(k: u32, width: usize) -> usize {
-    const GOLDEN: f64 = 0.618_033_988_749_894_9;
-    let fraction = (f64::from(k) * GOLDEN).fract();
-    ((fraction * width as f64).round() as usize) % width.max(1)
-}
-
-/// The lights of frame k: the job's own for k = 0; else extracted from the map turned by
-/// [`column_shift`] columns and turned back, so they stand for the same map.
-pub fn light_set(job: &Job, k: u32) -> Vec<Light> {
-    let map = &job.environment;
-    let shift = column_shift(k, map.width);
-    if shift == 0 {
+/// The lights of frame k of `frames`: the job's own for k = 0 (the best single frame); then
+/// frames 1..K-1 each put every region's light at a texel drawn from the region's energy,
+/// stratified over those K - 1 frames ([`LightPosition::Stratified`]), so that their mean
+/// converges to the map's exact integral against each pixel's response.
+pub fn light_set(job: &Job, k: u32, frames: u32) -> Vec<Light> {
+    if k == 0 {
         return job.lights.lights.clone();
     }
-    let degrees = shift as f64 * 360.0 / map.width as f64;
-    // `rotated_y(d)` shows at azimuth phi what the map has at phi + d: a light found there
-    // stands for the map's direction turned by +d in azimuth, i.e. by -d about +Y.
-    let turned = map.rotated_y(degrees as f32);
     let requested = job.scene.file.render.lights as usize;
-    let set = job.extract_lights(&turned, requested);
-    let back = Mat3::from_rotation_y(-(degrees.to_radians() as f32));
-    set.lights
-        .into_iter()
-        .map(|l| Light {
-            dir: (back * l.dir).normalize(),
-            rgb: l.rgb,
-        })
-        .collect()
+    let position = LightPosition::Stratified {
+        frame: k - 1,
+        of: frames.saturating_sub(1).max(1),
+    };
+    job.extract_lights(&job.environment, requested, job.method, position)
+        .lights
 }
 
 /// Refuses a frame count outside [1, MAX_FRAMES], naming the option.
@@ -126,7 +112,7 @@ pub fn render_accumulated(
         let updated = if k == 0 {
             Ok(())
         } else {
-            let lights = light_set(job, k);
+            let lights = light_set(job, k, frames);
             let view_proj = jittered(base_view_proj, jitter(k), settings.width, settings.height);
             scene.set_lights(ctx, &job.scene_inputs(settings, &lights, view_proj))
         };
@@ -204,17 +190,5 @@ mod tests {
             (p.x - 0.01).abs() < 1e-6 && (p.y + 0.01).abs() < 1e-6,
             "{p:?}"
         );
-    }
-
-    #[test]
-    fn column_shifts_are_whole_and_spread() {
-        assert_eq!(column_shift(0, 512), 0);
-        let shifts: Vec<usize> = (1..8).map(|k| column_shift(k, 512)).collect();
-        assert!(shifts.iter().all(|&s| s < 512));
-        let mut sorted = shifts.clone();
-        sorted.sort_unstable();
-        sorted.dedup();
-        assert_eq!(sorted.len(), shifts.len(), "{shifts:?}");
-        assert_eq!(column_shift(5, 1), 0);
     }
 }

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, Result};
 
 use crate::env::{
-    extract_lights_with, EnvMap, ExtractOptions, Hemisphere, Light, LightSet, Method,
+    extract_lights_with, EnvMap, ExtractOptions, Hemisphere, Light, LightPosition, LightSet, Method,
 };
 
 use crate::frame::{FrameSettings, Output, SsaaShading};
@@ -199,7 +199,7 @@ pub struct Job {
 
 /// How the scene places lights: its render settings, and the band under the horizon that
 /// its objects see past a finite ground.
-fn extract_options(scene: &Scene) -> ExtractOptions {
+fn extract_options(scene: &Scene, position: LightPosition) -> ExtractOptions {
     ExtractOptions {
         dim_fraction: if scene.file.render.merge_dim_lights {
             ExtractOptions::default().dim_fraction
@@ -207,18 +207,21 @@ fn extract_options(scene: &Scene) -> ExtractOptions {
             0.0
         },
         below_horizon: f64::from(scene.horizon_band()),
+        position,
     }
 }
 
 impl Job {
-    /// Extracts `n` lights from `map` with this job's method, hemisphere and settings.
-    pub fn extract_lights(&self, map: &EnvMap, n: usize) -> LightSet {
-        self.extract_lights_by(map, n, self.method)
-    }
-
-    /// [`Job::extract_lights`] with another placement `method`.
-    pub fn extract_lights_by(&self, map: &EnvMap, n: usize, method: Method) -> LightSet {
-        let options = extract_options(&self.scene);
+    /// Extracts `n` lights from `map` with this job's hemisphere and settings, by `method`,
+    /// each at `position` in its region.
+    pub fn extract_lights(
+        &self,
+        map: &EnvMap,
+        n: usize,
+        method: Method,
+        position: LightPosition,
+    ) -> LightSet {
+        let options = extract_options(&self.scene, position);
         extract_lights_with(map, n, method, self.hemisphere, &options)
     }
 
@@ -270,7 +273,7 @@ impl Job {
         };
         let env = &scene.file.environment;
         let map = map.scaled(env.intensity).rotated_y(env.rotation_deg);
-        let options = extract_options(&scene);
+        let options = extract_options(&scene, LightPosition::Centroid);
         let lights =
             extract_lights_with(&map, render.lights as usize, method, hemisphere, &options);
         Ok(Job {

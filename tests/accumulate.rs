@@ -6,46 +6,73 @@ mod common;
 use probelight::accumulate::light_set;
 use probelight::job::{Job, Overrides};
 
-fn brightest(lights: &[probelight::env::Light]) -> glam::Vec3 {
-    lights
-        .iter()
-        .max_by(|a, b| a.rgb[1].total_cmp(&b.rgb[1]))
-        .expect("lights")
-        .dir
+/// Luminance of a light's `rgb`.
+fn luminance(light: &probelight::env::Light) -> f64 {
+    probelight::env::luminance(light.rgb)
 }
 
+/// Every frame's lights carry the map's energy, and the mean of the later frames' lights
+/// (each at a texel drawn from its region, stratified over the frames) converges to the
+/// map's exact irradiance, where the first frame's lights (at the regions' centroids) are off
+/// (measured: up 0.45% -> 0.06%; facing down and away 12% -> 4% after 32 frames).
 #[test]
-fn every_frame_lights_the_same_map() {
-    let job = Job::prepare(None, &Overrides::default()).expect("the built-in scene");
-    let first = light_set(&job, 0);
-    assert_eq!(first, job.lights.lights);
-    let total = |lights: &[probelight::env::Light]| -> f64 {
-        lights.iter().map(|l| f64::from(l.rgb[1])).sum()
+fn later_frames_converge_to_the_maps_irradiance() {
+    const FRAMES: u32 = 33;
+    let overrides = Overrides {
+        keep_dim_lights: std::env::var_os("KEEP").is_some(),
+        ..Default::default()
     };
-    // Irradiance of an upward surface from each light set: the same map, so the same value.
-    let upward = |lights: &[probelight::env::Light]| -> f64 {
-        lights
-            .iter()
-            .map(|l| f64::from(l.rgb[1]) * f64::from(l.dir.y.max(0.0)))
+    let job = Job::prepare(None, &overrides).expect("the built-in scene");
+    let first = light_set(&job, 0, FRAMES);
+    assert_eq!(first, job.lights.lights);
+    let map = &job.environment;
+    let rows = job.lights.cap.rows(map.height);
+    // Irradiance (luminance) at normal `n`: of the map over the lights' cap, and of lights.
+    let exact = |n: glam::DVec3| -> f64 {
+        (0..rows)
+            .flat_map(|y| (0..map.width).map(move |x| (x, y)))
+            .map(|(x, y)| {
+                probelight::env::luminance(map.texels[y * map.width + x])
+                    * map.texel_solid_angle(y)
+                    * n.dot(map.texel_direction(x, y)).max(0.0)
+            })
             .sum()
     };
-    for k in 1..6 {
-        let lights = light_set(&job, k);
-        assert_ne!(lights, first, "frame {k} has a new light set");
-        let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-12);
-        assert!(
-            rel(total(&lights), total(&first)) < 1e-3,
-            "frame {k}: energy"
+    let of_lights = |lights: &[probelight::env::Light], n: glam::DVec3| -> f64 {
+        lights
+            .iter()
+            .map(|l| luminance(l) * n.dot(l.dir.as_dvec3()).max(0.0))
+            .sum()
+    };
+    let total = |lights: &[probelight::env::Light]| lights.iter().map(luminance).sum::<f64>();
+    let later: Vec<_> = (1..FRAMES).map(|k| light_set(&job, k, FRAMES)).collect();
+    for (k, lights) in later.iter().enumerate() {
+        assert_ne!(*lights, first, "frame {} has a new light set", k + 1);
+        let rel = (total(lights) - total(&first)).abs() / total(&first);
+        assert!(rel < 1e-4, "frame {}: energy off by {rel}", k + 1);
+    }
+    let normals = [
+        glam::DVec3::Y,
+        glam::DVec3::X,
+        glam::DVec3::new(-0.6, 0.3, 0.74).normalize(),
+        glam::DVec3::new(0.2, -0.4, -0.9).normalize(),
+    ];
+    for n in normals {
+        let truth = exact(n);
+        let centroid = (of_lights(&first, n) - truth).abs() / truth;
+        let mean = later.iter().map(|l| of_lights(l, n)).sum::<f64>() / later.len() as f64;
+        let stratified = (mean - truth).abs() / truth;
+        eprintln!(
+            "normal {n:.2}: centroid frame off by {centroid:.5}, mean of {} frames by \
+             {stratified:.5}",
+            later.len()
         );
+        // A normal facing the dark floor converges slowly (0.6% after 512 frames) but is
+        // unbiased; the centroids' error there stays.
         assert!(
-            rel(upward(&lights), upward(&first)) < 0.02,
-            "frame {k}: upward irradiance"
-        );
-        // The studio's brightest softbox stays where it is.
-        let angle = brightest(&lights).angle_between(brightest(&first));
-        assert!(
-            angle < 0.15,
-            "frame {k}: brightest light moved by {angle} rad"
+            stratified < 0.01f64.max(0.5 * centroid),
+            "normal {n}: the mean of the frames is off by {stratified}, the centroids by \
+             {centroid}"
         );
     }
 }

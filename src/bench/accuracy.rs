@@ -360,7 +360,12 @@ pub(super) fn render_one(
     frames: usize,
 ) -> Result<Row> {
     let job = &mut reference.job;
-    job.lights = job.extract_lights_by(&job.environment, n as usize, setting.method);
+    job.lights = job.extract_lights(
+        &job.environment,
+        n as usize,
+        setting.method,
+        crate::env::LightPosition::Centroid,
+    );
     job.scene.file.render.lights = n;
     job.method = setting.method;
     let mut settings = job.settings(Output::Hdr)?;

@@ -45,7 +45,7 @@ pub use error::EnvError;
 pub use irradiance::{irradiance_error, IrradianceProbe};
 pub use lights::uniform::grid as uniform_grid;
 pub use lights::{
-    extract_lights, extract_lights_with, ExtractOptions, Light, LightSet, Method,
+    extract_lights, extract_lights_with, ExtractOptions, Light, LightPosition, LightSet, Method,
     MAX_EXTRACTED_LIGHTS,
 };
 pub use load::MAX_PIXELS;

@@ -357,7 +357,7 @@ impl App {
             if k == 0 && self.lights_frame == 0 {
                 scene.set_camera(view_proj, self.job.scene.camera.position);
             } else {
-                let lights = accumulate::light_set(&self.job, k);
+                let lights = accumulate::light_set(&self.job, k, self.accumulate_limit);
                 let (w, h) = (self.settings.width, self.settings.height);
                 let view_proj = accumulate::jittered(view_proj, accumulate::jitter(k), w, h);
                 // New lights replace buffers the frame in flight may still read.

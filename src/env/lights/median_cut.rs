@@ -8,11 +8,16 @@
 //! energetic region is split next, so any `N` works.
 
 use super::region::{partition, Geometry, Rect, Sat, Split};
-use super::Light;
+use super::{Light, LightPosition};
 use crate::env::map::{luminance, EnvMap};
 
-/// `n` lights over the map's rows `rows`.
-pub(super) fn lights(map: &EnvMap, n: usize, rows: std::ops::Range<usize>) -> Vec<Light> {
+/// `n` lights over the map's rows `rows`, each at `position` in its region.
+pub(super) fn lights(
+    map: &EnvMap,
+    n: usize,
+    rows: std::ops::Range<usize>,
+    position: LightPosition,
+) -> Vec<Light> {
     let geometry = &Geometry::new(map, rows);
     let energy = Sat::<1>::build(map, geometry, |_, y, texel| {
         [luminance(texel) * geometry.dw[y]]
@@ -32,7 +37,7 @@ pub(super) fn lights(map: &EnvMap, n: usize, rows: std::ops::Range<usize>) -> Ve
             halves,
         })
     });
-    super::region::lights_from_regions(map, geometry, &regions)
+    super::region::lights_from_regions(map, geometry, &regions, position)
 }
 
 /// True when the region is to be cut by a column boundary: it is wider than tall on the

@@ -103,6 +103,21 @@ pub struct ExtractOptions {
     /// the band that objects above a finite ground see past its edge (`Scene::horizon_band`).
     /// 0 for the hemisphere alone.
     pub below_horizon: f64,
+    /// Where in its region each light of the partitioning methods sits.
+    pub position: LightPosition,
+}
+
+/// Where a partitioning method puts a region's light.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LightPosition {
+    /// At the region's luminance-weighted centroid, carrying its `sum L dw`: the best single
+    /// light set, but a surface that sees only part of a region gets the light of all or none
+    /// of it, an error no number of such frames averages away.
+    Centroid,
+    /// Frame `frame` of `of`: at a texel drawn from the region's energy, stratified over the
+    /// frames, its radiance reweighted so that the mean of the `of` frames' lights converges to
+    /// the region's exact integral (`render --accumulate`, the window's refinement).
+    Stratified { frame: u32, of: u32 },
 }
 
 impl Default for ExtractOptions {
@@ -111,6 +126,7 @@ impl Default for ExtractOptions {
         ExtractOptions {
             dim_fraction: 0.01,
             below_horizon: 0.0,
+            position: LightPosition::Centroid,
         }
     }
 }
@@ -137,7 +153,7 @@ pub fn extract_lights_with(
         log::warn!("{n} lights requested; placing at most {MAX_EXTRACTED_LIGHTS}");
     }
     let n = n.clamp(1, MAX_EXTRACTED_LIGHTS);
-    let (raw, cap) = place(map, n, method, hemisphere, options.below_horizon);
+    let (raw, cap) = place(map, n, method, hemisphere, options);
     let total: f64 = raw.iter().map(|l| super::map::luminance(l.rgb)).sum();
     let lights = merge::merge_dim(raw, options.dim_fraction * total / n as f64);
     LightSet::new(lights, map, cap)
@@ -153,17 +169,17 @@ fn place(
     n: usize,
     method: Method,
     hemisphere: Hemisphere,
-    below_horizon: f64,
+    options: &ExtractOptions,
 ) -> (Vec<Light>, PolarCap) {
     let partition = |n: usize, rows: std::ops::Range<usize>| match method {
-        Method::MedianCut => median_cut::lights(map, n, rows),
-        _ => variance::lights(map, n, rows),
+        Method::MedianCut => median_cut::lights(map, n, rows, options.position),
+        _ => variance::lights(map, n, rows, options.position),
     };
     let upper = hemisphere.cap();
     if method == Method::Uniform {
         return (uniform::lights(map, n, upper), upper);
     }
-    let widened = hemisphere.widened(below_horizon);
+    let widened = hemisphere.widened(options.below_horizon);
     let (upper_rows, band_rows) = (upper.rows(map.height), widened.rows(map.height));
     let luminance_of =
         |cap: PolarCap| super::map::luminance(map.integral_over(cap).map(|c| c as f32));

@@ -6,7 +6,7 @@ use std::collections::BinaryHeap;
 
 use glam::DVec3;
 
-use super::Light;
+use super::{Light, LightPosition};
 use crate::env::map::{luminance, EnvMap};
 
 /// Per-row and per-column trigonometry of a band of the map's rows, so that per-texel
@@ -199,38 +199,93 @@ impl Eq for Pending {}
 /// One light per region, summed texel by texel (not from a table) so that the lights
 /// together carry the hemisphere's integral to rounding: `rgb` is `sum L dw` over the
 /// region and `dir` its luminance-weighted centroid on the sphere, `normalize(sum Y w dw)`
-/// (the region's solid-angle centroid when it is black).
+/// (the region's solid-angle centroid when it is black); or, for
+/// [`LightPosition::Stratified`], a texel drawn from the region's energy ([`sampled_light`]).
 pub(super) fn lights_from_regions(
     map: &EnvMap,
     geometry: &Geometry,
     regions: &[Rect],
+    position: LightPosition,
 ) -> Vec<Light> {
     regions
         .iter()
-        .map(|r| {
-            let mut rgb = [0.0f64; 3];
-            let mut weighted = DVec3::ZERO;
-            let mut area = DVec3::ZERO;
-            for y in r.y0..r.y1 {
-                let dw = geometry.dw[y];
-                for x in r.x0..r.x1 {
-                    let texel = map.texels[y * map.width + x];
-                    let w = geometry.direction(x, y);
-                    for c in 0..3 {
-                        rgb[c] += texel[c] as f64 * dw;
-                    }
-                    weighted += w * (luminance(texel) * dw);
-                    area += w * dw;
-                }
+        .map(|r| match position {
+            LightPosition::Stratified { frame, of } => {
+                let u = stratum(*r, frame, of);
+                sampled_light(map, geometry, *r, u)
+                    .unwrap_or_else(|| centroid_light(map, geometry, r))
             }
-            let dir = weighted
-                .try_normalize()
-                .or(area.try_normalize())
-                .unwrap_or(DVec3::Y);
-            Light {
-                dir: dir.as_vec3(),
-                rgb: rgb.map(|c| c as f32),
-            }
+            LightPosition::Centroid => centroid_light(map, geometry, r),
         })
         .collect()
+}
+
+/// Frame `frame`'s point in [0, 1) of `of` strata, the strata shifted by an offset hashed
+/// from the region (Cranley-Patterson rotation), so that regions do not move in step.
+fn stratum(r: Rect, frame: u32, of: u32) -> f64 {
+    let mut h = (r.x0 as u64) ^ (r.y0 as u64) << 16 ^ (r.x1 as u64) << 32 ^ (r.y1 as u64) << 48;
+    // splitmix64's finaliser.
+    h = (h ^ (h >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    h = (h ^ (h >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    h ^= h >> 31;
+    let offset = (h >> 11) as f64 / (1u64 << 53) as f64;
+    ((f64::from(frame % of.max(1)) + offset) / f64::from(of.max(1))).fract()
+}
+
+/// The light of region `r` at the texel where the region's cumulative energy `sum Y dw`
+/// (row by row) passes the fraction `u`, carrying that texel's radiance divided by its share
+/// of the region's energy: `L(t) Y_r / Y(t)`. The mean over uniform `u` of such a light's
+/// response `f(w) rgb` is the region's `sum L f dw` exactly, for any response `f` (shadowed,
+/// clamped cosines included), which a light at the centroid only approximates. `None` for a
+/// black region.
+fn sampled_light(map: &EnvMap, geometry: &Geometry, r: Rect, u: f64) -> Option<Light> {
+    let energy = |x: usize, y: usize| luminance(map.texels[y * map.width + x]) * geometry.dw[y];
+    let texels = || (r.y0..r.y1).flat_map(|y| (r.x0..r.x1).map(move |x| (x, y)));
+    let total: f64 = texels().map(|(x, y)| energy(x, y)).sum();
+    if total <= 0.0 {
+        return None;
+    }
+    let target = u * total;
+    let mut sum = 0.0;
+    let (x, y) = texels()
+        .find(|&(x, y)| {
+            let e = energy(x, y);
+            sum += e;
+            e > 0.0 && sum > target
+        })
+        // Rounding can leave `target` at the very end: the last texel with energy.
+        .or_else(|| texels().rev().find(|&(x, y)| energy(x, y) > 0.0))?;
+    let texel = map.texels[y * map.width + x];
+    let scale = total / energy(x, y) * geometry.dw[y];
+    Some(Light {
+        dir: geometry.direction(x, y).as_vec3(),
+        rgb: texel.map(|c| (f64::from(c) * scale) as f32),
+    })
+}
+
+/// The light at region `r`'s luminance-weighted centroid, carrying its `sum L dw`.
+fn centroid_light(map: &EnvMap, geometry: &Geometry, r: &Rect) -> Light {
+    let mut rgb = [0.0f64; 3];
+    let mut weighted = DVec3::ZERO;
+    let mut area = DVec3::ZERO;
+    for y in r.y0..r.y1 {
+        let dw = geometry.dw[y];
+        for x in r.x0..r.x1 {
+            let texel = map.texels[y * map.width + x];
+            let w = geometry.direction(x, y);
+            for c in 0..3 {
+                rgb[c] += texel[c] as f64 * dw;
+            }
+            weighted += w * (luminance(texel) * dw);
+            area += w * dw;
+        }
+    }
+    let dir = weighted
+        .try_normalize()
+        .or(area.try_normalize())
+        .unwrap_or(DVec3::Y);
+    Light {
+        dir: dir.as_vec3(),
+        rgb: rgb.map(|c| c as f32),
+    }
 }

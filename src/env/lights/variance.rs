@@ -14,11 +14,16 @@
 //! `E - |m|`, about `V / 2` for compact regions.
 
 use super::region::{partition, Geometry, Rect, Sat, Split};
-use super::Light;
+use super::{Light, LightPosition};
 use crate::env::map::{luminance, EnvMap};
 
-/// `n` lights over the map's rows `rows`.
-pub(super) fn lights(map: &EnvMap, n: usize, rows: std::ops::Range<usize>) -> Vec<Light> {
+/// `n` lights over the map's rows `rows`, each at `position` in its region.
+pub(super) fn lights(
+    map: &EnvMap,
+    n: usize,
+    rows: std::ops::Range<usize>,
+    position: LightPosition,
+) -> Vec<Light> {
     let geometry = &Geometry::new(map, rows);
     let moments = Sat::<4>::build(map, geometry, |x, y, texel| {
         let e = luminance(texel) * geometry.dw[y];
@@ -46,5 +51,5 @@ pub(super) fn lights(map: &EnvMap, n: usize, rows: std::ops::Range<usize>) -> Ve
             halves,
         })
     });
-    super::region::lights_from_regions(map, geometry, &regions)
+    super::region::lights_from_regions(map, geometry, &regions, position)
 }
