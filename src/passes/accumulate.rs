@@ -34,10 +34,6 @@ impl AccumulatePass {
                 name: "accumulate",
                 vertex_shader: "fullscreen.vert",
                 fragment_shader: Some("accumulate.frag"),
-                bindings: &[(
-                    vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-                    vk::ShaderStageFlags::FRAGMENT,
-                )],
                 push_constant_bytes: 0,
                 vertex_input: VertexInput::None,
                 color_formats: &[MEAN_FORMAT],

@@ -21,25 +21,12 @@ pub struct EnvironmentPass {
 
 impl EnvironmentPass {
     pub fn new(ctx: &Context, pipelines: &mut Pipelines, hdr_format: vk::Format) -> Result<Self> {
-        let sampled = (
-            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-            vk::ShaderStageFlags::FRAGMENT,
-        );
         let pipeline = pipelines.get(
             ctx,
             &PipelineDesc {
                 name: "environment",
                 vertex_shader: "fullscreen.vert",
                 fragment_shader: Some("environment.frag"),
-                bindings: &[
-                    (
-                        vk::DescriptorType::UNIFORM_BUFFER,
-                        vk::ShaderStageFlags::FRAGMENT,
-                    ),
-                    sampled,
-                    sampled,
-                    sampled,
-                ],
                 push_constant_bytes: 0,
                 vertex_input: VertexInput::None,
                 color_formats: &[hdr_format],

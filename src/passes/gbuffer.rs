@@ -86,20 +86,6 @@ impl GBufferPass {
                     },
                     vertex_shader: "gbuffer.vert",
                     fragment_shader: Some("gbuffer.frag"),
-                    bindings: &[
-                        (
-                            vk::DescriptorType::UNIFORM_BUFFER,
-                            vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
-                        ),
-                        (
-                            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-                            vk::ShaderStageFlags::FRAGMENT,
-                        ),
-                        (
-                            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-                            vk::ShaderStageFlags::FRAGMENT,
-                        ),
-                    ],
                     push_constant_bytes: std::mem::size_of::<super::MaterialConstants>() as u32,
                     vertex_input: VertexInput::Mesh,
                     color_formats: layout.color_formats(),

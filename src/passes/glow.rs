@@ -110,18 +110,13 @@ impl GlowPass {
         format: vk::Format,
         upsampler: vk::Sampler,
     ) -> Result<Self> {
-        let sampled = (
-            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-            vk::ShaderStageFlags::FRAGMENT,
-        );
-        let mut pipeline = |name, shader, inputs: usize, push_constant_bytes| {
+        let mut pipeline = |name, shader, push_constant_bytes| {
             pipelines.get(
                 ctx,
                 &PipelineDesc {
                     name,
                     vertex_shader: "fullscreen.vert",
                     fragment_shader: Some(shader),
-                    bindings: &[sampled; 2][..inputs],
                     push_constant_bytes,
                     vertex_input: VertexInput::None,
                     color_formats: &[format],
@@ -137,10 +132,9 @@ impl GlowPass {
         let blur = pipeline(
             "glow_blur",
             "glow_blur.frag",
-            1,
             std::mem::size_of::<BlurConstants>() as u32,
         )?;
-        let combine = pipeline("glow_combine", "glow_combine.frag", 2, 4)?;
+        let combine = pipeline("glow_combine", "glow_combine.frag", 4)?;
         Ok(GlowPass {
             blur,
             combine,

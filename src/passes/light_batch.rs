@@ -70,18 +70,6 @@ fn variant_index(samples: Samples, shadows: bool, layout: GBufferLayout) -> usiz
 
 impl LightBatchPass {
     pub fn new(ctx: &Context, pipelines: &mut Pipelines, hdr_format: vk::Format) -> Result<Self> {
-        let sampled = (
-            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-            vk::ShaderStageFlags::FRAGMENT,
-        );
-        let storage = (
-            vk::DescriptorType::STORAGE_BUFFER,
-            vk::ShaderStageFlags::FRAGMENT,
-        );
-        let uniform = (
-            vk::DescriptorType::UNIFORM_BUFFER,
-            vk::ShaderStageFlags::FRAGMENT,
-        );
         let mut variant = |samples: Samples, shadows: bool, layout: GBufferLayout| {
             // The flat pass runs at the output size, smaller than the G-buffer's depth: it
             // finds the background in the G-buffer instead of by a depth test.
@@ -95,10 +83,6 @@ impl LightBatchPass {
                     ),
                     vertex_shader: "fullscreen.vert",
                     fragment_shader: Some("light_batch.frag"),
-                    bindings: &[
-                        uniform, sampled, sampled, sampled, sampled, storage, sampled, sampled,
-                        storage, sampled,
-                    ],
                     push_constant_bytes: std::mem::size_of::<BatchConstants>() as u32,
                     vertex_input: VertexInput::None,
                     color_formats: &[hdr_format],

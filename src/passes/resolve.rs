@@ -73,10 +73,6 @@ impl ResolvePass {
                     name,
                     vertex_shader: "fullscreen.vert",
                     fragment_shader: Some("resolve.frag"),
-                    bindings: &[(
-                        vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-                        vk::ShaderStageFlags::FRAGMENT,
-                    )],
                     push_constant_bytes: std::mem::size_of::<[u32; 2]>() as u32,
                     vertex_input: VertexInput::None,
                     color_formats: &[format],

@@ -31,10 +31,6 @@ impl ShadowPass {
                 name: "shadow",
                 vertex_shader: "shadow.vert",
                 fragment_shader: None,
-                bindings: &[(
-                    vk::DescriptorType::STORAGE_BUFFER,
-                    vk::ShaderStageFlags::VERTEX,
-                )],
                 push_constant_bytes: 4,
                 vertex_input: VertexInput::Positions,
                 color_formats: &[],

@@ -22,10 +22,6 @@ pub struct TonemapPass {
 
 impl TonemapPass {
     pub fn new(ctx: &Context, pipelines: &mut Pipelines) -> Result<Self> {
-        let sampled = (
-            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-            vk::ShaderStageFlags::FRAGMENT,
-        );
         let mut variant = |automatic: bool| {
             pipelines.get(
                 ctx,
@@ -37,7 +33,6 @@ impl TonemapPass {
                     },
                     vertex_shader: "fullscreen.vert",
                     fragment_shader: Some("tonemap.frag"),
-                    bindings: &[sampled, sampled],
                     push_constant_bytes: 4,
                     vertex_input: VertexInput::None,
                     color_formats: &[formats::LDR],

@@ -35,6 +35,7 @@ pub mod device_info;
 pub mod executor;
 pub mod memory;
 pub mod pipeline;
+pub mod reflect;
 pub mod shader_compiler;
 pub mod shaders;
 pub mod swapchain;

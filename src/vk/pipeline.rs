@@ -10,7 +10,8 @@ use ash::vk;
 
 use super::context::Context;
 use super::executor::RecordCtx;
-use super::shaders::create_module;
+use super::reflect;
+use super::shaders::{create_module, spirv};
 
 /// Vertex input of a pipeline.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -42,7 +43,6 @@ pub struct PipelineDesc<'a> {
     pub name: &'a str,
     pub vertex_shader: &'a str,
     pub fragment_shader: Option<&'a str>,
-    pub bindings: &'a [(vk::DescriptorType, vk::ShaderStageFlags)],
     pub push_constant_bytes: u32,
     pub vertex_input: VertexInput,
     pub color_formats: &'a [vk::Format],
@@ -61,6 +61,62 @@ pub struct Pipeline {
     pub pipeline: vk::Pipeline,
     pub layout: vk::PipelineLayout,
     pub set_layout: vk::DescriptorSetLayout,
+    /// What its shaders declare at bindings 0, 1, ...: what [`bind`] must be given.
+    pub bindings: BindingLayout,
+}
+
+/// The most descriptors one pipeline binds.
+pub const MAX_BINDINGS: usize = 16;
+
+/// The descriptor types of a pipeline's bindings `0..len`, reflected from its shaders.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BindingLayout {
+    name: &'static str,
+    types: [vk::DescriptorType; MAX_BINDINGS],
+    len: usize,
+}
+
+impl BindingLayout {
+    fn new(name: &str, types: &[vk::DescriptorType]) -> Result<BindingLayout> {
+        if types.len() > MAX_BINDINGS {
+            anyhow::bail!("{name}: {} bindings, at most {MAX_BINDINGS}", types.len());
+        }
+        let mut layout = BindingLayout {
+            // Pipelines are built once per description; their names live as long as the
+            // program, for the messages of `check`.
+            name: Box::leak(name.to_owned().into_boxed_str()),
+            types: [vk::DescriptorType::SAMPLER; MAX_BINDINGS],
+            len: types.len(),
+        };
+        layout.types[..types.len()].copy_from_slice(types);
+        Ok(layout)
+    }
+
+    pub fn types(&self) -> &[vk::DescriptorType] {
+        &self.types[..self.len]
+    }
+
+    /// Panics unless `descriptors` fill the bindings one to one with their types, naming the
+    /// pipeline and the first binding that differs (a pass's bind list against its shaders).
+    pub fn check(&self, descriptors: &[Descriptor]) {
+        let given: Vec<vk::DescriptorType> = descriptors.iter().map(Descriptor::ty).collect();
+        if given != self.types() {
+            let first = given
+                .iter()
+                .zip(self.types())
+                .position(|(a, b)| a != b)
+                .unwrap_or(given.len().min(self.len));
+            panic!(
+                "pipeline '{}': binding {first}: the pass binds {:?}, the shaders declare {:?} \
+                 ({} descriptors given, {} declared)",
+                self.name,
+                given.get(first),
+                self.types().get(first),
+                given.len(),
+                self.len
+            );
+        }
+    }
 }
 
 /// Every pipeline of the renderer, by description.
@@ -103,10 +159,47 @@ impl Pipelines {
     }
 }
 
-/// Builds the pipeline of `desc`; on failure, destroys what it had created.
+/// The SPIR-V of `desc`'s stages, with their stage flags.
+struct Stages {
+    vertex: Vec<u32>,
+    fragment: Option<Vec<u32>>,
+}
+
+impl Stages {
+    fn of(desc: &PipelineDesc) -> Result<Stages> {
+        Ok(Stages {
+            vertex: spirv(desc.vertex_shader)?,
+            fragment: desc.fragment_shader.map(spirv).transpose()?,
+        })
+    }
+
+    /// The descriptor set layout the stages declare (`vk::reflect`): binding i's type and the
+    /// stages that use it.
+    fn layout(
+        &self,
+        desc: &PipelineDesc,
+    ) -> Result<Vec<(vk::DescriptorType, vk::ShaderStageFlags)>> {
+        let mut stages = vec![(
+            vk::ShaderStageFlags::VERTEX,
+            reflect::descriptor_bindings(desc.vertex_shader, &self.vertex)
+                .map_err(anyhow::Error::msg)?,
+        )];
+        if let (Some(name), Some(words)) = (desc.fragment_shader, &self.fragment) {
+            stages.push((
+                vk::ShaderStageFlags::FRAGMENT,
+                reflect::descriptor_bindings(name, words).map_err(anyhow::Error::msg)?,
+            ));
+        }
+        reflect::merge_stages(desc.name, &stages).map_err(anyhow::Error::msg)
+    }
+}
+
+/// Builds the pipeline of `desc`, its layout reflected from its shaders; on failure, destroys
+/// what it had created.
 fn build(ctx: &Context, desc: &PipelineDesc) -> Result<Pipeline> {
-    let bindings: Vec<_> = desc
-        .bindings
+    let stages = Stages::of(desc)?;
+    let layout_bindings = stages.layout(desc)?;
+    let bindings: Vec<_> = layout_bindings
         .iter()
         .enumerate()
         .map(|(i, (ty, stages))| {
@@ -142,14 +235,16 @@ fn build(ctx: &Context, desc: &PipelineDesc) -> Result<Pipeline> {
             return Err(e.into());
         }
     };
-    let result = build_with_shaders(ctx, desc, layout);
+    let result = build_with_shaders(ctx, desc, &stages, layout);
     match result {
         Ok(pipeline) => {
             ctx.set_name(pipeline, desc.name);
+            let types: Vec<_> = layout_bindings.iter().map(|(ty, _)| *ty).collect();
             Ok(Pipeline {
                 pipeline,
                 layout,
                 set_layout,
+                bindings: BindingLayout::new(desc.name, &types)?,
             })
         }
         Err(e) => {
@@ -166,10 +261,15 @@ fn build(ctx: &Context, desc: &PipelineDesc) -> Result<Pipeline> {
 fn build_with_shaders(
     ctx: &Context,
     desc: &PipelineDesc,
+    stages: &Stages,
     layout: vk::PipelineLayout,
 ) -> Result<vk::Pipeline> {
-    let vertex = create_module(ctx, desc.vertex_shader)?;
-    let fragment = match desc.fragment_shader.map(|name| create_module(ctx, name)) {
+    let vertex = create_module(ctx, desc.vertex_shader, &stages.vertex)?;
+    let fragment = match desc
+        .fragment_shader
+        .zip(stages.fragment.as_deref())
+        .map(|(name, words)| create_module(ctx, name, words))
+    {
         Some(Ok(module)) => Some(module),
         Some(Err(e)) => {
             unsafe { ctx.device.destroy_shader_module(vertex, None) };
@@ -355,6 +455,16 @@ pub enum Descriptor {
     Sampled(vk::ImageView, vk::Sampler),
 }
 
+impl Descriptor {
+    pub fn ty(&self) -> vk::DescriptorType {
+        match self {
+            Descriptor::Uniform(_) => vk::DescriptorType::UNIFORM_BUFFER,
+            Descriptor::Storage(_) => vk::DescriptorType::STORAGE_BUFFER,
+            Descriptor::Sampled(..) => vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+        }
+    }
+}
+
 /// Binds `pipeline` and pushes its descriptors, binding i = `descriptors[i]`.
 pub fn bind(
     device: &ash::Device,
@@ -363,6 +473,9 @@ pub fn bind(
     pipeline: &Pipeline,
     descriptors: &[Descriptor],
 ) {
+    if cfg!(debug_assertions) {
+        pipeline.bindings.check(descriptors);
+    }
     let buffer_infos: Vec<_> = descriptors
         .iter()
         .map(|d| match d {
@@ -389,17 +502,12 @@ pub fn bind(
         .iter()
         .enumerate()
         .map(|(i, d)| {
-            let w = vk::WriteDescriptorSet::default().dst_binding(i as u32);
+            let w = vk::WriteDescriptorSet::default()
+                .dst_binding(i as u32)
+                .descriptor_type(d.ty());
             match d {
-                Descriptor::Uniform(_) => w
-                    .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
-                    .buffer_info(&buffer_infos[i]),
-                Descriptor::Storage(_) => w
-                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
-                    .buffer_info(&buffer_infos[i]),
-                Descriptor::Sampled(..) => w
-                    .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
-                    .image_info(&image_infos[i]),
+                Descriptor::Uniform(_) | Descriptor::Storage(_) => w.buffer_info(&buffer_infos[i]),
+                Descriptor::Sampled(..) => w.image_info(&image_infos[i]),
             }
         })
         .collect();
@@ -454,4 +562,30 @@ pub fn push_constants<T: bytemuck::Pod>(
             bytes,
         )
     };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    #[should_panic(
+        expected = "pipeline 'tonemap': binding 1: the pass binds Some(UNIFORM_BUFFER), the shaders declare Some(COMBINED_IMAGE_SAMPLER)"
+    )]
+    fn a_bind_list_that_differs_from_the_shaders_names_the_binding() {
+        let sampled = vk::DescriptorType::COMBINED_IMAGE_SAMPLER;
+        let layout = BindingLayout::new("tonemap", &[sampled, sampled]).unwrap();
+        let view = vk::ImageView::null();
+        layout.check(&[
+            Descriptor::Sampled(view, vk::Sampler::null()),
+            Descriptor::Uniform(vk::Buffer::null()),
+        ]);
+    }
+
+    #[test]
+    fn a_bind_list_that_matches_passes() {
+        let layout = BindingLayout::new("p", &[vk::DescriptorType::UNIFORM_BUFFER]).unwrap();
+        layout.check(&[Descriptor::Uniform(vk::Buffer::null())]);
+        assert!(BindingLayout::new("p", &[vk::DescriptorType::SAMPLER; MAX_BINDINGS + 1]).is_err());
+    }
 }

@@ -25,11 +25,11 @@ pub fn spirv(name: &str) -> Result<Vec<u32>> {
         .ok_or_else(|| anyhow!("no built-in shader named {name}"))
 }
 
-pub fn create_module(ctx: &Context, name: &str) -> Result<vk::ShaderModule> {
-    let words = spirv(name)?;
+/// A shader module of the SPIR-V `words` of shader file `name`.
+pub fn create_module(ctx: &Context, name: &str, words: &[u32]) -> Result<vk::ShaderModule> {
     let module = unsafe {
         ctx.device
-            .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None)?
+            .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(words), None)?
     };
     ctx.set_name(module, name);
     Ok(module)
