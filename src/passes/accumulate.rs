@@ -8,14 +8,13 @@
 use anyhow::Result;
 use ash::vk;
 use probelight_graph::{
-    ClearValue, ImageDesc, ImageHandle, ImageState, Import, LoadOp, PassKind, Persistent,
-    RenderGraph,
+    ClearValue, ImageDesc, ImageHandle, ImageState, Import, LoadOp, Persistent, RenderGraph,
 };
 
+use super::bound::BoundPass;
 use super::FrameBindings;
-use crate::vk::pipeline::{
-    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, Pipelines, VertexInput,
-};
+use super::PassSetup;
+use crate::vk::pipeline::{draw_fullscreen, Blend, Pipeline, PipelineDesc, VertexInput};
 use crate::vk::{Context, Image, RecordCtx};
 
 /// The running mean's format: fp32, so that 1/k of a frame still counts after many frames.
@@ -27,24 +26,21 @@ pub struct AccumulatePass {
 }
 
 impl AccumulatePass {
-    pub fn new(ctx: &Context, pipelines: &mut Pipelines) -> Result<Self> {
-        let pipeline = pipelines.get(
-            ctx,
-            &PipelineDesc {
-                name: "accumulate",
-                vertex_shader: "fullscreen.vert",
-                fragment_shader: Some("accumulate.frag"),
-                push_constant_bytes: 0,
-                vertex_input: VertexInput::None,
-                color_formats: &[MEAN_FORMAT],
-                depth_format: None,
-                depth_compare: None,
-                depth_write: false,
-                blend: Blend::RunningMean,
-                depth_bias: None,
-                specialization: &[],
-            },
-        )?;
+    pub fn new(setup: &mut PassSetup) -> Result<Self> {
+        let pipeline = setup.pipeline(&PipelineDesc {
+            name: "accumulate",
+            vertex_shader: "fullscreen.vert",
+            fragment_shader: Some("accumulate.frag"),
+            push_constant_bytes: 0,
+            vertex_input: VertexInput::None,
+            color_formats: &[MEAN_FORMAT],
+            depth_format: None,
+            depth_compare: None,
+            depth_write: false,
+            blend: Blend::RunningMean,
+            depth_bias: None,
+            specialization: &[],
+        })?;
         Ok(AccumulatePass { pipeline })
     }
 
@@ -71,21 +67,16 @@ impl AccumulatePass {
             }
         };
         let weight = 1.0 / (mean.frames as f32 + 1.0);
-        let mut pass = graph.add_pass("accumulate", PassKind::Graphics);
-        pass.read_sampled(hdr, vk::PipelineStageFlags2::FRAGMENT_SHADER);
-        let target = pass.write_color(target, load);
-        let (pipeline, hdr_id, sampler) = (self.pipeline, hdr.id(), bindings.samplers.nearest);
-        pass.execute(move |rec: &mut RecordCtx| {
+        let mut pass = BoundPass::graphics(graph, "accumulate");
+        pass.sample(hdr, bindings.samplers.nearest);
+        let target = pass.color(target, load);
+        let pipeline = self.pipeline;
+        pass.record(move |rec, descriptors| {
             unsafe {
                 rec.device
                     .cmd_set_blend_constants(rec.cmd, &[0.0, 0.0, 0.0, weight])
             };
-            draw_fullscreen::<()>(
-                rec,
-                &pipeline,
-                &[Descriptor::Sampled(rec.view(hdr_id), sampler)],
-                None,
-            );
+            draw_fullscreen::<()>(rec, &pipeline, descriptors, None);
         });
         (target, id)
     }

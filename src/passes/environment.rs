@@ -5,14 +5,14 @@
 
 use anyhow::Result;
 use ash::vk;
-use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph};
+use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, RenderGraph};
 
+use super::bound::BoundPass;
 use super::gbuffer::GBuffer;
 use super::FrameBindings;
-use crate::vk::pipeline::{
-    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, Pipelines, VertexInput,
-};
-use crate::vk::{Context, RecordCtx};
+use super::PassSetup;
+use crate::vk::pipeline::{Blend, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::RecordCtx;
 
 #[derive(Clone, Copy)]
 pub struct EnvironmentPass {
@@ -20,24 +20,22 @@ pub struct EnvironmentPass {
 }
 
 impl EnvironmentPass {
-    pub fn new(ctx: &Context, pipelines: &mut Pipelines, hdr_format: vk::Format) -> Result<Self> {
-        let pipeline = pipelines.get(
-            ctx,
-            &PipelineDesc {
-                name: "environment",
-                vertex_shader: "fullscreen.vert",
-                fragment_shader: Some("environment.frag"),
-                push_constant_bytes: 0,
-                vertex_input: VertexInput::None,
-                color_formats: &[hdr_format],
-                depth_format: None,
-                depth_compare: None,
-                depth_write: false,
-                blend: Blend::Replace,
-                depth_bias: None,
-                specialization: &[],
-            },
-        )?;
+    pub fn new(setup: &mut PassSetup) -> Result<Self> {
+        let hdr_format = setup.hdr_format;
+        let pipeline = setup.pipeline(&PipelineDesc {
+            name: "environment",
+            vertex_shader: "fullscreen.vert",
+            fragment_shader: Some("environment.frag"),
+            push_constant_bytes: 0,
+            vertex_input: VertexInput::None,
+            color_formats: &[hdr_format],
+            depth_format: None,
+            depth_compare: None,
+            depth_write: false,
+            blend: Blend::Replace,
+            depth_bias: None,
+            specialization: &[],
+        })?;
         Ok(EnvironmentPass { pipeline })
     }
 
@@ -59,29 +57,15 @@ impl EnvironmentPass {
                 mip_levels: 1,
             },
         );
-        let mut pass = graph.add_pass("environment", PassKind::Graphics);
-        let fragment = vk::PipelineStageFlags2::FRAGMENT_SHADER;
-        pass.read_sampled(&gbuffer.depth, fragment);
-        pass.read_sampled(&gbuffer.reflection, fragment);
+        let nearest = bindings.samplers.nearest;
+        let mut pass = BoundPass::graphics(graph, "environment");
+        pass.uniform(bindings.frame)
+            .texture(bindings.environment, bindings.samplers.linear)
+            .sample(&gbuffer.depth, nearest)
+            .sample(&gbuffer.reflection, nearest);
         // Every pixel is written, so the old contents do not matter.
-        let hdr = pass.write_color(hdr, LoadOp::DontCare);
-        let pipeline = self.pipeline;
-        let bindings = *bindings;
-        let (depth, reflection) = (gbuffer.depth.id(), gbuffer.reflection.id());
-        pass.execute(move |rec: &mut RecordCtx| {
-            let nearest = bindings.samplers.nearest;
-            draw_fullscreen(
-                rec,
-                &pipeline,
-                &[
-                    Descriptor::Uniform(bindings.frame),
-                    Descriptor::Sampled(bindings.environment, bindings.samplers.linear),
-                    Descriptor::Sampled(rec.view(depth), nearest),
-                    Descriptor::Sampled(rec.view(reflection), nearest),
-                ],
-                None::<&()>,
-            );
-        });
+        let hdr = pass.color(hdr, LoadOp::DontCare);
+        pass.draw_fullscreen(self.pipeline, ());
         hdr
     }
 }

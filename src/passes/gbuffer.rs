@@ -10,11 +10,12 @@ use probelight_graph::{
     ClearValue, ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph,
 };
 
+use super::PassSetup;
 use super::{formats, FrameBindings, MeshDraw};
 use crate::vk::pipeline::{
-    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, Pipelines, VertexInput,
+    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
 };
-use crate::vk::{Context, RecordCtx};
+use crate::vk::RecordCtx;
 
 /// What the G-buffer stores.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -75,28 +76,25 @@ pub struct GBufferPass {
 }
 
 impl GBufferPass {
-    pub fn new(ctx: &Context, pipelines: &mut Pipelines) -> Result<Self> {
+    pub fn new(setup: &mut PassSetup) -> Result<Self> {
         let mut variant = |layout: GBufferLayout| {
-            pipelines.get(
-                ctx,
-                &PipelineDesc {
-                    name: match layout {
-                        GBufferLayout::Lean => "gbuffer (lean)",
-                        GBufferLayout::Paper => "gbuffer (paper)",
-                    },
-                    vertex_shader: "gbuffer.vert",
-                    fragment_shader: Some("gbuffer.frag"),
-                    push_constant_bytes: std::mem::size_of::<super::MaterialConstants>() as u32,
-                    vertex_input: VertexInput::Mesh,
-                    color_formats: layout.color_formats(),
-                    depth_format: Some(formats::DEPTH),
-                    depth_compare: Some(vk::CompareOp::LESS),
-                    depth_write: true,
-                    blend: Blend::Replace,
-                    depth_bias: None,
-                    specialization: &[(1, (layout == GBufferLayout::Paper) as u32)],
+            setup.pipeline(&PipelineDesc {
+                name: match layout {
+                    GBufferLayout::Lean => "gbuffer (lean)",
+                    GBufferLayout::Paper => "gbuffer (paper)",
                 },
-            )
+                vertex_shader: "gbuffer.vert",
+                fragment_shader: Some("gbuffer.frag"),
+                push_constant_bytes: std::mem::size_of::<super::MaterialConstants>() as u32,
+                vertex_input: VertexInput::Mesh,
+                color_formats: layout.color_formats(),
+                depth_format: Some(formats::DEPTH),
+                depth_compare: Some(vk::CompareOp::LESS),
+                depth_write: true,
+                blend: Blend::Replace,
+                depth_bias: None,
+                specialization: &[(1, (layout == GBufferLayout::Paper) as u32)],
+            })
         };
         Ok(GBufferPass {
             lean: variant(GBufferLayout::Lean)?,

@@ -25,16 +25,14 @@
 
 use anyhow::Result;
 use ash::vk;
-use probelight_graph::{
-    ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph, ResourceId,
-};
+use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, RenderGraph};
 
+use super::bound::BoundPass;
 use super::resolve::ResolvePass;
 use super::FrameBindings;
-use crate::vk::pipeline::{
-    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, Pipelines, VertexInput,
-};
-use crate::vk::{Context, RecordCtx};
+use super::PassSetup;
+use crate::vk::pipeline::{Blend, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::RecordCtx;
 
 /// Most glow levels (the coarsest is then 1/256 of the output).
 pub const MAX_GLOW_LEVELS: u32 = 8;
@@ -104,30 +102,23 @@ pub struct GlowPass {
 impl GlowPass {
     /// The glow's pipelines, writing `format` (the HDR format); `upsampler` filters the
     /// coarser level linearly when it is added to the finer one.
-    pub fn new(
-        ctx: &Context,
-        pipelines: &mut Pipelines,
-        format: vk::Format,
-        upsampler: vk::Sampler,
-    ) -> Result<Self> {
+    pub fn new(setup: &mut PassSetup) -> Result<Self> {
+        let (format, upsampler) = (setup.hdr_format, setup.samplers.linear_clamp);
         let mut pipeline = |name, shader, push_constant_bytes| {
-            pipelines.get(
-                ctx,
-                &PipelineDesc {
-                    name,
-                    vertex_shader: "fullscreen.vert",
-                    fragment_shader: Some(shader),
-                    push_constant_bytes,
-                    vertex_input: VertexInput::None,
-                    color_formats: &[format],
-                    depth_format: None,
-                    depth_compare: None,
-                    depth_write: false,
-                    blend: Blend::Replace,
-                    depth_bias: None,
-                    specialization: &[],
-                },
-            )
+            setup.pipeline(&PipelineDesc {
+                name,
+                vertex_shader: "fullscreen.vert",
+                fragment_shader: Some(shader),
+                push_constant_bytes,
+                vertex_input: VertexInput::None,
+                color_formats: &[format],
+                depth_format: None,
+                depth_compare: None,
+                depth_write: false,
+                blend: Blend::Replace,
+                depth_bias: None,
+                specialization: &[],
+            })
         };
         let blur = pipeline(
             "glow_blur",
@@ -251,23 +242,12 @@ impl GlowPass {
                 mip_levels: 1,
             },
         );
-        let mut pass = graph.add_pass(name, PassKind::Graphics);
-        for (image, _) in inputs {
-            pass.read_sampled(image, vk::PipelineStageFlags2::FRAGMENT_SHADER);
+        let mut pass = BoundPass::graphics(graph, name);
+        for &(image, sampler) in inputs {
+            pass.sample(image, sampler);
         }
-        let target = pass.write_color(target, LoadOp::DontCare);
-        let inputs: Vec<(ResourceId, vk::Sampler)> = inputs
-            .iter()
-            .map(|(image, sampler)| (image.id(), *sampler))
-            .collect();
-        let pipeline = *pipeline;
-        pass.execute(move |rec: &mut RecordCtx| {
-            let descriptors: Vec<Descriptor> = inputs
-                .iter()
-                .map(|&(id, sampler)| Descriptor::Sampled(rec.view(id), sampler))
-                .collect();
-            draw_fullscreen(rec, &pipeline, &descriptors, Some(&constants));
-        });
+        let target = pass.color(target, LoadOp::DontCare);
+        pass.draw_fullscreen(*pipeline, constants);
         target
     }
 }

@@ -12,14 +12,14 @@ use std::ops::Range;
 
 use anyhow::Result;
 use ash::vk;
-use probelight_graph::{ImageHandle, LoadOp, PassKind, RenderGraph};
+use probelight_graph::{ImageHandle, LoadOp, RenderGraph};
 
+use super::bound::BoundPass;
 use super::gbuffer::{GBuffer, GBufferLayout};
+use super::PassSetup;
 use super::{formats, FrameBindings};
-use crate::vk::pipeline::{
-    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, Pipelines, VertexInput,
-};
-use crate::vk::{Context, RecordCtx};
+use crate::vk::pipeline::{Blend, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::RecordCtx;
 
 /// Which fragments of a light-batch pass shade (`SAMPLES` in `light_batch.frag`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -69,35 +69,33 @@ fn variant_index(samples: Samples, shadows: bool, layout: GBufferLayout) -> usiz
 }
 
 impl LightBatchPass {
-    pub fn new(ctx: &Context, pipelines: &mut Pipelines, hdr_format: vk::Format) -> Result<Self> {
+    pub fn new(setup: &mut PassSetup) -> Result<Self> {
+        let hdr_format = setup.hdr_format;
         let mut variant = |samples: Samples, shadows: bool, layout: GBufferLayout| {
             // The flat pass runs at the output size, smaller than the G-buffer's depth: it
             // finds the background in the G-buffer instead of by a depth test.
             let depth_test = samples != Samples::FlatPixels;
-            pipelines.get(
-                ctx,
-                &PipelineDesc {
-                    name: &format!(
-                        "{} ({samples:?}, shadows {shadows}, {layout:?} G-buffer)",
-                        samples.name()
-                    ),
-                    vertex_shader: "fullscreen.vert",
-                    fragment_shader: Some("light_batch.frag"),
-                    push_constant_bytes: std::mem::size_of::<BatchConstants>() as u32,
-                    vertex_input: VertexInput::None,
-                    color_formats: &[hdr_format],
-                    depth_format: depth_test.then_some(formats::DEPTH),
-                    depth_compare: depth_test.then_some(vk::CompareOp::GREATER),
-                    depth_write: false,
-                    blend: Blend::Additive,
-                    depth_bias: None,
-                    specialization: &[
-                        (0, shadows as u32),
-                        (1, (layout == GBufferLayout::Paper) as u32),
-                        (2, samples as u32),
-                    ],
-                },
-            )
+            setup.pipeline(&PipelineDesc {
+                name: &format!(
+                    "{} ({samples:?}, shadows {shadows}, {layout:?} G-buffer)",
+                    samples.name()
+                ),
+                vertex_shader: "fullscreen.vert",
+                fragment_shader: Some("light_batch.frag"),
+                push_constant_bytes: std::mem::size_of::<BatchConstants>() as u32,
+                vertex_input: VertexInput::None,
+                color_formats: &[hdr_format],
+                depth_format: depth_test.then_some(formats::DEPTH),
+                depth_compare: depth_test.then_some(vk::CompareOp::GREATER),
+                depth_write: false,
+                blend: Blend::Additive,
+                depth_bias: None,
+                specialization: &[
+                    (0, shadows as u32),
+                    (1, (layout == GBufferLayout::Paper) as u32),
+                    (2, samples as u32),
+                ],
+            })
         };
         let mut variants = Vec::with_capacity(12);
         for samples in Samples::ALL {
@@ -137,60 +135,47 @@ impl LightBatchPass {
         batch_index: u32,
     ) -> ImageHandle {
         let pipeline = self.variants[variant_index(samples, shadow_maps.is_some(), gbuffer.layout)];
-        let mut pass = graph.add_pass(
-            &format!("{}_{batch_index}", samples.name()),
-            PassKind::Graphics,
-        );
+        let mut pass = BoundPass::graphics(graph, &format!("{}_{batch_index}", samples.name()));
         if samples != Samples::FlatPixels {
-            pass.read_depth(&gbuffer.depth);
+            pass.graph_pass().read_depth(&gbuffer.depth);
         }
-        let fragment = vk::PipelineStageFlags2::FRAGMENT_SHADER;
-        let reads = [
-            Some(&gbuffer.depth),
-            Some(&gbuffer.albedo_metallic),
-            Some(&gbuffer.normal_roughness),
-            shadow_maps,
-            gbuffer.position.as_ref(),
-        ];
-        for image in reads.into_iter().flatten() {
-            pass.read_sampled(image, fragment);
-        }
-        let hdr = pass.write_color(hdr, load);
-        let depth = gbuffer.depth.id();
-        let albedo = gbuffer.albedo_metallic.id();
-        let normal = gbuffer.normal_roughness.id();
-        let shadows = shadow_maps.map(|m| m.id());
-        // The lean layout has no position target; binding 7 then gets the depth image,
-        // which the shader (PAPER_LAYOUT = false) never reads.
-        let position = gbuffer.position.as_ref().map_or(depth, |p| p.id());
-        let bindings = *bindings;
-        let constants = BatchConstants {
-            first: lights.start,
-            count: lights.len() as u32,
-            first_map,
-            shading_block: ssaa.max(1),
-        };
-        pass.execute(move |rec: &mut RecordCtx| {
-            let nearest = bindings.samplers.nearest;
-            let shadow_view = shadows.map_or(fallback_shadow_map, |id| rec.array_view(id));
-            draw_fullscreen(
-                rec,
-                &pipeline,
-                &[
-                    Descriptor::Uniform(bindings.frame),
-                    Descriptor::Sampled(rec.view(depth), nearest),
-                    Descriptor::Sampled(rec.view(albedo), nearest),
-                    Descriptor::Sampled(rec.view(normal), nearest),
-                    Descriptor::Sampled(shadow_view, bindings.samplers.shadow),
-                    Descriptor::Storage(bindings.lights),
-                    Descriptor::Sampled(bindings.environment, bindings.samplers.linear),
-                    Descriptor::Sampled(rec.view(position), nearest),
-                    Descriptor::Storage(bindings.shadow_maps),
-                    Descriptor::Sampled(shadow_view, nearest),
-                ],
-                Some(&constants),
-            );
-        });
+        let (nearest, shadow) = (bindings.samplers.nearest, bindings.samplers.shadow);
+        let maps = (shadow_maps, fallback_shadow_map);
+        pass.uniform(bindings.frame)
+            .sample(&gbuffer.depth, nearest)
+            .sample(&gbuffer.albedo_metallic, nearest)
+            .sample(&gbuffer.normal_roughness, nearest);
+        bind_shadow_maps(&mut pass, maps, shadow)
+            .storage(bindings.lights)
+            .texture(bindings.environment, bindings.samplers.linear)
+            // The lean layout has no position target; binding 7 then gets the depth image,
+            // which the shader (PAPER_LAYOUT = false) never reads.
+            .sample(gbuffer.position.as_ref().unwrap_or(&gbuffer.depth), nearest)
+            .storage(bindings.shadow_maps);
+        bind_shadow_maps(&mut pass, maps, nearest);
+        let hdr = pass.color(hdr, load);
+        pass.draw_fullscreen(
+            pipeline,
+            BatchConstants {
+                first: lights.start,
+                count: lights.len() as u32,
+                first_map,
+                shading_block: ssaa.max(1),
+            },
+        );
         hdr
+    }
+}
+
+/// Binds the batch's shadow maps with `sampler`, or with shadows off the constant fallback
+/// image, which is never sampled but keeps the descriptor valid.
+fn bind_shadow_maps<'p, 'g>(
+    pass: &'p mut BoundPass<'g>,
+    (maps, fallback): (Option<&ImageHandle>, vk::ImageView),
+    sampler: vk::Sampler,
+) -> &'p mut BoundPass<'g> {
+    match maps {
+        Some(maps) => pass.sample_array(maps, sampler),
+        None => pass.texture(fallback, sampler),
     }
 }

@@ -6,6 +6,7 @@
 //! borrow the renderer.
 
 pub mod accumulate;
+pub mod bound;
 pub mod environment;
 pub mod gbuffer;
 pub mod glow;
@@ -16,7 +17,55 @@ pub mod resolve;
 pub mod shadow;
 pub mod tonemap;
 
+use anyhow::Result;
 use ash::vk;
+
+use crate::vk::pipeline::{Pipeline, PipelineDesc, Pipelines};
+use crate::vk::Context;
+
+/// What a pass's `new` builds its pipelines with.
+pub struct PassSetup<'a> {
+    pub ctx: &'a Context,
+    pub pipelines: &'a mut Pipelines,
+    pub samplers: &'a Samplers,
+    /// The HDR target's format.
+    pub hdr_format: vk::Format,
+}
+
+impl PassSetup<'_> {
+    /// The pipeline of `desc`, built once (the renderer owns and destroys it).
+    pub fn pipeline(&mut self, desc: &PipelineDesc) -> Result<Pipeline> {
+        self.pipelines.get(self.ctx, desc)
+    }
+}
+
+/// Every pass of the frame, with its pipelines: a new pass is a field here and a line in
+/// [`Passes::new`], its module above, its shader, and its `add` in `frame::declare_shaded`.
+pub struct Passes {
+    pub shadow: shadow::ShadowPass,
+    pub accumulate: accumulate::AccumulatePass,
+    pub gbuffer: gbuffer::GBufferPass,
+    pub environment: environment::EnvironmentPass,
+    pub light_batch: light_batch::LightBatchPass,
+    pub resolve: resolve::ResolvePass,
+    pub glow: glow::GlowPass,
+    pub tonemap: tonemap::TonemapPass,
+}
+
+impl Passes {
+    pub fn new(setup: &mut PassSetup) -> Result<Passes> {
+        Ok(Passes {
+            shadow: shadow::ShadowPass::new(setup)?,
+            accumulate: accumulate::AccumulatePass::new(setup)?,
+            gbuffer: gbuffer::GBufferPass::new(setup)?,
+            environment: environment::EnvironmentPass::new(setup)?,
+            light_batch: light_batch::LightBatchPass::new(setup)?,
+            resolve: resolve::ResolvePass::new(setup)?,
+            glow: glow::GlowPass::new(setup)?,
+            tonemap: tonemap::TonemapPass::new(setup)?,
+        })
+    }
+}
 
 /// Formats of the frame's images.
 pub mod formats {

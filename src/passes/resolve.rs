@@ -5,15 +5,13 @@
 
 use anyhow::Result;
 use ash::vk;
-use probelight_graph::{
-    ImageDesc, ImageExtent, ImageHandle, LoadOp, PassBuilder, PassKind, RenderGraph,
-};
+use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, RenderGraph};
 
+use super::bound::BoundPass;
 use super::FrameBindings;
-use crate::vk::pipeline::{
-    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, Pipelines, VertexInput,
-};
-use crate::vk::{Context, RecordCtx};
+use super::PassSetup;
+use crate::vk::pipeline::{draw_fullscreen, Blend, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::RecordCtx;
 
 /// Why a supersampled frame cannot be rendered on this device.
 #[derive(Debug, thiserror::Error)]
@@ -65,25 +63,23 @@ pub struct ResolvePass {
 
 impl ResolvePass {
     /// A box filter writing `format` (the HDR format).
-    pub fn new(ctx: &Context, pipelines: &mut Pipelines, format: vk::Format) -> Result<Self> {
+    pub fn new(setup: &mut PassSetup) -> Result<Self> {
+        let format = setup.hdr_format;
         let mut variant = |name, log_luminance: bool, blend: Blend| {
-            pipelines.get(
-                ctx,
-                &PipelineDesc {
-                    name,
-                    vertex_shader: "fullscreen.vert",
-                    fragment_shader: Some("resolve.frag"),
-                    push_constant_bytes: std::mem::size_of::<[u32; 2]>() as u32,
-                    vertex_input: VertexInput::None,
-                    color_formats: &[format],
-                    depth_format: None,
-                    depth_compare: None,
-                    depth_write: false,
-                    blend,
-                    depth_bias: None,
-                    specialization: &[(0, log_luminance as u32)],
-                },
-            )
+            setup.pipeline(&PipelineDesc {
+                name,
+                vertex_shader: "fullscreen.vert",
+                fragment_shader: Some("resolve.frag"),
+                push_constant_bytes: std::mem::size_of::<[u32; 2]>() as u32,
+                vertex_input: VertexInput::None,
+                color_formats: &[format],
+                depth_format: None,
+                depth_compare: None,
+                depth_write: false,
+                blend,
+                depth_bias: None,
+                specialization: &[(0, log_luminance as u32)],
+            })
         };
         Ok(ResolvePass {
             average: variant("resolve", false, Blend::Replace)?,
@@ -111,10 +107,10 @@ impl ResolvePass {
         hdr: &ImageHandle,
         target: ImageHandle,
     ) -> ImageHandle {
-        let mut pass = graph.add_pass("resolve", PassKind::Graphics);
-        pass.read_sampled(hdr, vk::PipelineStageFlags2::FRAGMENT_SHADER);
-        let target = pass.write_color(target, LoadOp::Load);
-        record_box_filter(pass, bindings, self.average_added, hdr);
+        let mut pass = BoundPass::graphics(graph, "resolve");
+        pass.sample(hdr, bindings.samplers.nearest);
+        let target = pass.color(target, LoadOp::Load);
+        record_box_filter(pass, self.average_added);
         target
     }
 
@@ -197,30 +193,19 @@ impl ResolvePass {
                 mip_levels: 1,
             },
         );
-        let mut pass = graph.add_pass(name, PassKind::Graphics);
-        pass.read_sampled(source, vk::PipelineStageFlags2::FRAGMENT_SHADER);
-        let target = pass.write_color(target, LoadOp::DontCare);
-        record_box_filter(pass, bindings, pipeline, source);
+        let mut pass = BoundPass::graphics(graph, name);
+        pass.sample(source, bindings.samplers.nearest);
+        let target = pass.color(target, LoadOp::DontCare);
+        record_box_filter(pass, pipeline);
         target
     }
 }
 
-/// Records `pipeline`'s box filter of `source` over the pass's whole attachment.
-fn record_box_filter(
-    pass: PassBuilder<'_, RecordCtx>,
-    bindings: &FrameBindings,
-    pipeline: Pipeline,
-    source: &ImageHandle,
-) {
-    let source_id = source.id();
-    let sampler = bindings.samplers.nearest;
-    pass.execute(move |rec: &mut RecordCtx| {
+/// Records `pipeline`'s box filter of the pass's one sampled image over its whole attachment
+/// (the attachment's size is a push constant).
+fn record_box_filter(pass: BoundPass<'_>, pipeline: Pipeline) {
+    pass.record(move |rec, descriptors| {
         let target_size = [rec.render_extent.width, rec.render_extent.height];
-        draw_fullscreen(
-            rec,
-            &pipeline,
-            &[Descriptor::Sampled(rec.view(source_id), sampler)],
-            Some(&target_size),
-        );
+        draw_fullscreen(rec, &pipeline, descriptors, Some(&target_size));
     });
 }

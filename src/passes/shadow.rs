@@ -12,9 +12,10 @@ use probelight_graph::{
     RenderGraph,
 };
 
+use super::PassSetup;
 use super::{formats, FrameBindings, MeshDraw};
 use crate::vk::pipeline::{
-    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, Pipelines, VertexInput,
+    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
 };
 use crate::vk::{Context, Image, RecordCtx};
 
@@ -24,24 +25,21 @@ pub struct ShadowPass {
 }
 
 impl ShadowPass {
-    pub fn new(ctx: &Context, pipelines: &mut Pipelines) -> Result<Self> {
-        let pipeline = pipelines.get(
-            ctx,
-            &PipelineDesc {
-                name: "shadow",
-                vertex_shader: "shadow.vert",
-                fragment_shader: None,
-                push_constant_bytes: 4,
-                vertex_input: VertexInput::Positions,
-                color_formats: &[],
-                depth_format: Some(formats::SHADOW),
-                depth_compare: Some(vk::CompareOp::LESS_OR_EQUAL),
-                depth_write: true,
-                blend: Blend::Replace,
-                depth_bias: Some((1.25, 1.75)),
-                specialization: &[],
-            },
-        )?;
+    pub fn new(setup: &mut PassSetup) -> Result<Self> {
+        let pipeline = setup.pipeline(&PipelineDesc {
+            name: "shadow",
+            vertex_shader: "shadow.vert",
+            fragment_shader: None,
+            push_constant_bytes: 4,
+            vertex_input: VertexInput::Positions,
+            color_formats: &[],
+            depth_format: Some(formats::SHADOW),
+            depth_compare: Some(vk::CompareOp::LESS_OR_EQUAL),
+            depth_write: true,
+            blend: Blend::Replace,
+            depth_bias: Some((1.25, 1.75)),
+            specialization: &[],
+        })?;
         Ok(ShadowPass { pipeline })
     }
 

@@ -5,14 +5,13 @@
 //! [`ResolvePass::add_mean_log_luminance`]: super::resolve::ResolvePass::add_mean_log_luminance
 
 use anyhow::Result;
-use ash::vk;
-use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph};
+use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, RenderGraph};
 
+use super::bound::BoundPass;
+use super::PassSetup;
 use super::{formats, FrameBindings};
-use crate::vk::pipeline::{
-    draw_fullscreen, Blend, Descriptor, Pipeline, PipelineDesc, Pipelines, VertexInput,
-};
-use crate::vk::{Context, RecordCtx};
+use crate::vk::pipeline::{Blend, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::RecordCtx;
 
 #[derive(Clone, Copy)]
 pub struct TonemapPass {
@@ -21,29 +20,26 @@ pub struct TonemapPass {
 }
 
 impl TonemapPass {
-    pub fn new(ctx: &Context, pipelines: &mut Pipelines) -> Result<Self> {
+    pub fn new(setup: &mut PassSetup) -> Result<Self> {
         let mut variant = |automatic: bool| {
-            pipelines.get(
-                ctx,
-                &PipelineDesc {
-                    name: if automatic {
-                        "tonemap (auto exposure)"
-                    } else {
-                        "tonemap"
-                    },
-                    vertex_shader: "fullscreen.vert",
-                    fragment_shader: Some("tonemap.frag"),
-                    push_constant_bytes: 4,
-                    vertex_input: VertexInput::None,
-                    color_formats: &[formats::LDR],
-                    depth_format: None,
-                    depth_compare: None,
-                    depth_write: false,
-                    blend: Blend::Replace,
-                    depth_bias: None,
-                    specialization: &[(0, automatic as u32)],
+            setup.pipeline(&PipelineDesc {
+                name: if automatic {
+                    "tonemap (auto exposure)"
+                } else {
+                    "tonemap"
                 },
-            )
+                vertex_shader: "fullscreen.vert",
+                fragment_shader: Some("tonemap.frag"),
+                push_constant_bytes: 4,
+                vertex_input: VertexInput::None,
+                color_formats: &[formats::LDR],
+                depth_format: None,
+                depth_compare: None,
+                depth_write: false,
+                blend: Blend::Replace,
+                depth_bias: None,
+                specialization: &[(0, automatic as u32)],
+            })
         };
         Ok(TonemapPass {
             fixed: variant(false)?,
@@ -70,28 +66,18 @@ impl TonemapPass {
                 mip_levels: 1,
             },
         );
-        let mut pass = graph.add_pass("tonemap", PassKind::Graphics);
-        pass.read_sampled(hdr, vk::PipelineStageFlags2::FRAGMENT_SHADER);
-        if let Some(mean) = mean_log_luminance {
-            pass.read_sampled(mean, vk::PipelineStageFlags2::FRAGMENT_SHADER);
-        }
-        let ldr = pass.write_color(ldr, LoadOp::DontCare);
+        let nearest = bindings.samplers.nearest;
+        let mut pass = BoundPass::graphics(graph, "tonemap");
+        // Without automatic exposure binding 1 is never read; the HDR image fills it.
+        pass.sample(hdr, nearest)
+            .sample(mean_log_luminance.unwrap_or(hdr), nearest);
+        let ldr = pass.color(ldr, LoadOp::DontCare);
         let pipeline = if mean_log_luminance.is_some() {
             self.automatic
         } else {
             self.fixed
         };
-        let hdr_id = hdr.id();
-        // Without automatic exposure binding 1 is never read; the HDR image fills it.
-        let mean_id = mean_log_luminance.map_or(hdr_id, |mean| mean.id());
-        let sampler = bindings.samplers.nearest;
-        pass.execute(move |rec: &mut RecordCtx| {
-            let descriptors = [
-                Descriptor::Sampled(rec.view(hdr_id), sampler),
-                Descriptor::Sampled(rec.view(mean_id), sampler),
-            ];
-            draw_fullscreen(rec, &pipeline, &descriptors, Some(&exposure));
-        });
+        pass.draw_fullscreen(pipeline, exposure);
         ldr
     }
 }

@@ -5,11 +5,7 @@
 use anyhow::Result;
 use ash::vk;
 
-use crate::passes::{
-    accumulate::AccumulatePass, environment::EnvironmentPass, formats, gbuffer::GBufferPass,
-    glow::GlowPass, light_batch::LightBatchPass, resolve::ResolvePass, shadow::ShadowPass,
-    tonemap::TonemapPass, Samplers,
-};
+use crate::passes::{formats, PassSetup, Passes, Samplers};
 use crate::vk::pipeline::Pipelines;
 use crate::vk::{Context, ContextOptions, Image};
 
@@ -19,18 +15,6 @@ pub use scene_gpu::{GroundPlane, SceneGpu, SceneInputs};
 
 /// The HDR target's format. 16-bit float as in the paper; shading clamps to its finite range.
 pub const DEFAULT_HDR_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
-
-/// Every pipeline of the frame, built once.
-pub struct Passes {
-    pub shadow: ShadowPass,
-    pub accumulate: AccumulatePass,
-    pub gbuffer: GBufferPass,
-    pub environment: EnvironmentPass,
-    pub light_batch: LightBatchPass,
-    pub resolve: ResolvePass,
-    pub glow: GlowPass,
-    pub tonemap: TonemapPass,
-}
 
 pub struct Renderer {
     pub passes: Passes,
@@ -53,7 +37,13 @@ impl Renderer {
         let ctx = Context::new(options)?;
         let samplers = create_samplers(&ctx)?;
         let mut pipelines = Pipelines::default();
-        let passes = match build_passes(&ctx, &mut pipelines, &samplers, hdr_format) {
+        let mut setup = PassSetup {
+            ctx: &ctx,
+            pipelines: &mut pipelines,
+            samplers: &samplers,
+            hdr_format,
+        };
+        let passes = match Passes::new(&mut setup) {
             Ok(passes) => passes,
             Err(e) => {
                 pipelines.destroy(&ctx);
@@ -101,24 +91,6 @@ impl Renderer {
     pub fn white_texture(&self) -> vk::ImageView {
         self.white_texture.view
     }
-}
-
-fn build_passes(
-    ctx: &Context,
-    pipelines: &mut Pipelines,
-    samplers: &Samplers,
-    hdr_format: vk::Format,
-) -> Result<Passes> {
-    Ok(Passes {
-        shadow: ShadowPass::new(ctx, pipelines)?,
-        accumulate: AccumulatePass::new(ctx, pipelines)?,
-        gbuffer: GBufferPass::new(ctx, pipelines)?,
-        environment: EnvironmentPass::new(ctx, pipelines, hdr_format)?,
-        light_batch: LightBatchPass::new(ctx, pipelines, hdr_format)?,
-        resolve: ResolvePass::new(ctx, pipelines, hdr_format)?,
-        glow: GlowPass::new(ctx, pipelines, hdr_format, samplers.linear_clamp)?,
-        tonemap: TonemapPass::new(ctx, pipelines)?,
-    })
 }
 
 impl Drop for Renderer {

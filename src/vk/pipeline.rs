@@ -448,6 +448,7 @@ fn bytemuck_u32(words: &[u32]) -> &[u8] {
 }
 
 /// A descriptor write for a push-descriptor set, built by the pass at record time.
+#[derive(Clone, Copy, Debug)]
 pub enum Descriptor {
     Uniform(vk::Buffer),
     Storage(vk::Buffer),
