@@ -13,7 +13,7 @@ use crate::env::{
 use crate::frame::{FrameSettings, Output, SsaaShading};
 use crate::passes::gbuffer::GBufferLayout;
 use crate::passes::glow::GlowSettings;
-use crate::renderer::{GroundPlane, Renderer, SceneGpu, SceneInputs};
+use crate::renderer::{Renderer, SceneGpu, SceneInputs};
 use crate::scene::{EnvironmentSource, ObjectDesc, Scene, SceneFile};
 use crate::shadows::default_shadow_maps;
 
@@ -364,10 +364,7 @@ impl Job {
             lights,
             view_proj,
             camera_position: scene.camera.position,
-            ground: ground.enabled.then_some(GroundPlane {
-                height: ground.height,
-                half_size: 0.5 * ground.size,
-            }),
+            ground: scene.ground_plane(),
             shadow_catcher: ground.enabled && ground.shadow_catcher,
             environment_reflection: scene.file.render.reflection,
             light_cap: self.lights.cap,

@@ -20,7 +20,7 @@ use summary::{read_mitsuba_csv, summary, MitsubaPoint};
 use super::plot::{self, Panel, Series};
 use super::{emit_csv, measure, BenchArgs};
 use crate::accumulate::render_accumulated;
-use crate::env::Method;
+use crate::env::{LightPosition, Method};
 use crate::frame::Output;
 use crate::job::{Job, Overrides};
 use crate::metrics::{compare, read_exr, Comparison, Image};
@@ -360,12 +360,8 @@ pub(super) fn render_one(
     frames: usize,
 ) -> Result<Row> {
     let job = &mut reference.job;
-    job.lights = job.extract_lights(
-        &job.environment,
-        n as usize,
-        setting.method,
-        crate::env::LightPosition::Centroid,
-    );
+    let (map, centroid) = (&job.environment, LightPosition::Centroid);
+    job.lights = job.extract_lights(map, n as usize, setting.method, centroid);
     job.scene.file.render.lights = n;
     job.method = setting.method;
     let mut settings = job.settings(Output::Hdr)?;

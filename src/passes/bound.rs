@@ -6,7 +6,7 @@
 //! declares the access (for graph images) and appends the descriptor for the next binding, and
 //! the callback receives the descriptors resolved to this frame's images. In debug builds the
 //! list is checked against the bindings reflected from the pipeline's shaders
-//! ([`crate::vk::pipeline::BindingLayout::check`]), and a lookup of an image the pass did not
+//! ([`crate::vk::binding::BindingLayout::check`]), and a lookup of an image the pass did not
 //! declare panics ([`RecordCtx`]), both naming the pass.
 //!
 //! ```ignore

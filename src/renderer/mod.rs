@@ -11,7 +11,7 @@ use crate::vk::{Context, ContextOptions, Image};
 
 mod scene_gpu;
 
-pub use scene_gpu::{GroundPlane, SceneGpu, SceneInputs};
+pub use scene_gpu::{SceneGpu, SceneInputs};
 
 /// The HDR target's format. 16-bit float as in the paper; shading clamps to its finite range.
 pub const DEFAULT_HDR_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;

@@ -12,7 +12,7 @@ use crate::env::{EnvMap, Light, PolarCap};
 use crate::passes::{
     FrameBindings, FrameData, GpuLight, GpuShadowMap, MaterialConstants, MeshDraw,
 };
-use crate::scene::{Aabb, Mesh, Texture, WrapMode};
+use crate::scene::{Aabb, GroundPlane, Mesh, Texture, WrapMode};
 use crate::shadows::{cluster_lights, cluster_lights_above_ground, fit_projection, lod};
 use crate::vk::{Buffer, Context, Image, FRAMES_IN_FLIGHT};
 
@@ -40,14 +40,6 @@ pub struct SceneGpu {
     /// Changes whenever the lights (and with them the shadow maps) are replaced: the key a
     /// kept shadow map is checked against (`passes::shadow::ShadowCache`).
     pub shadow_generation: u64,
-}
-
-/// The ground: a square of side `2 * half_size` at `y = height`, centred under the origin.
-/// Light from below the horizon reaches an object only past its edge.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct GroundPlane {
-    pub height: f32,
-    pub half_size: f32,
 }
 
 /// What the GPU scene is built from.

@@ -74,6 +74,14 @@ pub struct Scene {
     pub bounds: Aabb,
 }
 
+/// The ground: a square of side `2 * half_size` at `y = height`, centred under the origin.
+/// Light from below the horizon reaches an object only past its edge.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GroundPlane {
+    pub height: f32,
+    pub half_size: f32,
+}
+
 impl Scene {
     /// Loads a scene file and everything it refers to.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
@@ -130,6 +138,15 @@ impl Scene {
             .iter()
             .filter(|m| !m.is_ground)
             .fold(Aabb::EMPTY, |b, m| b.union(&m.bounds))
+    }
+
+    /// The ground the light batch tests lights under the horizon against, if enabled.
+    pub fn ground_plane(&self) -> Option<GroundPlane> {
+        let ground = &self.file.ground;
+        ground.enabled.then_some(GroundPlane {
+            height: ground.height,
+            half_size: 0.5 * ground.size,
+        })
     }
 
     /// How far under the horizon (radians) the objects can see the environment past the

@@ -307,6 +307,22 @@ impl Context {
         self.messenger.is_some()
     }
 
+    /// Opens a labelled region of `cmd` (a pass, for RenderDoc and validation messages).
+    pub fn begin_label(&self, cmd: vk::CommandBuffer, name: &str) {
+        if let Some(debug) = &self.debug_utils {
+            let name = std::ffi::CString::new(name).unwrap_or_default();
+            let label = vk::DebugUtilsLabelEXT::default().label_name(&name);
+            unsafe { debug.cmd_begin_debug_utils_label(cmd, &label) };
+        }
+    }
+
+    /// Closes the region [`Context::begin_label`] opened.
+    pub fn end_label(&self, cmd: vk::CommandBuffer) {
+        if let Some(debug) = &self.debug_utils {
+            unsafe { debug.cmd_end_debug_utils_label(cmd) };
+        }
+    }
+
     /// Names a Vulkan object for RenderDoc, Nsight and validation messages.
     pub fn set_name<H: vk::Handle>(&self, handle: H, name: &str) {
         if let Some(debug) = &self.debug_utils {

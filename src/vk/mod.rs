@@ -30,6 +30,7 @@
 //! 5. **Host access.** Mapped memory (`memory::Buffer::mapped`) is read only after the fence of
 //!    the frame that wrote it, and only within the allocation's size.
 
+pub mod binding;
 pub mod context;
 pub mod device_info;
 pub mod executor;

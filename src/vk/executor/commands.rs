@@ -1,7 +1,6 @@
 //! Recording a plan into a command buffer (barriers, dynamic rendering, the passes' callbacks,
 //! labels and timestamps), and reading the timestamps back.
 
-use std::ffi::CString;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Result};
@@ -165,7 +164,7 @@ pub(super) fn record(
         declared: None,
     };
     for (index, pass) in plan.passes.iter().enumerate() {
-        begin_label(ctx, cmd, &pass.name);
+        ctx.begin_label(cmd, &pass.name);
         unsafe {
             ctx.device.cmd_write_timestamp2(
                 cmd,
@@ -216,7 +215,7 @@ pub(super) fn record(
                 index as u32 * 2 + 1,
             )
         };
-        end_label(ctx, cmd);
+        ctx.end_label(cmd);
     }
     // After the last pass: imported images to their final layouts, and imported buffers
     // made visible to the host (readback).
@@ -283,20 +282,6 @@ fn read_timings(
         return (timings, Some(stamps[0]));
     }
     (timings, None)
-}
-
-fn begin_label(ctx: &Context, cmd: vk::CommandBuffer, name: &str) {
-    if let Some(debug) = &ctx.debug_utils {
-        let name = CString::new(name).unwrap_or_default();
-        let label = vk::DebugUtilsLabelEXT::default().label_name(&name);
-        unsafe { debug.cmd_begin_debug_utils_label(cmd, &label) };
-    }
-}
-
-fn end_label(ctx: &Context, cmd: vk::CommandBuffer) {
-    if let Some(debug) = &ctx.debug_utils {
-        unsafe { debug.cmd_end_debug_utils_label(cmd) };
-    }
 }
 
 fn full_range(
