@@ -67,6 +67,20 @@ fn missing_files(scene: &Path) -> Vec<PathBuf> {
         .collect()
 }
 
+/// The scene file of reference `name`, or `None` (reported by `common::missing_input`, which
+/// fails under CI) when a file it reads is not there.
+fn reference_scene(name: &str) -> Option<PathBuf> {
+    let scene = reference_dir().join(format!("{name}.toml"));
+    let missing = missing_files(&scene);
+    if missing.is_empty() {
+        return Some(scene);
+    }
+    common::missing_input(&format!(
+        "{name}: {missing:?} (the shared assets are not beside the repository)"
+    ));
+    None
+}
+
 #[test]
 fn reference_scenes_stay_below_their_relmse_threshold() {
     let renderer = common::renderer();
@@ -78,14 +92,9 @@ fn reference_scenes_stay_below_their_relmse_threshold() {
     let mut failures = Vec::new();
     let mut rendered = 0;
     for &(name, measured) in MEASURED {
-        let scene = reference_dir().join(format!("{name}.toml"));
-        let missing = missing_files(&scene);
-        if !missing.is_empty() {
-            common::missing_input(&format!(
-                "{name}: {missing:?} (the shared assets are not beside the repository)"
-            ));
+        let Some(scene) = reference_scene(name) else {
             continue;
-        }
+        };
         let job = Job::prepare(Some(&scene), &overrides).expect("reference scene loads");
         let image = common::render_job(&renderer, &job);
         let reference =
@@ -138,14 +147,9 @@ fn every_reference_scene_has_a_threshold() {
 #[test]
 fn environment_reflection_lowers_the_glossy_error() {
     let name = "spot_chrome_studio";
-    let scene = reference_dir().join(format!("{name}.toml"));
-    let missing = missing_files(&scene);
-    if !missing.is_empty() {
-        common::missing_input(&format!(
-            "{name}: {missing:?} (the shared assets are not beside the repository)"
-        ));
+    let Some(scene) = reference_scene(name) else {
         return;
-    }
+    };
     let renderer = common::renderer();
     let reference = read_exr(reference_dir().join(format!("{name}.exr"))).expect("reference EXR");
     let error = |no_reflection| {
@@ -176,14 +180,9 @@ fn environment_reflection_lowers_the_glossy_error() {
 fn sixteen_accumulated_frames_beat_one_frame_of_four_times_the_lights() {
     let renderer = common::renderer();
     for name in ["spot_sunrise", "spot_mixed_lobby", "spot_bunny_warehouse"] {
-        let scene = reference_dir().join(format!("{name}.toml"));
-        let missing = missing_files(&scene);
-        if !missing.is_empty() {
-            common::missing_input(&format!(
-                "{name}: {missing:?} (the shared assets are not beside the repository)"
-            ));
+        let Some(scene) = reference_scene(name) else {
             continue;
-        }
+        };
         let reference =
             read_exr(reference_dir().join(format!("{name}.exr"))).expect("reference EXR");
         let job = |lights, ssaa| {

@@ -14,7 +14,7 @@ use probelight_graph::{
 use super::bound::BoundPass;
 use super::FrameBindings;
 use super::PassSetup;
-use crate::vk::pipeline::{draw_fullscreen, Blend, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::pipeline::{draw_fullscreen, Blend, Pipeline, PipelineDesc};
 use crate::vk::{Context, Image, RecordCtx};
 
 /// The running mean's format: fp32, so that 1/k of a frame still counts after many frames.
@@ -28,18 +28,8 @@ pub struct AccumulatePass {
 impl AccumulatePass {
     pub fn new(setup: &mut PassSetup) -> Result<Self> {
         let pipeline = setup.pipeline(&PipelineDesc {
-            name: "accumulate",
-            vertex_shader: "fullscreen.vert",
-            fragment_shader: Some("accumulate.frag"),
-            push_constant_bytes: 0,
-            vertex_input: VertexInput::None,
-            color_formats: &[MEAN_FORMAT],
-            depth_format: None,
-            depth_compare: None,
-            depth_write: false,
             blend: Blend::RunningMean,
-            depth_bias: None,
-            specialization: &[],
+            ..PipelineDesc::fullscreen("accumulate", "accumulate.frag", &[MEAN_FORMAT])
         })?;
         Ok(AccumulatePass { pipeline })
     }

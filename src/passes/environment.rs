@@ -11,7 +11,7 @@ use super::bound::BoundPass;
 use super::gbuffer::GBuffer;
 use super::FrameBindings;
 use super::PassSetup;
-use crate::vk::pipeline::{Blend, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::pipeline::{Pipeline, PipelineDesc};
 use crate::vk::RecordCtx;
 
 #[derive(Clone, Copy)]
@@ -23,18 +23,7 @@ impl EnvironmentPass {
     pub fn new(setup: &mut PassSetup) -> Result<Self> {
         let hdr_format = setup.hdr_format;
         let pipeline = setup.pipeline(&PipelineDesc {
-            name: "environment",
-            vertex_shader: "fullscreen.vert",
-            fragment_shader: Some("environment.frag"),
-            push_constant_bytes: 0,
-            vertex_input: VertexInput::None,
-            color_formats: &[hdr_format],
-            depth_format: None,
-            depth_compare: None,
-            depth_write: false,
-            blend: Blend::Replace,
-            depth_bias: None,
-            specialization: &[],
+            ..PipelineDesc::fullscreen("environment", "environment.frag", &[hdr_format])
         })?;
         Ok(EnvironmentPass { pipeline })
     }

@@ -31,7 +31,7 @@ use super::bound::BoundPass;
 use super::resolve::ResolvePass;
 use super::FrameBindings;
 use super::PassSetup;
-use crate::vk::pipeline::{Blend, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::pipeline::{Pipeline, PipelineDesc};
 use crate::vk::RecordCtx;
 
 /// Most glow levels (the coarsest is then 1/256 of the output).
@@ -106,18 +106,8 @@ impl GlowPass {
         let (format, upsampler) = (setup.hdr_format, setup.samplers.linear_clamp);
         let mut pipeline = |name, shader, push_constant_bytes| {
             setup.pipeline(&PipelineDesc {
-                name,
-                vertex_shader: "fullscreen.vert",
-                fragment_shader: Some(shader),
                 push_constant_bytes,
-                vertex_input: VertexInput::None,
-                color_formats: &[format],
-                depth_format: None,
-                depth_compare: None,
-                depth_write: false,
-                blend: Blend::Replace,
-                depth_bias: None,
-                specialization: &[],
+                ..PipelineDesc::fullscreen(name, shader, &[format])
             })
         };
         let blur = pipeline(

@@ -18,7 +18,7 @@ use super::bound::BoundPass;
 use super::gbuffer::{GBuffer, GBufferLayout};
 use super::PassSetup;
 use super::{formats, FrameBindings};
-use crate::vk::pipeline::{Blend, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::pipeline::{Blend, Pipeline, PipelineDesc};
 use crate::vk::RecordCtx;
 
 /// Which fragments of a light-batch pass shade (`SAMPLES` in `light_batch.frag`).
@@ -76,25 +76,23 @@ impl LightBatchPass {
             // finds the background in the G-buffer instead of by a depth test.
             let depth_test = samples != Samples::FlatPixels;
             setup.pipeline(&PipelineDesc {
-                name: &format!(
-                    "{} ({samples:?}, shadows {shadows}, {layout:?} G-buffer)",
-                    samples.name()
-                ),
-                vertex_shader: "fullscreen.vert",
-                fragment_shader: Some("light_batch.frag"),
                 push_constant_bytes: std::mem::size_of::<BatchConstants>() as u32,
-                vertex_input: VertexInput::None,
-                color_formats: &[hdr_format],
                 depth_format: depth_test.then_some(formats::DEPTH),
                 depth_compare: depth_test.then_some(vk::CompareOp::GREATER),
-                depth_write: false,
                 blend: Blend::Additive,
-                depth_bias: None,
                 specialization: &[
                     (0, shadows as u32),
                     (1, (layout == GBufferLayout::Paper) as u32),
                     (2, samples as u32),
                 ],
+                ..PipelineDesc::fullscreen(
+                    &format!(
+                        "{} ({samples:?}, shadows {shadows}, {layout:?} G-buffer)",
+                        samples.name()
+                    ),
+                    "light_batch.frag",
+                    &[hdr_format],
+                )
             })
         };
         let mut variants = Vec::with_capacity(12);

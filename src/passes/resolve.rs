@@ -10,7 +10,7 @@ use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, RenderGraph}
 use super::bound::BoundPass;
 use super::FrameBindings;
 use super::PassSetup;
-use crate::vk::pipeline::{draw_fullscreen, Blend, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::pipeline::{draw_fullscreen, Blend, Pipeline, PipelineDesc};
 use crate::vk::RecordCtx;
 
 /// Why a supersampled frame cannot be rendered on this device.
@@ -67,18 +67,10 @@ impl ResolvePass {
         let format = setup.hdr_format;
         let mut variant = |name, log_luminance: bool, blend: Blend| {
             setup.pipeline(&PipelineDesc {
-                name,
-                vertex_shader: "fullscreen.vert",
-                fragment_shader: Some("resolve.frag"),
                 push_constant_bytes: std::mem::size_of::<[u32; 2]>() as u32,
-                vertex_input: VertexInput::None,
-                color_formats: &[format],
-                depth_format: None,
-                depth_compare: None,
-                depth_write: false,
                 blend,
-                depth_bias: None,
                 specialization: &[(0, log_luminance as u32)],
+                ..PipelineDesc::fullscreen(name, "resolve.frag", &[format])
             })
         };
         Ok(ResolvePass {

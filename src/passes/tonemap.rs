@@ -10,7 +10,7 @@ use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, RenderGraph}
 use super::bound::BoundPass;
 use super::PassSetup;
 use super::{formats, FrameBindings};
-use crate::vk::pipeline::{Blend, Pipeline, PipelineDesc, VertexInput};
+use crate::vk::pipeline::{Pipeline, PipelineDesc};
 use crate::vk::RecordCtx;
 
 #[derive(Clone, Copy)]
@@ -23,22 +23,17 @@ impl TonemapPass {
     pub fn new(setup: &mut PassSetup) -> Result<Self> {
         let mut variant = |automatic: bool| {
             setup.pipeline(&PipelineDesc {
-                name: if automatic {
-                    "tonemap (auto exposure)"
-                } else {
-                    "tonemap"
-                },
-                vertex_shader: "fullscreen.vert",
-                fragment_shader: Some("tonemap.frag"),
                 push_constant_bytes: 4,
-                vertex_input: VertexInput::None,
-                color_formats: &[formats::LDR],
-                depth_format: None,
-                depth_compare: None,
-                depth_write: false,
-                blend: Blend::Replace,
-                depth_bias: None,
                 specialization: &[(0, automatic as u32)],
+                ..PipelineDesc::fullscreen(
+                    if automatic {
+                        "tonemap (auto exposure)"
+                    } else {
+                        "tonemap"
+                    },
+                    "tonemap.frag",
+                    &[formats::LDR],
+                )
             })
         };
         Ok(TonemapPass {

@@ -58,6 +58,32 @@ pub struct PipelineDesc<'a> {
     pub specialization: &'a [(u32, u32)],
 }
 
+impl<'a> PipelineDesc<'a> {
+    /// A fullscreen pass: the one triangle of `fullscreen.vert`, `fragment_shader` drawing
+    /// into `color_formats`, no depth, no blending, no push constants, no specialization.
+    /// Passes change what differs with struct update syntax (`..PipelineDesc::fullscreen(..)`).
+    pub fn fullscreen(
+        name: &'a str,
+        fragment_shader: &'a str,
+        color_formats: &'a [vk::Format],
+    ) -> Self {
+        PipelineDesc {
+            name,
+            vertex_shader: "fullscreen.vert",
+            fragment_shader: Some(fragment_shader),
+            push_constant_bytes: 0,
+            vertex_input: VertexInput::None,
+            color_formats,
+            depth_format: None,
+            depth_compare: None,
+            depth_write: false,
+            blend: Blend::Replace,
+            depth_bias: None,
+            specialization: &[],
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug)]
 pub struct Pipeline {
     pub pipeline: vk::Pipeline,

@@ -8,22 +8,15 @@
 //! energetic region is split next, so any `N` works.
 
 use super::region::{partition, Geometry, Rect, Sat, Split};
-use super::{Light, LightPosition};
 use crate::env::map::{luminance, EnvMap};
 
-/// `n` lights over the map's rows `rows`, each at `position` in its region.
-pub(super) fn lights(
-    map: &EnvMap,
-    n: usize,
-    rows: std::ops::Range<usize>,
-    position: LightPosition,
-) -> Vec<Light> {
-    let geometry = &Geometry::new(map, rows);
+/// `n` regions of the band of `map` that `geometry` covers.
+pub(super) fn regions(map: &EnvMap, geometry: &Geometry, n: usize) -> Vec<Rect> {
     let energy = Sat::<1>::build(map, geometry, |_, y, texel| {
         [luminance(texel) * geometry.dw[y]]
     });
     let e = |r: Rect| energy.sum(r)[0];
-    let regions = partition(geometry.whole(), n, |r| {
+    partition(geometry.whole(), n, |r| {
         if r.width() * r.height() == 1 {
             return None;
         }
@@ -36,8 +29,7 @@ pub(super) fn lights(
             priority: e(r),
             halves,
         })
-    });
-    super::region::lights_from_regions(map, geometry, &regions, position)
+    })
 }
 
 /// True when the region is to be cut by a column boundary: it is wider than tall on the

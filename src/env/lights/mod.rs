@@ -171,9 +171,13 @@ fn place(
     hemisphere: Hemisphere,
     options: &ExtractOptions,
 ) -> (Vec<Light>, PolarCap) {
-    let partition = |n: usize, rows: std::ops::Range<usize>| match method {
-        Method::MedianCut => median_cut::lights(map, n, rows, options.position),
-        _ => variance::lights(map, n, rows, options.position),
+    let partition = |n: usize, rows: std::ops::Range<usize>| {
+        let geometry = region::Geometry::new(map, rows);
+        let regions = match method {
+            Method::MedianCut => median_cut::regions(map, &geometry, n),
+            _ => variance::regions(map, &geometry, n),
+        };
+        region::lights_from_regions(map, &geometry, &regions, options.position)
     };
     let upper = hemisphere.cap();
     if method == Method::Uniform {

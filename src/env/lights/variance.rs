@@ -14,17 +14,10 @@
 //! `E - |m|`, about `V / 2` for compact regions.
 
 use super::region::{partition, Geometry, Rect, Sat, Split};
-use super::{Light, LightPosition};
 use crate::env::map::{luminance, EnvMap};
 
-/// `n` lights over the map's rows `rows`, each at `position` in its region.
-pub(super) fn lights(
-    map: &EnvMap,
-    n: usize,
-    rows: std::ops::Range<usize>,
-    position: LightPosition,
-) -> Vec<Light> {
-    let geometry = &Geometry::new(map, rows);
+/// `n` regions of the band of `map` that `geometry` covers.
+pub(super) fn regions(map: &EnvMap, geometry: &Geometry, n: usize) -> Vec<Rect> {
     let moments = Sat::<4>::build(map, geometry, |x, y, texel| {
         let e = luminance(texel) * geometry.dw[y];
         let w = geometry.direction(x, y) * e;
@@ -38,7 +31,7 @@ pub(super) fn lights(
             0.0
         }
     };
-    let regions = partition(geometry.whole(), n, |r| {
+    partition(geometry.whole(), n, |r| {
         let across_columns = (r.x0 + 1..r.x1).map(|c| r.cut_x(c));
         let across_rows = (r.y0 + 1..r.y1).map(|c| r.cut_y(c));
         let (cost, halves) = across_columns
@@ -50,6 +43,5 @@ pub(super) fn lights(
             priority: variance(r) - cost,
             halves,
         })
-    });
-    super::region::lights_from_regions(map, geometry, &regions, position)
+    })
 }
