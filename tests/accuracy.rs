@@ -30,7 +30,9 @@ const METHOD: &str = "median-cut";
 /// 0.002467 -> 0.002275) except the metal's, +5% (0.007389 -> 0.007775): the glossy reflection
 /// switches over at the lights' spacing, which the wider cap raises (with a shadow map per
 /// light and SSAA 2 the metal is unchanged, 0.002744 -> 0.002746). The reflected environment
-/// then kept the band too (it was black under the horizon): chrome 0.033034 -> 0.031944. Before shadow level of
+/// then kept the band too (it was black under the horizon): chrome 0.033034 -> 0.031944.
+/// The two outdoor metals (issue 12: a sharper and a rougher one under a low sun) were added
+/// with these values measured the same day. Before shadow level of
 /// detail (commit 446ef2b) they were bunny 0.003663, chrome 0.032958, forest 0.002368, metal
 /// 0.007383, lobby 0.002543, studio 0.012817, sunrise 0.001875; with a map per light (commit
 /// c7a49a5) bunny 0.003430, chrome 0.032026, forest 0.002226, metal 0.006894, lobby 0.002325,
@@ -39,9 +41,11 @@ const METHOD: &str = "median-cut";
 const MEASURED: &[(&str, f64)] = &[
     ("spot_bunny_warehouse", 0.003665),
     ("spot_chrome_studio", 0.031944),
+    ("spot_copper_dawn", 0.004220),
     ("spot_forest_noground", 0.002470),
     ("spot_metal_bridge", 0.007775),
     ("spot_mixed_lobby", 0.002275),
+    ("spot_silver_sunset", 0.023935),
     ("spot_studio", 0.012107),
     ("spot_sunrise", 0.001807),
 ];
