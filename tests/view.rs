@@ -130,6 +130,58 @@ fn three_frames_in_a_virtual_window() {
     }
 }
 
+/// `--screenshot` writes the last presented image, at the window's size; `--no-ui` is
+/// accepted (there is no overlay yet); a screenshot path that is not a PNG is refused in one
+/// line before a window opens, and nothing is written.
+#[test]
+fn a_scripted_run_writes_its_last_frame() {
+    if !on_path("xvfb-run") {
+        common::missing_input("xvfb-run (Debian packages xvfb and xauth; tools/setup.sh)");
+        return;
+    }
+    let dir = common::temp_dir("view-screenshot");
+    let shot = dir.join("shot.png");
+    let small = [
+        "--width",
+        "96",
+        "--height",
+        "64",
+        "--lights",
+        "4",
+        "--shadow-res",
+        "256",
+    ];
+    let run = [
+        PROBELIGHT,
+        "view",
+        "--frames",
+        "3",
+        "--no-ui",
+        "--screenshot",
+    ];
+    xvfb_run(&[&run[..], &[shot.to_str().unwrap()], &small].concat(), &[]);
+    let image = image::open(&shot).expect("a PNG").to_rgba8();
+    assert_eq!((image.width(), image.height()), (96, 64));
+    let first = image.get_pixel(0, 0);
+    assert!(image.pixels().any(|p| p != first), "a uniform screenshot");
+    let jpeg = dir.join("shot.jpg");
+    // Refused before a display is needed.
+    let output = validated(PROBELIGHT)
+        .args([&run[1..], &[jpeg.to_str().unwrap()], &small].concat())
+        .output()
+        .expect("run probelight");
+    let stderr = stderr_of(&output);
+    assert!(
+        !output.status.success() && stderr.trim().lines().count() == 1,
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("shot.jpg: --screenshot writes a .png"),
+        "{stderr}"
+    );
+    assert!(!jpeg.exists());
+}
+
 /// Drives a window with synthetic input: drag, wheel, the S/G/+/- keys, a resize (the
 /// swapchain must be rebuilt at the new size), then Esc. `$0` is the binary.
 const SESSION: &str = r#"

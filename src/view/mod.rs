@@ -10,7 +10,6 @@
 //! wheel to zoom, `S` and `G` to toggle shadows and glow, `+`/`-` to change the exposure, `Esc`
 //! or `Q` to quit. The title shows the time a frame takes.
 
-use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{anyhow, bail, Context as _, Result};
@@ -23,7 +22,7 @@ use winit::window::Window;
 use crate::accumulate;
 use crate::frame::{self, FrameSettings, Output};
 use crate::frame::{ensure_running_mean, ensure_shadow_cache, FrameCaches};
-use crate::job::{Job, Overrides};
+use crate::job::Job;
 use crate::passes::accumulate::RunningMean;
 use crate::passes::glow::GlowSettings;
 use crate::passes::shadow::ShadowCache;
@@ -32,12 +31,16 @@ use crate::vk::swapchain::{self, Acquired, Surface, Swapchain};
 use crate::vk::{ContextOptions, ExecuteOptions, Imports, Submission};
 
 /// How many frames a still view is refined for by default.
+mod args;
 mod input;
 mod orbit;
+mod screenshot;
 mod slots;
 mod stats;
 
+pub use args::ViewArgs;
 pub use orbit::Orbit;
+use screenshot::Screenshots;
 use slots::FrameSlots;
 use stats::FrameStats;
 
@@ -47,37 +50,13 @@ pub const DEFAULT_REFINEMENT_FRAMES: u32 = 64;
 /// Each `+` or `-` multiplies or divides the exposure by this (half a stop).
 const EXPOSURE_STEP: f32 = std::f32::consts::SQRT_2;
 
-/// The options of `probelight view`.
-#[derive(Clone, Debug)]
-#[cfg_attr(feature = "cli", derive(clap::Args))]
-pub struct ViewArgs {
-    /// Scene file (TOML); default: the built-in scene.
-    pub scene: Option<PathBuf>,
-    #[cfg_attr(feature = "cli", command(flatten))]
-    pub overrides: Overrides,
-    /// Render this many frames, print their mean time and exit (tests, profiling).
-    #[cfg_attr(feature = "cli", arg(long, value_name = "N"))]
-    pub frames: Option<u32>,
-    /// Turn the camera this many degrees about the target after every frame (scripted runs).
-    #[cfg_attr(feature = "cli", arg(long, value_name = "DEG"))]
-    pub orbit: Option<f32>,
-    /// While the view stands still, refine it for up to K frames (each with a new sub-pixel
-    /// jitter and light set, averaged); 1 = no refinement.
-    #[cfg_attr(feature = "cli", arg(long, value_name = "K", default_value_t = DEFAULT_REFINEMENT_FRAMES))]
-    pub accumulate: u32,
-    /// Print one JSON object at exit: the window size and each frame's wall and GPU time with
-    /// its passes, `{"width","height","frames":[{"wall_ms","gpu_ms","passes":[{"name","gpu_ms"}]}]}`.
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub json: bool,
-    /// At exit, write every timed frame as Chrome trace / Perfetto JSON: the GPU passes at
-    /// their timestamps, the CPU's recording and submission, a marker per frame (frames in
-    /// flight show where they overlap).
-    #[cfg_attr(feature = "cli", arg(long, value_name = "FILE.json"))]
-    pub trace: Option<PathBuf>,
-}
-
 /// Opens the window and runs until it is closed (or `--frames` were rendered).
 pub fn run(args: &ViewArgs, mut context: ContextOptions) -> Result<()> {
+    if let Some(path) = &args.screenshot {
+        if !matches!(crate::output::output_kind(path), Ok(Output::Ldr)) {
+            bail!("{}: --screenshot writes a .png", path.display());
+        }
+    }
     let event_loop = open_display()?;
     let job = Job::prepare(args.scene.as_deref(), &args.overrides)?;
     let settings = job.settings(Output::Ldr)?;
@@ -97,6 +76,10 @@ pub fn run(args: &ViewArgs, mut context: ContextOptions) -> Result<()> {
     app.orbit_per_frame = args.orbit.unwrap_or(0.0).to_radians();
     crate::accumulate::check_frames(args.accumulate)?;
     app.accumulate_limit = args.accumulate;
+    app.screenshots = args
+        .screenshot
+        .clone()
+        .map(|path| Screenshots::new(path, crate::vk::FRAMES_IN_FLIGHT));
     let result = event_loop.run_app(&mut app);
     let stats = app.finish();
     result.map_err(|e| anyhow!("window event loop: {e}"))?;
@@ -176,6 +159,8 @@ struct App {
     drag_from: Option<PhysicalPosition<f64>>,
     resized: bool,
     stats: FrameStats,
+    /// `--screenshot`: each frame's tone-mapped image, read back.
+    screenshots: Option<Screenshots>,
     error: Option<anyhow::Error>,
 }
 
@@ -210,6 +195,7 @@ impl App {
             resized: false,
             stats: FrameStats::default(),
             slots,
+            screenshots: None,
             error: None,
         })
     }
@@ -228,7 +214,13 @@ impl App {
                 Err(e) => self.error = Some(e),
             }
         }
+        if let (None, Some(screenshots)) = (&self.error, &self.screenshots) {
+            self.error = screenshots.write().err();
+        }
         self.slots.destroy(ctx);
+        if let Some(mut screenshots) = self.screenshots.take() {
+            screenshots.destroy(ctx);
+        }
         self.close_window();
         let ctx = &self.renderer.ctx;
         if let Some(mut scene) = self.scene.take() {
@@ -389,13 +381,18 @@ impl App {
             mean: self.mean.as_mut(),
             executor: None,
         };
-        let (shaded, swapchain_id) = frame::declare_presented(
+        let (mut shaded, swapchain_id) = frame::declare_presented(
             &self.renderer,
             scene,
             &self.settings,
             target.swapchain.format,
             &mut caches,
         );
+        let size = (self.settings.width, self.settings.height);
+        let screenshot = match self.screenshots.as_mut() {
+            Some(s) => Some(s.declare(ctx, &mut shaded.graph, &shaded.ldr, slot, size)?),
+            None => None,
+        };
         let mut compiled = frame::compile(
             &self.renderer,
             shaded.graph,
@@ -410,7 +407,7 @@ impl App {
                     target.swapchain.images[index as usize],
                     vk::ImageView::null(),
                 )],
-                buffers: Vec::new(),
+                buffers: screenshot.into_iter().collect(),
             },
             shaded.shadow_import,
             shaded.mean_import,
@@ -439,6 +436,9 @@ impl App {
         caches.frame_finished(submitted.is_ok());
         submitted?;
         target.swapchain.present(ctx, index, rendered)?;
+        if let Some(screenshots) = self.screenshots.as_mut() {
+            screenshots.presented(slot);
+        }
         let ms = started.elapsed().as_secs_f64() * 1e3;
         self.stats.frames += 1;
         self.stats.total_ms += ms;
