@@ -410,17 +410,15 @@ fn graph(args: GraphArgs, device: Option<String>) -> Result<()> {
 
 fn compare(args: CompareArgs) -> Result<()> {
     use probelight::metrics;
-    let c = metrics::compare_exr_files(&args.image, &args.reference, args.exposure)?;
+    if let Some(path) = &args.error_map {
+        probelight::output::require_png(path, "--error-map")?;
+    }
+    let (c, image, reference) =
+        metrics::read_and_compare_exr_files(&args.image, &args.reference, args.exposure)?;
     println!("{c}");
     if let Some(path) = &args.error_map {
-        if probelight::output::output_kind(path)? != probelight::frame::Output::Ldr {
-            anyhow::bail!("{}: --error-map writes a .png", path.display());
-        }
-        // Both files were read and checked by the comparison above.
-        let map = metrics::error_map(
-            &metrics::read_exr(&args.image)?,
-            &metrics::read_exr(&args.reference)?,
-        )?;
+        // The comparison checked both images.
+        let map = metrics::error_map(&image, &reference)?;
         println!(
             "worst 1% of pixels: {:.0}% of the relMSE, worst 10%: {:.0}%",
             100.0 * map.share_of_worst(0.01),

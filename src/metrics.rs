@@ -170,14 +170,25 @@ pub fn compare_exr_files(
     reference: impl AsRef<Path>,
     exposure: f32,
 ) -> Result<Comparison, MetricsError> {
+    read_and_compare_exr_files(test, reference, exposure).map(|(comparison, ..)| comparison)
+}
+
+/// [`compare_exr_files`], also handing back the two images it read (for an [`error_map`]).
+pub fn read_and_compare_exr_files(
+    test: impl AsRef<Path>,
+    reference: impl AsRef<Path>,
+    exposure: f32,
+) -> Result<(Comparison, Image, Image), MetricsError> {
     let (test, reference) = (test.as_ref(), reference.as_ref());
-    compare_named(
-        &read_exr(test)?,
+    let (x, r) = (read_exr(test)?, read_exr(reference)?);
+    let comparison = compare_named(
+        &x,
         &test.display().to_string(),
-        &read_exr(reference)?,
+        &r,
         &reference.display().to_string(),
         exposure,
-    )
+    )?;
+    Ok((comparison, x, r))
 }
 
 /// The renderer's tone mapping `1 - exp(-E * C)` followed by sRGB encoding to 8 bits, as

@@ -26,6 +26,14 @@ pub fn output_kind(path: &Path) -> Result<Output> {
     }
 }
 
+/// Refuses `path` unless it names a `.png`, in one line naming it and `option`.
+pub fn require_png(path: &Path, option: &str) -> Result<()> {
+    if !matches!(output_kind(path), Ok(Output::Ldr)) {
+        bail!("{}: {option} writes a .png", path.display());
+    }
+    Ok(())
+}
+
 /// Writes through a temporary file in the same folder, then renames it to `path`.
 pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     let file_name = path

@@ -19,9 +19,9 @@ fn furnace_worst_pixel(name: &str, center_y: f32, ground: &str, shadow_maps: Opt
     EnvMap::constant(128, 64, [1.0; 3])
         .write_exr(&dir.join("white.exr"))
         .unwrap();
-    std::fs::write(
-        dir.join("furnace.toml"),
-        format!(
+    let scene = common::write_scene(
+        &dir,
+        &format!(
             r#"
 [environment]
 path = "white.exr"
@@ -46,13 +46,12 @@ glow = false
 shadows = true
 "#
         ),
-    )
-    .unwrap();
+    );
     let overrides = Overrides {
         shadow_maps,
         ..Default::default()
     };
-    let job = probelight::job::Job::prepare(Some(&dir.join("furnace.toml")), &overrides).unwrap();
+    let job = probelight::job::Job::prepare(Some(&scene), &overrides).unwrap();
     let image = common::render_job(&common::renderer(), &job);
     // Every pixel is either the background (exactly 1) or the sphere (1 within tolerance).
     image

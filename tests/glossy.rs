@@ -17,9 +17,9 @@ use probelight::job::{Job, Overrides};
 fn mean_luminance(renderer: &probelight::renderer::Renderer, roughness: f32) -> f64 {
     let dir = common::temp_dir(&format!("ramp-{roughness}"));
     let assets = common::repo().join("assets");
-    std::fs::write(
-        dir.join("ramp.toml"),
-        format!(
+    let scene = common::write_scene(
+        &dir,
+        &format!(
             r#"
 [environment]
 path = "{studio}"
@@ -44,9 +44,8 @@ glow = false
             studio = assets.join("studio.exr").display(),
             spot = assets.join("spot.glb").display(),
         ),
-    )
-    .unwrap();
-    let job = Job::prepare(Some(&dir.join("ramp.toml")), &Overrides::default()).unwrap();
+    );
+    let job = Job::prepare(Some(&scene), &Overrides::default()).unwrap();
     let image = common::render_job(renderer, &job);
     image
         .rgb

@@ -30,7 +30,6 @@ use crate::renderer::{Renderer, SceneGpu, DEFAULT_HDR_FORMAT};
 use crate::vk::swapchain::{self, Acquired, Surface, Swapchain};
 use crate::vk::{ContextOptions, ExecuteOptions, Imports, Submission};
 
-/// How many frames a still view is refined for by default.
 mod args;
 mod input;
 mod orbit;
@@ -53,9 +52,7 @@ const EXPOSURE_STEP: f32 = std::f32::consts::SQRT_2;
 /// Opens the window and runs until it is closed (or `--frames` were rendered).
 pub fn run(args: &ViewArgs, mut context: ContextOptions) -> Result<()> {
     if let Some(path) = &args.screenshot {
-        if !matches!(crate::output::output_kind(path), Ok(Output::Ldr)) {
-            bail!("{}: --screenshot writes a .png", path.display());
-        }
+        crate::output::require_png(path, "--screenshot")?;
     }
     let event_loop = open_display()?;
     let job = Job::prepare(args.scene.as_deref(), &args.overrides)?;

@@ -133,7 +133,7 @@ impl Pipelines {
     }
 }
 
-/// The SPIR-V of `desc`'s stages, with their stage flags.
+/// The SPIR-V of `desc`'s stages.
 struct Stages {
     vertex: Vec<u32>,
     fragment: Option<Vec<u32>>,
@@ -173,6 +173,9 @@ impl Stages {
 fn build(ctx: &Context, desc: &PipelineDesc) -> Result<Pipeline> {
     let stages = Stages::of(desc)?;
     let layout_bindings = stages.layout(desc)?;
+    let types: Vec<_> = layout_bindings.iter().map(|(ty, _)| *ty).collect();
+    // Checked before any Vulkan object exists, so its error leaks nothing.
+    let binding_layout = BindingLayout::new(desc.name, &types)?;
     let bindings: Vec<_> = layout_bindings
         .iter()
         .enumerate()
@@ -213,12 +216,11 @@ fn build(ctx: &Context, desc: &PipelineDesc) -> Result<Pipeline> {
     match result {
         Ok(pipeline) => {
             ctx.set_name(pipeline, desc.name);
-            let types: Vec<_> = layout_bindings.iter().map(|(ty, _)| *ty).collect();
             Ok(Pipeline {
                 pipeline,
                 layout,
                 set_layout,
-                bindings: BindingLayout::new(desc.name, &types)?,
+                bindings: binding_layout,
             })
         }
         Err(e) => {

@@ -187,8 +187,8 @@ fn place(
     let (upper_rows, band_rows) = (upper.rows(map.height), widened.rows(map.height));
     let luminance_of =
         |cap: PolarCap| super::map::luminance(map.integral_over(cap).map(|c| c as f32));
-    let band_energy = luminance_of(widened) - luminance_of(upper);
     let total = luminance_of(widened);
+    let band_energy = total - luminance_of(upper);
     let band_lights = if band_rows > upper_rows && band_energy > 0.0 && n >= 2 {
         ((n as f64 * band_energy / total).round() as usize).clamp(1, n - 1)
     } else {
