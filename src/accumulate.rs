@@ -8,14 +8,14 @@
 //! offset (the Halton (2, 3) sequence: the offsets cover the pixel evenly for any K, so the
 //! mean converges to the box filter) and moves each region's light to a texel drawn from the
 //! region's energy, stratified over the frames and reweighted so that the mean of the frames
-//! is unbiased ([`light_set`]). Frame 0 is the plain frame: `--accumulate 1` is a plain
+//! is unbiased ([`FrameLights::light_set`]). Frame 0 is the plain frame: `--accumulate 1` is a plain
 //! render. The mean is kept on the GPU
 //! (`passes::accumulate`), as in the window, so that the PNG is the tone-mapped mean.
 
 use anyhow::{bail, Result};
 use glam::{Mat4, Vec3};
 
-use crate::env::{Light, LightPosition};
+use crate::env::{Light, LightPosition, Method, Partition};
 use crate::frame::{self, FrameCaches, RenderedFrame};
 use crate::job::Job;
 use crate::passes::accumulate::RunningMean;
@@ -56,21 +56,37 @@ pub fn jittered(view_proj: Mat4, offset: (f32, f32), width: u32, height: u32) ->
     Mat4::from_translation(ndc) * view_proj
 }
 
-/// The lights of frame k of `frames`: the job's own for k = 0 (the best single frame); then
-/// frames 1..K-1 each put every region's light at a texel drawn from the region's energy,
-/// stratified over those K - 1 frames ([`LightPosition::Stratified`]), so that their mean
-/// converges to the map's exact integral against each pixel's response.
-pub fn light_set(job: &Job, k: u32, frames: u32) -> Vec<Light> {
-    if k == 0 {
-        return job.lights.lights.clone();
+/// The light sets of one job's still-view frames, drawn from the job's partition of its map
+/// (made at the first frame that needs it, then kept).
+#[derive(Default)]
+pub struct FrameLights {
+    /// None for the uniform grid, which has one placement only.
+    partition: std::cell::OnceCell<Option<Partition>>,
+}
+
+impl FrameLights {
+    /// The lights of frame k of `frames`: the job's own for k = 0 (the best single frame);
+    /// then frames 1..K-1 each put every region's light at a texel drawn from the region's
+    /// energy, stratified over those K - 1 frames ([`LightPosition::Stratified`]), so that
+    /// their mean converges to the map's exact integral against each pixel's response.
+    pub fn light_set(&self, job: &Job, k: u32, frames: u32) -> Vec<Light> {
+        if k == 0 {
+            return job.lights.lights.clone();
+        }
+        let partition = self
+            .partition
+            .get_or_init(|| (job.method != Method::Uniform).then(|| job.partition()));
+        match partition {
+            Some(partition) => {
+                let position = LightPosition::Stratified {
+                    frame: k - 1,
+                    of: frames.saturating_sub(1).max(1),
+                };
+                partition.lights(&job.environment, position).lights
+            }
+            None => job.lights.lights.clone(),
+        }
     }
-    let requested = job.scene.file.render.lights as usize;
-    let position = LightPosition::Stratified {
-        frame: k - 1,
-        of: frames.saturating_sub(1).max(1),
-    };
-    job.extract_lights(&job.environment, requested, job.method, position)
-        .lights
 }
 
 /// Refuses a frame count outside [1, MAX_FRAMES], naming the option.
@@ -107,12 +123,13 @@ pub fn render_accumulated(
     let mut executor = Executor::new();
     let mut last = None;
     let mut result = Ok(());
+    let frame_lights = FrameLights::default();
     for k in 0..frames {
         // Frame 0 is the plain frame the upload already holds.
         let updated = if k == 0 {
             Ok(())
         } else {
-            let lights = light_set(job, k, frames);
+            let lights = frame_lights.light_set(job, k, frames);
             let view_proj = jittered(base_view_proj, jitter(k), settings.width, settings.height);
             scene.set_lights(ctx, &job.scene_inputs(settings, &lights, view_proj))
         };

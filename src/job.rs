@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, Result};
 
 use crate::env::{
-    extract_lights_with, EnvMap, ExtractOptions, Hemisphere, Light, LightPosition, LightSet, Method,
+    extract_lights_with, EnvMap, ExtractOptions, Hemisphere, Light, LightPosition, LightSet,
+    Method, Partition,
 };
 
 use crate::frame::{FrameSettings, Output, SsaaShading};
@@ -223,6 +224,14 @@ impl Job {
     ) -> LightSet {
         let options = extract_options(&self.scene, position);
         extract_lights_with(map, n, method, self.hemisphere, &options)
+    }
+
+    /// The partition of the job's map that its lights were placed on (median cut or variance
+    /// minimisation; the uniform grid is partitioned as median cut).
+    pub fn partition(&self) -> Partition {
+        let options = extract_options(&self.scene, LightPosition::Centroid);
+        let n = self.scene.file.render.lights as usize;
+        Partition::new(&self.environment, n, self.method, self.hemisphere, &options)
     }
 
     /// Loads `scene_path` (or the built-in default scene), applies `overrides`, loads the map

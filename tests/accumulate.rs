@@ -3,7 +3,7 @@
 
 mod common;
 
-use probelight::accumulate::light_set;
+use probelight::accumulate::FrameLights;
 use probelight::job::{Job, Overrides};
 
 /// Luminance of a light's `rgb`.
@@ -23,7 +23,8 @@ fn later_frames_converge_to_the_maps_irradiance() {
         ..Default::default()
     };
     let job = Job::prepare(None, &overrides).expect("the built-in scene");
-    let first = light_set(&job, 0, FRAMES);
+    let frame_lights = FrameLights::default();
+    let first = frame_lights.light_set(&job, 0, FRAMES);
     assert_eq!(first, job.lights.lights);
     let map = &job.environment;
     let rows = job.lights.cap.rows(map.height);
@@ -45,7 +46,9 @@ fn later_frames_converge_to_the_maps_irradiance() {
             .sum()
     };
     let total = |lights: &[probelight::env::Light]| lights.iter().map(luminance).sum::<f64>();
-    let later: Vec<_> = (1..FRAMES).map(|k| light_set(&job, k, FRAMES)).collect();
+    let later: Vec<_> = (1..FRAMES)
+        .map(|k| frame_lights.light_set(&job, k, FRAMES))
+        .collect();
     for (k, lights) in later.iter().enumerate() {
         assert_ne!(*lights, first, "frame {} has a new light set", k + 1);
         let rel = (total(lights) - total(&first)).abs() / total(&first);

@@ -12,7 +12,8 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 use probelight::env::{
     extract_lights, extract_lights_with, irradiance_error, luminance, uniform_grid,
-    uv_from_direction, EnvError, EnvMap, ExtractOptions, Hemisphere, LightSet, Method,
+    uv_from_direction, EnvError, EnvMap, ExtractOptions, Hemisphere, LightPosition, LightSet,
+    Method, Partition,
 };
 
 const PARTITIONING: [Method; 2] = [Method::MedianCut, Method::VarianceMin];
@@ -212,6 +213,42 @@ fn energy_is_conserved_on_every_shared_map() {
                     assert!(set.lights.len() <= n && !set.lights.is_empty());
                 }
             }
+        }
+    }
+}
+
+/// The window and `render --accumulate` keep one partition for all frames of a still view:
+/// its lights must be those a fresh extraction gives, whatever order the frames come in.
+#[test]
+fn a_kept_partition_gives_every_frame_the_lights_of_a_new_one() {
+    let Some(dir) = shared_hdri() else { return };
+    let (map, _) = EnvMap::load(&dir.join("sunset.exr")).unwrap_or_else(|e| panic!("{e}"));
+    for method in PARTITIONING {
+        let options = ExtractOptions {
+            below_horizon: 0.1,
+            ..ExtractOptions::default()
+        };
+        let partition = Partition::new(&map, 48, method, Hemisphere::Upper, &options);
+        let positions = (0..6)
+            .rev()
+            .map(|frame| LightPosition::Stratified { frame, of: 6 })
+            .chain([LightPosition::Centroid]);
+        for position in positions {
+            let fresh = extract_lights_with(
+                &map,
+                48,
+                method,
+                Hemisphere::Upper,
+                &ExtractOptions {
+                    position,
+                    ..options
+                },
+            );
+            assert_eq!(
+                partition.lights(&map, position),
+                fresh,
+                "{method} {position:?}"
+            );
         }
     }
 }

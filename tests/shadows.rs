@@ -288,7 +288,7 @@ fn kept_shadow_maps_equal_maps_rendered_from_scratch() {
     }
     // New lights: the maps are rendered again.
     let view_proj = moved.view_projection(1.0, 0.05, 50.0);
-    let lights = probelight::accumulate::light_set(&job, 1, 16);
+    let lights = probelight::accumulate::FrameLights::default().light_set(&job, 1, 16);
     scene
         .set_lights(&r.ctx, &job.scene_inputs(&settings, &lights, view_proj))
         .unwrap();

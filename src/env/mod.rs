@@ -46,7 +46,7 @@ pub use irradiance::{irradiance_error, IrradianceProbe};
 pub use lights::uniform::grid as uniform_grid;
 pub use lights::{
     extract_lights, extract_lights_with, ExtractOptions, Light, LightPosition, LightSet, Method,
-    MAX_EXTRACTED_LIGHTS,
+    Partition, MAX_EXTRACTED_LIGHTS,
 };
 pub use load::MAX_PIXELS;
 pub use map::{direction_from_uv, luminance, uv_from_direction, EnvMap, Hemisphere, PolarCap};

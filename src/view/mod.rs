@@ -146,6 +146,8 @@ struct App {
     accumulate_limit: u32,
     /// Which frame's light set the scene holds (0: the job's own).
     lights_frame: u32,
+    /// Where a still view's further light sets come from.
+    frame_lights: accumulate::FrameLights,
     /// The camera or the output size changed since the frame data was written.
     camera_stale: bool,
     orbit: Orbit,
@@ -185,6 +187,7 @@ impl App {
             mean: None,
             accumulate_limit: 1,
             lights_frame: 0,
+            frame_lights: Default::default(),
             camera_stale: true,
             orbit,
             dragging: false,
@@ -346,8 +349,8 @@ impl App {
             if k == 0 && self.lights_frame == 0 {
                 scene.set_camera(view_proj, self.job.scene.camera.position);
             } else {
-                let lights = accumulate::light_set(&self.job, k, self.accumulate_limit);
-                let (w, h) = (self.settings.width, self.settings.height);
+                let (job, (w, h)) = (&self.job, (self.settings.width, self.settings.height));
+                let lights = self.frame_lights.light_set(job, k, self.accumulate_limit);
                 let view_proj = accumulate::jittered(view_proj, accumulate::jitter(k), w, h);
                 // New lights replace buffers the frame in flight may still read.
                 unsafe { ctx.device.device_wait_idle()? };

@@ -149,62 +149,141 @@ pub fn extract_lights_with(
     hemisphere: Hemisphere,
     options: &ExtractOptions,
 ) -> LightSet {
+    if method == Method::Uniform {
+        let n = clamp_light_count(n);
+        let cap = hemisphere.cap();
+        let raw = uniform::lights(map, n, cap);
+        return merged(raw, map.integral_over(cap), cap, n, options.dim_fraction);
+    }
+    Partition::new(map, n, method, hemisphere, options).lights(map, options.position)
+}
+
+fn clamp_light_count(n: usize) -> usize {
     if n > MAX_EXTRACTED_LIGHTS {
         log::warn!("{n} lights requested; placing at most {MAX_EXTRACTED_LIGHTS}");
     }
-    let n = n.clamp(1, MAX_EXTRACTED_LIGHTS);
-    let (raw, cap) = place(map, n, method, hemisphere, options);
-    let total: f64 = raw.iter().map(|l| super::map::luminance(l.rgb)).sum();
-    let lights = merge::merge_dim(raw, options.dim_fraction * total / n as f64);
-    LightSet::new(lights, map, cap)
+    n.clamp(1, MAX_EXTRACTED_LIGHTS)
 }
 
-/// The lights before merging, and the polar cap they stand for. With a band under the
-/// horizon, the partitioning methods split the hemisphere and the band separately, the lights
-/// shared out by energy: a region across the horizon would put the band's light above it,
-/// where it also reaches the ground and the objects' lowest points. The uniform grid keeps to
-/// the hemisphere (its cells would straddle the horizon).
-fn place(
-    map: &EnvMap,
+/// `raw`, `n` lights placed over `cap` (where the map integrates to `map_integral_rgb`), with
+/// those below `dim_fraction` of the mean light merged into their neighbours.
+fn merged(
+    raw: Vec<Light>,
+    map_integral_rgb: [f64; 3],
+    cap: PolarCap,
     n: usize,
-    method: Method,
-    hemisphere: Hemisphere,
-    options: &ExtractOptions,
-) -> (Vec<Light>, PolarCap) {
-    let partition = |n: usize, rows: std::ops::Range<usize>| {
-        let geometry = region::Geometry::new(map, rows);
-        let regions = match method {
-            Method::MedianCut => median_cut::regions(map, &geometry, n),
-            _ => variance::regions(map, &geometry, n),
+    dim_fraction: f64,
+) -> LightSet {
+    let total: f64 = raw.iter().map(|l| super::map::luminance(l.rgb)).sum();
+    let lights = merge::merge_dim(raw, dim_fraction * total / n as f64);
+    LightSet::new(lights, map_integral_rgb, cap)
+}
+
+/// A map split into regions by a partitioning method (median cut, variance minimisation),
+/// kept so that further light sets of the same regions cost a pass over their rows instead
+/// of a new partition: each accumulated frame of a still view draws its lights from the same
+/// regions ([`LightPosition::Stratified`]), which for a 2048 x 1024 map saves ~0.1 s a frame.
+pub struct Partition {
+    bands: Vec<(region::Geometry, Vec<region::SampledRegion>)>,
+    cap: PolarCap,
+    /// `sum L dw` of the map over `cap`.
+    map_integral_rgb: [f64; 3],
+    /// The number of lights asked for (before merging).
+    n: usize,
+    dim_fraction: f64,
+    /// The size of the map it was made from: [`Partition::lights`] needs the same map.
+    size: (usize, usize),
+}
+
+impl Partition {
+    /// Partitions `map` into (at most) `n` regions by `method` (a partitioning method: the
+    /// uniform grid is treated as median cut) over `hemisphere` and the band under its
+    /// horizon. With a band, the hemisphere and the band are partitioned apart, the lights
+    /// shared out by energy: a region across the horizon would put the band's light above it,
+    /// where it also reaches the ground and the objects' lowest points.
+    pub fn new(
+        map: &EnvMap,
+        n: usize,
+        method: Method,
+        hemisphere: Hemisphere,
+        options: &ExtractOptions,
+    ) -> Partition {
+        let n = clamp_light_count(n);
+        let band = |n: usize, rows: std::ops::Range<usize>| {
+            let geometry = region::Geometry::new(map, rows);
+            let rects = match method {
+                Method::VarianceMin => variance::regions(map, &geometry, n),
+                Method::MedianCut | Method::Uniform => median_cut::regions(map, &geometry, n),
+            };
+            let regions = rects
+                .into_iter()
+                .map(|r| region::SampledRegion::new(map, &geometry, r))
+                .collect();
+            (geometry, regions)
         };
-        region::lights_from_regions(map, &geometry, &regions, options.position)
-    };
-    let upper = hemisphere.cap();
-    if method == Method::Uniform {
-        return (uniform::lights(map, n, upper), upper);
+        let upper = hemisphere.cap();
+        let widened = hemisphere.widened(options.below_horizon);
+        let (upper_rows, band_rows) = (upper.rows(map.height), widened.rows(map.height));
+        let (upper_integral, widened_integral) =
+            (map.integral_over(upper), map.integral_over(widened));
+        let luminance_of = |rgb: [f64; 3]| super::map::luminance(rgb.map(|c| c as f32));
+        let total = luminance_of(widened_integral);
+        let band_energy = total - luminance_of(upper_integral);
+        let band_lights = if band_rows > upper_rows && band_energy > 0.0 && n >= 2 {
+            ((n as f64 * band_energy / total).round() as usize).clamp(1, n - 1)
+        } else {
+            0
+        };
+        let (bands, cap, map_integral_rgb) = if band_lights == 0 {
+            (vec![band(n, 0..upper_rows)], upper, upper_integral)
+        } else {
+            let bands = vec![
+                band(n - band_lights, 0..upper_rows),
+                band(band_lights, upper_rows..band_rows),
+            ];
+            (bands, widened, widened_integral)
+        };
+        Partition {
+            bands,
+            cap,
+            map_integral_rgb,
+            n,
+            dim_fraction: options.dim_fraction,
+            size: (map.width, map.height),
+        }
     }
-    let widened = hemisphere.widened(options.below_horizon);
-    let (upper_rows, band_rows) = (upper.rows(map.height), widened.rows(map.height));
-    let luminance_of =
-        |cap: PolarCap| super::map::luminance(map.integral_over(cap).map(|c| c as f32));
-    let total = luminance_of(widened);
-    let band_energy = total - luminance_of(upper);
-    let band_lights = if band_rows > upper_rows && band_energy > 0.0 && n >= 2 {
-        ((n as f64 * band_energy / total).round() as usize).clamp(1, n - 1)
-    } else {
-        0
-    };
-    if band_lights == 0 {
-        return (partition(n, 0..upper_rows), upper);
+
+    /// One light per region at `position`, dim ones merged: `map` must be the map the
+    /// partition was made from.
+    pub fn lights(&self, map: &EnvMap, position: LightPosition) -> LightSet {
+        assert_eq!(
+            (map.width, map.height),
+            self.size,
+            "a partition's lights come from the map it was made from"
+        );
+        let raw = self
+            .bands
+            .iter()
+            .flat_map(|(geometry, regions)| {
+                regions
+                    .iter()
+                    .map(move |r| r.light(map, geometry, position))
+            })
+            .collect();
+        merged(
+            raw,
+            self.map_integral_rgb,
+            self.cap,
+            self.n,
+            self.dim_fraction,
+        )
     }
-    let mut lights = partition(n - band_lights, 0..upper_rows);
-    lights.extend(partition(band_lights, upper_rows..band_rows));
-    (lights, widened)
 }
 
 impl LightSet {
-    /// Wraps `lights` placed over `cap` of `map`, summing their energy and the map's.
-    pub fn new(lights: Vec<Light>, map: &EnvMap, cap: PolarCap) -> LightSet {
+    /// Wraps `lights` placed over `cap`, where the map integrates to `map_integral_rgb`,
+    /// summing their energy.
+    pub fn new(lights: Vec<Light>, map_integral_rgb: [f64; 3], cap: PolarCap) -> LightSet {
         let mut total_rgb = [0.0; 3];
         for light in &lights {
             for (sum, &c) in total_rgb.iter_mut().zip(&light.rgb) {
@@ -214,7 +293,7 @@ impl LightSet {
         LightSet {
             lights,
             total_rgb,
-            map_integral_rgb: map.integral_over(cap),
+            map_integral_rgb,
             cap,
         }
     }

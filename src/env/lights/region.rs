@@ -196,28 +196,88 @@ impl PartialEq for Pending {
 
 impl Eq for Pending {}
 
-/// One light per region, summed texel by texel (not from a table) so that the lights
-/// together carry the hemisphere's integral to rounding: `rgb` is `sum L dw` over the
-/// region and `dir` its luminance-weighted centroid on the sphere, `normalize(sum Y w dw)`
-/// (the region's solid-angle centroid when it is black); or, for
-/// [`LightPosition::Stratified`], a texel drawn from the region's energy ([`sampled_light`]).
-pub(super) fn lights_from_regions(
-    map: &EnvMap,
-    geometry: &Geometry,
-    regions: &[Rect],
-    position: LightPosition,
-) -> Vec<Light> {
-    regions
-        .iter()
-        .map(|r| match position {
+/// A region of a partition, with its energy `sum Y dw` summed row by row so that a light can
+/// be drawn from it ([`SampledRegion::light`]) without summing its texels again.
+pub(super) struct SampledRegion {
+    rect: Rect,
+    /// `row_ends[i]`: the energy of the region's rows `y0..=y0 + i`.
+    row_ends: Vec<f64>,
+}
+
+impl SampledRegion {
+    pub fn new(map: &EnvMap, geometry: &Geometry, rect: Rect) -> SampledRegion {
+        let mut sum = 0.0;
+        let row_ends = (rect.y0..rect.y1)
+            .map(|y| {
+                sum += (rect.x0..rect.x1)
+                    .map(|x| texel_energy(map, geometry, x, y))
+                    .sum::<f64>();
+                sum
+            })
+            .collect();
+        SampledRegion { rect, row_ends }
+    }
+
+    /// The region's light: at its centroid, or for [`LightPosition::Stratified`] at a texel
+    /// drawn from its energy ([`SampledRegion::sampled_light`]). Either way summed texel by
+    /// texel (not from a table) so that the lights together carry the hemisphere's integral
+    /// to rounding.
+    pub fn light(&self, map: &EnvMap, geometry: &Geometry, position: LightPosition) -> Light {
+        match position {
             LightPosition::Stratified { frame, of } => {
-                let u = stratum(*r, frame, of);
-                sampled_light(map, geometry, *r, u)
-                    .unwrap_or_else(|| centroid_light(map, geometry, r))
+                let u = stratum(self.rect, frame, of);
+                self.sampled_light(map, geometry, u)
+                    .unwrap_or_else(|| centroid_light(map, geometry, &self.rect))
             }
-            LightPosition::Centroid => centroid_light(map, geometry, r),
+            LightPosition::Centroid => centroid_light(map, geometry, &self.rect),
+        }
+    }
+
+    /// The light at the texel where the region's cumulative energy (row by row) passes the
+    /// fraction `u`, carrying that texel's radiance divided by its share of the region's
+    /// energy: `L(t) Y_r / Y(t)`. The mean over uniform `u` of such a light's response
+    /// `f(w) rgb` is the region's `sum L f dw` exactly, for any response `f` (shadowed, clamped
+    /// cosines included), which a light at the centroid only approximates. `None` for a black
+    /// region.
+    fn sampled_light(&self, map: &EnvMap, geometry: &Geometry, u: f64) -> Option<Light> {
+        let r = self.rect;
+        let total = *self.row_ends.last()?;
+        if total <= 0.0 {
+            return None;
+        }
+        let target = u * total;
+        // The first row whose end passes the target has energy (rounding can leave the target
+        // at the very end: then the last row with energy).
+        let row = self
+            .row_ends
+            .partition_point(|&end| end <= target)
+            .min(self.row_ends.partition_point(|&end| end < total));
+        let y = r.y0 + row;
+        let mut sum = if row == 0 {
+            0.0
+        } else {
+            self.row_ends[row - 1]
+        };
+        let energy = |x: usize| texel_energy(map, geometry, x, y);
+        let x = (r.x0..r.x1)
+            .find(|&x| {
+                let e = energy(x);
+                sum += e;
+                e > 0.0 && sum > target
+            })
+            .or_else(|| (r.x0..r.x1).rev().find(|&x| energy(x) > 0.0))?;
+        let texel = map.texels[y * map.width + x];
+        let scale = total / energy(x) * geometry.dw[y];
+        Some(Light {
+            dir: geometry.direction(x, y).as_vec3(),
+            rgb: texel.map(|c| (f64::from(c) * scale) as f32),
         })
-        .collect()
+    }
+}
+
+/// A texel's energy `Y dw`.
+fn texel_energy(map: &EnvMap, geometry: &Geometry, x: usize, y: usize) -> f64 {
+    luminance(map.texels[y * map.width + x]) * geometry.dw[y]
 }
 
 /// Frame `frame`'s point in [0, 1) of `of` strata, the strata shifted by an offset hashed
@@ -230,37 +290,6 @@ fn stratum(r: Rect, frame: u32, of: u32) -> f64 {
     h ^= h >> 31;
     let offset = (h >> 11) as f64 / (1u64 << 53) as f64;
     ((f64::from(frame % of.max(1)) + offset) / f64::from(of.max(1))).fract()
-}
-
-/// The light of region `r` at the texel where the region's cumulative energy `sum Y dw`
-/// (row by row) passes the fraction `u`, carrying that texel's radiance divided by its share
-/// of the region's energy: `L(t) Y_r / Y(t)`. The mean over uniform `u` of such a light's
-/// response `f(w) rgb` is the region's `sum L f dw` exactly, for any response `f` (shadowed,
-/// clamped cosines included), which a light at the centroid only approximates. `None` for a
-/// black region.
-fn sampled_light(map: &EnvMap, geometry: &Geometry, r: Rect, u: f64) -> Option<Light> {
-    let energy = |x: usize, y: usize| luminance(map.texels[y * map.width + x]) * geometry.dw[y];
-    let texels = || (r.y0..r.y1).flat_map(|y| (r.x0..r.x1).map(move |x| (x, y)));
-    let total: f64 = texels().map(|(x, y)| energy(x, y)).sum();
-    if total <= 0.0 {
-        return None;
-    }
-    let target = u * total;
-    let mut sum = 0.0;
-    let (x, y) = texels()
-        .find(|&(x, y)| {
-            let e = energy(x, y);
-            sum += e;
-            e > 0.0 && sum > target
-        })
-        // Rounding can leave `target` at the very end: the last texel with energy.
-        .or_else(|| texels().rev().find(|&(x, y)| energy(x, y) > 0.0))?;
-    let texel = map.texels[y * map.width + x];
-    let scale = total / energy(x, y) * geometry.dw[y];
-    Some(Light {
-        dir: geometry.direction(x, y).as_vec3(),
-        rgb: texel.map(|c| (f64::from(c) * scale) as f32),
-    })
 }
 
 /// The light at region `r`'s luminance-weighted centroid, carrying its `sum L dw`.
