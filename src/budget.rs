@@ -13,6 +13,11 @@
 //! triangles and R the shadow-map side: a fixed cost, the G-buffer and environment per sample,
 //! the light batches per light and pixel, the shadow passes per map and triangle and per map
 //! texel. The file records how far the model was off on the renders it was fitted to.
+//!
+//! The model predicts a warm frame: the calibration renders many configurations in one process,
+//! so all but its first render find their pipelines drawn with before. A process's first frame
+//! can cost more on drivers that compile shader variants at the first draw (llvmpipe: about
+//! twice a warm frame of the references); the README gives the measurements.
 
 use std::path::Path;
 
