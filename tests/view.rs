@@ -130,9 +130,9 @@ fn three_frames_in_a_virtual_window() {
     }
 }
 
-/// `--screenshot` writes the last presented image, at the window's size; `--no-ui` is
-/// accepted (there is no overlay yet); a screenshot path that is not a PNG is refused in one
-/// line before a window opens, and nothing is written.
+/// `--screenshot` writes the last presented image, at the window's size; a screenshot path
+/// that is not a PNG is refused in one line before a window opens, and nothing is written.
+/// The overlay is in the presented image unless `--no-ui` starts without it.
 #[test]
 fn a_scripted_run_writes_its_last_frame() {
     if !on_path("xvfb-run") {
@@ -164,6 +164,23 @@ fn a_scripted_run_writes_its_last_frame() {
     assert_eq!((image.width(), image.height()), (96, 64));
     let first = image.get_pixel(0, 0);
     assert!(image.pixels().any(|p| p != first), "a uniform screenshot");
+    let with_overlay = dir.join("overlay.png");
+    let shown = [PROBELIGHT, "view", "--frames", "3", "--screenshot"];
+    xvfb_run(
+        &[&shown[..], &[with_overlay.to_str().unwrap()], &small].concat(),
+        &[],
+    );
+    let overlay = image::open(&with_overlay).expect("a PNG").to_rgba8();
+    assert_eq!((overlay.width(), overlay.height()), (96, 64));
+    let differing = image
+        .pixels()
+        .zip(overlay.pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        differing > 96 * 64 / 4,
+        "the overlay changed only {differing} pixels"
+    );
     let jpeg = dir.join("shot.jpg");
     // Refused before a display is needed.
     let output = validated(PROBELIGHT)
@@ -182,8 +199,9 @@ fn a_scripted_run_writes_its_last_frame() {
     assert!(!jpeg.exists());
 }
 
-/// Drives a window with synthetic input: drag, wheel, the S/G/+/- keys, a resize (the
-/// swapchain must be rebuilt at the new size), then Esc. `$0` is the binary.
+/// Drives a window with synthetic input: a click on the overlay, F1 (hides it), drag, wheel,
+/// the S/G/+/- keys, F1 and H (the overlay and the key help), a resize (the swapchain must be
+/// rebuilt at the new size), then Esc. `$0` is the binary.
 const SESSION: &str = r#"
 timeout 120 "$0" view --width 96 --height 64 --lights 4 --shadow-res 256 & pid=$!
 for i in $(seq 100); do
@@ -193,10 +211,12 @@ for i in $(seq 100); do
 done
 [ -n "$wid" ] || { kill $pid; echo "no window appeared" >&2; exit 90; }
 sleep 1
+xdotool mousemove --window $wid 20 20 click 1
+xdotool windowfocus --sync $wid key F1
 xdotool mousemove --window $wid 40 30 mousedown 1
 for i in 1 2 3; do xdotool mousemove_relative -- 10 4; sleep 0.1; done
 xdotool mouseup 1 click 4 click 5
-xdotool windowfocus --sync $wid key s key g key plus key minus
+xdotool windowfocus --sync $wid key s key g key plus key minus key F1 key h
 xdotool windowsize --sync $wid 120 90
 sleep 2
 xdotool key Escape

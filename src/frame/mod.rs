@@ -99,7 +99,7 @@ pub struct FrameGraph {
 
 /// Declares every pass up to tone mapping; returns the graph, the HDR image as it enters tone
 /// mapping and the tone-mapped image. What reads them ([`declare`]: a readback;
-/// [`declare_presented`]: a window) decides which passes survive culling.
+/// [`present`]: a window) decides which passes survive culling.
 pub fn declare_shaded(
     renderer: &Renderer,
     scene: &SceneGpu,
@@ -339,23 +339,20 @@ pub fn declare(
     }
 }
 
-/// Declares the frame for a window: [`declare_shaded`], then a blit of the tone-mapped image
-/// into an imported swapchain image of `swapchain_format`, which the graph leaves in
-/// `PRESENT_SRC_KHR`. Returns the frame and the id to import the swapchain image under.
-pub fn declare_presented(
-    renderer: &Renderer,
-    scene: &SceneGpu,
-    settings: &FrameSettings,
+/// Ends a window's frame (after [`declare_shaded`] and what the window draws onto its
+/// tone-mapped image): a blit of `ldr` into an imported swapchain image of
+/// `swapchain_format`, which the graph leaves in `PRESENT_SRC_KHR`. Returns the id to import
+/// the swapchain image under.
+pub fn present(
+    graph: &mut RenderGraph<RecordCtx>,
+    ldr: &ImageHandle,
     swapchain_format: vk::Format,
-    caches: &mut FrameCaches,
-) -> (Shaded, ResourceId) {
-    let mut shaded = declare_shaded(renderer, scene, settings, caches);
-    let (swapchain_id, swapchain) = present::add(&mut shaded.graph, &shaded.ldr, swapchain_format);
-    shaded
-        .graph
+) -> ResourceId {
+    let (swapchain_id, swapchain) = present::add(graph, ldr, swapchain_format);
+    graph
         .add_pass("present", PassKind::Graphics)
         .present(swapchain);
-    (shaded, swapchain_id)
+    swapchain_id
 }
 
 fn texel_bytes(format: vk::Format) -> u64 {

@@ -43,6 +43,14 @@ impl std::str::FromStr for GBufferLayout {
 }
 
 impl GBufferLayout {
+    /// The command line's name: `lean` or `paper`.
+    pub fn name(self) -> &'static str {
+        match self {
+            GBufferLayout::Lean => "lean",
+            GBufferLayout::Paper => "paper",
+        }
+    }
+
     /// Formats of the colour targets, in shader output order (`gbuffer.frag`).
     fn color_formats(self) -> &'static [vk::Format] {
         match self {

@@ -34,8 +34,8 @@ pub struct ViewArgs {
     /// At exit, write the last presented image as a PNG (scripted runs: with `--frames N`).
     #[cfg_attr(feature = "cli", arg(long, value_name = "FILE.png"))]
     pub screenshot: Option<PathBuf>,
-    /// Start without the overlay. The window has none yet (its state is in the title bar);
-    /// accepted so that scripts written to the contract run.
+    /// Start without the overlay (frame rate, per-pass GPU times, memory and controls); F1
+    /// shows and hides it.
     #[cfg_attr(feature = "cli", arg(long))]
     pub no_ui: bool,
 }

@@ -30,6 +30,12 @@ impl App {
                     None => Some(self.glow),
                 };
             }
+            Key::Named(NamedKey::F1) => {
+                if let Some(overlay) = self.overlay.as_mut() {
+                    overlay.visible = !overlay.visible;
+                }
+            }
+            Key::Character("h" | "H") => self.help = !self.help,
             Key::Character("+" | "=") => self.settings.exposure *= EXPOSURE_STEP,
             Key::Character("-" | "_") => self.settings.exposure /= EXPOSURE_STEP,
             _ => {}
@@ -62,6 +68,15 @@ impl ApplicationHandler for App {
     }
 
     fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        if let (Some(overlay), Some(target)) = (self.overlay.as_mut(), self.target.as_ref()) {
+            let response = overlay.on_window_event(&target.window, &event);
+            if response.repaint {
+                target.window.request_redraw();
+            }
+            if response.consumed {
+                return;
+            }
+        }
         match event {
             WindowEvent::CloseRequested => event_loop.exit(),
             WindowEvent::Resized(_) => {

@@ -1,5 +1,5 @@
 //! `probelight view`: the frame in a window. Every redraw declares the frame as a render graph
-//! that ends in the window's swapchain image (`frame::declare_presented`), compiles it (or gets
+//! that ends in the window's swapchain image (`frame::present`), compiles it (or gets
 //! back the plan of a recent frame of the same shape), and queues it without waiting: two
 //! frames are in flight, each in its own slot (`slots.rs`: command buffer, fence, semaphores,
 //! and an executor that keeps its transient images and query pool). The shadow maps live in a
@@ -7,17 +7,17 @@
 //! lives in a [`RunningMean`]: a redraw after an exposure or glow change only post-processes it.
 //!
 //! Input (`input.rs`): drag with the left mouse button to orbit around the camera target, the
-//! wheel to zoom, `S` and `G` to toggle shadows and glow, `+`/`-` to change the exposure, `Esc`
-//! or `Q` to quit. The title shows the time a frame takes.
+//! wheel to zoom, `S` and `G` to toggle shadows and glow, `+`/`-` to change the exposure, F1
+//! for the overlay (`overlay.rs`, `panel.rs`: times, memory and controls), H for the keys,
+//! `Esc` or `Q` to quit. The title shows the time a frame takes.
 
 use std::time::Instant;
 
-use anyhow::{anyhow, bail, Context as _, Result};
+use anyhow::{anyhow, bail, Result};
 use ash::vk;
-use raw_window_handle::{HasDisplayHandle, HasWindowHandle, RawDisplayHandle};
-use winit::dpi::{PhysicalPosition, PhysicalSize};
+use raw_window_handle::{HasDisplayHandle, RawDisplayHandle};
+use winit::dpi::PhysicalPosition;
 use winit::event_loop::{ActiveEventLoop, EventLoop};
-use winit::window::Window;
 
 use crate::accumulate;
 use crate::frame::{self, FrameSettings, Output};
@@ -27,21 +27,27 @@ use crate::passes::accumulate::RunningMean;
 use crate::passes::glow::GlowSettings;
 use crate::passes::shadow::ShadowCache;
 use crate::renderer::{Renderer, SceneGpu, DEFAULT_HDR_FORMAT};
-use crate::vk::swapchain::{self, Acquired, Surface, Swapchain};
+use crate::vk::swapchain::{self, Acquired};
 use crate::vk::{ContextOptions, ExecuteOptions, Imports, Submission};
 
 mod args;
+mod controls;
 mod input;
 mod orbit;
+mod overlay;
+mod panel;
 mod screenshot;
 mod slots;
 mod stats;
+mod window;
 
 pub use args::ViewArgs;
 pub use orbit::Orbit;
+use overlay::Overlay;
 use screenshot::Screenshots;
 use slots::FrameSlots;
 use stats::FrameStats;
+use window::{extent_of, WindowTarget};
 
 /// Frames a still view refines itself for, unless `--accumulate` says otherwise.
 pub const DEFAULT_REFINEMENT_FRAMES: u32 = 64;
@@ -71,6 +77,7 @@ pub fn run(args: &ViewArgs, mut context: ContextOptions) -> Result<()> {
     let device = crate::vk::DeviceInfo::of(&renderer.ctx);
     let mut app = App::new(job, renderer, settings, display, args.frames)?;
     app.orbit_per_frame = args.orbit.unwrap_or(0.0).to_radians();
+    app.overlay_at_start = !args.no_ui;
     crate::accumulate::check_frames(args.accumulate)?;
     app.accumulate_limit = args.accumulate;
     app.screenshots = args
@@ -116,13 +123,6 @@ enum Drawn {
     Hidden,
 }
 
-/// The window and what presents into it. Declared in destruction order.
-struct WindowTarget {
-    swapchain: Swapchain,
-    surface: Surface,
-    window: Window,
-}
-
 struct App {
     job: Job,
     renderer: Renderer,
@@ -148,6 +148,15 @@ struct App {
     lights_frame: u32,
     /// Where a still view's further light sets come from.
     frame_lights: accumulate::FrameLights,
+    /// The lights must be uploaded again (the overlay changed their placement or maps).
+    lights_stale: bool,
+    overlay: Option<Overlay>,
+    /// Whether the overlay shows when the window opens (`--no-ui`: not).
+    overlay_at_start: bool,
+    /// The key help is shown (H).
+    help: bool,
+    /// The last frame's transient memory, for the overlay.
+    memory: Option<probelight_graph::MemoryReport>,
     /// The camera or the output size changed since the frame data was written.
     camera_stale: bool,
     orbit: Orbit,
@@ -188,6 +197,11 @@ impl App {
             accumulate_limit: 1,
             lights_frame: 0,
             frame_lights: Default::default(),
+            lights_stale: false,
+            overlay: None,
+            overlay_at_start: true,
+            help: false,
+            memory: None,
             camera_stale: true,
             orbit,
             dragging: false,
@@ -218,6 +232,8 @@ impl App {
             self.error = screenshots.write().err();
         }
         self.slots.destroy(ctx);
+        // The painter's Vulkan objects go with it; nothing is in flight any more.
+        self.overlay = None;
         if let Some(mut screenshots) = self.screenshots.take() {
             screenshots.destroy(ctx);
         }
@@ -239,58 +255,14 @@ impl App {
         Ok(self.stats)
     }
 
-    /// Destroys the swapchain and the surface, then the window. Called while the event loop
-    /// (and with it the display connection) still exists.
-    fn close_window(&mut self) {
-        if let Some(WindowTarget {
-            mut swapchain,
-            surface,
-            window,
-        }) = self.target.take()
-        {
-            swapchain.destroy(&self.renderer.ctx);
-            surface.destroy();
-            drop(window);
-        }
-    }
-
     fn fail(&mut self, event_loop: &ActiveEventLoop, error: anyhow::Error) {
         self.error.get_or_insert(error);
         event_loop.exit();
     }
 
-    fn open_window(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {
-        let attributes = Window::default_attributes()
-            .with_title("probelight")
-            .with_inner_size(PhysicalSize::new(self.settings.width, self.settings.height));
-        let window = event_loop
-            .create_window(attributes)
-            .context("cannot create the window")?;
-        let handle = window
-            .window_handle()
-            .map_err(|e| anyhow!("no window handle: {e}"))?
-            .as_raw();
-        let ctx = &self.renderer.ctx;
-        // SAFETY: `close_window` destroys the surface before the window, from `exiting`, while
-        // the event loop still holds the display connection.
-        let surface = unsafe { Surface::new(ctx, self.display, handle)? };
-        let swapchain = match Swapchain::new(ctx, &surface, extent_of(window.inner_size())) {
-            Ok(swapchain) => swapchain,
-            Err(e) => {
-                surface.destroy();
-                return Err(e);
-            }
-        };
-        self.target = Some(WindowTarget {
-            swapchain,
-            surface,
-            window,
-        });
-        Ok(())
-    }
-
     /// Renders and presents one frame, if the window can show one.
     fn draw(&mut self) -> Result<Drawn> {
+        let overlay_frame = self.run_overlay()?;
         let Some(target) = self.target.as_mut() else {
             return Ok(Drawn::Hidden);
         };
@@ -346,7 +318,7 @@ impl App {
         }
         if let Some(scene) = self.scene.as_mut().filter(|_| !finished) {
             let view_proj = self.job.view_projection(&self.settings);
-            if k == 0 && self.lights_frame == 0 {
+            if k == 0 && self.lights_frame == 0 && !self.lights_stale {
                 scene.set_camera(view_proj, self.job.scene.camera.position);
             } else {
                 let (job, (w, h)) = (&self.job, (self.settings.width, self.settings.height));
@@ -359,6 +331,7 @@ impl App {
                     &self.job.scene_inputs(&self.settings, &lights, view_proj),
                 )?;
                 self.lights_frame = k;
+                self.lights_stale = false;
             }
         }
         let Some(scene) = self.scene.as_ref() else {
@@ -381,24 +354,25 @@ impl App {
             mean: self.mean.as_mut(),
             executor: None,
         };
-        let (mut shaded, swapchain_id) = frame::declare_presented(
-            &self.renderer,
-            scene,
-            &self.settings,
-            target.swapchain.format,
-            &mut caches,
-        );
+        let mut shaded = frame::declare_shaded(&self.renderer, scene, &self.settings, &mut caches);
+        let repaint = overlay_frame.as_ref().is_some_and(|f| f.repaint);
+        let ldr = match (self.overlay.as_ref(), overlay_frame) {
+            (Some(overlay), Some(f)) => overlay.declare(&mut shaded.graph, shaded.ldr.clone(), f),
+            _ => shaded.ldr.clone(),
+        };
         let size = (self.settings.width, self.settings.height);
         let screenshot = match self.screenshots.as_mut() {
-            Some(s) => Some(s.declare(ctx, &mut shaded.graph, &shaded.ldr, slot, size)?),
+            Some(s) => Some(s.declare(ctx, &mut shaded.graph, &ldr, slot, size)?),
             None => None,
         };
+        let swapchain_id = frame::present(&mut shaded.graph, &ldr, target.swapchain.format);
         let mut compiled = frame::compile(
             &self.renderer,
             shaded.graph,
             &self.settings,
             Some(&mut frame_slot.executor.plans),
         )?;
+        self.memory = Some(compiled.plan.memory.clone());
         // No image view: the graph only blits into the swapchain image.
         let imports = caches.imports(
             Imports {
@@ -448,6 +422,9 @@ impl App {
             self.orbit.yaw += self.orbit_per_frame;
             self.camera_stale = true;
         }
+        if repaint {
+            target.window.request_redraw();
+        }
         let refinement = match &self.mean {
             Some(mean) if mean.limit <= 1 => String::new(),
             Some(mean) if mean.is_finished() => format!(", refined ({} frames)", mean.frames),
@@ -488,12 +465,5 @@ fn on_off(on: bool) -> &'static str {
         "on"
     } else {
         "off"
-    }
-}
-
-fn extent_of(size: PhysicalSize<u32>) -> vk::Extent2D {
-    vk::Extent2D {
-        width: size.width,
-        height: size.height,
     }
 }

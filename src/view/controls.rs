@@ -1,0 +1,208 @@
+//! The overlay's controls applied to the window: each change invalidates only what depends on
+//! it. A new light placement, shadow-map size or count, or the reflection switch re-uploads
+//! the lights (their shadow maps are then re-rendered); anything else the shaded image depends
+//! on restarts the still view's mean; exposure and glow only post-process the kept image.
+
+use anyhow::Result;
+
+use super::overlay::OverlayFrame;
+use super::panel::{self, Controls, Readout};
+use super::App;
+use crate::env::LightPosition;
+use crate::frame::{Output, SsaaShading};
+
+impl App {
+    /// Runs the overlay's user interface (when it is shown) and applies what it changed.
+    pub(super) fn run_overlay(&mut self) -> Result<Option<OverlayFrame>> {
+        let mut controls = self.controls();
+        let before = controls.clone();
+        let (Some(overlay), Some(target)) = (self.overlay.as_mut(), self.target.as_ref()) else {
+            return Ok(None);
+        };
+        let readout = Readout {
+            width: self.settings.width,
+            height: self.settings.height,
+            lights_placed: self.job.lights.lights.len() as u32,
+            frames: &self.stats.timings[self.stats.timings.len().saturating_sub(panel::HISTORY)..],
+            memory: self.memory.as_ref(),
+            refinement: self
+                .mean
+                .as_ref()
+                .filter(|m| m.limit > 1)
+                .map(|m| (m.frames, m.limit)),
+        };
+        let help = self.help;
+        let frame = overlay.run(&self.renderer.ctx, &target.window, |ui| {
+            panel::show(ui, &mut controls, &readout, help)
+        })?;
+        if controls != before {
+            self.apply(&before, &controls)?;
+        }
+        Ok(frame)
+    }
+
+    fn controls(&self) -> Controls {
+        let s = &self.settings;
+        let render = &self.job.scene.file.render;
+        Controls {
+            lights: render.lights,
+            method: self.job.method,
+            shadows: s.shadows,
+            shadow_resolution: s.shadow_resolution,
+            shadow_maps: s.shadow_maps,
+            batch: s.batch,
+            ssaa: s.ssaa,
+            ssaa_edges_only: s.ssaa_shading == SsaaShading::Edges,
+            gbuffer: s.gbuffer,
+            reflection: render.reflection,
+            exposure: s.exposure,
+            auto_exposure: s.auto_exposure,
+            glow: s.glow.is_some(),
+            glow_strength: self.glow.strength,
+            glow_levels: self.glow.levels,
+            accumulate: self.accumulate_limit,
+        }
+    }
+
+    fn apply(&mut self, old: &Controls, new: &Controls) -> Result<()> {
+        let placed = |app: &App| (app.job.lights.lights.len() as u32).max(1);
+        if (new.lights, new.method) != (old.lights, old.method) {
+            let job = &mut self.job;
+            job.scene.file.render.lights = new.lights;
+            job.method = new.method;
+            let n = new.lights as usize;
+            job.lights =
+                job.extract_lights(&job.environment, n, new.method, LightPosition::Centroid);
+            self.frame_lights = Default::default();
+            // The shadow maps and batches follow the new count as they would at start-up.
+            let fresh = self.job.settings(Output::Ldr)?;
+            self.settings.shadow_maps = fresh.shadow_maps;
+            self.settings.batch = fresh.batch;
+        } else {
+            self.settings.shadow_maps = new.shadow_maps.clamp(1, placed(self));
+            self.settings.batch = new.batch.clamp(1, placed(self));
+        }
+        let s = &mut self.settings;
+        s.shadows = new.shadows;
+        s.shadow_resolution = new.shadow_resolution;
+        s.ssaa = new.ssaa;
+        s.ssaa_shading = if new.ssaa_edges_only {
+            SsaaShading::Edges
+        } else {
+            SsaaShading::EverySample
+        };
+        s.gbuffer = new.gbuffer;
+        self.job.scene.file.render.reflection = new.reflection;
+        s.exposure = new.exposure;
+        s.auto_exposure = new.auto_exposure;
+        self.glow.strength = new.glow_strength;
+        self.glow.levels = new.glow_levels;
+        s.glow = new.glow.then_some(self.glow);
+        self.accumulate_limit = new.accumulate;
+
+        let changed = Invalidated::by(old, new);
+        self.lights_stale |= changed.lights;
+        if let Some(mean) = self.mean.as_mut().filter(|_| changed.shaded_image) {
+            // The limit also sets how the light sets are stratified: a new one starts over.
+            mean.limit = self.accumulate_limit;
+            mean.restart();
+        }
+        Ok(())
+    }
+}
+
+/// What a change of the controls invalidates.
+#[derive(Debug, PartialEq)]
+struct Invalidated {
+    /// The lights and their shadow data must be uploaded again (their maps re-rendered).
+    lights: bool,
+    /// The shaded image the still view's mean is of: the mean starts over.
+    shaded_image: bool,
+}
+
+impl Invalidated {
+    fn by(old: &Controls, new: &Controls) -> Invalidated {
+        let lights = |c: &Controls| {
+            (
+                c.lights,
+                c.method,
+                c.shadow_resolution,
+                c.shadow_maps,
+                c.reflection,
+            )
+        };
+        // Everything but exposure and glow changes the shaded image.
+        let with_old_post = Controls {
+            exposure: old.exposure,
+            auto_exposure: old.auto_exposure,
+            glow: old.glow,
+            glow_strength: old.glow_strength,
+            glow_levels: old.glow_levels,
+            ..new.clone()
+        };
+        Invalidated {
+            lights: lights(old) != lights(new),
+            shaded_image: with_old_post != *old,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Controls, Invalidated};
+    use crate::env::Method;
+    use crate::passes::gbuffer::GBufferLayout;
+
+    fn controls() -> Controls {
+        Controls {
+            lights: 64,
+            method: Method::MedianCut,
+            shadows: true,
+            shadow_resolution: 1024,
+            shadow_maps: 32,
+            batch: 64,
+            ssaa: 1,
+            ssaa_edges_only: true,
+            gbuffer: GBufferLayout::Lean,
+            reflection: true,
+            exposure: 1.0,
+            auto_exposure: false,
+            glow: true,
+            glow_strength: 0.1,
+            glow_levels: 5,
+            accumulate: 64,
+        }
+    }
+
+    #[test]
+    fn each_control_invalidates_what_depends_on_it() {
+        let old = controls();
+        let check = |change: fn(&mut Controls), lights: bool, shaded_image: bool| {
+            let mut new = controls();
+            change(&mut new);
+            assert_eq!(
+                Invalidated::by(&old, &new),
+                Invalidated {
+                    lights,
+                    shaded_image
+                },
+                "{new:?}"
+            );
+        };
+        check(|c| c.exposure = 2.0, false, false);
+        check(|c| c.glow = false, false, false);
+        check(|c| c.glow_levels = 3, false, false);
+        check(|c| c.auto_exposure = true, false, false);
+        check(|c| c.lights = 128, true, true);
+        check(|c| c.method = Method::Uniform, true, true);
+        check(|c| c.shadow_resolution = 512, true, true);
+        check(|c| c.shadow_maps = 8, true, true);
+        check(|c| c.reflection = false, true, true);
+        check(|c| c.shadows = false, false, true);
+        check(|c| c.ssaa = 2, false, true);
+        check(|c| c.gbuffer = GBufferLayout::Paper, false, true);
+        check(|c| c.batch = 4, false, true);
+        check(|c| c.accumulate = 16, false, true);
+        check(|_| {}, false, false);
+    }
+}

@@ -1,0 +1,161 @@
+//! The window's overlay: an egui user interface (`panel.rs`) drawn by its own render-graph pass
+//! onto the tone-mapped image, before the blit into the swapchain (and before a screenshot's
+//! readback: a screenshot is the presented image). F1 hides and shows it; `view --no-ui`
+//! starts with it hidden.
+//!
+//! egui runs on the CPU before the frame is declared (its controls change the frame's
+//! settings); the painter (`egui-ash-renderer`) records its draws into the pass. Its vertex
+//! buffers are cycled per frame in flight; its textures (the font atlas) change rarely, and
+//! then only after the device is idle, as the frame in flight may be sampling them.
+
+use std::cell::RefCell;
+use std::rc::Rc;
+
+use anyhow::{anyhow, Result};
+use ash::vk;
+use egui_ash_renderer::{DynamicRendering, Options, RenderMode};
+use egui_winit::EventResponse;
+use probelight_graph::{ImageHandle, LoadOp, RenderGraph};
+use winit::event::WindowEvent;
+use winit::window::Window;
+
+use crate::passes::bound::BoundPass;
+use crate::passes::formats;
+use crate::vk::{Context, RecordCtx, FRAMES_IN_FLIGHT};
+
+type Painter = egui_ash_renderer::Renderer<egui_ash_renderer::allocator::DefaultAllocator>;
+
+pub struct Overlay {
+    egui: egui::Context,
+    input: egui_winit::State,
+    /// Shared with the frame's overlay pass, whose callback must own what it records with.
+    painter: Rc<RefCell<Painter>>,
+    pub visible: bool,
+}
+
+/// One frame's overlay, tessellated: what its pass draws.
+pub struct OverlayFrame {
+    primitives: Vec<egui::ClippedPrimitive>,
+    pixels_per_point: f32,
+    /// egui asks for another frame soon (an animation, a tooltip appearing).
+    pub repaint: bool,
+}
+
+impl Overlay {
+    pub fn new(ctx: &Context, window: &Window, visible: bool) -> Result<Overlay> {
+        let egui = egui::Context::default();
+        let max_texture_side = ctx.properties.limits.max_image_dimension2_d as usize;
+        let input = egui_winit::State::new(
+            egui.clone(),
+            egui::ViewportId::ROOT,
+            window,
+            Some(window.scale_factor() as f32),
+            None,
+            Some(max_texture_side),
+        );
+        let painter = Painter::with_default_allocator(
+            &ctx.instance,
+            ctx.physical_device,
+            ctx.device.clone(),
+            RenderMode::DynamicRendering(DynamicRendering {
+                color_attachment_format: formats::LDR,
+                depth_attachment_format: None,
+                stencil_attachment_format: None,
+            }),
+            Options {
+                in_flight_frames: FRAMES_IN_FLIGHT,
+                // The tone-mapped image is sRGB: the attachment encodes.
+                srgb_framebuffer: true,
+                ..Options::default()
+            },
+        )
+        .map_err(|e| anyhow!("cannot create the overlay's painter: {e}"))?;
+        Ok(Overlay {
+            egui,
+            input,
+            painter: Rc::new(RefCell::new(painter)),
+            visible,
+        })
+    }
+
+    /// Feeds a window event to egui (while shown): whether egui takes it (a click on the
+    /// panel), so that the view does not act on it too, and whether it wants a redraw.
+    pub fn on_window_event(&mut self, window: &Window, event: &WindowEvent) -> EventResponse {
+        if !self.visible {
+            return EventResponse::default();
+        }
+        self.input.on_window_event(window, event)
+    }
+
+    /// Runs the user interface `ui` for this frame and brings the painter's textures up to
+    /// date. None while hidden.
+    pub fn run(
+        &mut self,
+        ctx: &Context,
+        window: &Window,
+        ui: impl FnMut(&mut egui::Ui),
+    ) -> Result<Option<OverlayFrame>> {
+        if !self.visible {
+            return Ok(None);
+        }
+        let input = self.input.take_egui_input(window);
+        let output = self.egui.run_ui(input, ui);
+        self.input
+            .handle_platform_output(window, output.platform_output);
+        let mut textures = output.textures_delta;
+        let set: Vec<_> = textures.set.drain().collect();
+        let free: Vec<_> = textures.free.drain().collect();
+        if !set.is_empty() || !free.is_empty() {
+            // The frame in flight may sample the textures being replaced or freed.
+            unsafe { ctx.device.device_wait_idle()? };
+            let mut painter = self.painter.borrow_mut();
+            for (id, deltas) in set {
+                for delta in &deltas {
+                    painter
+                        .set_texture(ctx.queue, ctx.command_pool, id, delta)
+                        .map_err(|e| anyhow!("overlay texture upload: {e}"))?;
+                }
+            }
+            for id in free {
+                painter
+                    .free_texture(id)
+                    .map_err(|e| anyhow!("overlay texture: {e}"))?;
+            }
+        }
+        let repaint = output
+            .viewport_output
+            .get(&egui::ViewportId::ROOT)
+            .is_some_and(|v| v.repaint_delay.is_zero());
+        let primitives = self.egui.tessellate(output.shapes, output.pixels_per_point);
+        Ok(Some(OverlayFrame {
+            primitives,
+            pixels_per_point: output.pixels_per_point,
+            repaint,
+        }))
+    }
+
+    /// Declares the pass that draws `frame` onto `ldr`; returns the new version.
+    pub fn declare(
+        &self,
+        graph: &mut RenderGraph<RecordCtx>,
+        ldr: ImageHandle,
+        frame: OverlayFrame,
+    ) -> ImageHandle {
+        let mut pass = BoundPass::graphics(graph, "overlay");
+        let ldr = pass.color(ldr, LoadOp::Load);
+        let painter = Rc::clone(&self.painter);
+        pass.record(move |rec, _| {
+            let extent: vk::Extent2D = rec.render_extent;
+            let drawn = painter.borrow_mut().cmd_draw(
+                rec.cmd,
+                extent,
+                frame.pixels_per_point,
+                &frame.primitives,
+            );
+            if let Err(e) = drawn {
+                log::error!("overlay: {e}");
+            }
+        });
+        ldr
+    }
+}

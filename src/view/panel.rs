@@ -1,0 +1,293 @@
+//! What the overlay shows: the frame rate, each pass's GPU time over the last frames as
+//! stacked bars (the profiler's view), the transient memory, and the controls ([`Controls`]),
+//! plus the key help (H).
+
+use egui::{Color32, RichText, Ui};
+use probelight_graph::MemoryReport;
+
+use crate::env::Method;
+use crate::passes::gbuffer::GBufferLayout;
+use crate::passes::glow::MAX_GLOW_LEVELS;
+use crate::vk::FrameTimings;
+
+/// Frames the pass-time chart spans.
+pub const HISTORY: usize = 90;
+
+/// The settings the panel edits. The window compares them before and after the panel ran and
+/// invalidates what a change needs: a new light set, a restarted mean, or nothing (exposure
+/// and glow only post-process the kept image).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Controls {
+    pub lights: u32,
+    pub method: Method,
+    pub shadows: bool,
+    pub shadow_resolution: u32,
+    pub shadow_maps: u32,
+    pub batch: u32,
+    pub ssaa: u32,
+    pub ssaa_edges_only: bool,
+    pub gbuffer: GBufferLayout,
+    pub reflection: bool,
+    pub exposure: f32,
+    pub auto_exposure: bool,
+    pub glow: bool,
+    pub glow_strength: f32,
+    pub glow_levels: u32,
+    pub accumulate: u32,
+}
+
+/// What the panel reports.
+pub struct Readout<'a> {
+    pub width: u32,
+    pub height: u32,
+    /// The lights the placement kept (merging can leave fewer than asked for).
+    pub lights_placed: u32,
+    /// The last frames' timings, oldest first.
+    pub frames: &'a [(f64, FrameTimings)],
+    pub memory: Option<&'a MemoryReport>,
+    /// Frames refined so far and the limit, for a still view that accumulates.
+    pub refinement: Option<(u32, u32)>,
+}
+
+/// Draws the panel (and the key help when `help`), editing `controls`.
+pub fn show(ui: &mut Ui, controls: &mut Controls, readout: &Readout, help: bool) {
+    let ctx = ui.ctx().clone();
+    egui::Window::new("probelight")
+        .default_pos([8.0, 8.0])
+        .default_width(420.0)
+        .show(&ctx, |ui| {
+            egui::ScrollArea::vertical()
+                .auto_shrink([false, true])
+                .show(ui, |ui| sections(ui, controls, readout));
+        });
+    if help {
+        egui::Window::new("Keys")
+            .default_pos([440.0, 8.0])
+            .show(&ctx, |ui| {
+                for (key, what) in KEYS {
+                    ui.horizontal(|ui| {
+                        ui.monospace(*key);
+                        ui.label(*what);
+                    });
+                }
+            });
+    }
+}
+
+fn sections(ui: &mut Ui, controls: &mut Controls, readout: &Readout) {
+    status(ui, readout);
+    egui::CollapsingHeader::new("GPU passes")
+        .default_open(true)
+        .show(ui, |ui| pass_chart(ui, readout.frames));
+    egui::CollapsingHeader::new("Lights and shadows").show(ui, |ui| light_controls(ui, controls));
+    egui::CollapsingHeader::new("Shading").show(ui, |ui| shading_controls(ui, controls));
+    egui::CollapsingHeader::new("Exposure and glow")
+        .default_open(true)
+        .show(ui, |ui| post_controls(ui, controls));
+    ui.label(RichText::new("F1 hides this panel, H lists the keys").weak());
+}
+
+/// The window's keys and mouse, as the help lists them.
+pub const KEYS: &[(&str, &str)] = &[
+    ("drag  ", "orbit the camera around its target"),
+    ("wheel ", "zoom"),
+    ("S     ", "shadows on / off"),
+    ("G     ", "glow on / off"),
+    ("+ / - ", "exposure up / down half a stop"),
+    (
+        "P     ",
+        "screenshot: probelight-N.png and probelight-N.exr",
+    ),
+    ("F1    ", "overlay on / off"),
+    ("H     ", "this help"),
+    ("Esc, Q", "quit"),
+];
+
+fn status(ui: &mut Ui, readout: &Readout) {
+    let recent = &readout.frames[readout.frames.len().saturating_sub(30)..];
+    let mean = |f: fn(&(f64, FrameTimings)) -> f64| {
+        (!recent.is_empty()).then(|| recent.iter().map(f).sum::<f64>() / recent.len() as f64)
+    };
+    if let (Some(wall), Some(gpu)) = (mean(|f| f.0), mean(|f| f.1.gpu_total_ms)) {
+        ui.label(
+            RichText::new(format!(
+                "{:.1} frames/s   frame {wall:.1} ms   GPU {gpu:.1} ms",
+                1e3 / wall.max(1e-3)
+            ))
+            .strong(),
+        );
+    }
+    ui.label(format!(
+        "{} x {}, {} lights",
+        readout.width, readout.height, readout.lights_placed
+    ));
+    if let Some((frames, limit)) = readout.refinement {
+        let done = frames as f32 / limit.max(1) as f32;
+        let text = if frames >= limit {
+            format!("refined: {frames} frames")
+        } else {
+            format!("refining {frames} / {limit}")
+        };
+        ui.add(egui::ProgressBar::new(done).text(text));
+    }
+    if let Some(m) = readout.memory {
+        let mib = |b: u64| b as f64 / (1024.0 * 1024.0);
+        ui.label(format!(
+            "transient images: {:.1} MiB aliased, {:.1} MiB unaliased",
+            mib(m.aliased_bytes),
+            mib(m.unaliased_bytes)
+        ));
+    }
+}
+
+/// A pass's family: its name without a trailing batch or level number (`light_batch_3` ->
+/// `light_batch`), so that a family keeps one colour.
+fn family(name: &str) -> &str {
+    name.trim_end_matches(|c: char| c.is_ascii_digit())
+        .trim_end_matches('_')
+}
+
+fn family_colour(family: &str) -> Color32 {
+    let hash = family.bytes().fold(2166136261u32, |h, b| {
+        (h ^ u32::from(b)).wrapping_mul(16777619)
+    });
+    let hue = (hash % 360) as f32 / 360.0;
+    egui::ecolor::Hsva::new(hue, 0.65, 0.9, 1.0).into()
+}
+
+/// Each frame a bar, stacked by pass family; then the last frame's families with their times.
+fn pass_chart(ui: &mut Ui, frames: &[(f64, FrameTimings)]) {
+    let frames = &frames[frames.len().saturating_sub(HISTORY)..];
+    let Some((_, last)) = frames.last() else {
+        ui.label("no frame measured yet");
+        return;
+    };
+    let tallest = frames
+        .iter()
+        .map(|(_, t)| t.passes.iter().map(|(_, ms)| ms).sum::<f64>())
+        .fold(1e-3, f64::max);
+    let (response, painter) =
+        ui.allocate_painter(egui::vec2(ui.available_width(), 80.0), egui::Sense::hover());
+    let rect = response.rect;
+    painter.rect_filled(rect, 2.0, Color32::from_black_alpha(96));
+    let bar_width = rect.width() / HISTORY as f32;
+    for (i, (_, timings)) in frames.iter().enumerate() {
+        let x = rect.left() + (HISTORY - frames.len() + i) as f32 * bar_width;
+        let mut y = rect.bottom();
+        for (name, ms) in &timings.passes {
+            let height = (*ms / tallest) as f32 * rect.height();
+            let bar = egui::Rect::from_min_max(
+                egui::pos2(x, y - height),
+                egui::pos2(x + bar_width.max(1.0), y),
+            );
+            painter.rect_filled(bar, 0.0, family_colour(family(name)));
+            y -= height;
+        }
+    }
+    painter.text(
+        rect.left_top() + egui::vec2(4.0, 2.0),
+        egui::Align2::LEFT_TOP,
+        format!("{tallest:.1} ms"),
+        egui::FontId::monospace(10.0),
+        Color32::WHITE,
+    );
+    let mut families: Vec<(&str, f64)> = Vec::new();
+    for (name, ms) in &last.passes {
+        match families.iter_mut().find(|(f, _)| *f == family(name)) {
+            Some((_, sum)) => *sum += ms,
+            None => families.push((family(name), *ms)),
+        }
+    }
+    egui::Grid::new("passes").num_columns(4).show(ui, |ui| {
+        for (i, (name, ms)) in families.into_iter().enumerate() {
+            ui.label(RichText::new(format!("■ {name}")).color(family_colour(name)));
+            ui.monospace(format!("{ms:6.1} ms"));
+            if i % 2 == 1 {
+                ui.end_row();
+            }
+        }
+    });
+}
+
+fn light_controls(ui: &mut Ui, c: &mut Controls) {
+    ui.add(
+        egui::Slider::new(&mut c.lights, 1..=1024)
+            .logarithmic(true)
+            .text("lights"),
+    );
+    egui::ComboBox::from_label("method")
+        .selected_text(c.method.name())
+        .show_ui(ui, |ui| {
+            for method in Method::ALL {
+                ui.selectable_value(&mut c.method, method, method.name());
+            }
+        });
+    ui.checkbox(&mut c.shadows, "shadows");
+    egui::ComboBox::from_label("shadow map size")
+        .selected_text(c.shadow_resolution.to_string())
+        .show_ui(ui, |ui| {
+            for size in [256, 512, 1024, 2048, 4096] {
+                ui.selectable_value(&mut c.shadow_resolution, size, size.to_string());
+            }
+        });
+    let lights = c.lights.max(1);
+    ui.add(
+        egui::Slider::new(&mut c.shadow_maps, 1..=lights)
+            .logarithmic(true)
+            .text("shadow maps"),
+    );
+    ui.add(
+        egui::Slider::new(&mut c.batch, 1..=lights)
+            .logarithmic(true)
+            .text("lights per batch"),
+    );
+}
+
+fn shading_controls(ui: &mut Ui, c: &mut Controls) {
+    ui.add(egui::Slider::new(&mut c.ssaa, 1..=4).text("SSAA"));
+    ui.checkbox(&mut c.ssaa_edges_only, "supersample edges only");
+    egui::ComboBox::from_label("G-buffer")
+        .selected_text(c.gbuffer.name())
+        .show_ui(ui, |ui| {
+            for layout in [GBufferLayout::Lean, GBufferLayout::Paper] {
+                ui.selectable_value(&mut c.gbuffer, layout, layout.name());
+            }
+        });
+    ui.checkbox(&mut c.reflection, "environment reflection");
+    ui.add(
+        egui::Slider::new(&mut c.accumulate, 1..=1024)
+            .logarithmic(true)
+            .text("refine frames"),
+    );
+}
+
+fn post_controls(ui: &mut Ui, c: &mut Controls) {
+    ui.add(
+        egui::Slider::new(&mut c.exposure, 0.01..=100.0)
+            .logarithmic(true)
+            .text("exposure"),
+    );
+    ui.checkbox(&mut c.auto_exposure, "auto exposure");
+    ui.checkbox(&mut c.glow, "glow");
+    ui.add_enabled(
+        c.glow,
+        egui::Slider::new(&mut c.glow_strength, 0.0..=1.0).text("glow strength"),
+    );
+    ui.add_enabled(
+        c.glow,
+        egui::Slider::new(&mut c.glow_levels, 1..=MAX_GLOW_LEVELS).text("glow levels"),
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::family;
+
+    #[test]
+    fn numbered_passes_share_a_family() {
+        assert_eq!(family("light_batch_12"), "light_batch");
+        assert_eq!(family("glow_blur_v_3"), "glow_blur_v");
+        assert_eq!(family("gbuffer"), "gbuffer");
+        assert_eq!(family("shadow_maps_0"), "shadow_maps");
+    }
+}
