@@ -99,7 +99,7 @@ pub struct FrameGraph {
 
 /// Declares every pass up to tone mapping; returns the graph, the HDR image as it enters tone
 /// mapping and the tone-mapped image. What reads them ([`declare`]: a readback;
-/// [`present`]: a window) decides which passes survive culling.
+/// [`present()`]: a window) decides which passes survive culling.
 pub fn declare_shaded(
     renderer: &Renderer,
     scene: &SceneGpu,
