@@ -117,15 +117,24 @@ fn three_frames_in_a_virtual_window() {
             "2",
             "--no-glow",
             "--no-shadows",
+            "--vsync",
+            "off",
         ],
     ] {
         let stderr = xvfb_run(
             &[&[PROBELIGHT, "view", "--frames", "3"], args].concat(),
-            &[],
+            &[("RUST_LOG", "warn,probelight::vk::swapchain=debug")],
         );
         assert!(
             stderr.contains("view: 3 frames"),
             "{args:?}: no frame report: {stderr}"
+        );
+        // Xvfb's surface has MAILBOX and IMMEDIATE besides FIFO.
+        let unpaced = stderr.contains("MAILBOX") || stderr.contains("IMMEDIATE");
+        assert_eq!(
+            unpaced,
+            args.contains(&"off"),
+            "{args:?}: the present mode: {stderr}"
         );
     }
 }
@@ -200,9 +209,11 @@ fn a_scripted_run_writes_its_last_frame() {
 }
 
 /// Drives a window with synthetic input: a click on the overlay, F1 (hides it), drag, wheel,
-/// the S/G/+/- keys, F1 and H (the overlay and the key help), a resize (the swapchain must be
-/// rebuilt at the new size), then Esc. `$0` is the binary.
+/// the S/G/+/- keys, F1 and H (the overlay and the key help), P (a screenshot), a resize (the
+/// swapchain must be rebuilt at the new size), then Esc. `$0` is the binary, `$1` the
+/// directory to run in.
 const SESSION: &str = r#"
+cd "$1" || exit 91
 timeout 120 "$0" view --width 96 --height 64 --lights 4 --shadow-res 256 & pid=$!
 for i in $(seq 100); do
   wid=$(xdotool search --name '^probelight' 2>/dev/null | head -1)
@@ -216,7 +227,7 @@ xdotool windowfocus --sync $wid key F1
 xdotool mousemove --window $wid 40 30 mousedown 1
 for i in 1 2 3; do xdotool mousemove_relative -- 10 4; sleep 0.1; done
 xdotool mouseup 1 click 4 click 5
-xdotool windowfocus --sync $wid key s key g key plus key minus key F1 key h
+xdotool windowfocus --sync $wid key s key g key plus key minus key F1 key h key p
 xdotool windowsize --sync $wid 120 90
 sleep 2
 xdotool key Escape
@@ -229,9 +240,21 @@ fn interactive_session_in_a_virtual_window() {
         common::missing_input("xvfb-run or xdotool (Debian packages xvfb, xauth, xdotool)");
         return;
     }
+    let dir = common::temp_dir("view-session");
     let stderr = xvfb_run(
-        &["sh", "-c", SESSION, PROBELIGHT],
+        &["sh", "-c", SESSION, PROBELIGHT, dir.to_str().unwrap()],
         &[("RUST_LOG", "warn,probelight::vk::swapchain=debug")],
+    );
+    let png = image::open(dir.join("probelight-1.png")).expect("P wrote a PNG");
+    let (exr, _) =
+        probelight::env::EnvMap::load(&dir.join("probelight-1.exr")).expect("and an EXR");
+    // Taken at the window's size (before or after the resize that follows the key).
+    let size = (png.width() as usize, png.height() as usize);
+    assert!(size == (96, 64) || size == (120, 90), "{size:?}");
+    assert_eq!((exr.width, exr.height), size);
+    assert!(
+        exr.texels.iter().any(|t| t[0] > 0.0),
+        "a black HDR screenshot"
     );
     assert!(
         stderr.contains("SRGB 96x64"),

@@ -231,6 +231,16 @@ impl<C> RenderGraph<C> {
         })
     }
 
+    /// What `image` was declared as (its format and size), e.g. to size a readback of it.
+    /// Panics for a handle of another graph.
+    pub fn image_desc(&self, image: &ImageHandle) -> &ImageDesc {
+        assert!(
+            image.graph == self.declared.tag,
+            "image_desc: the handle belongs to another graph"
+        );
+        &self.declared.images[image.id.0 as usize].desc
+    }
+
     /// A transient buffer.
     #[track_caller]
     pub fn create_buffer(&mut self, name: &str, desc: BufferDesc) -> BufferHandle {

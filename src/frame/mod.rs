@@ -25,7 +25,7 @@ mod caches;
 mod render;
 
 pub use caches::{ensure_running_mean, ensure_shadow_cache, FrameCaches};
-pub use render::{compile, render, render_cached, RenderedFrame};
+pub use render::{compile, decode_hdr, render, render_cached, RenderedFrame};
 
 /// Which image the frame reads back.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -355,7 +355,8 @@ pub fn present(
     swapchain_id
 }
 
-fn texel_bytes(format: vk::Format) -> u64 {
+/// Bytes per texel of the HDR formats the renderer uses (RGBA32F or RGBA16F).
+pub fn texel_bytes(format: vk::Format) -> u64 {
     match format {
         vk::Format::R32G32B32A32_SFLOAT => 16,
         _ => 8,

@@ -143,7 +143,8 @@ pub fn render_cached(
     result
 }
 
-fn decode_hdr(bytes: &[u8], format: vk::Format) -> Vec<[f32; 3]> {
+/// The RGB of a read-back HDR image of `format` (RGBA32F or RGBA16F).
+pub fn decode_hdr(bytes: &[u8], format: vk::Format) -> Vec<[f32; 3]> {
     if format == vk::Format::R32G32B32A32_SFLOAT {
         bytes
             .chunks_exact(16)

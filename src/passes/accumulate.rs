@@ -98,7 +98,10 @@ impl RunningMean {
             MEAN_FORMAT,
             extent,
             1,
-            vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED,
+            // Read back by the window's screenshot key.
+            vk::ImageUsageFlags::COLOR_ATTACHMENT
+                | vk::ImageUsageFlags::SAMPLED
+                | vk::ImageUsageFlags::TRANSFER_SRC,
         )?;
         let sampled = ImageState {
             layout: vk::ImageLayout::READ_ONLY_OPTIMAL,

@@ -38,4 +38,18 @@ pub struct ViewArgs {
     /// shows and hides it.
     #[cfg_attr(feature = "cli", arg(long))]
     pub no_ui: bool,
+    /// Wait for the display's refresh (on: FIFO) or not (off: MAILBOX or IMMEDIATE where the
+    /// window system has them).
+    #[cfg_attr(feature = "cli", arg(long, value_name = "on|off", default_value = "on", action = clap::ArgAction::Set, value_parser = parse_on_off))]
+    pub vsync: bool,
+}
+
+/// `on` or `off`.
+#[cfg(feature = "cli")]
+fn parse_on_off(value: &str) -> Result<bool, String> {
+    match value {
+        "on" => Ok(true),
+        "off" => Ok(false),
+        other => Err(format!("expected on or off, got '{other}'")),
+    }
 }

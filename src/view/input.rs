@@ -36,6 +36,7 @@ impl App {
                 }
             }
             Key::Character("h" | "H") => self.help = !self.help,
+            Key::Character("p" | "P") => self.capture_requested = true,
             Key::Character("+" | "=") => self.settings.exposure *= EXPOSURE_STEP,
             Key::Character("-" | "_") => self.settings.exposure /= EXPOSURE_STEP,
             _ => {}

@@ -11,6 +11,7 @@
 //! for the overlay (`overlay.rs`, `panel.rs`: times, memory and controls), H for the keys,
 //! `Esc` or `Q` to quit. The title shows the time a frame takes.
 
+use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{anyhow, bail, Result};
@@ -44,7 +45,7 @@ mod window;
 pub use args::ViewArgs;
 pub use orbit::Orbit;
 use overlay::Overlay;
-use screenshot::Screenshots;
+use screenshot::{Capture, Screenshots};
 use slots::FrameSlots;
 use stats::FrameStats;
 use window::{extent_of, WindowTarget};
@@ -78,6 +79,7 @@ pub fn run(args: &ViewArgs, mut context: ContextOptions) -> Result<()> {
     let mut app = App::new(job, renderer, settings, display, args.frames)?;
     app.orbit_per_frame = args.orbit.unwrap_or(0.0).to_radians();
     app.overlay_at_start = !args.no_ui;
+    app.vsync = args.vsync;
     crate::accumulate::check_frames(args.accumulate)?;
     app.accumulate_limit = args.accumulate;
     app.screenshots = args
@@ -153,8 +155,14 @@ struct App {
     overlay: Option<Overlay>,
     /// Whether the overlay shows when the window opens (`--no-ui`: not).
     overlay_at_start: bool,
+    /// `--vsync`: present in step with the display.
+    vsync: bool,
     /// The key help is shown (H).
     help: bool,
+    /// The next frame is captured (P).
+    capture_requested: bool,
+    /// This frame's capture, until it is written (destroyed at exit after an error).
+    capture: Option<Capture>,
     /// The last frame's transient memory, for the overlay.
     memory: Option<probelight_graph::MemoryReport>,
     /// The camera or the output size changed since the frame data was written.
@@ -200,7 +208,10 @@ impl App {
             lights_stale: false,
             overlay: None,
             overlay_at_start: true,
+            vsync: true,
             help: false,
+            capture_requested: false,
+            capture: None,
             memory: None,
             camera_stale: true,
             orbit,
@@ -236,6 +247,9 @@ impl App {
         self.overlay = None;
         if let Some(mut screenshots) = self.screenshots.take() {
             screenshots.destroy(ctx);
+        }
+        if let Some(capture) = self.capture.take() {
+            capture.destroy(ctx);
         }
         self.close_window();
         let ctx = &self.renderer.ctx;
@@ -365,6 +379,14 @@ impl App {
             Some(s) => Some(s.declare(ctx, &mut shaded.graph, &ldr, slot, size)?),
             None => None,
         };
+        let mut capture_imports = Vec::new();
+        if std::mem::take(&mut self.capture_requested) {
+            let hdr_format = shaded.graph.image_desc(&shaded.hdr).format;
+            let images = (&ldr, &shaded.hdr, hdr_format);
+            let (capture, imports) = Capture::declare(ctx, &mut shaded.graph, images, size)?;
+            self.capture = Some(capture);
+            capture_imports = imports;
+        }
         let swapchain_id = frame::present(&mut shaded.graph, &ldr, target.swapchain.format);
         let mut compiled = frame::compile(
             &self.renderer,
@@ -381,7 +403,7 @@ impl App {
                     target.swapchain.images[index as usize],
                     vk::ImageView::null(),
                 )],
-                buffers: screenshot.into_iter().collect(),
+                buffers: screenshot.into_iter().chain(capture_imports).collect(),
             },
             shaded.shadow_import,
             shaded.mean_import,
@@ -412,6 +434,14 @@ impl App {
         target.swapchain.present(ctx, index, rendered)?;
         if let Some(screenshots) = self.screenshots.as_mut() {
             screenshots.presented(slot);
+        }
+        if let Some(capture) = self.capture.take() {
+            // A one-off: wait for this frame rather than keep its buffers for later.
+            unsafe { ctx.device.device_wait_idle()? };
+            match capture.write(ctx, Path::new(".")) {
+                Ok(png) => log::info!("screenshot: {} (and .exr)", png.display()),
+                Err(e) => log::error!("screenshot: {e:#}"),
+            }
         }
         let ms = started.elapsed().as_secs_f64() * 1e3;
         self.stats.frames += 1;

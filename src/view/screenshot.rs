@@ -1,8 +1,10 @@
-//! `view --screenshot FILE`: every frame also copies its tone-mapped image into its frame
-//! slot's readback buffer (one per slot, so frames in flight never share one); at exit the last
-//! presented frame's is written as a PNG, exactly the image the window showed before its blit.
+//! Screenshots. `view --screenshot FILE`: every frame also copies its presented image into its
+//! frame slot's readback buffer (one per slot, so frames in flight never share one); at exit
+//! the last presented frame's is written as a PNG, exactly the image the window showed before
+//! its blit. The P key ([`Capture`]): one frame's presented image and its HDR image, written
+//! as `probelight-N.png` and `probelight-N.exr` in the current directory.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use ash::vk;
@@ -10,6 +12,21 @@ use probelight_graph::{ImageHandle, RenderGraph, ResourceId};
 
 use crate::passes::readback;
 use crate::vk::{Buffer, Context, RecordCtx};
+
+/// Bytes of an RGBA8 image of `width` x `height`.
+fn rgba8_bytes(width: u32, height: u32) -> u64 {
+    u64::from(width) * u64::from(height) * 4
+}
+
+fn readback_buffer(ctx: &Context, name: &str, bytes: u64) -> Result<Buffer> {
+    Buffer::new(
+        ctx,
+        name,
+        bytes,
+        vk::BufferUsageFlags::TRANSFER_DST,
+        gpu_allocator::MemoryLocation::GpuToCpu,
+    )
+}
 
 /// A readback buffer and the frame size it holds.
 struct Readback {
@@ -45,20 +62,14 @@ impl Screenshots {
         slot: usize,
         (width, height): (u32, u32),
     ) -> Result<(ResourceId, vk::Buffer)> {
-        let bytes = u64::from(width) * u64::from(height) * 4;
+        let bytes = rgba8_bytes(width, height);
         let fits =
             matches!(&self.readbacks[slot], Some(r) if (r.width, r.height) == (width, height));
         if !fits {
             if let Some(mut old) = self.readbacks[slot].take() {
                 old.buffer.destroy(ctx);
             }
-            let buffer = Buffer::new(
-                ctx,
-                "screenshot",
-                bytes,
-                vk::BufferUsageFlags::TRANSFER_DST,
-                gpu_allocator::MemoryLocation::GpuToCpu,
-            )?;
+            let buffer = readback_buffer(ctx, "screenshot", bytes)?;
             self.readbacks[slot] = Some(Readback {
                 buffer,
                 width,
@@ -97,5 +108,84 @@ impl Screenshots {
         for mut readback in self.readbacks.drain(..).flatten() {
             readback.buffer.destroy(ctx);
         }
+    }
+}
+
+/// The P key's screenshot of one frame: its presented image and its HDR image (as it enters
+/// tone mapping), each read back into its own buffer.
+pub struct Capture {
+    presented: Buffer,
+    hdr: Buffer,
+    hdr_format: vk::Format,
+    width: u32,
+    height: u32,
+}
+
+impl Capture {
+    /// Declares the copies of `presented` (RGBA8) and `hdr` (`hdr_format`), both `width` x
+    /// `height`; returns the capture and the buffers' imports.
+    pub fn declare(
+        ctx: &Context,
+        graph: &mut RenderGraph<RecordCtx>,
+        (presented, hdr, hdr_format): (&ImageHandle, &ImageHandle, vk::Format),
+        (width, height): (u32, u32),
+    ) -> Result<(Capture, Vec<(ResourceId, vk::Buffer)>)> {
+        let ldr_bytes = rgba8_bytes(width, height);
+        let hdr_bytes =
+            u64::from(width) * u64::from(height) * crate::frame::texel_bytes(hdr_format);
+        let presented_buffer = readback_buffer(ctx, "capture (presented)", ldr_bytes)?;
+        let hdr_buffer = match readback_buffer(ctx, "capture (HDR)", hdr_bytes) {
+            Ok(buffer) => buffer,
+            Err(e) => {
+                let mut presented_buffer = presented_buffer;
+                presented_buffer.destroy(ctx);
+                return Err(e);
+            }
+        };
+        let imports = vec![
+            (
+                readback::add(graph, presented, ldr_bytes),
+                presented_buffer.buffer,
+            ),
+            (readback::add(graph, hdr, hdr_bytes), hdr_buffer.buffer),
+        ];
+        Ok((
+            Capture {
+                presented: presented_buffer,
+                hdr: hdr_buffer,
+                hdr_format,
+                width,
+                height,
+            },
+            imports,
+        ))
+    }
+
+    /// Writes the two files next to the first unused `probelight-N` in `dir` (the frame
+    /// completed), then frees the buffers. Returns the PNG's path.
+    pub fn write(self, ctx: &Context, dir: &Path) -> Result<PathBuf> {
+        let result = self.write_files(dir);
+        self.destroy(ctx);
+        result
+    }
+
+    pub fn destroy(mut self, ctx: &Context) {
+        self.presented.destroy(ctx);
+        self.hdr.destroy(ctx);
+    }
+
+    fn write_files(&self, dir: &Path) -> Result<PathBuf> {
+        let base = (1..)
+            .map(|n| dir.join(format!("probelight-{n}")))
+            .find(|b| !b.with_extension("png").exists() && !b.with_extension("exr").exists())
+            .expect("some number is free");
+        let (w, h) = (self.width, self.height);
+        let png = base.with_extension("png");
+        let ldr_bytes = rgba8_bytes(w, h) as usize;
+        crate::output::write_ldr_png(&png, w, h, &self.presented.mapped()[..ldr_bytes])?;
+        let hdr_bytes = ldr_bytes / 4 * crate::frame::texel_bytes(self.hdr_format) as usize;
+        let rgb = crate::frame::decode_hdr(&self.hdr.mapped()[..hdr_bytes], self.hdr_format);
+        crate::output::write_hdr_exr(&base.with_extension("exr"), w, h, &rgb)?;
+        Ok(png)
     }
 }

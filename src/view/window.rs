@@ -50,7 +50,8 @@ impl App {
         // SAFETY: `close_window` destroys the surface before the window, from `exiting`, while
         // the event loop still holds the display connection.
         let surface = unsafe { Surface::new(ctx, self.display, handle)? };
-        let mut swapchain = match Swapchain::new(ctx, &surface, extent_of(window.inner_size())) {
+        let extent = extent_of(window.inner_size());
+        let mut swapchain = match Swapchain::new(ctx, &surface, extent, self.vsync) {
             Ok(swapchain) => swapchain,
             Err(e) => {
                 surface.destroy();

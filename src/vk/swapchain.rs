@@ -83,6 +83,10 @@ pub struct Swapchain {
     pub images: Vec<vk::Image>,
     pub format: vk::Format,
     pub extent: vk::Extent2D,
+    /// The present mode: FIFO with vertical sync, else MAILBOX or IMMEDIATE where the surface
+    /// has them (FIFO where it has neither).
+    pub present_mode: vk::PresentModeKHR,
+    vsync: bool,
     /// See [`Swapchain::is_stale`].
     stale: bool,
 }
@@ -90,8 +94,13 @@ pub struct Swapchain {
 impl Swapchain {
     /// A swapchain of about `extent` (the window's size; the surface may impose its own) whose
     /// images can be blitted into (`TRANSFER_DST`). It is stale (no images) while the surface
-    /// has no area, e.g. a minimised window.
-    pub fn new(ctx: &Context, surface: &Surface, extent: vk::Extent2D) -> Result<Self> {
+    /// has no area, e.g. a minimised window. `vsync`: wait for the display's refresh.
+    pub fn new(
+        ctx: &Context,
+        surface: &Surface,
+        extent: vk::Extent2D,
+        vsync: bool,
+    ) -> Result<Self> {
         let loader = ash::khr::swapchain::Device::new(&ctx.instance, &ctx.device);
         let mut swapchain = Swapchain {
             loader,
@@ -99,6 +108,8 @@ impl Swapchain {
             images: Vec::new(),
             format: vk::Format::UNDEFINED,
             extent: vk::Extent2D::default(),
+            present_mode: vk::PresentModeKHR::FIFO,
+            vsync,
             stale: true,
         };
         if let Err(e) = swapchain.rebuild(ctx, surface, extent) {
@@ -157,6 +168,17 @@ impl Swapchain {
         .into_iter()
         .find(|&mode| caps.supported_composite_alpha.contains(mode))
         .unwrap_or(vk::CompositeAlphaFlagsKHR::OPAQUE);
+        let modes = unsafe {
+            surface
+                .loader
+                .get_physical_device_surface_present_modes(pd, surface.surface)?
+        };
+        // FIFO is the only mode every driver has; it also paces an interactive window.
+        let unpaced = [vk::PresentModeKHR::MAILBOX, vk::PresentModeKHR::IMMEDIATE];
+        let present_mode = unpaced
+            .into_iter()
+            .find(|mode| !self.vsync && modes.contains(mode))
+            .unwrap_or(vk::PresentModeKHR::FIFO);
         let mut image_count = caps.min_image_count + 1;
         if caps.max_image_count != 0 {
             image_count = image_count.min(caps.max_image_count);
@@ -172,8 +194,7 @@ impl Swapchain {
             .image_sharing_mode(vk::SharingMode::EXCLUSIVE)
             .pre_transform(caps.current_transform)
             .composite_alpha(composite_alpha)
-            // FIFO: the only mode every driver has; it also paces an interactive window.
-            .present_mode(vk::PresentModeKHR::FIFO)
+            .present_mode(present_mode)
             .clipped(true)
             .old_swapchain(self.swapchain);
         let created = unsafe { self.loader.create_swapchain(&info, None) }
@@ -187,13 +208,15 @@ impl Swapchain {
         }
         self.format = format.format;
         self.extent = extent;
+        self.present_mode = present_mode;
         self.stale = false;
         log::debug!(
-            "swapchain: {} images {:?} {}x{}",
+            "swapchain: {} images {:?} {}x{}, {:?}",
             self.images.len(),
             self.format,
             extent.width,
-            extent.height
+            extent.height,
+            present_mode
         );
         Ok(())
     }
