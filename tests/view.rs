@@ -425,3 +425,50 @@ fn a_still_view_refines_and_a_moving_one_keeps_its_shadow_maps() {
         "camera moves keep the maps: {moving:?}"
     );
 }
+
+/// Edits a copy of the shaders while a window runs on it: a valid edit rebuilds the pipelines,
+/// a broken one is reported with its file and line while the last good pipelines keep
+/// running (the window goes on and quits cleanly). `$0` is the binary, `$1` the copy.
+const SHADER_EDITS: &str = r#"
+PROBELIGHT_SHADER_DIR="$1" timeout 120 "$0" view --width 64 --height 48 --lights 4 --shadow-res 256 --accumulate 1 & pid=$!
+for i in $(seq 100); do
+  wid=$(xdotool search --name '^probelight' 2>/dev/null | head -1)
+  [ -n "$wid" ] && break
+  sleep 0.2
+done
+[ -n "$wid" ] || { kill $pid; echo "no window appeared" >&2; exit 90; }
+sleep 1
+echo '// an edit' >> "$1/tonemap.frag"
+sleep 6
+echo 'not glsl' >> "$1/tonemap.frag"
+sleep 6
+xdotool windowfocus --sync $wid key Escape
+wait $pid
+"#;
+
+#[test]
+fn saving_a_shader_rebuilds_the_pipelines_and_an_error_keeps_them() {
+    if !on_path("xvfb-run") || !on_path("xdotool") {
+        common::missing_input("xvfb-run or xdotool (Debian packages xvfb, xauth, xdotool)");
+        return;
+    }
+    let copy = common::temp_dir("view-shaders");
+    let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let status = Command::new("cp")
+        .arg("-r")
+        .arg(format!("{}/.", source.display()))
+        .arg(&copy)
+        .status()
+        .expect("run cp");
+    assert!(status.success());
+    let stderr = xvfb_run(
+        &["sh", "-c", SHADER_EDITS, PROBELIGHT, copy.to_str().unwrap()],
+        &[("RUST_LOG", "warn,probelight::view=info")],
+    );
+    assert!(stderr.contains("shaders reloaded from"), "{stderr}");
+    assert!(
+        stderr.contains("shader reload:") && stderr.contains("tonemap.frag:"),
+        "the broken edit's error names the file: {stderr}"
+    );
+    assert!(stderr.contains(" frames, "), "no frame report: {stderr}");
+}

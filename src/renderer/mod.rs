@@ -2,6 +2,8 @@
 //! `render` turns a scene and options into an image by building a frame graph (`frame/`),
 //! compiling it, and executing the plan.
 
+use std::path::Path;
+
 use anyhow::Result;
 use ash::vk;
 
@@ -90,6 +92,30 @@ impl Renderer {
 
     pub fn white_texture(&self) -> vk::ImageView {
         self.white_texture.view
+    }
+
+    /// Rebuilds every pass's pipelines from the shaders in `dir` (the window's shader
+    /// reload). On a compile or build error the old pipelines stay and the error says which
+    /// file and line; on success the old ones are destroyed once the device is idle.
+    pub fn reload_shaders(&mut self, dir: &Path) -> Result<()> {
+        let mut pipelines = Pipelines::from_shader_dir(dir);
+        let mut setup = PassSetup {
+            ctx: &self.ctx,
+            pipelines: &mut pipelines,
+            samplers: &self.samplers,
+            hdr_format: self.hdr_format,
+        };
+        let passes = match Passes::new(&mut setup) {
+            Ok(passes) => passes,
+            Err(e) => {
+                pipelines.destroy(&self.ctx);
+                return Err(e);
+            }
+        };
+        unsafe { self.ctx.device.device_wait_idle()? };
+        std::mem::replace(&mut self.pipelines, pipelines).destroy(&self.ctx);
+        self.passes = passes;
+        Ok(())
     }
 }
 

@@ -25,6 +25,7 @@ impl App {
             lights_placed: self.job.lights.lights.len() as u32,
             frames: &self.stats.timings[self.stats.timings.len().saturating_sub(panel::HISTORY)..],
             memory: self.memory.as_ref(),
+            shader_error: self.shader_error.as_deref(),
             refinement: self
                 .mean
                 .as_ref()

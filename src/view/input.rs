@@ -64,6 +64,11 @@ impl ApplicationHandler for App {
         }
     }
 
+    /// A shader was saved (`shader_reload.rs`): the next frame rebuilds the pipelines.
+    fn user_event(&mut self, _event_loop: &ActiveEventLoop, _event: ()) {
+        self.request_redraw();
+    }
+
     fn exiting(&mut self, _event_loop: &ActiveEventLoop) {
         self.close_window();
     }

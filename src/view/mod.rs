@@ -38,6 +38,7 @@ mod orbit;
 mod overlay;
 mod panel;
 mod screenshot;
+mod shader_reload;
 mod slots;
 mod stats;
 mod window;
@@ -46,6 +47,7 @@ pub use args::ViewArgs;
 pub use orbit::Orbit;
 use overlay::Overlay;
 use screenshot::{Capture, Screenshots};
+use shader_reload::ShaderWatcher;
 use slots::FrameSlots;
 use stats::FrameStats;
 use window::{extent_of, WindowTarget};
@@ -80,6 +82,14 @@ pub fn run(args: &ViewArgs, mut context: ContextOptions) -> Result<()> {
     app.orbit_per_frame = args.orbit.unwrap_or(0.0).to_radians();
     app.overlay_at_start = !args.no_ui;
     app.vsync = args.vsync;
+    app.shader_watcher = match ShaderWatcher::start(event_loop.create_proxy()) {
+        Some(Ok(watcher)) => Some(watcher),
+        Some(Err(e)) => {
+            log::warn!("{e:#}; shader edits need a restart");
+            None
+        }
+        None => None,
+    };
     crate::accumulate::check_frames(args.accumulate)?;
     app.accumulate_limit = args.accumulate;
     app.screenshots = args
@@ -163,6 +173,10 @@ struct App {
     capture_requested: bool,
     /// This frame's capture, until it is written (destroyed at exit after an error).
     capture: Option<Capture>,
+    /// Rebuilds the pipelines when a shader is saved (a source checkout only).
+    shader_watcher: Option<ShaderWatcher>,
+    /// The last shader reload's error, shown in the overlay until a reload succeeds.
+    shader_error: Option<String>,
     /// The last frame's transient memory, for the overlay.
     memory: Option<probelight_graph::MemoryReport>,
     /// The camera or the output size changed since the frame data was written.
@@ -212,6 +226,8 @@ impl App {
             help: false,
             capture_requested: false,
             capture: None,
+            shader_watcher: None,
+            shader_error: None,
             memory: None,
             camera_stale: true,
             orbit,
@@ -276,6 +292,7 @@ impl App {
 
     /// Renders and presents one frame, if the window can show one.
     fn draw(&mut self) -> Result<Drawn> {
+        self.reload_changed_shaders();
         let overlay_frame = self.run_overlay()?;
         let Some(target) = self.target.as_mut() else {
             return Ok(Drawn::Hidden);

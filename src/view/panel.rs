@@ -47,6 +47,8 @@ pub struct Readout<'a> {
     pub memory: Option<&'a MemoryReport>,
     /// Frames refined so far and the limit, for a still view that accumulates.
     pub refinement: Option<(u32, u32)>,
+    /// The last shader reload's error (the last good pipelines keep running).
+    pub shader_error: Option<&'a str>,
 }
 
 /// Draws the panel (and the key help when `help`), editing `controls`.
@@ -100,10 +102,14 @@ pub const KEYS: &[(&str, &str)] = &[
     ),
     ("F1    ", "overlay on / off"),
     ("H     ", "this help"),
+    ("      ", "saving a file in shaders/ rebuilds the pipelines"),
     ("Esc, Q", "quit"),
 ];
 
 fn status(ui: &mut Ui, readout: &Readout) {
+    if let Some(error) = readout.shader_error {
+        ui.label(RichText::new(format!("shader reload failed: {error}")).color(Color32::LIGHT_RED));
+    }
     let recent = &readout.frames[readout.frames.len().saturating_sub(30)..];
     let mean = |f: fn(&(f64, FrameTimings)) -> f64| {
         (!recent.is_empty()).then(|| recent.iter().map(f).sum::<f64>() / recent.len() as f64)

@@ -5,6 +5,9 @@
 //! and keeps the returned handle; the same description gives the same pipeline, and the owner
 //! alone destroys them, so no pass has a `destroy()` and a failed build leaks nothing.
 
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
 use anyhow::Result;
 use ash::vk;
 
@@ -98,18 +101,46 @@ pub struct Pipeline {
 pub struct Pipelines {
     /// (the description as text: every field, so equal text is an equal pipeline; pipeline)
     built: Vec<(String, Pipeline)>,
+    /// Compile the shaders from this folder instead of using the built-in SPIR-V
+    /// (`shaders::spirv`).
+    shader_dir: Option<PathBuf>,
+    /// Each shader file's SPIR-V, compiled once for all the pipelines that use it (24
+    /// pipelines share 12 files: a reload from source compiles each once).
+    spirv: HashMap<String, Vec<u32>>,
 }
 
 impl Pipelines {
+    /// Pipelines whose shaders are compiled from `dir` (a `shaders/` folder).
+    pub fn from_shader_dir(dir: &Path) -> Pipelines {
+        Pipelines {
+            shader_dir: Some(dir.to_path_buf()),
+            ..Pipelines::default()
+        }
+    }
+
     /// The pipeline of `desc`, built on first use.
     pub fn get(&mut self, ctx: &Context, desc: &PipelineDesc) -> Result<Pipeline> {
         let key = format!("{desc:?}");
         if let Some((_, pipeline)) = self.built.iter().find(|(k, _)| *k == key) {
             return Ok(*pipeline);
         }
-        let pipeline = build(ctx, desc)?;
+        let stages = Stages {
+            vertex: self.spirv(desc.vertex_shader)?,
+            fragment: desc.fragment_shader.map(|f| self.spirv(f)).transpose()?,
+        };
+        let pipeline = build(ctx, desc, &stages)?;
         self.built.push((key, pipeline));
         Ok(pipeline)
+    }
+
+    /// The SPIR-V of shader file `name`, compiled (or looked up) once.
+    fn spirv(&mut self, name: &str) -> Result<Vec<u32>> {
+        if let Some(words) = self.spirv.get(name) {
+            return Ok(words.clone());
+        }
+        let words = spirv(name, self.shader_dir.as_deref())?;
+        self.spirv.insert(name.to_owned(), words.clone());
+        Ok(words)
     }
 
     /// How many distinct pipelines were built.
@@ -140,13 +171,6 @@ struct Stages {
 }
 
 impl Stages {
-    fn of(desc: &PipelineDesc) -> Result<Stages> {
-        Ok(Stages {
-            vertex: spirv(desc.vertex_shader)?,
-            fragment: desc.fragment_shader.map(spirv).transpose()?,
-        })
-    }
-
     /// The descriptor set layout the stages declare (`vk::reflect`): binding i's type and the
     /// stages that use it.
     fn layout(
@@ -170,8 +194,7 @@ impl Stages {
 
 /// Builds the pipeline of `desc`, its layout reflected from its shaders; on failure, destroys
 /// what it had created.
-fn build(ctx: &Context, desc: &PipelineDesc) -> Result<Pipeline> {
-    let stages = Stages::of(desc)?;
+fn build(ctx: &Context, desc: &PipelineDesc, stages: &Stages) -> Result<Pipeline> {
     let layout_bindings = stages.layout(desc)?;
     let types: Vec<_> = layout_bindings.iter().map(|(ty, _)| *ty).collect();
     // Checked before any Vulkan object exists, so its error leaks nothing.

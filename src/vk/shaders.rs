@@ -2,7 +2,7 @@
 //! `PROBELIGHT_SHADER_DIR` points at a `shaders/` folder, a fresh compile from disk (the
 //! runtime path, for editing shaders without a rebuild).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Result};
 use ash::vk;
@@ -12,10 +12,12 @@ use super::shader_compiler::compile_glsl;
 
 include!(concat!(env!("OUT_DIR"), "/shaders.rs"));
 
-/// SPIR-V words of the shader file `name` (e.g. `"light_batch.frag"`).
-pub fn spirv(name: &str) -> Result<Vec<u32>> {
-    if let Ok(dir) = std::env::var("PROBELIGHT_SHADER_DIR") {
-        let dir = Path::new(&dir);
+/// SPIR-V words of the shader file `name` (e.g. `"light_batch.frag"`): compiled from `dir`
+/// when given (the window's shader reload), else from `PROBELIGHT_SHADER_DIR` when set, else
+/// the built-in SPIR-V.
+pub fn spirv(name: &str, dir: Option<&Path>) -> Result<Vec<u32>> {
+    let from_environment = std::env::var_os("PROBELIGHT_SHADER_DIR").map(PathBuf::from);
+    if let Some(dir) = dir.or(from_environment.as_deref()) {
         return compile_glsl(&dir.join(name), &dir.join("include")).map_err(|e| anyhow!(e));
     }
     BUILTIN_SHADERS
