@@ -235,7 +235,7 @@ fn build(ctx: &Context, desc: &PipelineDesc, stages: &Stages) -> Result<Pipeline
             return Err(e.into());
         }
     };
-    let result = build_with_shaders(ctx, desc, &stages, layout);
+    let result = build_with_shaders(ctx, desc, stages, layout);
     match result {
         Ok(pipeline) => {
             ctx.set_name(pipeline, desc.name);
