@@ -52,13 +52,6 @@ const float PENUMBRA_SCALE = 0.3;
 // Where the blocker search taps, as a share of the search radius.
 const float BLOCKER_SEARCH_REACH = 0.7;
 
-vec3 octahedral_decode(vec2 e) {
-    vec3 n = vec3(e, 1.0 - abs(e.x) - abs(e.y));
-    float t = max(-n.z, 0.0);
-    n.xy += vec2(n.x >= 0.0 ? -t : t, n.y >= 0.0 ? -t : t);
-    return normalize(n);
-}
-
 // Fraction of shadow map `map`'s lights that reach `p`: percentage-closer filtering with
 // explicit (2r+1)^2 comparison taps (lavapipe cannot linearly filter depth formats), one texel
 // apart for a map of one light. A map shared by a cluster of lights spreads its taps over the

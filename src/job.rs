@@ -338,6 +338,7 @@ impl Job {
             alias_transients: true,
             poison_transients: false,
             pipeline_statistics: false,
+            debug_view: None,
         })
     }
 

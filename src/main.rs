@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::{anyhow, Context as _, Result};
+use anyhow::{anyhow, bail, Context as _, Result};
 use clap::{Parser, Subcommand};
 
 use probelight::accumulate;
@@ -77,6 +77,10 @@ struct RenderArgs {
     /// Capture the rendered frame when running under RenderDoc (an in-application capture).
     #[arg(long, conflicts_with = "accumulate")]
     renderdoc_capture: bool,
+    /// Write a G-buffer target or a shadow map instead of the shaded image (a .png): depth,
+    /// normal, base-colour, roughness-metallic, reflection or shadow-map:N.
+    #[arg(long, value_name = "NAME", conflicts_with = "accumulate")]
+    debug_view: Option<probelight::passes::debug_view::DebugView>,
     /// Write the mean of K still frames, each with a new sub-pixel jitter and light set
     /// (progressive refinement; 1 = a plain frame).
     #[arg(long, value_name = "K")]
@@ -204,6 +208,12 @@ fn run(cli: Cli) -> Result<()> {
 
 fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
     let output = output_kind(&args.out)?;
+    if args.debug_view.is_some() && output != Output::Ldr {
+        bail!(
+            "{}: --debug-view writes a .png (the view is not an HDR image)",
+            args.out.display()
+        );
+    }
     if let Some(frames) = args.accumulate {
         accumulate::check_frames(frames)?;
     }
@@ -211,6 +221,7 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
     let (job, chosen) = prepare_with_target(&args)?;
     let mut settings = job.settings(output)?;
     settings.pipeline_statistics = args.stats;
+    settings.debug_view = args.debug_view;
     let prepared = Instant::now();
     let renderer = Renderer::new(
         &context_options(device),

@@ -545,3 +545,70 @@ fn a_broken_shader_fails_with_its_line_and_leaks_nothing() {
     assert!(!stderr.to_lowercase().contains("validation"), "{stderr}");
     assert!(!out.exists());
 }
+
+/// `render --debug-view NAME` writes a G-buffer target or a shadow map as a PNG (validation
+/// on): each differs from the shaded image and from the others; an .exr output, an unknown
+/// name and a bad map index are one-line errors that write nothing.
+#[test]
+fn debug_views_render_each_target() {
+    let dir = temp_dir("debug-views");
+    let small = [
+        "--width",
+        "48",
+        "--height",
+        "32",
+        "--lights",
+        "4",
+        "--shadow-res",
+        "256",
+    ];
+    let render = |extra: &[&str], out: &Path| {
+        let out = out.to_str().unwrap().to_owned();
+        let mut args = vec!["render", "--out", out.as_str()];
+        args.extend_from_slice(&small);
+        args.extend_from_slice(extra);
+        probelight(&args)
+    };
+    let shaded_path = dir.join("shaded.png");
+    assert!(render(&[], &shaded_path).status.success());
+    let mut images = vec![image::open(&shaded_path).unwrap().to_rgba8()];
+    for view in [
+        "depth",
+        "normal",
+        "base-colour",
+        "roughness-metallic",
+        "reflection",
+        "shadow-map:0",
+    ] {
+        let out = dir.join(format!("{view}.png").replace(':', "-"));
+        let output = render(&["--debug-view", view], &out);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(output.status.success(), "{view}: {stderr}");
+        assert!(!stderr.contains("validation"), "{view}: {stderr}");
+        let image = image::open(&out).unwrap().to_rgba8();
+        assert_eq!((image.width(), image.height()), (48, 32));
+        assert!(
+            images.iter().all(|other| *other != image),
+            "{view} looks like an earlier view"
+        );
+        images.push(image);
+    }
+    for (args, message) in [
+        (
+            &["--debug-view", "normal"][..],
+            "--debug-view writes a .png",
+        ),
+        (&["--debug-view", "albedo"], "unknown debug view 'albedo'"),
+        (
+            &["--debug-view", "shadow-map:x"],
+            "'x' is not a shadow-map index",
+        ),
+    ] {
+        let out = dir.join("refused.exr");
+        let output = render(args, &out);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(!output.status.success(), "{args:?}");
+        assert!(stderr.contains(message), "{args:?}: {stderr}");
+        assert!(!out.exists());
+    }
+}

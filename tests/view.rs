@@ -227,7 +227,7 @@ xdotool windowfocus --sync $wid key F1
 xdotool mousemove --window $wid 40 30 mousedown 1
 for i in 1 2 3; do xdotool mousemove_relative -- 10 4; sleep 0.1; done
 xdotool mouseup 1 click 4 click 5
-xdotool windowfocus --sync $wid key s key g key plus key minus key F1 key h key p
+xdotool windowfocus --sync $wid key s key g key plus key minus key F1 key h key p key v key v
 xdotool windowsize --sync $wid 120 90
 sleep 2
 xdotool key Escape

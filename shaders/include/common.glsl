@@ -17,3 +17,12 @@ vec3 finite_or_zero(vec3 c) {
     bvec3 bad = bvec3(isnan(c.x) || isinf(c.x), isnan(c.y) || isinf(c.y), isnan(c.z) || isinf(c.z));
     return mix(c, vec3(0.0), bad);
 }
+
+// The lean G-buffer's normal: the octahedral encoding `gbuffer.frag` writes, back to a unit
+// vector.
+vec3 octahedral_decode(vec2 e) {
+    vec3 n = vec3(e, 1.0 - abs(e.x) - abs(e.y));
+    float t = max(-n.z, 0.0);
+    n.xy += vec2(n.x >= 0.0 ? -t : t, n.y >= 0.0 ? -t : t);
+    return normalize(n);
+}

@@ -13,7 +13,8 @@ use probelight_graph::{
     ClearValue, ImageDesc, ImageHandle, Import, LoadOp, PassKind, RenderGraph, ResourceId,
 };
 
-use crate::passes::gbuffer::GBufferLayout;
+use crate::passes::debug_view::DebugView;
+use crate::passes::gbuffer::{GBuffer, GBufferLayout};
 use crate::passes::glow::GlowSettings;
 use crate::passes::light_batch::Samples;
 use crate::passes::shadow::ShadowKey;
@@ -84,6 +85,9 @@ pub struct FrameSettings {
     pub poison_transients: bool,
     /// Count each pass's primitives and shader invocations (`render --stats`).
     pub pipeline_statistics: bool,
+    /// Show a G-buffer target or a shadow map instead of the shaded image (no light batches,
+    /// glow or tone mapping; a still view's mean is left alone).
+    pub debug_view: Option<DebugView>,
 }
 
 /// The frame's graph and the id of the buffer its last pass fills.
@@ -111,6 +115,23 @@ pub fn declare_shaded(
     let passes = &renderer.passes;
     let mut mean_import = None;
     let mut shadow_import = None;
+    if let Some(view) = settings.debug_view {
+        let images = declare_scene(&mut graph, renderer, scene, settings, caches);
+        let maps = (
+            images.shadow_maps.as_ref(),
+            renderer.fallback_shadow_map.view,
+        );
+        let ldr = passes
+            .debug_view
+            .add(&mut graph, &bindings, &images.gbuffer, maps, view);
+        return Shaded {
+            graph,
+            hdr: images.hdr,
+            ldr,
+            shadow_import: images.shadow_import,
+            mean_import: None,
+        };
+    }
     let finished_mean = caches
         .mean
         .as_deref_mut()
@@ -123,7 +144,11 @@ pub fn declare_shaded(
             mean
         }
         None => {
-            let (hdr, shadows) = declare_scene(&mut graph, renderer, scene, settings, caches);
+            let SceneImages {
+                hdr,
+                shadow_import: shadows,
+                ..
+            } = declare_scene(&mut graph, renderer, scene, settings, caches);
             shadow_import = shadows;
             // A still view: from here on the frame shows the running mean of its frames.
             match caches.mean.as_deref_mut() {
@@ -164,16 +189,25 @@ pub fn declare_shaded(
     }
 }
 
+/// What [`declare_scene`] declared.
+struct SceneImages {
+    /// The shaded image at output size.
+    hdr: ImageHandle,
+    gbuffer: GBuffer,
+    /// With a shadow cache: all shadow maps, and the id to import them under.
+    shadow_maps: Option<ImageHandle>,
+    shadow_import: Option<ResourceId>,
+}
+
 /// The scene's image at output size, before the post-processing: shadow maps (kept in
-/// `caches.shadows` when given), G-buffer, environment, light batches, resolve. Returns it and
-/// the shadow cache's import id.
+/// `caches.shadows` when given), G-buffer, environment, light batches, resolve.
 fn declare_scene(
     graph: &mut RenderGraph<RecordCtx>,
     renderer: &Renderer,
     scene: &SceneGpu,
     settings: &FrameSettings,
     caches: &mut FrameCaches,
-) -> (ImageHandle, Option<ResourceId>) {
+) -> SceneImages {
     let bindings = scene.bindings(renderer);
     let passes = &renderer.passes;
     let scale = settings.ssaa as f32;
@@ -280,7 +314,12 @@ fn declare_scene(
         (true, None) => passes.resolve.add(graph, &bindings, &hdr),
         (false, _) => hdr,
     };
-    (hdr, shadow_import)
+    SceneImages {
+        hdr,
+        gbuffer,
+        shadow_maps: cached_maps,
+        shadow_import,
+    }
 }
 
 /// What [`declare_shaded`] declared.

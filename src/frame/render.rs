@@ -7,6 +7,7 @@ use ash::vk;
 use probelight_graph::{CompileOptions, CompiledGraph, Plan, PlanCache, RenderGraph};
 
 use super::{declare, FrameCaches, FrameGraph, FrameSettings, Output};
+use crate::passes::debug_view::DebugView;
 use crate::passes::resolve;
 use crate::renderer::{Renderer, SceneGpu};
 use crate::vk::{executor, Buffer, CpuScope, ExecuteOptions, FrameTimings, Imports, RecordCtx};
@@ -62,7 +63,21 @@ pub fn render(
     scene: &SceneGpu,
     settings: &FrameSettings,
 ) -> Result<RenderedFrame> {
-    render_cached(renderer, scene, settings, &mut FrameCaches::default())
+    // A shadow map's debug view shows a map of the cache, which holds them all.
+    let mut shadows = None;
+    if matches!(settings.debug_view, Some(DebugView::ShadowMap(_))) {
+        let (resolution, maps) = (settings.shadow_resolution, scene.shadow_map_count);
+        super::ensure_shadow_cache(&renderer.ctx, &mut shadows, resolution, maps)?;
+    }
+    let mut caches = FrameCaches {
+        shadows: shadows.as_mut(),
+        ..FrameCaches::default()
+    };
+    let frame = render_cached(renderer, scene, settings, &mut caches);
+    if let Some(mut cache) = shadows {
+        cache.destroy(&renderer.ctx);
+    }
+    frame
 }
 
 /// [`render`] with what `caches` keeps across frames: kept shadow maps (a frame whose lights,

@@ -7,6 +7,7 @@
 
 pub mod accumulate;
 pub mod bound;
+pub mod debug_view;
 pub mod environment;
 pub mod gbuffer;
 pub mod glow;
@@ -50,6 +51,7 @@ pub struct Passes {
     pub resolve: resolve::ResolvePass,
     pub glow: glow::GlowPass,
     pub tonemap: tonemap::TonemapPass,
+    pub debug_view: debug_view::DebugViewPass,
 }
 
 impl Passes {
@@ -63,6 +65,7 @@ impl Passes {
             resolve: resolve::ResolvePass::new(setup)?,
             glow: glow::GlowPass::new(setup)?,
             tonemap: tonemap::TonemapPass::new(setup)?,
+            debug_view: debug_view::DebugViewPass::new(setup)?,
         })
     }
 }

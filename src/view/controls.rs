@@ -23,6 +23,7 @@ impl App {
             width: self.settings.width,
             height: self.settings.height,
             lights_placed: self.job.lights.lights.len() as u32,
+            shadow_maps: self.scene.as_ref().map_or(0, |s| s.shadow_map_count),
             frames: &self.stats.timings[self.stats.timings.len().saturating_sub(panel::HISTORY)..],
             memory: self.memory.as_ref(),
             shader_error: self.shader_error.as_deref(),
@@ -62,6 +63,7 @@ impl App {
             glow_strength: self.glow.strength,
             glow_levels: self.glow.levels,
             accumulate: self.accumulate_limit,
+            debug_view: s.debug_view,
         }
     }
 
@@ -100,6 +102,7 @@ impl App {
         self.glow.levels = new.glow_levels;
         s.glow = new.glow.then_some(self.glow);
         self.accumulate_limit = new.accumulate;
+        s.debug_view = new.debug_view;
 
         let changed = Invalidated::by(old, new);
         self.lights_stale |= changed.lights;
@@ -132,8 +135,10 @@ impl Invalidated {
                 c.reflection,
             )
         };
-        // Everything but exposure and glow changes the shaded image.
+        // Everything but exposure, glow and the debug view (which leaves the mean alone)
+        // changes the shaded image.
         let with_old_post = Controls {
+            debug_view: old.debug_view,
             exposure: old.exposure,
             auto_exposure: old.auto_exposure,
             glow: old.glow,
@@ -152,6 +157,7 @@ impl Invalidated {
 mod tests {
     use super::{Controls, Invalidated};
     use crate::env::Method;
+    use crate::passes::debug_view::DebugView;
     use crate::passes::gbuffer::GBufferLayout;
 
     fn controls() -> Controls {
@@ -172,6 +178,7 @@ mod tests {
             glow_strength: 0.1,
             glow_levels: 5,
             accumulate: 64,
+            debug_view: None,
         }
     }
 
@@ -194,6 +201,7 @@ mod tests {
         check(|c| c.glow = false, false, false);
         check(|c| c.glow_levels = 3, false, false);
         check(|c| c.auto_exposure = true, false, false);
+        check(|c| c.debug_view = Some(DebugView::Normal), false, false);
         check(|c| c.lights = 128, true, true);
         check(|c| c.method = Method::Uniform, true, true);
         check(|c| c.shadow_resolution = 512, true, true);

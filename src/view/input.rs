@@ -37,6 +37,9 @@ impl App {
             }
             Key::Character("h" | "H") => self.help = !self.help,
             Key::Character("p" | "P") => self.capture_requested = true,
+            Key::Character("v" | "V") => {
+                self.settings.debug_view = super::panel::next_view(self.settings.debug_view)
+            }
             Key::Character("+" | "=") => self.settings.exposure *= EXPOSURE_STEP,
             Key::Character("-" | "_") => self.settings.exposure /= EXPOSURE_STEP,
             _ => {}

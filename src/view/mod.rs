@@ -348,13 +348,17 @@ impl App {
             scene.use_frame_copy(slot);
         }
         if let Some(scene) = self.scene.as_mut().filter(|_| !finished) {
+            let (w, h) = (self.settings.width, self.settings.height);
             let view_proj = self.job.view_projection(&self.settings);
-            if k == 0 && self.lights_frame == 0 && !self.lights_stale {
+            let view_proj = accumulate::jittered(view_proj, accumulate::jitter(k), w, h);
+            if self.lights_frame == k && !self.lights_stale {
+                // The scene holds frame k's lights already (frame 0's, or a debug view's
+                // frames, which do not advance the mean).
                 scene.set_camera(view_proj, self.job.scene.camera.position);
             } else {
-                let (job, (w, h)) = (&self.job, (self.settings.width, self.settings.height));
-                let lights = self.frame_lights.light_set(job, k, self.accumulate_limit);
-                let view_proj = accumulate::jittered(view_proj, accumulate::jitter(k), w, h);
+                let lights = self
+                    .frame_lights
+                    .light_set(&self.job, k, self.accumulate_limit);
                 // New lights replace buffers the frame in flight may still read.
                 unsafe { ctx.device.device_wait_idle()? };
                 scene.set_lights(
@@ -495,9 +499,10 @@ impl App {
         Ok(Drawn::Presented)
     }
 
-    /// A still view whose mean has fewer frames than it will take.
+    /// A still view whose mean has fewer frames than it will take (a debug view does not
+    /// refine).
     fn refining(&self) -> bool {
-        self.mean.as_ref().is_some_and(|m| !m.is_finished())
+        self.settings.debug_view.is_none() && self.mean.as_ref().is_some_and(|m| !m.is_finished())
     }
 
     fn request_redraw(&self) {

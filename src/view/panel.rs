@@ -6,6 +6,7 @@ use egui::{Color32, RichText, Ui};
 use probelight_graph::MemoryReport;
 
 use crate::env::Method;
+use crate::passes::debug_view::DebugView;
 use crate::passes::gbuffer::GBufferLayout;
 use crate::passes::glow::MAX_GLOW_LEVELS;
 use crate::vk::FrameTimings;
@@ -34,6 +35,8 @@ pub struct Controls {
     pub glow_strength: f32,
     pub glow_levels: u32,
     pub accumulate: u32,
+    /// A G-buffer target or a shadow map in place of the shaded image.
+    pub debug_view: Option<DebugView>,
 }
 
 /// What the panel reports.
@@ -42,6 +45,8 @@ pub struct Readout<'a> {
     pub height: u32,
     /// The lights the placement kept (merging can leave fewer than asked for).
     pub lights_placed: u32,
+    /// The shadow maps the lights share (for the shadow-map view).
+    pub shadow_maps: u32,
     /// The last frames' timings, oldest first.
     pub frames: &'a [(f64, FrameTimings)],
     pub memory: Option<&'a MemoryReport>,
@@ -78,6 +83,7 @@ pub fn show(ui: &mut Ui, controls: &mut Controls, readout: &Readout, help: bool)
 
 fn sections(ui: &mut Ui, controls: &mut Controls, readout: &Readout) {
     status(ui, readout);
+    debug_view_control(ui, &mut controls.debug_view, readout.shadow_maps);
     egui::CollapsingHeader::new("GPU passes")
         .default_open(true)
         .show(ui, |ui| pass_chart(ui, readout.frames));
@@ -100,6 +106,7 @@ pub const KEYS: &[(&str, &str)] = &[
         "P     ",
         "screenshot: probelight-N.png and probelight-N.exr",
     ),
+    ("V     ", "next view: shaded, G-buffer targets, shadow map"),
     ("F1    ", "overlay on / off"),
     ("H     ", "this help"),
     ("      ", "saving a file in shaders/ rebuilds the pipelines"),
@@ -215,6 +222,50 @@ fn pass_chart(ui: &mut Ui, frames: &[(f64, FrameTimings)]) {
     });
 }
 
+/// Which image the window shows: the shaded one, a G-buffer target or a shadow map.
+fn debug_view_control(ui: &mut Ui, view: &mut Option<DebugView>, shadow_maps: u32) {
+    let name = |v: &Option<DebugView>| match v {
+        None => "shaded image".to_owned(),
+        Some(DebugView::ShadowMap(_)) => "shadow map".to_owned(),
+        Some(v) => v.to_string(),
+    };
+    egui::ComboBox::from_label("view")
+        .selected_text(name(view))
+        .show_ui(ui, |ui| {
+            for choice in VIEWS {
+                let selected = name(view) == name(&choice);
+                if ui.selectable_label(selected, name(&choice)).clicked() && !selected {
+                    *view = choice;
+                }
+            }
+        });
+    if let Some(DebugView::ShadowMap(map)) = view {
+        let last = shadow_maps.max(1) - 1;
+        ui.add(egui::Slider::new(map, 0..=last).text("shadow map"));
+    }
+}
+
+/// The views the window offers, in the order V steps through them.
+pub const VIEWS: [Option<DebugView>; 7] = [
+    None,
+    Some(DebugView::Depth),
+    Some(DebugView::Normal),
+    Some(DebugView::BaseColour),
+    Some(DebugView::RoughnessMetallic),
+    Some(DebugView::Reflection),
+    Some(DebugView::ShadowMap(0)),
+];
+
+/// The view after `view` in [`VIEWS`] (any shadow map counts as the shadow-map view).
+pub fn next_view(view: Option<DebugView>) -> Option<DebugView> {
+    let kind = |v: &Option<DebugView>| v.map(|d| std::mem::discriminant(&d));
+    let now = VIEWS
+        .iter()
+        .position(|v| kind(v) == kind(&view))
+        .unwrap_or(0);
+    VIEWS[(now + 1) % VIEWS.len()]
+}
+
 fn light_controls(ui: &mut Ui, c: &mut Controls) {
     ui.add(
         egui::Slider::new(&mut c.lights, 1..=1024)
@@ -287,7 +338,18 @@ fn post_controls(ui: &mut Ui, c: &mut Controls) {
 
 #[cfg(test)]
 mod tests {
-    use super::family;
+    use super::{family, next_view, VIEWS};
+    use crate::passes::debug_view::DebugView;
+
+    #[test]
+    fn v_steps_through_every_view_and_back() {
+        let mut view = None;
+        for expected in VIEWS.iter().skip(1).chain([&None]) {
+            view = next_view(view);
+            assert_eq!(view, *expected);
+        }
+        assert_eq!(next_view(Some(DebugView::ShadowMap(5))), None);
+    }
 
     #[test]
     fn numbered_passes_share_a_family() {

@@ -1,0 +1,167 @@
+//! Debug views: one G-buffer target (the paper's Figure 3: depth, normals, base colour,
+//! roughness and metallic, the environment's reflection) or one shadow map, drawn in place of
+//! the tone-mapped image (`render --debug-view NAME`, the window's overlay).
+
+use std::fmt;
+use std::str::FromStr;
+
+use anyhow::Result;
+use ash::vk;
+use probelight_graph::{ImageDesc, ImageHandle, LoadOp, RenderGraph};
+
+use super::bound::BoundPass;
+use super::gbuffer::{GBuffer, GBufferLayout};
+use super::{formats, FrameBindings, PassSetup};
+use crate::vk::pipeline::{Pipeline, PipelineDesc};
+use crate::vk::RecordCtx;
+
+/// What a debug view shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DebugView {
+    Depth,
+    Normal,
+    BaseColour,
+    RoughnessMetallic,
+    Reflection,
+    /// The raw depths of one shadow map.
+    ShadowMap(u32),
+}
+
+impl DebugView {
+    /// The G-buffer views (the shadow map's takes an index).
+    pub const GBUFFER: [DebugView; 5] = [
+        DebugView::Depth,
+        DebugView::Normal,
+        DebugView::BaseColour,
+        DebugView::RoughnessMetallic,
+        DebugView::Reflection,
+    ];
+
+    /// The shader's mode number (`debug_view.frag`).
+    fn mode(self) -> u32 {
+        match self {
+            DebugView::Depth => 0,
+            DebugView::Normal => 1,
+            DebugView::BaseColour => 2,
+            DebugView::RoughnessMetallic => 3,
+            DebugView::Reflection => 4,
+            DebugView::ShadowMap(_) => 5,
+        }
+    }
+}
+
+impl fmt::Display for DebugView {
+    /// The command line's name: `depth`, ..., `shadow-map:N`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DebugView::Depth => f.write_str("depth"),
+            DebugView::Normal => f.write_str("normal"),
+            DebugView::BaseColour => f.write_str("base-colour"),
+            DebugView::RoughnessMetallic => f.write_str("roughness-metallic"),
+            DebugView::Reflection => f.write_str("reflection"),
+            DebugView::ShadowMap(map) => write!(f, "shadow-map:{map}"),
+        }
+    }
+}
+
+impl FromStr for DebugView {
+    type Err = String;
+
+    fn from_str(name: &str) -> Result<Self, String> {
+        if let Some(map) = name.strip_prefix("shadow-map:") {
+            return map
+                .parse()
+                .map(DebugView::ShadowMap)
+                .map_err(|_| format!("'{map}' is not a shadow-map index"));
+        }
+        DebugView::GBUFFER
+            .into_iter()
+            .find(|v| v.to_string() == name)
+            .ok_or_else(|| {
+                format!("unknown debug view '{name}' (expected depth, normal, base-colour, roughness-metallic, reflection or shadow-map:N)")
+            })
+    }
+}
+
+/// The push constants of `debug_view.frag`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct ViewConstants {
+    mode: u32,
+    layer: u32,
+    paper_layout: u32,
+}
+
+#[derive(Clone, Copy)]
+pub struct DebugViewPass {
+    pipeline: Pipeline,
+}
+
+impl DebugViewPass {
+    pub fn new(setup: &mut PassSetup) -> Result<Self> {
+        let pipeline = setup.pipeline(&PipelineDesc {
+            push_constant_bytes: std::mem::size_of::<ViewConstants>() as u32,
+            ..PipelineDesc::fullscreen("debug view", "debug_view.frag", &[formats::LDR])
+        })?;
+        Ok(DebugViewPass { pipeline })
+    }
+
+    /// Draws `view` of `gbuffer` (or of `shadow_maps`; without them, or for a map index past
+    /// their layers, `fallback_shadow_map`) into a new LDR image at output size.
+    pub fn add(
+        &self,
+        graph: &mut RenderGraph<RecordCtx>,
+        bindings: &FrameBindings,
+        gbuffer: &GBuffer,
+        (shadow_maps, fallback_shadow_map): (Option<&ImageHandle>, vk::ImageView),
+        view: DebugView,
+    ) -> ImageHandle {
+        let ldr = graph.create_image("ldr", ImageDesc::output_relative(formats::LDR, 1.0));
+        let layers = shadow_maps.map_or(0, |maps| graph.image_desc(maps).layers);
+        let nearest = bindings.samplers.nearest;
+        let mut pass = BoundPass::graphics(graph, "debug_view");
+        pass.uniform(bindings.frame)
+            .sample(&gbuffer.depth, nearest)
+            .sample(&gbuffer.albedo_metallic, nearest)
+            .sample(&gbuffer.normal_roughness, nearest)
+            .sample(&gbuffer.reflection, nearest);
+        let layer = match (view, shadow_maps) {
+            (DebugView::ShadowMap(map), Some(maps)) if map < layers => {
+                pass.sample_array(maps, nearest);
+                map
+            }
+            _ => {
+                pass.texture(fallback_shadow_map, nearest);
+                0
+            }
+        };
+        let ldr = pass.color(ldr, LoadOp::DontCare);
+        let constants = ViewConstants {
+            mode: view.mode(),
+            layer,
+            paper_layout: u32::from(gbuffer.layout == GBufferLayout::Paper),
+        };
+        pass.draw_fullscreen(self.pipeline, constants);
+        ldr
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::DebugView;
+
+    #[test]
+    fn names_round_trip() {
+        for view in DebugView::GBUFFER
+            .into_iter()
+            .chain([DebugView::ShadowMap(7)])
+        {
+            assert_eq!(view.to_string().parse::<DebugView>(), Ok(view));
+        }
+        assert!("shadow-map:x".parse::<DebugView>().is_err());
+        assert!("albedo"
+            .parse::<DebugView>()
+            .unwrap_err()
+            .contains("expected depth"));
+    }
+}
