@@ -472,3 +472,71 @@ fn saving_a_shader_rebuilds_the_pipelines_and_an_error_keeps_them() {
     );
     assert!(stderr.contains(" frames, "), "no frame report: {stderr}");
 }
+
+/// R reloads the scene file in the running window: an edit is picked up; a broken file is
+/// reported with its path and the view goes on with what it had (and quits cleanly). `$0` is
+/// the binary, `$1` the scene file.
+const SCENE_RELOAD: &str = r#"
+timeout 120 "$0" view "$1" --width 64 --height 48 --lights 4 --shadow-res 256 --accumulate 1 & pid=$!
+for i in $(seq 100); do
+  wid=$(xdotool search --name '^probelight' 2>/dev/null | head -1)
+  [ -n "$wid" ] && break
+  sleep 0.2
+done
+[ -n "$wid" ] || { kill $pid; echo "no window appeared" >&2; exit 90; }
+sleep 2
+sed -i 's/intensity = 1.0/intensity = 2.0/' "$1"
+xdotool windowfocus --sync $wid key r
+sleep 5
+echo 'not_a_key = 1' >> "$1"
+xdotool windowfocus --sync $wid key r
+sleep 5
+xdotool windowfocus --sync $wid key Escape
+wait $pid
+"#;
+
+#[test]
+fn r_reloads_the_scene_and_a_broken_file_keeps_the_old_one() {
+    if !on_path("xvfb-run") || !on_path("xdotool") {
+        common::missing_input("xvfb-run or xdotool (Debian packages xvfb, xauth, xdotool)");
+        return;
+    }
+    let Some(assets) = common::shared_assets() else {
+        common::missing_input("../shared/assets (the studio map and the spot model)");
+        return;
+    };
+    let dir = common::temp_dir("view-reload");
+    let scene = common::write_scene(
+        &dir,
+        &format!(
+            r#"
+[environment]
+path = "{}"
+intensity = 1.0
+[camera]
+position = [0.0, 0.6, 1.6]
+target = [0.0, 0.35, 0.0]
+[[object]]
+path = "{}"
+"#,
+            assets.join("hdri/studio.exr").display(),
+            assets.join("models/spot.glb").display()
+        ),
+    );
+    let stderr = xvfb_run(
+        &[
+            "sh",
+            "-c",
+            SCENE_RELOAD,
+            PROBELIGHT,
+            scene.to_str().unwrap(),
+        ],
+        &[("RUST_LOG", "warn,probelight::view=info")],
+    );
+    assert!(stderr.contains("scene loaded"), "{stderr}");
+    assert!(
+        stderr.contains("not_a_key") && stderr.contains("the view keeps its scene"),
+        "the broken file's error: {stderr}"
+    );
+    assert!(stderr.contains(" frames, "), "no frame report: {stderr}");
+}

@@ -27,6 +27,7 @@ impl App {
             frames: &self.stats.timings[self.stats.timings.len().saturating_sub(panel::HISTORY)..],
             memory: self.memory.as_ref(),
             shader_error: self.shader_error.as_deref(),
+            load_error: self.load_error.as_deref(),
             refinement: self
                 .mean
                 .as_ref()

@@ -37,6 +37,7 @@ impl App {
             }
             Key::Character("h" | "H") => self.help = !self.help,
             Key::Character("p" | "P") => self.capture_requested = true,
+            Key::Character("r" | "R") => self.reload_scene(),
             Key::Character("v" | "V") => {
                 self.settings.debug_view = super::panel::next_view(self.settings.debug_view)
             }
@@ -88,6 +89,7 @@ impl ApplicationHandler for App {
         }
         match event {
             WindowEvent::CloseRequested => event_loop.exit(),
+            WindowEvent::DroppedFile(path) => self.dropped(&path),
             WindowEvent::Resized(_) => {
                 self.resized = true;
                 self.request_redraw();

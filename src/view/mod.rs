@@ -37,6 +37,7 @@ mod input;
 mod orbit;
 mod overlay;
 mod panel;
+mod reload;
 mod screenshot;
 mod shader_reload;
 mod slots;
@@ -82,6 +83,8 @@ pub fn run(args: &ViewArgs, mut context: ContextOptions) -> Result<()> {
     app.orbit_per_frame = args.orbit.unwrap_or(0.0).to_radians();
     app.overlay_at_start = !args.no_ui;
     app.vsync = args.vsync;
+    app.scene_path = args.scene.clone();
+    app.overrides = args.overrides.clone();
     app.shader_watcher = match ShaderWatcher::start(event_loop.create_proxy()) {
         Some(Ok(watcher)) => Some(watcher),
         Some(Err(e)) => {
@@ -177,6 +180,11 @@ struct App {
     shader_watcher: Option<ShaderWatcher>,
     /// The last shader reload's error, shown in the overlay until a reload succeeds.
     shader_error: Option<String>,
+    /// The scene file and the options it was loaded with (R and dropped files load it again).
+    scene_path: Option<std::path::PathBuf>,
+    overrides: crate::job::Overrides,
+    /// The last scene reload's error, shown in the overlay until a load succeeds.
+    load_error: Option<String>,
     /// The last frame's transient memory, for the overlay.
     memory: Option<probelight_graph::MemoryReport>,
     /// The camera or the output size changed since the frame data was written.
@@ -228,6 +236,9 @@ impl App {
             capture: None,
             shader_watcher: None,
             shader_error: None,
+            scene_path: None,
+            overrides: Default::default(),
+            load_error: None,
             memory: None,
             camera_stale: true,
             orbit,
@@ -239,50 +250,6 @@ impl App {
             screenshots: None,
             error: None,
         })
-    }
-
-    /// Destroys every Vulkan object (the renderer last), then reports the first error, or the
-    /// validation layer's complaints, or the frame times.
-    fn finish(mut self) -> Result<FrameStats> {
-        let ctx = &self.renderer.ctx;
-        // The frames in flight complete first; after an error only the device is waited for.
-        if self.error.is_none() {
-            match self.slots.finish(ctx) {
-                Ok(times) => self
-                    .stats
-                    .timings
-                    .extend(times.into_iter().map(|t| (t.wall_ms, t))),
-                Err(e) => self.error = Some(e),
-            }
-        }
-        if let (None, Some(screenshots)) = (&self.error, &self.screenshots) {
-            self.error = screenshots.write().err();
-        }
-        self.slots.destroy(ctx);
-        // The painter's Vulkan objects go with it; nothing is in flight any more.
-        self.overlay = None;
-        if let Some(mut screenshots) = self.screenshots.take() {
-            screenshots.destroy(ctx);
-        }
-        if let Some(capture) = self.capture.take() {
-            capture.destroy(ctx);
-        }
-        self.close_window();
-        let ctx = &self.renderer.ctx;
-        if let Some(mut scene) = self.scene.take() {
-            scene.destroy(ctx);
-        }
-        if let Some(mut cache) = self.shadow_cache.take() {
-            cache.destroy(ctx);
-        }
-        if let Some(mut mean) = self.mean.take() {
-            mean.destroy(ctx);
-        }
-        if let Some(e) = self.error.take() {
-            return Err(e);
-        }
-        ctx.check_validation()?;
-        Ok(self.stats)
     }
 
     fn fail(&mut self, event_loop: &ActiveEventLoop, error: anyhow::Error) {

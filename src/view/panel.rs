@@ -54,6 +54,8 @@ pub struct Readout<'a> {
     pub refinement: Option<(u32, u32)>,
     /// The last shader reload's error (the last good pipelines keep running).
     pub shader_error: Option<&'a str>,
+    /// The last scene reload's error (the view keeps its scene).
+    pub load_error: Option<&'a str>,
 }
 
 /// Draws the panel (and the key help when `help`), editing `controls`.
@@ -107,6 +109,10 @@ pub const KEYS: &[(&str, &str)] = &[
         "screenshot: probelight-N.png and probelight-N.exr",
     ),
     ("V     ", "next view: shaded, G-buffer targets, shadow map"),
+    (
+        "R     ",
+        "reload the scene (or drop a .hdr, .exr, .glb, .gltf)",
+    ),
     ("F1    ", "overlay on / off"),
     ("H     ", "this help"),
     ("      ", "saving a file in shaders/ rebuilds the pipelines"),
@@ -114,6 +120,9 @@ pub const KEYS: &[(&str, &str)] = &[
 ];
 
 fn status(ui: &mut Ui, readout: &Readout) {
+    if let Some(error) = readout.load_error {
+        ui.label(RichText::new(format!("loading failed: {error}")).color(Color32::LIGHT_RED));
+    }
     if let Some(error) = readout.shader_error {
         ui.label(RichText::new(format!("shader reload failed: {error}")).color(Color32::LIGHT_RED));
     }

@@ -1,5 +1,6 @@
 //! The window and what presents into it: opened when the event loop resumes, closed (surface
-//! before window) while the event loop still holds the display connection.
+//! before window) while the event loop still holds the display connection; and the view's
+//! teardown.
 
 use anyhow::{anyhow, Context as _, Result};
 use ash::vk;
@@ -9,6 +10,7 @@ use winit::event_loop::ActiveEventLoop;
 use winit::window::Window;
 
 use super::overlay::Overlay;
+use super::stats::FrameStats;
 use super::App;
 use crate::vk::swapchain::{Surface, Swapchain};
 
@@ -20,6 +22,50 @@ pub(super) struct WindowTarget {
 }
 
 impl App {
+    /// Destroys every Vulkan object (the renderer last), then reports the first error, or the
+    /// validation layer's complaints, or the frame times.
+    pub(super) fn finish(mut self) -> Result<FrameStats> {
+        let ctx = &self.renderer.ctx;
+        // The frames in flight complete first; after an error only the device is waited for.
+        if self.error.is_none() {
+            match self.slots.finish(ctx) {
+                Ok(times) => self
+                    .stats
+                    .timings
+                    .extend(times.into_iter().map(|t| (t.wall_ms, t))),
+                Err(e) => self.error = Some(e),
+            }
+        }
+        if let (None, Some(screenshots)) = (&self.error, &self.screenshots) {
+            self.error = screenshots.write().err();
+        }
+        self.slots.destroy(ctx);
+        // The painter's Vulkan objects go with it; nothing is in flight any more.
+        self.overlay = None;
+        if let Some(mut screenshots) = self.screenshots.take() {
+            screenshots.destroy(ctx);
+        }
+        if let Some(capture) = self.capture.take() {
+            capture.destroy(ctx);
+        }
+        self.close_window();
+        let ctx = &self.renderer.ctx;
+        if let Some(mut scene) = self.scene.take() {
+            scene.destroy(ctx);
+        }
+        if let Some(mut cache) = self.shadow_cache.take() {
+            cache.destroy(ctx);
+        }
+        if let Some(mut mean) = self.mean.take() {
+            mean.destroy(ctx);
+        }
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        ctx.check_validation()?;
+        Ok(self.stats)
+    }
+
     /// Destroys the swapchain and the surface, then the window. Called while the event loop
     /// (and with it the display connection) still exists.
     pub(super) fn close_window(&mut self) {
