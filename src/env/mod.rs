@@ -50,5 +50,5 @@ pub use lights::{
 };
 pub use load::MAX_PIXELS;
 pub use map::{direction_from_uv, luminance, uv_from_direction, EnvMap, Hemisphere, PolarCap};
-pub use plot::plot_lights;
+pub use plot::{lights_image, plot_lights};
 pub use sanitize::{SanitizeReport, MAX_RADIANCE};

@@ -18,13 +18,8 @@ const HORIZON: Rgb<u8> = Rgb([80, 200, 255]);
 /// Writes the plot as a PNG (at least 512 and at most 2048 pixels wide, 2:1), through a
 /// temporary file so that `path` never holds a partial image.
 pub fn plot_lights(map: &EnvMap, set: &LightSet, path: &Path) -> Result<(), EnvError> {
-    let width = map.width.clamp(512, 2048) as u32;
-    let height = width / 2;
-    let mut image = tone_mapped(map, width, height);
-    if set.lights.iter().all(|l| l.dir.y >= 0.0) {
-        draw_horizon(&mut image);
-    }
-    draw_markers(&mut image, set);
+    let image = lights_image(map, set, map.width.clamp(512, 2048) as u32);
+    let (width, height) = image.dimensions();
 
     let mut png = Vec::new();
     image::codecs::png::PngEncoder::new(&mut png)
@@ -39,6 +34,17 @@ pub fn plot_lights(map: &EnvMap, set: &LightSet, path: &Path) -> Result<(), EnvE
             reason: e.to_string(),
         })?;
     write_atomically(path, &png)
+}
+
+/// The lights drawn over the tone-mapped map, `width` x `width / 2` (as Figure 2 of the
+/// paper): what `lights --plot` writes and the window's overlay shows.
+pub fn lights_image(map: &EnvMap, set: &LightSet, width: u32) -> RgbImage {
+    let mut image = tone_mapped(map, width, width / 2);
+    if set.lights.iter().all(|l| l.dir.y >= 0.0) {
+        draw_horizon(&mut image);
+    }
+    draw_markers(&mut image, set);
+    image
 }
 
 /// The map resampled to `width x height`, tone-mapped with `1 - exp(-E c)` where the exposure

@@ -19,6 +19,11 @@ impl App {
         let (Some(overlay), Some(target)) = (self.overlay.as_mut(), self.target.as_ref()) else {
             return Ok(None);
         };
+        if self.lights_plot.is_none() && overlay.visible {
+            let job = &self.job;
+            let image = crate::env::lights_image(&job.environment, &job.lights, 512);
+            self.lights_plot = Some(overlay.texture("lights over the map", &image));
+        }
         let readout = Readout {
             width: self.settings.width,
             height: self.settings.height,
@@ -28,6 +33,7 @@ impl App {
             memory: self.memory.as_ref(),
             shader_error: self.shader_error.as_deref(),
             load_error: self.load_error.as_deref(),
+            lights_plot: self.lights_plot.as_ref(),
             refinement: self
                 .mean
                 .as_ref()
@@ -78,6 +84,7 @@ impl App {
             job.lights =
                 job.extract_lights(&job.environment, n, new.method, LightPosition::Centroid);
             self.frame_lights = Default::default();
+            self.lights_plot = None;
             // The shadow maps and batches follow the new count as they would at start-up.
             let fresh = self.job.settings(Output::Ldr)?;
             self.settings.shadow_maps = fresh.shadow_maps;

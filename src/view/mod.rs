@@ -185,6 +185,8 @@ struct App {
     overrides: crate::job::Overrides,
     /// The last scene reload's error, shown in the overlay until a load succeeds.
     load_error: Option<String>,
+    /// The overlay's picture of the lights over the map (made again for a new light set).
+    lights_plot: Option<egui::TextureHandle>,
     /// The last frame's transient memory, for the overlay.
     memory: Option<probelight_graph::MemoryReport>,
     /// The camera or the output size changed since the frame data was written.
@@ -239,6 +241,7 @@ impl App {
             scene_path: None,
             overrides: Default::default(),
             load_error: None,
+            lights_plot: None,
             memory: None,
             camera_stale: true,
             orbit,

@@ -78,6 +78,14 @@ impl Overlay {
         })
     }
 
+    /// An image for the panel to show (egui uploads it with the next frame's textures).
+    pub fn texture(&self, name: &str, image: &image::RgbImage) -> egui::TextureHandle {
+        let size = [image.width() as usize, image.height() as usize];
+        let pixels = egui::ColorImage::from_rgb(size, image.as_raw());
+        self.egui
+            .load_texture(name, pixels, egui::TextureOptions::LINEAR)
+    }
+
     /// Feeds a window event to egui (while shown): whether egui takes it (a click on the
     /// panel), so that the view does not act on it too, and whether it wants a redraw.
     pub fn on_window_event(&mut self, window: &Window, event: &WindowEvent) -> EventResponse {

@@ -56,6 +56,8 @@ pub struct Readout<'a> {
     pub shader_error: Option<&'a str>,
     /// The last scene reload's error (the view keeps its scene).
     pub load_error: Option<&'a str>,
+    /// The lights drawn over the environment map (as `lights --plot`).
+    pub lights_plot: Option<&'a egui::TextureHandle>,
 }
 
 /// Draws the panel (and the key help when `help`), editing `controls`.
@@ -90,6 +92,12 @@ fn sections(ui: &mut Ui, controls: &mut Controls, readout: &Readout) {
         .default_open(true)
         .show(ui, |ui| pass_chart(ui, readout.frames));
     egui::CollapsingHeader::new("Lights and shadows").show(ui, |ui| light_controls(ui, controls));
+    if let Some(plot) = readout.lights_plot {
+        egui::CollapsingHeader::new("Lights over the map").show(ui, |ui| {
+            let width = ui.available_width();
+            ui.add(egui::Image::new(plot).fit_to_exact_size(egui::vec2(width, width / 2.0)));
+        });
+    }
     egui::CollapsingHeader::new("Shading").show(ui, |ui| shading_controls(ui, controls));
     egui::CollapsingHeader::new("Exposure and glow")
         .default_open(true)

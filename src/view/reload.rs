@@ -90,6 +90,7 @@ impl App {
         self.orbit = Orbit::from_camera(&self.job.scene.camera);
         self.camera_stale = true;
         self.frame_lights = Default::default();
+        self.lights_plot = None;
         self.lights_frame = 0;
         self.lights_stale = false;
         Ok(())
