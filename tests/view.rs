@@ -208,19 +208,47 @@ fn a_scripted_run_writes_its_last_frame() {
     assert!(!jpeg.exists());
 }
 
-/// Drives a window with synthetic input: a click on the overlay, F1 (hides it), drag, wheel,
-/// the S/G/+/- keys, F1 and H (the overlay and the key help), P (a screenshot), a resize (the
-/// swapchain must be rebuilt at the new size), then Esc. `$0` is the binary, `$1` the
-/// directory to run in.
-const SESSION: &str = r#"
-cd "$1" || exit 91
-timeout 120 "$0" view --width 96 --height 64 --lights 4 --shadow-res 256 & pid=$!
+/// A shell script for `sh -c SCRIPT BINARY ARG` (`$0` the binary, `$1` ARG): `start` launches
+/// the view in the background (`& pid=$!`), then the script waits for its window (`$wid`),
+/// runs `body` (xdotool input) and waits for the view to exit.
+fn window_session(start: &str, body: &str) -> String {
+    format!(
+        r#"{start}
 for i in $(seq 100); do
   wid=$(xdotool search --name '^probelight' 2>/dev/null | head -1)
   [ -n "$wid" ] && break
   sleep 0.2
 done
-[ -n "$wid" ] || { kill $pid; echo "no window appeared" >&2; exit 90; }
+[ -n "$wid" ] || {{ kill $pid; echo "no window appeared" >&2; exit 90; }}
+{body}
+wait $pid
+"#
+    )
+}
+
+/// Runs a [`window_session`] under Xvfb with `arg` as `$1` and `RUST_LOG=log`; returns its
+/// stderr, or None (a missing input) without xvfb-run or xdotool.
+fn drive_window(start: &str, body: &str, arg: &Path, log: &str) -> Option<String> {
+    if !on_path("xvfb-run") || !on_path("xdotool") {
+        common::missing_input("xvfb-run or xdotool (Debian packages xvfb, xauth, xdotool)");
+        return None;
+    }
+    let script = window_session(start, body);
+    let arg = arg.to_str().expect("a UTF-8 path");
+    Some(xvfb_run(
+        &["sh", "-c", &script, PROBELIGHT, arg],
+        &[("RUST_LOG", log)],
+    ))
+}
+
+/// Drives a window with synthetic input: a click on the overlay, F1 (hides it), drag, wheel,
+/// the S/G/+/- keys, F1 and H (the overlay and the key help), P (a screenshot), V twice (debug
+/// views), a resize (the
+/// swapchain must be rebuilt at the new size), then Esc. `$0` is the binary, `$1` the
+/// directory to run in.
+const SESSION_START: &str = r#"cd "$1" || exit 91
+timeout 120 "$0" view --width 96 --height 64 --lights 4 --shadow-res 256 & pid=$!"#;
+const SESSION: &str = r#"
 sleep 1
 xdotool mousemove --window $wid 20 20 click 1
 xdotool windowfocus --sync $wid key F1
@@ -231,20 +259,15 @@ xdotool windowfocus --sync $wid key s key g key plus key minus key F1 key h key 
 xdotool windowsize --sync $wid 120 90
 sleep 2
 xdotool key Escape
-wait $pid
 "#;
 
 #[test]
 fn interactive_session_in_a_virtual_window() {
-    if !on_path("xvfb-run") || !on_path("xdotool") {
-        common::missing_input("xvfb-run or xdotool (Debian packages xvfb, xauth, xdotool)");
-        return;
-    }
     let dir = common::temp_dir("view-session");
-    let stderr = xvfb_run(
-        &["sh", "-c", SESSION, PROBELIGHT, dir.to_str().unwrap()],
-        &[("RUST_LOG", "warn,probelight::vk::swapchain=debug")],
-    );
+    let log = "warn,probelight::vk::swapchain=debug";
+    let Some(stderr) = drive_window(SESSION_START, SESSION, &dir, log) else {
+        return;
+    };
     let png = image::open(dir.join("probelight-1.png")).expect("P wrote a PNG");
     let (exr, _) =
         probelight::env::EnvMap::load(&dir.join("probelight-1.exr")).expect("and an EXR");
@@ -429,29 +452,18 @@ fn a_still_view_refines_and_a_moving_one_keeps_its_shadow_maps() {
 /// Edits a copy of the shaders while a window runs on it: a valid edit rebuilds the pipelines,
 /// a broken one is reported with its file and line while the last good pipelines keep
 /// running (the window goes on and quits cleanly). `$0` is the binary, `$1` the copy.
+const SHADER_EDITS_START: &str = r#"PROBELIGHT_SHADER_DIR="$1" timeout 120 "$0" view --width 64 --height 48 --lights 4 --shadow-res 256 --accumulate 1 & pid=$!"#;
 const SHADER_EDITS: &str = r#"
-PROBELIGHT_SHADER_DIR="$1" timeout 120 "$0" view --width 64 --height 48 --lights 4 --shadow-res 256 --accumulate 1 & pid=$!
-for i in $(seq 100); do
-  wid=$(xdotool search --name '^probelight' 2>/dev/null | head -1)
-  [ -n "$wid" ] && break
-  sleep 0.2
-done
-[ -n "$wid" ] || { kill $pid; echo "no window appeared" >&2; exit 90; }
 sleep 1
 echo '// an edit' >> "$1/tonemap.frag"
 sleep 6
 echo 'not glsl' >> "$1/tonemap.frag"
 sleep 6
 xdotool windowfocus --sync $wid key Escape
-wait $pid
 "#;
 
 #[test]
 fn saving_a_shader_rebuilds_the_pipelines_and_an_error_keeps_them() {
-    if !on_path("xvfb-run") || !on_path("xdotool") {
-        common::missing_input("xvfb-run or xdotool (Debian packages xvfb, xauth, xdotool)");
-        return;
-    }
     let copy = common::temp_dir("view-shaders");
     let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
     let status = Command::new("cp")
@@ -461,10 +473,10 @@ fn saving_a_shader_rebuilds_the_pipelines_and_an_error_keeps_them() {
         .status()
         .expect("run cp");
     assert!(status.success());
-    let stderr = xvfb_run(
-        &["sh", "-c", SHADER_EDITS, PROBELIGHT, copy.to_str().unwrap()],
-        &[("RUST_LOG", "warn,probelight::view=info")],
-    );
+    let log = "warn,probelight::view=info";
+    let Some(stderr) = drive_window(SHADER_EDITS_START, SHADER_EDITS, &copy, log) else {
+        return;
+    };
     assert!(stderr.contains("shaders reloaded from"), "{stderr}");
     assert!(
         stderr.contains("shader reload:") && stderr.contains("tonemap.frag:"),
@@ -476,14 +488,8 @@ fn saving_a_shader_rebuilds_the_pipelines_and_an_error_keeps_them() {
 /// R reloads the scene file in the running window: an edit is picked up; a broken file is
 /// reported with its path and the view goes on with what it had (and quits cleanly). `$0` is
 /// the binary, `$1` the scene file.
+const SCENE_RELOAD_START: &str = r#"timeout 120 "$0" view "$1" --width 64 --height 48 --lights 4 --shadow-res 256 --accumulate 1 & pid=$!"#;
 const SCENE_RELOAD: &str = r#"
-timeout 120 "$0" view "$1" --width 64 --height 48 --lights 4 --shadow-res 256 --accumulate 1 & pid=$!
-for i in $(seq 100); do
-  wid=$(xdotool search --name '^probelight' 2>/dev/null | head -1)
-  [ -n "$wid" ] && break
-  sleep 0.2
-done
-[ -n "$wid" ] || { kill $pid; echo "no window appeared" >&2; exit 90; }
 sleep 2
 sed -i 's/intensity = 1.0/intensity = 2.0/' "$1"
 xdotool windowfocus --sync $wid key r
@@ -492,19 +498,11 @@ echo 'not_a_key = 1' >> "$1"
 xdotool windowfocus --sync $wid key r
 sleep 5
 xdotool windowfocus --sync $wid key Escape
-wait $pid
 "#;
 
 #[test]
 fn r_reloads_the_scene_and_a_broken_file_keeps_the_old_one() {
-    if !on_path("xvfb-run") || !on_path("xdotool") {
-        common::missing_input("xvfb-run or xdotool (Debian packages xvfb, xauth, xdotool)");
-        return;
-    }
-    let Some(assets) = common::shared_assets() else {
-        common::missing_input("../shared/assets (the studio map and the spot model)");
-        return;
-    };
+    let assets = common::repo().join("assets");
     let dir = common::temp_dir("view-reload");
     let scene = common::write_scene(
         &dir,
@@ -519,20 +517,14 @@ target = [0.0, 0.35, 0.0]
 [[object]]
 path = "{}"
 "#,
-            assets.join("hdri/studio.exr").display(),
-            assets.join("models/spot.glb").display()
+            assets.join("studio.exr").display(),
+            assets.join("spot.glb").display()
         ),
     );
-    let stderr = xvfb_run(
-        &[
-            "sh",
-            "-c",
-            SCENE_RELOAD,
-            PROBELIGHT,
-            scene.to_str().unwrap(),
-        ],
-        &[("RUST_LOG", "warn,probelight::view=info")],
-    );
+    let log = "warn,probelight::view=info";
+    let Some(stderr) = drive_window(SCENE_RELOAD_START, SCENE_RELOAD, &scene, log) else {
+        return;
+    };
     assert!(stderr.contains("scene loaded"), "{stderr}");
     assert!(
         stderr.contains("not_a_key") && stderr.contains("the view keeps its scene"),
