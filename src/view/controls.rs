@@ -56,7 +56,9 @@ impl App {
         Controls {
             lights: render.lights,
             method: self.job.method,
+            hemisphere: self.job.hemisphere,
             shadows: s.shadows,
+            shadow_lod: render.shadow_lod,
             shadow_resolution: s.shadow_resolution,
             shadow_maps: s.shadow_maps,
             batch: s.batch,
@@ -76,10 +78,12 @@ impl App {
 
     fn apply(&mut self, old: &Controls, new: &Controls) -> Result<()> {
         let placed = |app: &App| (app.job.lights.lights.len() as u32).max(1);
-        if (new.lights, new.method) != (old.lights, old.method) {
+        let placement = |c: &Controls| (c.lights, c.method, c.hemisphere);
+        if placement(new) != placement(old) {
             let job = &mut self.job;
             job.scene.file.render.lights = new.lights;
             job.method = new.method;
+            job.hemisphere = new.hemisphere;
             let n = new.lights as usize;
             job.lights =
                 job.extract_lights(&job.environment, n, new.method, LightPosition::Centroid);
@@ -93,6 +97,14 @@ impl App {
             self.settings.shadow_maps = new.shadow_maps.clamp(1, placed(self));
             self.settings.batch = new.batch.clamp(1, placed(self));
         }
+        if new.hemisphere != old.hemisphere {
+            // The reflected environment is cut to the lights' hemisphere at upload: the next
+            // frame uploads the scene again.
+            unsafe { self.renderer.ctx.device.device_wait_idle()? };
+            if let Some(mut scene) = self.scene.take() {
+                scene.destroy(&self.renderer.ctx);
+            }
+        }
         let s = &mut self.settings;
         s.shadows = new.shadows;
         s.shadow_resolution = new.shadow_resolution;
@@ -104,6 +116,7 @@ impl App {
         };
         s.gbuffer = new.gbuffer;
         self.job.scene.file.render.reflection = new.reflection;
+        self.job.scene.file.render.shadow_lod = new.shadow_lod;
         s.exposure = new.exposure;
         s.auto_exposure = new.auto_exposure;
         self.glow.strength = new.glow_strength;
@@ -138,8 +151,10 @@ impl Invalidated {
             (
                 c.lights,
                 c.method,
+                c.hemisphere,
                 c.shadow_resolution,
                 c.shadow_maps,
+                c.shadow_lod,
                 c.reflection,
             )
         };
@@ -164,7 +179,7 @@ impl Invalidated {
 #[cfg(test)]
 mod tests {
     use super::{Controls, Invalidated};
-    use crate::env::Method;
+    use crate::env::{Hemisphere, Method};
     use crate::passes::debug_view::DebugView;
     use crate::passes::gbuffer::GBufferLayout;
 
@@ -172,7 +187,9 @@ mod tests {
         Controls {
             lights: 64,
             method: Method::MedianCut,
+            hemisphere: Hemisphere::Upper,
             shadows: true,
+            shadow_lod: true,
             shadow_resolution: 1024,
             shadow_maps: 32,
             batch: 64,
@@ -212,6 +229,8 @@ mod tests {
         check(|c| c.debug_view = Some(DebugView::Normal), false, false);
         check(|c| c.lights = 128, true, true);
         check(|c| c.method = Method::Uniform, true, true);
+        check(|c| c.hemisphere = Hemisphere::Full, true, true);
+        check(|c| c.shadow_lod = false, true, true);
         check(|c| c.shadow_resolution = 512, true, true);
         check(|c| c.shadow_maps = 8, true, true);
         check(|c| c.reflection = false, true, true);

@@ -5,7 +5,7 @@
 use egui::{Color32, RichText, Ui};
 use probelight_graph::MemoryReport;
 
-use crate::env::Method;
+use crate::env::{Hemisphere, Method};
 use crate::passes::debug_view::DebugView;
 use crate::passes::gbuffer::GBufferLayout;
 use crate::passes::glow::MAX_GLOW_LEVELS;
@@ -21,9 +21,12 @@ pub const HISTORY: usize = 90;
 pub struct Controls {
     pub lights: u32,
     pub method: Method,
+    pub hemisphere: Hemisphere,
     pub shadows: bool,
     pub shadow_resolution: u32,
     pub shadow_maps: u32,
+    /// Shadow level of detail (map size by energy, simplified casters).
+    pub shadow_lod: bool,
     pub batch: u32,
     pub ssaa: u32,
     pub ssaa_edges_only: bool,
@@ -296,7 +299,15 @@ fn light_controls(ui: &mut Ui, c: &mut Controls) {
                 ui.selectable_value(&mut c.method, method, method.name());
             }
         });
+    egui::ComboBox::from_label("hemisphere")
+        .selected_text(c.hemisphere.to_string())
+        .show_ui(ui, |ui| {
+            for hemisphere in [Hemisphere::Upper, Hemisphere::Full] {
+                ui.selectable_value(&mut c.hemisphere, hemisphere, hemisphere.to_string());
+            }
+        });
     ui.checkbox(&mut c.shadows, "shadows");
+    ui.checkbox(&mut c.shadow_lod, "shadow level of detail");
     egui::ComboBox::from_label("shadow map size")
         .selected_text(c.shadow_resolution.to_string())
         .show_ui(ui, |ui| {
