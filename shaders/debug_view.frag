@@ -1,6 +1,6 @@
 #version 460
-// A debug view in place of the tone-mapped image: one G-buffer target (the paper's Figure 3)
-// or one shadow map, made visible. Background pixels (no geometry) are black.
+// A debug view in place of the tone-mapped image: one G-buffer target (the paper's Figure 3),
+// one shadow map or one glow level, made visible. Background pixels (no geometry) are black.
 #include "common.glsl"
 #include "frame.glsl"
 
@@ -10,6 +10,7 @@ const uint BASE_COLOUR = 2u;
 const uint ROUGHNESS_METALLIC = 3u;
 const uint REFLECTION = 4u;
 const uint SHADOW_MAP = 5u;
+const uint GLOW_LEVEL = 6u;
 
 layout(set = 0, binding = 0) uniform Frame { FrameData frame; };
 layout(set = 0, binding = 1) uniform sampler2D depth_texture;
@@ -17,6 +18,7 @@ layout(set = 0, binding = 2) uniform sampler2D albedo_metallic_texture;
 layout(set = 0, binding = 3) uniform sampler2D normal_roughness_texture;
 layout(set = 0, binding = 4) uniform sampler2D reflection_texture;
 layout(set = 0, binding = 5) uniform sampler2DArray shadow_depths;
+layout(set = 0, binding = 6) uniform sampler2D glow_level;
 
 layout(push_constant) uniform View {
     uint mode;
@@ -31,6 +33,11 @@ void main() {
     if (view.mode == SHADOW_MAP) {
         // The raw depths of the whole layer (a dim light's map fills only a corner of it).
         out_color = vec4(vec3(textureLod(shadow_depths, vec3(in_uv, float(view.layer)), 0.0).r), 1.0);
+        return;
+    }
+    if (view.mode == GLOW_LEVEL) {
+        // One blurred level of the glow, stretched over the image and tone-mapped.
+        out_color = vec4(1.0 - exp(-finite_or_zero(textureLod(glow_level, in_uv, 0.0).rgb)), 1.0);
         return;
     }
     float depth = textureLod(depth_texture, in_uv, 0.0).r;

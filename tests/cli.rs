@@ -579,6 +579,7 @@ fn debug_views_render_each_target() {
         "roughness-metallic",
         "reflection",
         "shadow-map:0",
+        "glow-level:2",
     ] {
         let out = dir.join(format!("{view}.png").replace(':', "-"));
         let output = render(&["--debug-view", view], &out);
@@ -603,6 +604,7 @@ fn debug_views_render_each_target() {
             &["--debug-view", "shadow-map:x"],
             "'x' is not a shadow-map index",
         ),
+        (&["--debug-view", "glow-level:9"], "'9' is not a glow level"),
     ] {
         let out = dir.join("refused.exr");
         let output = render(args, &out);

@@ -121,9 +121,22 @@ pub fn declare_shaded(
             images.shadow_maps.as_ref(),
             renderer.fallback_shadow_map.view,
         );
-        let ldr = passes
-            .debug_view
-            .add(&mut graph, &bindings, &images.gbuffer, maps, view);
+        let glow_levels = match view {
+            DebugView::GlowLevel(_) => {
+                let glow = settings.glow.unwrap_or_default();
+                let hdr = &images.hdr;
+                (passes.glow).levels(&mut graph, &bindings, &passes.resolve, hdr, &glow)
+            }
+            _ => Vec::new(),
+        };
+        let glow_level = match view {
+            DebugView::GlowLevel(level) => {
+                glow_levels.get(level as usize - 1).or(glow_levels.last())
+            }
+            _ => None,
+        };
+        let images_in = (&images.gbuffer, maps, glow_level);
+        let ldr = (passes.debug_view).add(&mut graph, &bindings, images_in, view);
         return Shaded {
             graph,
             hdr: images.hdr,

@@ -11,6 +11,7 @@ use probelight_graph::{ImageDesc, ImageHandle, LoadOp, RenderGraph};
 
 use super::bound::BoundPass;
 use super::gbuffer::{GBuffer, GBufferLayout};
+use super::glow::MAX_GLOW_LEVELS;
 use super::{formats, FrameBindings, PassSetup};
 use crate::vk::pipeline::{Pipeline, PipelineDesc};
 use crate::vk::RecordCtx;
@@ -25,6 +26,8 @@ pub enum DebugView {
     Reflection,
     /// The raw depths of one shadow map.
     ShadowMap(u32),
+    /// One level of the glow (from 1, the finest), tone-mapped.
+    GlowLevel(u32),
 }
 
 impl DebugView {
@@ -46,6 +49,7 @@ impl DebugView {
             DebugView::RoughnessMetallic => 3,
             DebugView::Reflection => 4,
             DebugView::ShadowMap(_) => 5,
+            DebugView::GlowLevel(_) => 6,
         }
     }
 }
@@ -60,6 +64,7 @@ impl fmt::Display for DebugView {
             DebugView::RoughnessMetallic => f.write_str("roughness-metallic"),
             DebugView::Reflection => f.write_str("reflection"),
             DebugView::ShadowMap(map) => write!(f, "shadow-map:{map}"),
+            DebugView::GlowLevel(level) => write!(f, "glow-level:{level}"),
         }
     }
 }
@@ -74,11 +79,19 @@ impl FromStr for DebugView {
                 .map(DebugView::ShadowMap)
                 .map_err(|_| format!("'{map}' is not a shadow-map index"));
         }
+        if let Some(level) = name.strip_prefix("glow-level:") {
+            return match level.parse() {
+                Ok(level @ 1..=MAX_GLOW_LEVELS) => Ok(DebugView::GlowLevel(level)),
+                _ => Err(format!(
+                    "'{level}' is not a glow level (1 to {MAX_GLOW_LEVELS})"
+                )),
+            };
+        }
         DebugView::GBUFFER
             .into_iter()
             .find(|v| v.to_string() == name)
             .ok_or_else(|| {
-                format!("unknown debug view '{name}' (expected depth, normal, base-colour, roughness-metallic, reflection or shadow-map:N)")
+                format!("unknown debug view '{name}' (expected depth, normal, base-colour, roughness-metallic, reflection, shadow-map:N or glow-level:N)")
             })
     }
 }
@@ -106,14 +119,18 @@ impl DebugViewPass {
         Ok(DebugViewPass { pipeline })
     }
 
-    /// Draws `view` of `gbuffer` (or of `shadow_maps`; without them, or for a map index past
-    /// their layers, `fallback_shadow_map`) into a new LDR image at output size.
+    /// Draws `view` of `gbuffer` (or of `shadow_maps`, without them or for a map index past
+    /// their layers `fallback_shadow_map`; or of `glow_level`) into a new LDR image at output
+    /// size.
     pub fn add(
         &self,
         graph: &mut RenderGraph<RecordCtx>,
         bindings: &FrameBindings,
-        gbuffer: &GBuffer,
-        (shadow_maps, fallback_shadow_map): (Option<&ImageHandle>, vk::ImageView),
+        (gbuffer, (shadow_maps, fallback_shadow_map), glow_level): (
+            &GBuffer,
+            (Option<&ImageHandle>, vk::ImageView),
+            Option<&ImageHandle>,
+        ),
         view: DebugView,
     ) -> ImageHandle {
         let ldr = graph.create_image("ldr", ImageDesc::output_relative(formats::LDR, 1.0));
@@ -135,6 +152,9 @@ impl DebugViewPass {
                 0
             }
         };
+        // Binding 6 is read only by the glow view; the reflection fills it otherwise.
+        let glow = glow_level.unwrap_or(&gbuffer.reflection);
+        pass.sample(glow, bindings.samplers.linear_clamp);
         let ldr = pass.color(ldr, LoadOp::DontCare);
         let constants = ViewConstants {
             mode: view.mode(),
@@ -154,11 +174,13 @@ mod tests {
     fn names_round_trip() {
         for view in DebugView::GBUFFER
             .into_iter()
-            .chain([DebugView::ShadowMap(7)])
+            .chain([DebugView::ShadowMap(7), DebugView::GlowLevel(3)])
         {
             assert_eq!(view.to_string().parse::<DebugView>(), Ok(view));
         }
         assert!("shadow-map:x".parse::<DebugView>().is_err());
+        assert!("glow-level:0".parse::<DebugView>().is_err());
+        assert!("glow-level:9".parse::<DebugView>().is_err());
         assert!("albedo"
             .parse::<DebugView>()
             .unwrap_err()

@@ -37,6 +37,11 @@ use crate::vk::RecordCtx;
 /// Most glow levels (the coarsest is then 1/256 of the output).
 pub const MAX_GLOW_LEVELS: u32 = 8;
 
+/// The size of glow level `level` (from 1) relative to the output: half the level before.
+fn level_scale(level: u32) -> f32 {
+    0.5f32.powi(level as i32)
+}
+
 /// Glow parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GlowSettings {
@@ -135,46 +140,7 @@ impl GlowPass {
     ) -> ImageHandle {
         let settings = settings.clamped();
         let nearest = bindings.samplers.nearest;
-        let blur_constants = |direction| BlurConstants {
-            direction,
-            radius: (3.0 * settings.sigma).ceil() as i32,
-            sigma: settings.sigma,
-        };
-        let level_scale = |level: u32| 0.5f32.powi(level as i32);
-
-        let mut blurred = Vec::new();
-        let mut down: Option<ImageHandle> = None;
-        for level in 1..=settings.levels {
-            let scale = level_scale(level);
-            let source = down.as_ref().unwrap_or(hdr);
-            let next = downsampler.add_box_filter(
-                graph,
-                bindings,
-                &format!("glow_down_{level}"),
-                source,
-                scale,
-            );
-            let inputs = [(&next, nearest)];
-            let vertical = self.fullscreen(
-                graph,
-                &format!("glow_blur_v_{level}"),
-                &self.blur,
-                &inputs,
-                scale,
-                blur_constants([0, 1]),
-            );
-            let inputs = [(&vertical, nearest)];
-            blurred.push(self.fullscreen(
-                graph,
-                &format!("glow_blur_h_{level}"),
-                &self.blur,
-                &inputs,
-                scale,
-                blur_constants([1, 0]),
-            ));
-            down = Some(next);
-        }
-
+        let blurred = self.levels(graph, bindings, downsampler, hdr, &settings);
         // Running mean, coarsest level first: after level k is folded in, `glow` holds the mean
         // of levels k..=L, so level k weighs 1 / (L - k + 1) against the coarser mean.
         let mut glow: Option<ImageHandle> = None;
@@ -210,6 +176,59 @@ impl GlowPass {
             }
             None => hdr.clone(),
         }
+    }
+
+    /// The glow's levels 1..=L of `hdr`: each the previous one box-filtered to half its size,
+    /// then blurred vertically and horizontally (`settings` clamped). The debug views show
+    /// them one by one.
+    pub fn levels(
+        &self,
+        graph: &mut RenderGraph<RecordCtx>,
+        bindings: &FrameBindings,
+        downsampler: &ResolvePass,
+        hdr: &ImageHandle,
+        settings: &GlowSettings,
+    ) -> Vec<ImageHandle> {
+        let settings = settings.clamped();
+        let nearest = bindings.samplers.nearest;
+        let blur_constants = |direction| BlurConstants {
+            direction,
+            radius: (3.0 * settings.sigma).ceil() as i32,
+            sigma: settings.sigma,
+        };
+        let mut blurred = Vec::new();
+        let mut down: Option<ImageHandle> = None;
+        for level in 1..=settings.levels {
+            let scale = level_scale(level);
+            let source = down.as_ref().unwrap_or(hdr);
+            let next = downsampler.add_box_filter(
+                graph,
+                bindings,
+                &format!("glow_down_{level}"),
+                source,
+                scale,
+            );
+            let inputs = [(&next, nearest)];
+            let vertical = self.fullscreen(
+                graph,
+                &format!("glow_blur_v_{level}"),
+                &self.blur,
+                &inputs,
+                scale,
+                blur_constants([0, 1]),
+            );
+            let inputs = [(&vertical, nearest)];
+            blurred.push(self.fullscreen(
+                graph,
+                &format!("glow_blur_h_{level}"),
+                &self.blur,
+                &inputs,
+                scale,
+                blur_constants([1, 0]),
+            ));
+            down = Some(next);
+        }
+        blurred
     }
 
     /// Declares pass `name`: `pipeline` draws a fullscreen triangle into a new image of `scale`

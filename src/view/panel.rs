@@ -119,7 +119,10 @@ pub const KEYS: &[(&str, &str)] = &[
         "P     ",
         "screenshot: probelight-N.png and probelight-N.exr",
     ),
-    ("V     ", "next view: shaded, G-buffer targets, shadow map"),
+    (
+        "V     ",
+        "next view: shaded, G-buffer targets, shadow map, glow level",
+    ),
     (
         "R     ",
         "reload the scene (or drop a .hdr, .exr, .glb, .gltf)",
@@ -247,6 +250,7 @@ fn debug_view_control(ui: &mut Ui, view: &mut Option<DebugView>, shadow_maps: u3
     let name = |v: &Option<DebugView>| match v {
         None => "shaded image".to_owned(),
         Some(DebugView::ShadowMap(_)) => "shadow map".to_owned(),
+        Some(DebugView::GlowLevel(_)) => "glow level".to_owned(),
         Some(v) => v.to_string(),
     };
     egui::ComboBox::from_label("view")
@@ -259,14 +263,20 @@ fn debug_view_control(ui: &mut Ui, view: &mut Option<DebugView>, shadow_maps: u3
                 }
             }
         });
-    if let Some(DebugView::ShadowMap(map)) = view {
-        let last = shadow_maps.max(1) - 1;
-        ui.add(egui::Slider::new(map, 0..=last).text("shadow map"));
+    match view {
+        Some(DebugView::ShadowMap(map)) => {
+            let last = shadow_maps.max(1) - 1;
+            ui.add(egui::Slider::new(map, 0..=last).text("shadow map"));
+        }
+        Some(DebugView::GlowLevel(level)) => {
+            ui.add(egui::Slider::new(level, 1..=MAX_GLOW_LEVELS).text("glow level"));
+        }
+        _ => {}
     }
 }
 
 /// The views the window offers, in the order V steps through them.
-pub const VIEWS: [Option<DebugView>; 7] = [
+pub const VIEWS: [Option<DebugView>; 8] = [
     None,
     Some(DebugView::Depth),
     Some(DebugView::Normal),
@@ -274,6 +284,7 @@ pub const VIEWS: [Option<DebugView>; 7] = [
     Some(DebugView::RoughnessMetallic),
     Some(DebugView::Reflection),
     Some(DebugView::ShadowMap(0)),
+    Some(DebugView::GlowLevel(1)),
 ];
 
 /// The view after `view` in [`VIEWS`] (any shadow map counts as the shadow-map view).
@@ -376,7 +387,10 @@ mod tests {
             view = next_view(view);
             assert_eq!(view, *expected);
         }
-        assert_eq!(next_view(Some(DebugView::ShadowMap(5))), None);
+        // Any map or level counts as its view.
+        let glow = Some(DebugView::GlowLevel(1));
+        assert_eq!(next_view(Some(DebugView::ShadowMap(5))), glow);
+        assert_eq!(next_view(Some(DebugView::GlowLevel(4))), None);
     }
 
     #[test]
