@@ -8,8 +8,11 @@
 //!
 //! Input (`input.rs`): drag with the left mouse button to orbit around the camera target, the
 //! wheel to zoom, `S` and `G` to toggle shadows and glow, `+`/`-` to change the exposure, F1
-//! for the overlay (`overlay.rs`, `panel.rs`: times, memory and controls), H for the keys,
-//! `Esc` or `Q` to quit. The title shows the time a frame takes.
+//! for the overlay (`overlay.rs`, `panel.rs`: times, memory and controls; `controls.rs`: what
+//! a control invalidates), H for the keys, P for a screenshot (`screenshot.rs`), V for the
+//! debug views, R to reload the scene or drop a file on the window (`reload.rs`), `Esc` or `Q`
+//! to quit; saving a shader rebuilds the pipelines (`shader_reload.rs`). The title shows the
+//! time a frame takes.
 
 use std::path::Path;
 use std::time::Instant;
