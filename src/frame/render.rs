@@ -10,7 +10,7 @@ use super::{declare, FrameCaches, FrameGraph, FrameSettings, Output};
 use crate::passes::debug_view::DebugView;
 use crate::passes::resolve;
 use crate::renderer::{Renderer, SceneGpu};
-use crate::vk::{executor, Buffer, CpuScope, ExecuteOptions, FrameTimings, Imports, RecordCtx};
+use crate::vk::{executor, CpuScope, ExecuteOptions, FrameTimings, Imports, RecordCtx};
 
 /// Compiles a declared graph against the device's real image sizes (asked of the device, no
 /// image created), for the output size of `settings`; with `plans`, a frame of the last
@@ -106,13 +106,7 @@ pub fn render_cached(
         caches.executor.as_deref_mut().map(|e| &mut e.plans),
     )?;
     let compiled_at = Instant::now();
-    let mut buffer = Buffer::new(
-        ctx,
-        "readback",
-        readback_bytes,
-        vk::BufferUsageFlags::TRANSFER_DST,
-        gpu_allocator::MemoryLocation::GpuToCpu,
-    )?;
+    let mut buffer = crate::passes::readback::host_buffer(ctx, "readback", readback_bytes)?;
     let imports = caches.imports(
         Imports {
             images: Vec::new(),

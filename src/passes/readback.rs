@@ -1,10 +1,22 @@
 //! Copies the frame's final image into a host-visible buffer the graph imports (a sink: the
 //! graph keeps every pass that leads here and culls the rest).
 
+use anyhow::Result;
 use ash::vk;
 use probelight_graph::{BufferDesc, ImageHandle, PassKind, RenderGraph};
 
-use crate::vk::RecordCtx;
+use crate::vk::{Buffer, Context, RecordCtx};
+
+/// A host-visible buffer of `bytes` for a readback to copy into (`name` for the debugger).
+pub fn host_buffer(ctx: &Context, name: &str, bytes: u64) -> Result<Buffer> {
+    Buffer::new(
+        ctx,
+        name,
+        bytes,
+        vk::BufferUsageFlags::TRANSFER_DST,
+        gpu_allocator::MemoryLocation::GpuToCpu,
+    )
+}
 
 /// Declares the copy of `image` (width x height, one layer) into `buffer`, an imported buffer of
 /// `size` bytes.

@@ -100,10 +100,7 @@ impl App {
         if new.hemisphere != old.hemisphere {
             // The reflected environment is cut to the lights' hemisphere at upload: the next
             // frame uploads the scene again.
-            unsafe { self.renderer.ctx.device.device_wait_idle()? };
-            if let Some(mut scene) = self.scene.take() {
-                scene.destroy(&self.renderer.ctx);
-            }
+            self.discard_scene()?;
         }
         let s = &mut self.settings;
         s.shadows = new.shadows;

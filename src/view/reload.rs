@@ -71,18 +71,24 @@ impl App {
         self.request_redraw();
     }
 
+    /// Destroys the GPU scene once the frame in flight is done with it; the next frame
+    /// uploads the job's scene again.
+    pub(super) fn discard_scene(&mut self) -> Result<()> {
+        let ctx = &self.renderer.ctx;
+        unsafe { ctx.device.device_wait_idle()? };
+        if let Some(mut scene) = self.scene.take() {
+            scene.destroy(ctx);
+        }
+        Ok(())
+    }
+
     /// Prepares the job with `overrides` and, if that works, replaces the GPU scene with it
     /// (uploaded by the next frame). The window's own settings (size, exposure, switches)
     /// stay; the light-dependent ones follow the new scene.
     fn reload(&mut self, overrides: Overrides) -> Result<()> {
         let job = Job::prepare(self.scene_path.as_deref(), &overrides)?;
         let fresh = job.settings(Output::Ldr)?;
-        let ctx = &self.renderer.ctx;
-        // The frame in flight may still read the old scene.
-        unsafe { ctx.device.device_wait_idle()? };
-        if let Some(mut scene) = self.scene.take() {
-            scene.destroy(ctx);
-        }
+        self.discard_scene()?;
         self.overrides = overrides;
         self.job = job;
         self.settings.shadow_maps = fresh.shadow_maps;

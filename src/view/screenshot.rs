@@ -18,16 +18,6 @@ fn rgba8_bytes(width: u32, height: u32) -> u64 {
     u64::from(width) * u64::from(height) * 4
 }
 
-fn readback_buffer(ctx: &Context, name: &str, bytes: u64) -> Result<Buffer> {
-    Buffer::new(
-        ctx,
-        name,
-        bytes,
-        vk::BufferUsageFlags::TRANSFER_DST,
-        gpu_allocator::MemoryLocation::GpuToCpu,
-    )
-}
-
 /// A readback buffer and the frame size it holds.
 struct Readback {
     buffer: Buffer,
@@ -69,7 +59,7 @@ impl Screenshots {
             if let Some(mut old) = self.readbacks[slot].take() {
                 old.buffer.destroy(ctx);
             }
-            let buffer = readback_buffer(ctx, "screenshot", bytes)?;
+            let buffer = readback::host_buffer(ctx, "screenshot", bytes)?;
             self.readbacks[slot] = Some(Readback {
                 buffer,
                 width,
@@ -133,8 +123,8 @@ impl Capture {
         let ldr_bytes = rgba8_bytes(width, height);
         let hdr_bytes =
             u64::from(width) * u64::from(height) * crate::frame::texel_bytes(hdr_format);
-        let presented_buffer = readback_buffer(ctx, "capture (presented)", ldr_bytes)?;
-        let hdr_buffer = match readback_buffer(ctx, "capture (HDR)", hdr_bytes) {
+        let presented_buffer = readback::host_buffer(ctx, "capture (presented)", ldr_bytes)?;
+        let hdr_buffer = match readback::host_buffer(ctx, "capture (HDR)", hdr_bytes) {
             Ok(buffer) => buffer,
             Err(e) => {
                 let mut presented_buffer = presented_buffer;
