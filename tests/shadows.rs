@@ -307,6 +307,46 @@ fn kept_shadow_maps_equal_maps_rendered_from_scratch() {
     common::assert_no_validation_messages(&r);
 }
 
+/// Frames in flight: new lights go into the current frame copy only (the other frame in
+/// flight keeps reading its own buffers), and the other copy takes them up when it is next
+/// used, so a frame rendered from it shows the new lights, not the old ones.
+#[test]
+fn each_frame_copy_keeps_its_lights_until_it_is_used_again() {
+    use probelight::frame::{self, Output};
+    let r = common::renderer();
+    let job = common::job(
+        "spot_studio.toml",
+        &Overrides {
+            lights: Some(8),
+            width: Some(32),
+            height: Some(32),
+            ..Default::default()
+        },
+    );
+    let settings = job.settings(Output::Hdr).unwrap();
+    let mut scene = job.upload(&r, &settings).unwrap();
+    let old = hdr_of(frame::render(&r, &scene, &settings).unwrap());
+    scene.use_frame_copy(&r.ctx, 1).unwrap();
+    let copy_1 = scene.bindings(&r).lights;
+    let lights = probelight::accumulate::FrameLights::default().light_set(&job, 1, 8);
+    let view_proj = job.view_projection(&settings);
+    scene
+        .set_lights(&r.ctx, &job.scene_inputs(&settings, &lights, view_proj))
+        .unwrap();
+    let new = hdr_of(frame::render(&r, &scene, &settings).unwrap());
+    assert!(old.rgb != new.rgb, "light set 1 looks like light set 0");
+    scene.use_frame_copy(&r.ctx, 0).unwrap();
+    assert_ne!(
+        scene.bindings(&r).lights,
+        copy_1,
+        "the copies share a buffer"
+    );
+    let again = hdr_of(frame::render(&r, &scene, &settings).unwrap());
+    assert!(again.rgb == new.rgb, "copy 0 still holds the old lights");
+    scene.destroy(&r.ctx);
+    common::assert_no_validation_messages(&r);
+}
+
 /// Shadow level of detail changes what the shadow maps cost, not the picture: the studio
 /// rendered with it (the default) and without it (`--no-shadow-lod`: every map at full
 /// resolution with every caster triangle, as the paper did) differ, but by little.

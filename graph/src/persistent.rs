@@ -72,12 +72,13 @@ impl<K: PartialEq + Clone> Persistent<K> {
             // Until the frame that refills it has run, the contents are valid for nothing.
             self.key = None;
             self.pending = Some(key.clone());
-            Import::Stale(graph.import_image(
-                &self.name,
-                self.desc,
-                ImageState::UNDEFINED,
-                self.state,
-            ))
+            // The contents are discarded, but the refill must still wait for the last frame's
+            // readers (an earlier submission may be in flight): write-after-read.
+            let discarded = ImageState {
+                stage: self.state.stage,
+                ..ImageState::UNDEFINED
+            };
+            Import::Stale(graph.import_image(&self.name, self.desc, discarded, self.state))
         }
     }
 
@@ -176,5 +177,28 @@ mod tests {
         assert!(cache.import_kept(&mut graph, &2).is_none());
         cache.invalidate();
         assert_eq!(frame(&mut cache, 1), ["bake", "shade"]);
+    }
+
+    /// A refill discards the old contents (from UNDEFINED) but still waits for the readers of
+    /// the last frame, which may be in flight in an earlier submission: write-after-read.
+    #[test]
+    fn a_refill_waits_for_the_last_frames_readers() {
+        let desc = ImageDesc::absolute(vk::Format::D16_UNORM, 8, 8);
+        let mut cache = Persistent::new("shadow_maps", desc, sampled());
+        let mut graph = RenderGraph::<()>::new();
+        let Import::Stale(map) = cache.import(&mut graph, &1) else {
+            panic!("a new image is stale");
+        };
+        let mut bake = graph.add_pass("bake", PassKind::Graphics);
+        bake.write_depth(map, LoadOp::Clear(ClearValue::Depth(1.0)));
+        drop(bake);
+        let plan = graph
+            .compile(&CompileOptions::new(4, 4))
+            .expect("valid frame")
+            .plan;
+        let barrier = &plan.passes[0].image_barriers[0];
+        assert_eq!(barrier.old_layout, vk::ImageLayout::UNDEFINED);
+        assert_eq!(barrier.src_stage, vk::PipelineStageFlags2::FRAGMENT_SHADER);
+        assert_eq!(barrier.src_access, vk::AccessFlags2::NONE);
     }
 }

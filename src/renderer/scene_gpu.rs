@@ -24,14 +24,18 @@ pub struct SceneGpu {
     samplers: Vec<vk::Sampler>,
     environment: Image,
     reflected_environment: Image,
-    /// One copy of the frame data per frame in flight (`crate::vk::FRAMES_IN_FLIGHT`): the
-    /// window writes the next frame's camera while the GPU still reads the last frame's.
+    /// One copy of the frame data and of the lights per frame in flight
+    /// (`crate::vk::FRAMES_IN_FLIGHT`): the window writes the next frame's camera and lights
+    /// while the GPU still reads the last frame's.
     frames: Vec<Buffer>,
+    light_copies: Vec<LightCopy>,
     /// The copy this frame writes and binds.
     frame_copy: usize,
     frame_data: FrameData,
-    lights: Buffer,
-    shadow_maps: Buffer,
+    /// The lights sorted by map, and the maps, as the GPU reads them (each copy is written
+    /// from these when it is next used).
+    lights: Vec<GpuLight>,
+    shadow_maps: Vec<GpuShadowMap>,
     /// For each light (in the order of the lights buffer), the index of its shadow map.
     map_of_light: Vec<u32>,
     pub draws: Vec<MeshDraw>,
@@ -99,20 +103,13 @@ impl SceneGpu {
                     )
                 })
                 .collect::<Result<_>>()?,
+            light_copies: (0..FRAMES_IN_FLIGHT)
+                .map(|_| LightCopy::new(ctx))
+                .collect::<Result<_>>()?,
             frame_copy: 0,
             frame_data: bytemuck::Zeroable::zeroed(),
-            lights: Buffer::with_data(
-                ctx,
-                "lights",
-                &[0; 16],
-                vk::BufferUsageFlags::STORAGE_BUFFER,
-            )?,
-            shadow_maps: Buffer::with_data(
-                ctx,
-                "shadow maps",
-                &[0; 16],
-                vk::BufferUsageFlags::STORAGE_BUFFER,
-            )?,
+            lights: Vec::new(),
+            shadow_maps: Vec::new(),
             map_of_light: Vec::new(),
             draws: Vec::new(),
             light_count: inputs.lights.len() as u32,
@@ -243,30 +240,16 @@ impl SceneGpu {
     }
 
     /// Replaces the lights (and their shadow maps) and rewrites the frame data from `inputs`;
-    /// meshes and textures stay. The GPU must not be using the old ones (the executor waits
-    /// for each frame).
+    /// meshes and textures stay. Writes the current copy (see [`SceneGpu::use_frame_copy`]):
+    /// the GPU must not be using it, while the other frame in flight keeps reading its own.
     pub fn set_lights(&mut self, ctx: &Context, inputs: &SceneInputs) -> Result<()> {
         static GENERATION: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
         self.shadow_generation = GENERATION.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         self.light_count = inputs.lights.len() as u32;
         let (lights, shadow_maps, map_of_light) = gpu_lights(inputs);
-        self.lights.destroy(ctx);
-        self.lights = Buffer::with_data(
-            ctx,
-            "lights",
-            bytemuck::cast_slice(&lights),
-            vk::BufferUsageFlags::STORAGE_BUFFER,
-        )?;
-        if !shadow_maps.is_empty() {
-            self.shadow_maps.destroy(ctx);
-            self.shadow_maps = Buffer::with_data(
-                ctx,
-                "shadow maps",
-                bytemuck::cast_slice(&shadow_maps),
-                vk::BufferUsageFlags::STORAGE_BUFFER,
-            )?;
-        }
         self.shadow_map_count = shadow_maps.len() as u32;
+        self.lights = lights;
+        self.shadow_maps = shadow_maps;
         self.map_of_light = map_of_light;
         let frame = FrameData {
             view_proj: inputs.view_proj.to_cols_array_2d(),
@@ -292,6 +275,26 @@ impl SceneGpu {
         };
         self.frame_data = frame;
         self.write_frame_data();
+        self.write_lights(ctx)
+    }
+
+    /// Brings the current copy of the lights up to date (their generation).
+    fn write_lights(&mut self, ctx: &Context) -> Result<()> {
+        let copy = &mut self.light_copies[self.frame_copy];
+        if copy.generation == self.shadow_generation {
+            return Ok(());
+        }
+        overwrite(
+            ctx,
+            &mut copy.lights,
+            "lights",
+            bytemuck::cast_slice(&self.lights),
+        )?;
+        if !self.shadow_maps.is_empty() {
+            let maps = bytemuck::cast_slice(&self.shadow_maps);
+            overwrite(ctx, &mut copy.shadow_maps, "shadow maps", maps)?;
+        }
+        copy.generation = self.shadow_generation;
         Ok(())
     }
 
@@ -300,12 +303,13 @@ impl SceneGpu {
         self.frames[self.frame_copy].mapped_mut()[..bytes.len()].copy_from_slice(bytes);
     }
 
-    /// Makes copy `copy` (mod `FRAMES_IN_FLIGHT`) of the frame data the one the next frame
-    /// writes and binds, and fills it: the frame in flight `copy` (its fence waited) renders
-    /// from it.
-    pub fn use_frame_copy(&mut self, copy: usize) {
+    /// Makes copy `copy` (mod `FRAMES_IN_FLIGHT`) of the frame data and the lights the one the
+    /// next frame writes and binds, and fills it: the frame in flight `copy` (its fence
+    /// waited) renders from it.
+    pub fn use_frame_copy(&mut self, ctx: &Context, copy: usize) -> Result<()> {
         self.frame_copy = copy % FRAMES_IN_FLIGHT;
         self.write_frame_data();
+        self.write_lights(ctx)
     }
 
     /// Moves the camera without uploading anything else (the GPU must not be using the
@@ -330,9 +334,9 @@ impl SceneGpu {
     pub fn bindings(&self, renderer: &Renderer) -> FrameBindings {
         FrameBindings {
             frame: self.frames[self.frame_copy].buffer,
-            lights: self.lights.buffer,
+            lights: self.light_copies[self.frame_copy].lights.buffer,
             light_count: self.light_count,
-            shadow_maps: self.shadow_maps.buffer,
+            shadow_maps: self.light_copies[self.frame_copy].shadow_maps.buffer,
             environment: self.environment.view,
             reflected_environment: self.reflected_environment.view,
             samplers: renderer.samplers,
@@ -354,8 +358,43 @@ impl SceneGpu {
         for frame in &mut self.frames {
             frame.destroy(ctx);
         }
-        self.lights.destroy(ctx);
-        self.shadow_maps.destroy(ctx);
+        for copy in &mut self.light_copies {
+            copy.lights.destroy(ctx);
+            copy.shadow_maps.destroy(ctx);
+        }
+    }
+}
+
+/// Writes `bytes` into the storage buffer `buffer` (the GPU done with it), replaced by a
+/// larger one if they do not fit.
+fn overwrite(ctx: &Context, buffer: &mut Buffer, name: &str, bytes: &[u8]) -> Result<()> {
+    if bytes.len() as u64 <= buffer.size {
+        buffer.mapped_mut()[..bytes.len()].copy_from_slice(bytes);
+    } else {
+        let usage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let larger = Buffer::with_data(ctx, name, bytes, usage)?;
+        std::mem::replace(buffer, larger).destroy(ctx);
+    }
+    Ok(())
+}
+
+/// One frame in flight's copy of the lights and their shadow maps.
+struct LightCopy {
+    lights: Buffer,
+    shadow_maps: Buffer,
+    /// The `SceneGpu::shadow_generation` the copy holds.
+    generation: u64,
+}
+
+impl LightCopy {
+    fn new(ctx: &Context) -> Result<Self> {
+        let empty =
+            |name| Buffer::with_data(ctx, name, &[0; 16], vk::BufferUsageFlags::STORAGE_BUFFER);
+        Ok(LightCopy {
+            lights: empty("lights")?,
+            shadow_maps: empty("shadow maps")?,
+            generation: 0,
+        })
     }
 }
 

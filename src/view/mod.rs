@@ -318,7 +318,7 @@ impl App {
         let finished = self.mean.as_ref().is_some_and(RunningMean::is_finished);
         if let Some(scene) = self.scene.as_mut() {
             // This slot's copy of the frame data: the other frame in flight reads its own.
-            scene.use_frame_copy(slot);
+            scene.use_frame_copy(ctx, slot)?;
         }
         if let Some(scene) = self.scene.as_mut().filter(|_| !finished) {
             let (w, h) = (self.settings.width, self.settings.height);
@@ -332,8 +332,7 @@ impl App {
                 let lights = self
                     .frame_lights
                     .light_set(&self.job, k, self.accumulate_limit);
-                // New lights replace buffers the frame in flight may still read.
-                unsafe { ctx.device.device_wait_idle()? };
+                // Into this slot's copy: the frame in flight reads its own.
                 scene.set_lights(
                     ctx,
                     &self.job.scene_inputs(&self.settings, &lights, view_proj),
