@@ -30,6 +30,10 @@ layout(set = 0, binding = 7) uniform sampler2D position_texture;   // paper layo
 layout(std430, set = 0, binding = 8) readonly buffer ShadowMaps { GpuShadowMap shadow_data[]; };
 // The same shadow maps without comparison: blocker depths for the penumbra estimate.
 layout(set = 0, binding = 9) uniform sampler2DArray shadow_depths;
+// With `--shadow-filter moments` (frame.shadow_filter.y == MOMENTS): the maps' filtered
+// moments (d, d^2) (`shadow_moments.frag`); otherwise never read.
+layout(set = 0, binding = 10) uniform sampler2DArray shadow_moments;
+const uint MOMENTS = 1u;
 
 // Lights [first, first + count); their shadow maps start at first_map in this batch's array.
 // shading_block: the supersampling factor S (S x S G-buffer samples per output pixel).
@@ -42,40 +46,20 @@ layout(push_constant) uniform Batch {
 
 layout(location = 0) out vec4 out_radiance;
 
-// Widest penumbra filtered, in texels (a bound on the taps' spacing, not on their count).
-const float MAX_PENUMBRA_TEXELS = 16.0;
-// Tap spacing of a shared map per unit of tan(spread) x blocker distance. Measured against the
-// references (256 lights on 32 maps, relMSE against 256 maps): 0 (the hard shadow of the mean
-// direction) +26% sunrise, +12% forest, +21% lobby; 0.3 +5%, +3%, +13%; 0.5 +8%, +5%, +15%;
-// 1.0 +29%, +30%, +30%.
-const float PENUMBRA_SCALE = 0.3;
 // Where the blocker search taps, as a share of the search radius.
 const float BLOCKER_SEARCH_REACH = 0.7;
 
-// Fraction of shadow map `map`'s lights that reach `p`: percentage-closer filtering with
-// explicit (2r+1)^2 comparison taps (lavapipe cannot linearly filter depth formats), one texel
-// apart for a map of one light. A map shared by a cluster of lights spreads its taps over the
-// cluster's penumbra, tan(spread) times the distance to the blockers, which a 4-tap search of the
-// raw depths estimates first (percentage-closer soft shadows, Fernando 2005).
-float map_visibility(uint map, vec3 p, vec3 n) {
-    GpuShadowMap m = shadow_data[map];
-    // Normal offset grows as the surface turns away from the light (where acne starts).
-    float slope = 1.0 - clamp(dot(n, m.direction.xyz), 0.0, 1.0);
-    vec3 offset_p = p + n * (m.params.x * frame.shadow.x * (0.5 + slope));
-    vec4 clip = m.view_proj * vec4(offset_p, 1.0);
-    vec3 ndc = clip.xyz / clip.w;
-    vec2 uv = ndc.xy * 0.5 + 0.5;
-    if (any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(1.0)))) {
-        return 1.0;  // outside every caster's footprint
-    }
-    uv *= m.params.w;  // the corner of the layer the map was rendered into
-    float reference = min(ndc.z, 1.0);
-    float layer = float(map - batch.first_map);
+// Share of the filter region of a map of one light or a cluster that is lit at depth
+// `reference`: percentage-closer filtering with explicit (2r+1)^2 comparison taps (lavapipe
+// cannot linearly filter depth formats), one texel apart for a map of one light. A map shared
+// by a cluster of lights spreads its taps over the cluster's penumbra, tan(spread) times the
+// distance to the blockers, which a 4-tap search of the raw depths estimates first
+// (percentage-closer soft shadows, Fernando 2005).
+float filtered_visibility(GpuShadowMap m, vec2 uv, float layer, float reference) {
     vec2 texel = vec2(1.0 / frame.shadow.y);
     float spacing = 1.0;
     if (m.params.y > 0.0) {
-        // Texels of penumbra per unit of depth between blocker and receiver.
-        float texels_per_depth = PENUMBRA_SCALE * m.params.y * m.params.z / m.params.x;
+        float texels_per_depth = penumbra_texels_per_depth(m);
         float search = clamp(texels_per_depth * reference, 1.0, MAX_PENUMBRA_TEXELS);
         float blockers = 0.0;
         float blocker_depth = 0.0;
@@ -104,7 +88,47 @@ float map_visibility(uint map, vec3 p, vec3 n) {
             lit += texture(shadow_maps, vec4(uv + vec2(x, y) * spacing * texel, layer, reference));
         }
     }
-    float visible = lit / float((2 * r + 1) * (2 * r + 1));
+    return lit / float((2 * r + 1) * (2 * r + 1));
+}
+
+// The same share from pre-filtered moments: Chebyshev's upper bound on the share of depths
+// beyond `reference`, one bilinear tap. The bound's tail (light bleeding where two blockers
+// overlap) is cut at MOMENT_BLEED_CUT. Measured (64 lights, relMSE on studio / sunrise): 0
+// 0.0172 / 0.0039 and 0.2 0.0145 / 0.0039 at a blocker depth of 0.03; 0.2 0.0144 / 0.0030 and
+// 0.4 0.0135 / 0.0031 at 0.01.
+const float MOMENT_MIN_VARIANCE = 1e-6;
+const float MOMENT_BLEED_CUT = 0.4;
+float moment_visibility(GpuShadowMap m, vec2 uv, float layer, float reference) {
+    // Bilinear taps stay within the corner the moments were filtered in.
+    uv = min(uv, vec2(m.params.w - 0.5 / frame.shadow.y));
+    vec2 moments = textureLod(shadow_moments, vec3(uv, layer), 0.0).rg;
+    if (reference <= moments.x) {
+        return 1.0;
+    }
+    float variance = max(moments.y - moments.x * moments.x, MOMENT_MIN_VARIANCE);
+    float d = reference - moments.x;
+    float bound = variance / (variance + d * d);
+    return clamp((bound - MOMENT_BLEED_CUT) / (1.0 - MOMENT_BLEED_CUT), 0.0, 1.0);
+}
+
+// Fraction of shadow map `map`'s lights that reach `p`.
+float map_visibility(uint map, vec3 p, vec3 n) {
+    GpuShadowMap m = shadow_data[map];
+    // Normal offset grows as the surface turns away from the light (where acne starts).
+    float slope = 1.0 - clamp(dot(n, m.direction.xyz), 0.0, 1.0);
+    vec3 offset_p = p + n * (m.params.x * frame.shadow.x * (0.5 + slope));
+    vec4 clip = m.view_proj * vec4(offset_p, 1.0);
+    vec3 ndc = clip.xyz / clip.w;
+    vec2 uv = ndc.xy * 0.5 + 0.5;
+    if (any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(1.0)))) {
+        return 1.0;  // outside every caster's footprint
+    }
+    uv *= m.params.w;  // the corner of the layer the map was rendered into
+    float reference = min(ndc.z, 1.0);
+    float layer = float(map - batch.first_map);
+    float visible = frame.shadow_filter.y == MOMENTS
+        ? moment_visibility(m, uv, layer, reference)
+        : filtered_visibility(m, uv, layer, reference);
     // Near the terminator of its mean direction a surface shadows itself in the shared map,
     // while the cluster's lights that still face it do not shadow it at all (the white
     // furnace's sphere): the map's verdict fades out within the cluster's spread of it. (Fading over the

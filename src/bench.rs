@@ -183,10 +183,11 @@ enum Stage {
 impl Stage {
     const ALL: [Stage; 3] = [Stage::ShadowMaps, Stage::GBuffer, Stage::LightBatches];
 
-    /// The names of its passes start with this (see `src/passes/`).
+    /// The names of its passes start with this (see `src/passes/`; the shadow stage includes
+    /// the filtering of pre-filtered maps, `shadow_moments_*`).
     fn pass_prefix(self) -> &'static str {
         match self {
-            Stage::ShadowMaps => "shadow_maps",
+            Stage::ShadowMaps => "shadow_",
             Stage::GBuffer => "gbuffer",
             Stage::LightBatches => "light_batch",
         }

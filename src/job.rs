@@ -14,6 +14,7 @@ use crate::env::{
 use crate::frame::{FrameSettings, Output, SsaaShading};
 use crate::passes::gbuffer::GBufferLayout;
 use crate::passes::glow::GlowSettings;
+use crate::passes::shadow_moments::ShadowFilter;
 use crate::renderer::{Renderer, SceneGpu, SceneInputs};
 use crate::scene::{EnvironmentSource, ObjectDesc, Scene, SceneFile};
 use crate::shadows::default_shadow_maps;
@@ -61,6 +62,13 @@ pub struct Overrides {
     /// a silhouette, crease or material edge) or all.
     #[cfg_attr(feature = "cli", arg(long = "ssaa-shading", value_name = "edges|all"))]
     pub ssaa_shading: Option<String>,
+    /// Shadow-map filtering: pcf (default: comparison taps over a penumbra estimated per
+    /// pixel) or moments (variance shadow maps, filtered once; one tap per lookup).
+    #[cfg_attr(
+        feature = "cli",
+        arg(long = "shadow-filter", value_name = "pcf|moments")
+    )]
+    pub shadow_filter: Option<String>,
     /// Exposure E of the tone mapping C = 1 - exp(-E * C0).
     #[cfg_attr(feature = "cli", arg(long))]
     pub exposure: Option<f32>,
@@ -141,6 +149,9 @@ impl Overrides {
         }
         if let Some(v) = &self.ssaa_shading {
             r.ssaa_shading = v.clone();
+        }
+        if let Some(v) = &self.shadow_filter {
+            r.shadow_filter = v.clone();
         }
         if let Some(v) = self.exposure {
             r.exposure = v;
@@ -315,8 +326,15 @@ impl Job {
                 self.scene.file.origin.display()
             )
         })?;
+        let shadow_filter: ShadowFilter = r.shadow_filter.parse().map_err(|e| {
+            anyhow!(
+                "{}: render.shadow_filter (--shadow-filter): {e}",
+                self.scene.file.origin.display()
+            )
+        })?;
         Ok(FrameSettings {
             ssaa_shading,
+            shadow_filter,
             gbuffer,
             width: r.width,
             height: r.height,
@@ -382,6 +400,7 @@ impl Job {
             shadow_maps: settings.shadow_maps,
             shadow_lod: scene.file.render.shadow_lod,
             pcf_radius: 1,
+            shadow_filter: settings.shadow_filter,
             caster_bounds: scene.object_bounds(),
             receiver_bounds: scene.bounds,
         }

@@ -256,6 +256,11 @@ fn bad_values_of_the_speed_options() {
         "--ssaa-shading",
         &out,
     );
+    fails(
+        &["render", "--shadow-filter", "vsm", "--out", out_arg],
+        "--shadow-filter",
+        &out,
+    );
 }
 
 #[test]

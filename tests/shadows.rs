@@ -234,6 +234,17 @@ fn hdr_of(frame: probelight::frame::RenderedFrame) -> Image {
 /// frame of the last frame's shape reuses its plan, and its images equal fresh ones.
 #[test]
 fn kept_shadow_maps_equal_maps_rendered_from_scratch() {
+    kept_maps_equal_fresh_ones("pcf");
+}
+
+/// The same with pre-filtered maps (`--shadow-filter moments`), whose cache keeps the filtered
+/// moments instead of the depths.
+#[test]
+fn kept_shadow_moments_equal_moments_filtered_from_scratch() {
+    kept_maps_equal_fresh_ones("moments");
+}
+
+fn kept_maps_equal_fresh_ones(filter: &str) {
     use probelight::frame::{self, Output};
     use probelight::passes::shadow::ShadowCache;
     use probelight::vk::Executor;
@@ -244,13 +255,19 @@ fn kept_shadow_maps_equal_maps_rendered_from_scratch() {
             lights: Some(16),
             width: Some(64),
             height: Some(64),
+            shadow_filter: Some(filter.to_owned()),
             ..Default::default()
         },
     );
     let settings = job.settings(Output::Hdr).unwrap();
     let mut scene = job.upload(&r, &settings).unwrap();
-    let mut cache =
-        ShadowCache::new(&r.ctx, settings.shadow_resolution, scene.shadow_map_count).unwrap();
+    let mut cache = ShadowCache::new(
+        &r.ctx,
+        settings.shadow_resolution,
+        scene.shadow_map_count,
+        settings.shadow_filter,
+    )
+    .unwrap();
     let mut executor = Executor::new();
     let has_shadow_pass = |f: &frame::RenderedFrame| {
         f.timings
@@ -345,6 +362,44 @@ fn each_frame_copy_keeps_its_lights_until_it_is_used_again() {
     assert!(again.rgb == new.rgb, "copy 0 still holds the old lights");
     scene.destroy(&r.ctx);
     common::assert_no_validation_messages(&r);
+}
+
+/// Pre-filtered maps (`--shadow-filter moments`: variance shadow maps, one tap per lookup)
+/// shadow like PCF: the studio differs from its PCF render by little, but it differs (the
+/// filter ran), and the shadow under the spot stays.
+#[test]
+fn shadow_moments_shadow_like_pcf() {
+    let scene = common::scene_path("spot_studio.toml");
+    let small = Overrides {
+        width: Some(64),
+        height: Some(64),
+        lights: Some(16),
+        ..Overrides::default()
+    };
+    let pcf = render(&scene, &small);
+    let moments = render(
+        &scene,
+        &Overrides {
+            shadow_filter: Some("moments".to_owned()),
+            ..small.clone()
+        },
+    );
+    let unshadowed = render(
+        &scene,
+        &Overrides {
+            no_shadows: true,
+            ..small.clone()
+        },
+    );
+    let error = probelight::metrics::rel_mse(&moments, &pcf).unwrap();
+    let shadowing = probelight::metrics::rel_mse(&unshadowed, &pcf).unwrap();
+    assert!(error > 0.0, "--shadow-filter moments changed nothing");
+    // Measured 0.050 (lavapipe); leaving the shadows out is 11.8 (the pixels under the spot
+    // are near black, and relMSE divides by them).
+    assert!(
+        error < 0.1 && error < 0.02 * shadowing,
+        "moments moved the image by relMSE {error}, shadows themselves make {shadowing}"
+    );
 }
 
 /// Shadow level of detail changes what the shadow maps cost, not the picture: the studio

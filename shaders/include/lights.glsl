@@ -12,3 +12,33 @@ struct GpuShadowMap {
                       // light); z: metres between depth 0 and depth 1; w: the share of its
                       // layer's side the map renders into, [0, w)^2 (`src/shadows/lod.rs`)
 };
+
+// Widest penumbra filtered, in texels (a bound on the taps' spacing, not on their count).
+const float MAX_PENUMBRA_TEXELS = 16.0;
+// Tap spacing of a shared map per unit of tan(spread) x blocker distance. Measured against the
+// references (256 lights on 32 maps, relMSE against 256 maps): 0 (the hard shadow of the mean
+// direction) +26% sunrise, +12% forest, +21% lobby; 0.3 +5%, +3%, +13%; 0.5 +8%, +5%, +15%;
+// 1.0 +29%, +30%, +30%.
+const float PENUMBRA_SCALE = 0.3;
+
+// Texels of penumbra per unit of depth between blocker and receiver, for map m's cluster.
+float penumbra_texels_per_depth(GpuShadowMap m) {
+    return PENUMBRA_SCALE * m.params.y * m.params.z / m.params.x;
+}
+
+// Pre-filtered maps (`--shadow-filter moments`) are filtered once, so they cannot follow each
+// pixel's blocker distance: a cluster's map is filtered to its penumbra at this depth between
+// blocker and receiver (a share of the map's depth range), a map of one light by one texel.
+// Measured (64 lights, relMSE on studio / sunrise / bunny): 0.003 and 0.01 0.0144 / 0.0029 /
+// 0.0049, 0.03 0.0145 / 0.0039 / 0.0051, 0.1 0.0155 / 0.0058 / 0.0086 (PCF: 0.0129 / 0.0023
+// / 0.0044).
+const float MOMENT_BLOCKER_DEPTH = 0.01;
+
+// Half-width in texels of map m's box filter of moments.
+float moment_filter_radius(GpuShadowMap m) {
+    if (m.params.y <= 0.0) {
+        return 1.0;
+    }
+    return floor(clamp(penumbra_texels_per_depth(m) * MOMENT_BLOCKER_DEPTH, 1.0,
+                       MAX_PENUMBRA_TEXELS));
+}

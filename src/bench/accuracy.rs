@@ -21,7 +21,7 @@ use super::plot::{self, Panel, Series};
 use super::{emit_csv, measure, BenchArgs};
 use crate::accumulate::render_accumulated;
 use crate::env::{LightPosition, Method};
-use crate::frame::Output;
+use crate::frame::{Output, ShadowFilter};
 use crate::job::{Job, Overrides};
 use crate::metrics::{compare, read_exr, Comparison, Image};
 use crate::renderer::Renderer;
@@ -46,6 +46,8 @@ pub(super) struct Setting {
     pub(super) shadow_maps: Option<u32>,
     /// The mean of this many frames (`render --accumulate`).
     pub(super) accumulate: Option<u32>,
+    /// Pre-filtered shadow maps (`--shadow-filter moments`) instead of PCF.
+    pub(super) moments: bool,
 }
 
 impl Setting {
@@ -57,6 +59,7 @@ impl Setting {
             ssaa: None,
             shadow_maps: None,
             accumulate: None,
+            moments: false,
         }
     }
 
@@ -77,11 +80,14 @@ impl Setting {
         if let Some(k) = self.accumulate {
             write!(label, ", accumulate {k}").ok();
         }
+        if self.moments {
+            label.push_str(", moments");
+        }
         label
     }
 
     /// The inverse of [`Setting::label`]:
-    /// `method[, batch B][, shadow R][, SSAA S][, maps M][, accumulate K]`.
+    /// `method[, batch B][, shadow R][, SSAA S][, maps M][, accumulate K][, moments]`.
     fn from_label(label: &str, method: Method) -> Result<Setting> {
         let mut parts = label.split(", ");
         if parts.next() != Some(method.name()) {
@@ -89,6 +95,10 @@ impl Setting {
         }
         let mut setting = Setting::of(method);
         for part in parts {
+            if part == "moments" {
+                setting.moments = true;
+                continue;
+            }
             let (key, value) = part
                 .split_once(' ')
                 .ok_or_else(|| anyhow!("setting '{label}': '{part}' is not 'name value'"))?;
@@ -374,6 +384,9 @@ pub(super) fn render_one(
     settings.ssaa = setting.ssaa.unwrap_or(settings.ssaa);
     if let Some(maps) = setting.shadow_maps {
         settings.shadow_maps = maps.min(lights as u32).max(1);
+    }
+    if setting.moments {
+        settings.shadow_filter = ShadowFilter::Moments;
     }
     let accumulate = setting.accumulate.unwrap_or(1);
     let (frame, gpu_ms, wall_ms) = if accumulate > 1 {

@@ -101,12 +101,7 @@ fn measure(
     let ctx = &renderer.ctx;
     let (w, h) = (settings.width, settings.height);
     ensure_running_mean(ctx, mean, 1, w, h)?;
-    ensure_shadow_cache(
-        ctx,
-        shadows,
-        settings.shadow_resolution,
-        scene.shadow_map_count,
-    )?;
+    ensure_shadow_cache(ctx, shadows, &settings, scene.shadow_map_count)?;
     if shadows.is_none() {
         bail!("the scene's shadow maps do not fit one kept image (too many or too large): nothing to keep across frames");
     }

@@ -5,6 +5,7 @@
 use anyhow::Result;
 use probelight_graph::{CompiledGraph, ResourceId};
 
+use super::{FrameSettings, ShadowFilter};
 use crate::job::SHADOW_BATCH_BUDGET_BYTES;
 use crate::passes::accumulate::RunningMean;
 use crate::passes::shadow::ShadowCache;
@@ -94,15 +95,20 @@ pub fn ensure_running_mean(
     Ok(())
 }
 
-/// Makes `cache` hold `maps` shadow maps of `resolution`^2, or none where they would take more
-/// than one light batch's shadow-map budget (those frames render their maps per batch).
+/// Makes `cache` hold `maps` shadow maps as `settings` render and filter them, or none where
+/// they would take more than one light batch's shadow-map budget (those frames render their
+/// maps per batch).
 pub fn ensure_shadow_cache(
     ctx: &Context,
     cache: &mut Option<ShadowCache>,
-    resolution: u32,
+    settings: &FrameSettings,
     maps: u32,
 ) -> Result<()> {
-    if cache.as_ref().is_some_and(|c| c.fits(resolution, maps)) {
+    let (resolution, filter) = (settings.shadow_resolution, settings.shadow_filter);
+    if cache
+        .as_ref()
+        .is_some_and(|c| c.fits(resolution, maps, filter))
+    {
         return Ok(());
     }
     if let Some(mut old) = cache.take() {
@@ -110,9 +116,13 @@ pub fn ensure_shadow_cache(
         unsafe { ctx.device.device_wait_idle()? };
         old.destroy(ctx);
     }
-    let bytes = u64::from(resolution).pow(2) * 2 * u64::from(maps.max(1));
+    let texel_bytes = match filter {
+        ShadowFilter::Pcf => 2,
+        ShadowFilter::Moments => 8,
+    };
+    let bytes = u64::from(resolution).pow(2) * texel_bytes * u64::from(maps.max(1));
     if bytes <= SHADOW_BATCH_BUDGET_BYTES {
-        *cache = Some(ShadowCache::new(ctx, resolution, maps)?);
+        *cache = Some(ShadowCache::new(ctx, resolution, maps, filter)?);
     }
     Ok(())
 }

@@ -16,8 +16,9 @@ use probelight_graph::{
 use crate::passes::debug_view::DebugView;
 use crate::passes::gbuffer::{GBuffer, GBufferLayout};
 use crate::passes::glow::GlowSettings;
-use crate::passes::light_batch::Samples;
+use crate::passes::light_batch::{Samples, ShadowArrays};
 use crate::passes::shadow::ShadowKey;
+pub use crate::passes::shadow_moments::ShadowFilter;
 use crate::passes::{present, readback};
 use crate::renderer::{Renderer, SceneGpu};
 use crate::vk::RecordCtx;
@@ -75,6 +76,8 @@ pub struct FrameSettings {
     pub ssaa: u32,
     /// Which supersamples the light batches shade.
     pub ssaa_shading: SsaaShading,
+    /// How the light batches filter the shadow maps.
+    pub shadow_filter: ShadowFilter,
     /// `None`: no glow passes in the graph.
     pub glow: Option<GlowSettings>,
     /// Multiply `exposure` by `-ln(0.82) / L_avg` (`L_avg`: the log-average luminance of the
@@ -236,6 +239,8 @@ fn declare_scene(
     // With a cache, all maps live in its image, re-rendered only when what they are made from
     // changed; without, each batch renders its own into a transient array.
     let mut shadow_import = None;
+    let moments = settings.shadow_filter == ShadowFilter::Moments;
+    let all_maps = 0..scene.shadow_map_count;
     let cached_maps = match caches.shadows.as_deref_mut() {
         Some(cache) if shadows => {
             let key = ShadowKey {
@@ -245,16 +250,33 @@ fn declare_scene(
             };
             let import = cache.maps.import(graph, &key);
             shadow_import = Some(import.handle().id());
-            Some(match import {
-                Import::Kept(maps) => maps,
-                Import::Stale(maps) => passes.shadow.add_into(
+            // The cache holds what the light batches read: the depths, or their moments.
+            Some(match (import, moments) {
+                (Import::Kept(maps), false) => ShadowArrays::depths(maps),
+                (Import::Kept(moments), true) => ShadowArrays {
+                    depths: None,
+                    moments: Some(moments),
+                },
+                (Import::Stale(maps), false) => ShadowArrays::depths(passes.shadow.add_into(
                     graph,
                     &bindings,
                     &scene.draws,
                     "shadow_maps",
-                    0..scene.shadow_map_count,
+                    all_maps.clone(),
                     maps,
-                ),
+                )),
+                (Import::Stale(kept), true) => {
+                    let resolution = settings.shadow_resolution;
+                    let (draws, range) = (&scene.draws, all_maps.clone());
+                    let depths = (passes.shadow).add(graph, &bindings, draws, resolution, range, 0);
+                    let range = all_maps.clone();
+                    let moments =
+                        (passes.shadow_moments).add_into(graph, &bindings, &depths, range, kept, 0);
+                    ShadowArrays {
+                        depths: Some(depths),
+                        moments: Some(moments),
+                    }
+                }
             })
         }
         _ => None,
@@ -278,19 +300,27 @@ fn declare_scene(
         let maps = scene.maps_of(lights.clone());
         let (shadow_maps, first_map) = match &cached_maps {
             Some(all) => (Some(all.clone()), 0),
-            None => (
-                shadows.then(|| {
-                    passes.shadow.add(
+            None => {
+                let arrays = shadows.then(|| {
+                    let depths = passes.shadow.add(
                         graph,
                         &bindings,
                         &scene.draws,
                         settings.shadow_resolution,
                         maps.clone(),
                         index as u32,
-                    )
-                }),
-                maps.start,
-            ),
+                    );
+                    let moments = moments.then(|| {
+                        let range = maps.clone();
+                        (passes.shadow_moments).add(graph, &bindings, &depths, range, index as u32)
+                    });
+                    ShadowArrays {
+                        depths: Some(depths),
+                        moments,
+                    }
+                });
+                (arrays, maps.start)
+            }
         };
         let light_batch = |graph: &mut RenderGraph<RecordCtx>, target, load, samples| {
             passes.light_batch.add(
@@ -330,7 +360,7 @@ fn declare_scene(
     SceneImages {
         hdr,
         gbuffer,
-        shadow_maps: cached_maps,
+        shadow_maps: cached_maps.and_then(|c| c.depths.or(c.moments)),
         shadow_import,
     }
 }

@@ -66,8 +66,8 @@ pub fn render(
     // A shadow map's debug view shows a map of the cache, which holds them all.
     let mut shadows = None;
     if matches!(settings.debug_view, Some(DebugView::ShadowMap(_))) {
-        let (resolution, maps) = (settings.shadow_resolution, scene.shadow_map_count);
-        super::ensure_shadow_cache(&renderer.ctx, &mut shadows, resolution, maps)?;
+        let maps = scene.shadow_map_count;
+        super::ensure_shadow_cache(&renderer.ctx, &mut shadows, settings, maps)?;
     }
     let mut caches = FrameCaches {
         shadows: shadows.as_mut(),

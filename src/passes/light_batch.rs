@@ -112,7 +112,7 @@ impl LightBatchPass {
     /// Declares the light-batch pass of `lights` that shades `samples`, adding into `hdr`
     /// (the supersampled target, or for [`Samples::FlatPixels`] the output-sized one), which
     /// starts from `load`.
-    /// `shadow_maps` is the batch's shadow-map array (layer 0 is the frame's map
+    /// `shadow_maps` are the batch's shadow-map arrays (layer 0 is the frame's map
     /// `first_map`), or, with shadows off, `fallback_shadow_map` (a constant image that is
     /// never sampled but keeps the descriptor valid). `ssaa` is the G-buffer's samples per
     /// output pixel and axis.
@@ -122,7 +122,7 @@ impl LightBatchPass {
         graph: &mut RenderGraph<RecordCtx>,
         bindings: &FrameBindings,
         gbuffer: &GBuffer,
-        shadow_maps: Option<&ImageHandle>,
+        shadow_maps: Option<&ShadowArrays>,
         fallback_shadow_map: vk::ImageView,
         hdr: ImageHandle,
         load: LoadOp,
@@ -138,7 +138,8 @@ impl LightBatchPass {
             pass.graph_pass().read_depth(&gbuffer.depth);
         }
         let (nearest, shadow) = (bindings.samplers.nearest, bindings.samplers.shadow);
-        let maps = (shadow_maps, fallback_shadow_map);
+        let depths = shadow_maps.and_then(|m| m.depths.as_ref());
+        let maps = (depths, fallback_shadow_map);
         pass.uniform(bindings.frame)
             .sample(&gbuffer.depth, nearest)
             .sample(&gbuffer.albedo_metallic, nearest)
@@ -151,6 +152,11 @@ impl LightBatchPass {
             .sample(gbuffer.position.as_ref().unwrap_or(&gbuffer.depth), nearest)
             .storage(bindings.shadow_maps);
         bind_shadow_maps(&mut pass, maps, nearest);
+        // Binding 10, read only with --shadow-filter moments; otherwise the depths stand in.
+        match shadow_maps.and_then(|m| m.moments.as_ref()) {
+            Some(moments) => pass.sample_array(moments, bindings.samplers.linear_clamp),
+            None => bind_shadow_maps(&mut pass, maps, nearest),
+        };
         let hdr = pass.color(hdr, load);
         pass.draw_fullscreen(
             pipeline,
@@ -162,6 +168,24 @@ impl LightBatchPass {
             },
         );
         hdr
+    }
+}
+
+/// A light batch's shadow maps, with layer 0 for the batch's first map: their depths, and
+/// with `--shadow-filter moments` their filtered moments (`super::shadow_moments`), which is
+/// all the batch then reads (a frame with kept moments has no depths).
+#[derive(Clone, Debug)]
+pub struct ShadowArrays {
+    pub depths: Option<ImageHandle>,
+    pub moments: Option<ImageHandle>,
+}
+
+impl ShadowArrays {
+    pub fn depths(depths: ImageHandle) -> Self {
+        ShadowArrays {
+            depths: Some(depths),
+            moments: None,
+        }
     }
 }
 

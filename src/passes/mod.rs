@@ -16,6 +16,7 @@ pub mod present;
 pub mod readback;
 pub mod resolve;
 pub mod shadow;
+pub mod shadow_moments;
 pub mod tonemap;
 
 use anyhow::Result;
@@ -44,6 +45,7 @@ impl PassSetup<'_> {
 /// [`Passes::new`], its module above, its shader, and its `add` in `frame::declare_shaded`.
 pub struct Passes {
     pub shadow: shadow::ShadowPass,
+    pub shadow_moments: shadow_moments::ShadowMomentsPass,
     pub accumulate: accumulate::AccumulatePass,
     pub gbuffer: gbuffer::GBufferPass,
     pub environment: environment::EnvironmentPass,
@@ -58,6 +60,7 @@ impl Passes {
     pub fn new(setup: &mut PassSetup) -> Result<Passes> {
         Ok(Passes {
             shadow: shadow::ShadowPass::new(setup)?,
+            shadow_moments: shadow_moments::ShadowMomentsPass::new(setup)?,
             accumulate: accumulate::AccumulatePass::new(setup)?,
             gbuffer: gbuffer::GBufferPass::new(setup)?,
             environment: environment::EnvironmentPass::new(setup)?,

@@ -12,6 +12,7 @@ use probelight_graph::{
     RenderGraph,
 };
 
+use super::shadow_moments::{self, ShadowFilter};
 use super::PassSetup;
 use super::{formats, FrameBindings, MeshDraw};
 use crate::vk::pipeline::{
@@ -135,25 +136,35 @@ pub struct ShadowKey {
 
 /// Every shadow map of a scene in one image that outlives the frame (`probelight view`): a
 /// frame whose [`ShadowKey`] is the one the maps were rendered for declares no shadow pass.
+/// With [`ShadowFilter::Moments`] the image holds the maps' filtered moments (what the light
+/// batches read), and the depths they are made from are transient.
 pub struct ShadowCache {
     pub maps: Persistent<ShadowKey>,
+    pub filter: ShadowFilter,
     image: Image,
 }
 
 impl ShadowCache {
-    /// Room for `maps` maps of `resolution`^2.
-    pub fn new(ctx: &Context, resolution: u32, maps: u32) -> Result<Self> {
-        let desc = array_desc(resolution, maps.max(1));
+    /// Room for `maps` maps of `resolution`^2, as `filter` reads them.
+    pub fn new(ctx: &Context, resolution: u32, maps: u32, filter: ShadowFilter) -> Result<Self> {
+        let desc = match filter {
+            ShadowFilter::Pcf => array_desc(resolution, maps.max(1)),
+            ShadowFilter::Moments => shadow_moments::moments_desc(resolution, maps.max(1)),
+        };
+        let usage = match filter {
+            ShadowFilter::Pcf => vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+            ShadowFilter::Moments => vk::ImageUsageFlags::COLOR_ATTACHMENT,
+        };
         let image = Image::array(
             ctx,
             "shadow_maps",
-            formats::SHADOW,
+            desc.format,
             vk::Extent2D {
                 width: resolution,
                 height: resolution,
             },
             maps.max(1),
-            vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::SAMPLED,
+            usage | vk::ImageUsageFlags::SAMPLED,
         )?;
         let sampled = ImageState {
             layout: vk::ImageLayout::READ_ONLY_OPTIMAL,
@@ -162,14 +173,16 @@ impl ShadowCache {
         };
         Ok(ShadowCache {
             maps: Persistent::new("shadow_maps", desc, sampled),
+            filter,
             image,
         })
     }
 
-    /// Whether it holds `maps` maps of `resolution`^2.
-    pub fn fits(&self, resolution: u32, maps: u32) -> bool {
+    /// Whether it holds `maps` maps of `resolution`^2 as `filter` reads them.
+    pub fn fits(&self, resolution: u32, maps: u32, filter: ShadowFilter) -> bool {
         let desc = self.maps.desc();
-        desc.layers == maps.max(1)
+        self.filter == filter
+            && desc.layers == maps.max(1)
             && desc.extent
                 == ImageExtent::Absolute {
                     width: resolution,

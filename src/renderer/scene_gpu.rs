@@ -9,6 +9,7 @@ use glam::{Mat4, Vec3};
 
 use super::Renderer;
 use crate::env::{EnvMap, Light, PolarCap};
+use crate::passes::shadow_moments::ShadowFilter;
 use crate::passes::{
     FrameBindings, FrameData, GpuLight, GpuShadowMap, MaterialConstants, MeshDraw,
 };
@@ -67,6 +68,7 @@ pub struct SceneInputs<'a> {
     /// Simplified casters and dim maps at lower resolution (`crate::shadows::lod`).
     pub shadow_lod: bool,
     pub pcf_radius: u32,
+    pub shadow_filter: ShadowFilter,
     /// Bounds of everything that casts shadows, and of everything that receives them.
     pub caster_bounds: Aabb,
     pub receiver_bounds: Aabb,
@@ -259,7 +261,7 @@ impl SceneGpu {
                 Some(ground) => [ground.height, 1.0, ground.half_size, 0.0],
                 None => [0.0; 4],
             },
-            shadow_filter: [inputs.pcf_radius, 0, 0, 0],
+            shadow_filter: [inputs.pcf_radius, inputs.shadow_filter as u32, 0, 0],
             shadow: [1.5, inputs.shadow_resolution as f32, 0.0, 0.0],
             catcher: upward_irradiance(inputs.lights),
             reflection: [

@@ -230,6 +230,10 @@ pub struct RenderDesc {
     /// Which supersamples are shaded: `"edges"` (every sample only at silhouettes, creases and
     /// material edges; one per pixel elsewhere) or `"all"`. Default `"edges"`.
     pub ssaa_shading: String,
+    /// How shadow maps are filtered: `"pcf"` (comparison taps over a penumbra estimated per
+    /// pixel) or `"moments"` (variance shadow maps: filtered once, one tap per lookup).
+    /// Default `"pcf"`.
+    pub shadow_filter: String,
     /// Exposure `E` of the tone mapping `1 - exp(-E * C)`. Default 1.0; finite, > 0.
     pub exposure: f32,
     /// Glow stage on. Default true.
@@ -265,6 +269,7 @@ impl Default for RenderDesc {
             shadow_lod: true,
             ssaa: 1,
             ssaa_shading: "edges".to_owned(),
+            shadow_filter: "pcf".to_owned(),
             exposure: 1.0,
             glow: true,
             shadows: true,

@@ -1,5 +1,5 @@
 //! The overlay's controls applied to the window: each change invalidates only what depends on
-//! it. A new light placement, shadow-map size or count, or the reflection switch re-uploads
+//! it. A new light placement, shadow-map size, count or filter, or the reflection switch re-uploads
 //! the lights (their shadow maps are then re-rendered); anything else the shaded image depends
 //! on restarts the still view's mean; exposure and glow only post-process the kept image.
 
@@ -9,7 +9,7 @@ use super::overlay::OverlayFrame;
 use super::panel::{self, Controls, Readout};
 use super::App;
 use crate::env::LightPosition;
-use crate::frame::{Output, SsaaShading};
+use crate::frame::{Output, ShadowFilter, SsaaShading};
 
 impl App {
     /// Runs the overlay's user interface (when it is shown) and applies what it changed.
@@ -59,6 +59,7 @@ impl App {
             hemisphere: self.job.hemisphere,
             shadows: s.shadows,
             shadow_lod: render.shadow_lod,
+            shadow_moments: s.shadow_filter == ShadowFilter::Moments,
             shadow_resolution: s.shadow_resolution,
             shadow_maps: s.shadow_maps,
             batch: s.batch,
@@ -104,6 +105,11 @@ impl App {
         }
         let s = &mut self.settings;
         s.shadows = new.shadows;
+        s.shadow_filter = if new.shadow_moments {
+            ShadowFilter::Moments
+        } else {
+            ShadowFilter::Pcf
+        };
         s.shadow_resolution = new.shadow_resolution;
         s.ssaa = new.ssaa;
         s.ssaa_shading = if new.ssaa_edges_only {
@@ -152,6 +158,8 @@ impl Invalidated {
                 c.shadow_resolution,
                 c.shadow_maps,
                 c.shadow_lod,
+                // The frame data says which filter the light batch uses.
+                c.shadow_moments,
                 c.reflection,
             )
         };
@@ -187,6 +195,7 @@ mod tests {
             hemisphere: Hemisphere::Upper,
             shadows: true,
             shadow_lod: true,
+            shadow_moments: false,
             shadow_resolution: 1024,
             shadow_maps: 32,
             batch: 64,
@@ -228,6 +237,7 @@ mod tests {
         check(|c| c.method = Method::Uniform, true, true);
         check(|c| c.hemisphere = Hemisphere::Full, true, true);
         check(|c| c.shadow_lod = false, true, true);
+        check(|c| c.shadow_moments = true, true, true);
         check(|c| c.shadow_resolution = 512, true, true);
         check(|c| c.shadow_maps = 8, true, true);
         check(|c| c.reflection = false, true, true);

@@ -352,7 +352,7 @@ impl App {
         ensure_shadow_cache(
             ctx,
             &mut self.shadow_cache,
-            self.settings.shadow_resolution,
+            &self.settings,
             scene.shadow_map_count,
         )?;
         let frame_slot = self.slots.slot(slot);

@@ -27,6 +27,8 @@ pub struct Controls {
     pub shadow_maps: u32,
     /// Shadow level of detail (map size by energy, simplified casters).
     pub shadow_lod: bool,
+    /// Pre-filtered shadow maps (`--shadow-filter moments`) instead of PCF.
+    pub shadow_moments: bool,
     pub batch: u32,
     pub ssaa: u32,
     pub ssaa_edges_only: bool,
@@ -319,6 +321,7 @@ fn light_controls(ui: &mut Ui, c: &mut Controls) {
         });
     ui.checkbox(&mut c.shadows, "shadows");
     ui.checkbox(&mut c.shadow_lod, "shadow level of detail");
+    ui.checkbox(&mut c.shadow_moments, "pre-filtered shadow maps (moments)");
     egui::ComboBox::from_label("shadow map size")
         .selected_text(c.shadow_resolution.to_string())
         .show_ui(ui, |ui| {

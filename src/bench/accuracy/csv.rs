@@ -120,6 +120,7 @@ mod tests {
             setting: Setting {
                 batch: Some(4),
                 ssaa: Some(2),
+                moments: true,
                 ..Setting::of(Method::MedianCut)
             },
             lights_requested: 64,
