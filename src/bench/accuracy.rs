@@ -6,15 +6,16 @@
 //! with N, and (given Mitsuba's own time against error) how long Mitsuba takes to reach the
 //! same error on the same machine.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, bail, Context as _, Result};
 
 mod csv;
+mod setting;
 mod summary;
 
 use csv::{csv_row, read_accuracy_csv, CSV_HEADER};
+pub(super) use setting::Setting;
 use summary::{read_mitsuba_csv, summary, MitsubaPoint};
 
 use super::plot::{self, Panel, Series};
@@ -34,95 +35,6 @@ const VARIED_METHOD: Method = Method::MedianCut;
 pub(super) const REFERENCE_DIR: &str = "tests/reference";
 const FULL_LIGHTS: [u32; 9] = [4, 8, 16, 32, 64, 128, 256, 512, 1024];
 const QUICK_LIGHTS: [u32; 2] = [16, 64];
-
-/// How one curve renders, besides the number of lights. `None`: the scene's own value.
-#[derive(Clone, Debug, PartialEq)]
-pub(super) struct Setting {
-    pub(super) method: Method,
-    pub(super) batch: Option<u32>,
-    pub(super) shadow_res: Option<u32>,
-    pub(super) ssaa: Option<u32>,
-    /// At most this many shadow maps (lights beyond share them).
-    pub(super) shadow_maps: Option<u32>,
-    /// The mean of this many frames (`render --accumulate`).
-    pub(super) accumulate: Option<u32>,
-    /// Pre-filtered shadow maps (`--shadow-filter moments`) instead of PCF.
-    pub(super) moments: bool,
-}
-
-impl Setting {
-    pub(super) fn of(method: Method) -> Setting {
-        Setting {
-            method,
-            batch: None,
-            shadow_res: None,
-            ssaa: None,
-            shadow_maps: None,
-            accumulate: None,
-            moments: false,
-        }
-    }
-
-    fn label(&self) -> String {
-        let mut label = self.method.name().to_owned();
-        if let Some(b) = self.batch {
-            write!(label, ", batch {b}").ok();
-        }
-        if let Some(r) = self.shadow_res {
-            write!(label, ", shadow {r}").ok();
-        }
-        if let Some(s) = self.ssaa {
-            write!(label, ", SSAA {s}").ok();
-        }
-        if let Some(m) = self.shadow_maps {
-            write!(label, ", maps {m}").ok();
-        }
-        if let Some(k) = self.accumulate {
-            write!(label, ", accumulate {k}").ok();
-        }
-        if self.moments {
-            label.push_str(", moments");
-        }
-        label
-    }
-
-    /// The inverse of [`Setting::label`]:
-    /// `method[, batch B][, shadow R][, SSAA S][, maps M][, accumulate K][, moments]`.
-    fn from_label(label: &str, method: Method) -> Result<Setting> {
-        let mut parts = label.split(", ");
-        if parts.next() != Some(method.name()) {
-            bail!("setting '{label}' does not start with its method {method}");
-        }
-        let mut setting = Setting::of(method);
-        for part in parts {
-            if part == "moments" {
-                setting.moments = true;
-                continue;
-            }
-            let (key, value) = part
-                .split_once(' ')
-                .ok_or_else(|| anyhow!("setting '{label}': '{part}' is not 'name value'"))?;
-            let value: u32 = value
-                .parse()
-                .map_err(|_| anyhow!("setting '{label}': '{value}' is not a count"))?;
-            let slot = match key {
-                "batch" => &mut setting.batch,
-                "shadow" => &mut setting.shadow_res,
-                "SSAA" => &mut setting.ssaa,
-                "maps" => &mut setting.shadow_maps,
-                "accumulate" => &mut setting.accumulate,
-                _ => bail!("setting '{label}': unknown '{key}'"),
-            };
-            *slot = Some(value);
-        }
-        Ok(setting)
-    }
-
-    /// The scene's own settings with only the method chosen.
-    fn is_plain(&self) -> bool {
-        *self == Setting::of(self.method)
-    }
-}
 
 /// One render of the sweep.
 pub(super) struct Row {

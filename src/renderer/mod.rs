@@ -11,6 +11,7 @@ use crate::passes::{formats, PassSetup, Passes, Samplers};
 use crate::vk::pipeline::Pipelines;
 use crate::vk::{Context, ContextOptions, Image};
 
+mod gpu_lights;
 mod scene_gpu;
 
 pub use scene_gpu::{SceneGpu, SceneInputs};
