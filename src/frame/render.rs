@@ -65,7 +65,10 @@ pub fn render(
 ) -> Result<RenderedFrame> {
     // A shadow map's debug view shows a map of the cache, which holds them all.
     let mut shadows = None;
-    if matches!(settings.debug_view, Some(DebugView::ShadowMap(_))) {
+    if let Some(DebugView::ShadowMap(map)) = settings.debug_view {
+        if let Some(summary) = scene.shadow_map_summary(map) {
+            log::info!("{summary}");
+        }
         let maps = scene.shadow_map_count;
         super::ensure_shadow_cache(&renderer.ctx, &mut shadows, settings, maps)?;
     }

@@ -127,3 +127,109 @@ pub(super) fn upward_irradiance(lights: &[Light]) -> [f32; 4] {
     }
     [sum[0] as f32, sum[1] as f32, sum[2] as f32, 0.0]
 }
+
+/// What one shadow map serves (the overlay's shadow-map view says it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShadowMapSummary {
+    pub map: u32,
+    /// How many lights it shadows.
+    pub lights: usize,
+    /// Their share of all the lights' energy (luminance).
+    pub energy_share: f64,
+    /// The cluster's mean direction: degrees above the horizon, and azimuth in degrees (the
+    /// lat-long map's u times 360).
+    pub elevation_deg: f64,
+    pub azimuth_deg: f64,
+    /// RMS angular spread of its lights in degrees (0: a map of one light).
+    pub spread_deg: f64,
+    /// Side in texels of the corner of its layer it renders into (shadow level of detail).
+    pub texels: u32,
+}
+
+impl std::fmt::Display for ShadowMapSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        let lights = if self.lights == 1 { "light" } else { "lights" };
+        write!(
+            f,
+            "map {}: {} {lights}, {:.1}% of the energy; toward {:.0}° up, azimuth {:.0}°; \
+             spread {:.1}°; {}² texels",
+            self.map,
+            self.lights,
+            100.0 * self.energy_share,
+            self.elevation_deg,
+            self.azimuth_deg,
+            self.spread_deg,
+            self.texels
+        )
+    }
+}
+
+/// The summary of map `map` of `maps`, shadowing `lights` (sorted by map, the map's index in
+/// `irradiance.w`) at `resolution` texels per layer side; `None` past the last map.
+pub(super) fn summarize(
+    lights: &[GpuLight],
+    maps: &[GpuShadowMap],
+    map: u32,
+    resolution: u32,
+) -> Option<ShadowMapSummary> {
+    let m = maps.get(map as usize)?;
+    let energy =
+        |l: &GpuLight| crate::env::luminance([l.irradiance[0], l.irradiance[1], l.irradiance[2]]);
+    let total: f64 = lights.iter().map(energy).sum();
+    let served: Vec<&GpuLight> = lights
+        .iter()
+        .filter(|l| l.irradiance[3] as u32 == map)
+        .collect();
+    let own: f64 = served.iter().map(|l| energy(l)).sum();
+    let [x, y, z, _] = m.direction.map(f64::from);
+    Some(ShadowMapSummary {
+        map,
+        lights: served.len(),
+        energy_share: if total > 0.0 { own / total } else { 0.0 },
+        elevation_deg: y.clamp(-1.0, 1.0).asin().to_degrees(),
+        azimuth_deg: x.atan2(-z).to_degrees().rem_euclid(360.0),
+        spread_deg: f64::from(m.params[1]).atan().to_degrees(),
+        texels: (resolution as f32 * m.params[3]).round() as u32,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn light(dir: [f32; 3], e: f32, map: u32) -> GpuLight {
+        GpuLight {
+            direction: [dir[0], dir[1], dir[2], 0.0],
+            irradiance: [e, e, e, map as f32],
+        }
+    }
+
+    fn map(dir: [f32; 3], tan_spread: f32, scale: f32) -> GpuShadowMap {
+        GpuShadowMap {
+            view_proj: [[0.0; 4]; 4],
+            direction: [dir[0], dir[1], dir[2], 0.0],
+            params: [0.01, tan_spread, 10.0, scale],
+        }
+    }
+
+    #[test]
+    fn a_summary_counts_the_maps_lights_and_their_energy() {
+        let up = [0.0, 1.0, 0.0];
+        let east = [1.0, 0.0, 0.0];
+        let lights = [light(up, 3.0, 0), light(up, 1.0, 0), light(east, 4.0, 1)];
+        let maps = [map(up, 0.1, 0.5), map(east, 0.0, 1.0)];
+        let first = summarize(&lights, &maps, 0, 1024).unwrap();
+        assert_eq!((first.lights, first.texels), (2, 512));
+        assert!((first.energy_share - 0.5).abs() < 1e-9);
+        assert!((first.elevation_deg - 90.0).abs() < 1e-6);
+        assert!((first.spread_deg - 0.1f64.atan().to_degrees()).abs() < 1e-4);
+        let second = summarize(&lights, &maps, 1, 1024).unwrap();
+        assert_eq!((second.lights, second.spread_deg), (1, 0.0));
+        // +x is u = 0.25 of the lat-long map: azimuth 90 degrees.
+        assert!((second.azimuth_deg - 90.0).abs() < 1e-6, "{second}");
+        assert!(second
+            .to_string()
+            .starts_with("map 1: 1 light, 50.0% of the energy"));
+        assert_eq!(summarize(&lights, &maps, 2, 1024), None);
+    }
+}

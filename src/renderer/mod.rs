@@ -14,6 +14,7 @@ use crate::vk::{Context, ContextOptions, Image};
 mod gpu_lights;
 mod scene_gpu;
 
+pub use gpu_lights::ShadowMapSummary;
 pub use scene_gpu::{SceneGpu, SceneInputs};
 
 /// The HDR target's format. 16-bit float as in the paper; shading clamps to its finite range.

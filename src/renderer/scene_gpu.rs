@@ -7,7 +7,9 @@ use anyhow::{Context as _, Result};
 use ash::vk;
 use glam::{Mat4, Vec3};
 
-use super::gpu_lights::{gpu_lights, light_spacing, overwrite, upward_irradiance, LightCopy};
+use super::gpu_lights::{
+    gpu_lights, light_spacing, overwrite, summarize, upward_irradiance, LightCopy, ShadowMapSummary,
+};
 use super::Renderer;
 use crate::env::{EnvMap, Light, PolarCap};
 use crate::passes::shadow_moments::ShadowFilter;
@@ -322,6 +324,12 @@ impl SceneGpu {
         self.frame_data.inv_view_proj = view_proj.inverse().to_cols_array_2d();
         self.frame_data.camera_pos = camera_position.extend(1.0).to_array();
         self.write_frame_data();
+    }
+
+    /// What shadow map `map` serves (`None` past the last one).
+    pub fn shadow_map_summary(&self, map: u32) -> Option<ShadowMapSummary> {
+        let resolution = self.frame_data.shadow[1] as u32;
+        summarize(&self.lights, &self.shadow_maps, map, resolution)
     }
 
     /// The shadow maps that lights `lights` (a batch) are shadowed by: consecutive, as the

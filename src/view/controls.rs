@@ -10,6 +10,7 @@ use super::panel::{self, Controls, Readout};
 use super::App;
 use crate::env::LightPosition;
 use crate::frame::{Output, ShadowFilter, SsaaShading};
+use crate::passes::debug_view::DebugView;
 
 impl App {
     /// Runs the overlay's user interface (when it is shown) and applies what it changed.
@@ -34,6 +35,10 @@ impl App {
             shader_error: self.shader_error.as_deref(),
             load_error: self.load_error.as_deref(),
             lights_plot: self.lights_plot.as_ref(),
+            shadow_map: match (self.settings.debug_view, self.scene.as_ref()) {
+                (Some(DebugView::ShadowMap(map)), Some(scene)) => scene.shadow_map_summary(map),
+                _ => None,
+            },
             refinement: self
                 .mean
                 .as_ref()

@@ -9,6 +9,7 @@ use crate::env::{Hemisphere, Method};
 use crate::passes::debug_view::DebugView;
 use crate::passes::gbuffer::GBufferLayout;
 use crate::passes::glow::MAX_GLOW_LEVELS;
+use crate::renderer::ShadowMapSummary;
 use crate::vk::FrameTimings;
 
 /// Frames the pass-time chart spans.
@@ -63,6 +64,8 @@ pub struct Readout<'a> {
     pub load_error: Option<&'a str>,
     /// The lights drawn over the environment map (as `lights --plot`).
     pub lights_plot: Option<&'a egui::TextureHandle>,
+    /// With the shadow-map view: what the shown map serves.
+    pub shadow_map: Option<ShadowMapSummary>,
 }
 
 /// Draws the panel (and the key help when `help`), editing `controls`.
@@ -92,7 +95,7 @@ pub fn show(ui: &mut Ui, controls: &mut Controls, readout: &Readout, help: bool)
 
 fn sections(ui: &mut Ui, controls: &mut Controls, readout: &Readout) {
     status(ui, readout);
-    debug_view_control(ui, &mut controls.debug_view, readout.shadow_maps);
+    debug_view_control(ui, &mut controls.debug_view, readout);
     egui::CollapsingHeader::new("GPU passes")
         .default_open(true)
         .show(ui, |ui| pass_chart(ui, readout.frames));
@@ -248,7 +251,7 @@ fn pass_chart(ui: &mut Ui, frames: &[(f64, FrameTimings)]) {
 }
 
 /// Which image the window shows: the shaded one, a G-buffer target or a shadow map.
-fn debug_view_control(ui: &mut Ui, view: &mut Option<DebugView>, shadow_maps: u32) {
+fn debug_view_control(ui: &mut Ui, view: &mut Option<DebugView>, readout: &Readout) {
     let name = |v: &Option<DebugView>| match v {
         None => "shaded image".to_owned(),
         Some(DebugView::ShadowMap(_)) => "shadow map".to_owned(),
@@ -267,8 +270,11 @@ fn debug_view_control(ui: &mut Ui, view: &mut Option<DebugView>, shadow_maps: u3
         });
     match view {
         Some(DebugView::ShadowMap(map)) => {
-            let last = shadow_maps.max(1) - 1;
+            let last = readout.shadow_maps.max(1) - 1;
             ui.add(egui::Slider::new(map, 0..=last).text("shadow map"));
+            if let Some(summary) = &readout.shadow_map {
+                ui.label(summary.to_string());
+            }
         }
         Some(DebugView::GlowLevel(level)) => {
             ui.add(egui::Slider::new(level, 1..=MAX_GLOW_LEVELS).text("glow level"));
