@@ -12,6 +12,8 @@ packages=(
   libx11-dev libxkbcommon-dev libxkbcommon-x11-0 libwayland-dev
   # A virtual display for the window tests (xvfb-run needs xauth; xdotool drives the window).
   xvfb xauth xdotool
+  # Graphviz: the guide's render-graph pictures (tools/guide_figures.sh).
+  graphviz
 )
 
 missing=()
