@@ -20,22 +20,31 @@ use crate::usage::{BufferUsage, ImageUsage};
 /// What an attachment starts from.
 #[derive(Copy, Clone, Debug, PartialEq, Serialize)]
 pub enum LoadOp {
+    /// Cleared to this value as the pass begins.
     Clear(ClearValue),
+    /// The previous contents, so some earlier pass must have written them (or it is imported).
     Load,
+    /// The previous contents are not needed and may be discarded.
     DontCare,
 }
 
+/// The value an attachment is cleared to.
 #[derive(Copy, Clone, Debug, PartialEq, Serialize)]
 pub enum ClearValue {
+    /// RGBA, for a colour attachment.
     Color([f32; 4]),
+    /// Depth, for a depth attachment.
     Depth(f32),
 }
 
 /// Which queue capabilities a pass needs (the recorder picks the queue).
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize)]
 pub enum PassKind {
+    /// Draws (rasterisation into attachments): needs graphics capabilities.
     Graphics,
+    /// Dispatches compute work: needs compute capabilities.
     Compute,
+    /// Transfer commands only: copies, blits and clears.
     Transfer,
 }
 
@@ -189,6 +198,7 @@ impl<C> Default for RenderGraph<C> {
 }
 
 impl<C> RenderGraph<C> {
+    /// An empty frame. Its handles are its own: using them in another graph is an error.
     pub fn new() -> Self {
         let declared = Declarations {
             tag: GraphTag::fresh(),
@@ -371,6 +381,8 @@ impl<C> PassBuilder<'_, C> {
         image.next_version()
     }
 
+    /// Read in `stages` with `access`, which must name no write (vertex, index, uniform,
+    /// indirect or storage reads, a copy source).
     #[track_caller]
     pub fn read_buffer(
         &mut self,
@@ -388,6 +400,8 @@ impl<C> PassBuilder<'_, C> {
         );
     }
 
+    /// Written in `stages` with `access`, which must name a write. The write may be partial,
+    /// so the previous contents are kept: their writer is not culled while this pass lives.
     #[track_caller]
     pub fn write_buffer(
         &mut self,

@@ -26,6 +26,7 @@ impl PlanCache {
     /// How many shapes are kept.
     pub const CAPACITY: usize = 4;
 
+    /// An empty cache: its first frame compiles.
     pub fn new() -> Self {
         Self::default()
     }

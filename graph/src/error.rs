@@ -17,6 +17,7 @@ use crate::resource::ResourceId;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{kind}{}", SitesText(.sites))]
 pub struct GraphError {
+    /// What was wrong, naming the passes and resources involved.
     // Boxed: a `Result<Plan, GraphError>` stays small.
     pub kind: Box<ErrorKind>,
     /// The declarations involved, in the order the message names them.
@@ -28,6 +29,7 @@ pub struct GraphError {
 pub struct Site {
     /// "pass 'blit'", "image 'out'", "buffer 'readback'" or "its use of 'out'".
     pub what: String,
+    /// The source location of the declaring call.
     pub at: &'static Location<'static>,
 }
 
@@ -35,30 +37,66 @@ pub struct Site {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ErrorKind {
     #[error("output size {width}x{height} is invalid: both sides must be at least 1")]
-    InvalidOutputSize { width: u32, height: u32 },
+    /// `CompileOptions` asked for an output with a zero side.
+    InvalidOutputSize {
+        /// The output width asked for.
+        width: u32,
+        /// The output height asked for.
+        height: u32,
+    },
 
     #[error("resource '{resource}': {problem}")]
-    InvalidDescription { resource: String, problem: String },
+    /// An image or buffer description makes no sense (a zero size, an UNDEFINED format, too
+    /// many mip levels, ...).
+    InvalidDescription {
+        /// The image or buffer described.
+        resource: String,
+        /// What is wrong with the description.
+        problem: String,
+    },
 
     #[error(
         "pass '{pass}' uses resource #{} of another render graph (a handle kept from an earlier frame?)",
         .resource.0
     )]
-    ForeignHandle { pass: String, resource: ResourceId },
+    /// A pass used a handle made by another graph, so it names nothing here.
+    ForeignHandle {
+        /// The pass that used the handle.
+        pass: String,
+        /// The id the handle carries, meaningful only in the graph that made it.
+        resource: ResourceId,
+    },
 
     #[error("pass '{pass}' reads '{resource}', but no pass wrote it")]
-    ReadBeforeWrite { pass: String, resource: String },
+    /// A pass reads a transient's first version, which has no contents: no pass wrote it.
+    ReadBeforeWrite {
+        /// The pass that reads.
+        pass: String,
+        /// The resource it reads.
+        resource: String,
+    },
 
     #[error("pass '{pass}' loads '{resource}', but no pass wrote it")]
-    LoadBeforeWrite { pass: String, resource: String },
+    /// A pass loads (`LoadOp::Load`) a transient's first version, which no pass wrote.
+    LoadBeforeWrite {
+        /// The pass that loads.
+        pass: String,
+        /// The attachment it loads.
+        resource: String,
+    },
 
     #[error(
         "pass '{pass}' uses version {version} of '{resource}', which no registered pass produced \
          (was a PassBuilder forgotten?)"
     )]
+    /// A pass uses a version that no registered pass produced: the writer's `PassBuilder` was
+    /// forgotten instead of dropped, so that pass was never registered.
     UnknownVersion {
+        /// The pass that uses the version.
         pass: String,
+        /// The resource the version belongs to.
         resource: String,
+        /// The version it names.
         version: u32,
     },
 
@@ -66,28 +104,49 @@ pub enum ErrorKind {
         "pass '{pass}' uses version {version} of '{resource}', but pass '{superseded_by}' already \
          wrote a newer version (the handle is a stale clone)"
     )]
+    /// A pass uses a version after another pass wrote the next one (a stale clone of the
+    /// handle).
     StaleVersion {
+        /// The pass that uses the superseded version.
         pass: String,
+        /// The resource used.
         resource: String,
+        /// The superseded version it names.
         version: u32,
+        /// The pass that wrote the next version.
         superseded_by: String,
     },
 
     #[error("passes '{first}' and '{second}' both write version {version} of '{resource}'")]
+    /// Two passes write the same version: both consumed one handle, one of them a clone.
     TwoWriters {
+        /// The resource both write.
         resource: String,
+        /// The version both would produce.
         version: u32,
+        /// The pass that wrote it first, in declaration order.
         first: String,
+        /// The pass that wrote it again.
         second: String,
     },
 
     #[error("dependency cycle: {}", cycle_text(.passes))]
-    Cycle { passes: Vec<String> },
+    /// Passes that each wait on another, round in a circle, so none can run first.
+    Cycle {
+        /// The passes in dependency order: each must run before the next, the last before the
+        /// first.
+        passes: Vec<String>,
+    },
 
     #[error("pass '{pass}' uses '{resource}' incompatibly: {problem}")]
+    /// A pass uses a resource in a way that cannot work (two layouts at once, two attachment
+    /// bindings, no pipeline stage named, ...).
     IncompatibleUsage {
+        /// The pass with the faulty use.
         pass: String,
+        /// The resource it uses.
         resource: String,
+        /// What is wrong with the use.
         problem: String,
     },
 
@@ -95,11 +154,18 @@ pub enum ErrorKind {
         "pass '{pass}' uses '{resource}' as {usage}, which needs a {expected} format, \
          but its format is {format}"
     )]
+    /// An attachment's format is of the wrong kind: a colour attachment with a depth format,
+    /// or the other way round.
     FormatMismatch {
+        /// The pass that binds the attachment.
         pass: String,
+        /// The image bound.
         resource: String,
+        /// How the pass uses it, e.g. "depth attachment".
         usage: &'static str,
+        /// The kind of format that use needs: "colour" or "depth".
         expected: &'static str,
+        /// The image's format, by its Debug name (e.g. `D32_SFLOAT`).
         format: String,
     },
 
@@ -107,18 +173,28 @@ pub enum ErrorKind {
         "pass '{pass}': attachments '{first}' ({}x{}) and '{second}' ({}x{}) differ in size",
         .first_size.0, .first_size.1, .second_size.0, .second_size.1
     )]
+    /// A pass's attachments differ in size, but they must share one render area.
     AttachmentSizeMismatch {
+        /// The pass that binds the attachments.
         pass: String,
+        /// Its first attachment (colour attachments come before the depth attachment).
         first: String,
+        /// The first attachment's size, (width, height) in texels.
         first_size: (u32, u32),
+        /// An attachment whose size differs from the first's.
         second: String,
+        /// That attachment's size, (width, height) in texels.
         second_size: (u32, u32),
     },
 
     #[error("pass '{pass}' has two depth attachments, '{first}' and '{second}'")]
+    /// A pass binds two depth attachments; a pass has at most one.
     TwoDepthAttachments {
+        /// The pass that binds them.
         pass: String,
+        /// The depth attachment declared first.
         first: String,
+        /// The depth attachment declared second.
         second: String,
     },
 
@@ -126,7 +202,14 @@ pub enum ErrorKind {
         "image '{image}': no memory estimate for format {format}; \
          pass CompileOptions::image_memory to ask the device"
     )]
-    UnknownFormatSize { image: String, format: String },
+    /// Without `CompileOptions::image_memory`, a transient's memory is estimated from a table
+    /// of texel sizes, and its format is not in the table.
+    UnknownFormatSize {
+        /// The transient image.
+        image: String,
+        /// Its format, by its Debug name (e.g. `BC7_SRGB_BLOCK`).
+        format: String,
+    },
 }
 
 /// "'a' -> 'b' -> 'a'": the cycle closed back on its first pass.

@@ -1,3 +1,4 @@
+#![deny(missing_docs)]
 //! A render graph with no device: declare a frame's passes and the resources they read and
 //! write, then `compile()` it into a plain-data [`Plan`] that a Vulkan recorder walks.
 //!

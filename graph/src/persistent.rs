@@ -35,6 +35,7 @@ pub enum Import {
 }
 
 impl Import {
+    /// The imported image's handle, kept or stale.
     pub fn handle(&self) -> &ImageHandle {
         match self {
             Import::Kept(h) | Import::Stale(h) => h,
@@ -54,6 +55,7 @@ impl<K: PartialEq + Clone> Persistent<K> {
         }
     }
 
+    /// What the image is (format and size), as every frame imports it.
     pub fn desc(&self) -> &ImageDesc {
         &self.desc
     }

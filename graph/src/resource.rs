@@ -10,6 +10,8 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use ash::vk;
 use serde::Serialize;
 
+/// An image or a buffer, numbered in declaration order within its kind (images and buffers
+/// have separate id spaces).
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 pub struct ResourceId(pub u32);
 
@@ -20,13 +22,17 @@ pub struct PassId(pub u32);
 /// How big an image is: fixed, or a fraction (or multiple) of the output.
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub enum ImageExtent {
+    /// A fixed size, whatever the output.
     Absolute {
+        /// Width in texels.
         width: u32,
+        /// Height in texels.
         height: u32,
     },
     /// `max(1, round(output * scale))` per axis: SSAA targets use `scale = s`, glow levels
     /// 0.5, 0.25, ...
     OutputRelative {
+        /// The factor applied to both sides of the output; must be finite and positive.
         scale: f32,
     },
 }
@@ -44,11 +50,16 @@ impl ImageExtent {
     }
 }
 
+/// What an image is: its format, size, array layers and mip levels.
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub struct ImageDesc {
+    /// The texel format (not UNDEFINED); a colour or depth one to suit its attachment uses.
     pub format: vk::Format,
+    /// The size, fixed or relative to the output.
     pub extent: ImageExtent,
+    /// Array layers; at least 1.
     pub layers: u32,
+    /// Mip levels, from 1 up to the full chain of the resolved size.
     pub mip_levels: u32,
 }
 
@@ -74,16 +85,21 @@ impl ImageDesc {
     }
 }
 
+/// What a buffer is: its size.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub struct BufferDesc {
+    /// Size in bytes; at least 1.
     pub size: u64,
 }
 
 /// The state of an imported image before the frame, or the state it must be left in after it.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub struct ImageState {
+    /// The layout the image is in, or must be left in (a final UNDEFINED: leave it as it is).
     pub layout: vk::ImageLayout,
+    /// Initially the stages of its last use, to wait for; finally the stages that use it next.
     pub stage: vk::PipelineStageFlags2,
+    /// The accesses of those stages; of an initial state only the writes need making available.
     pub access: vk::AccessFlags2,
 }
 
@@ -126,7 +142,9 @@ pub struct Handle<Kind> {
     kind: PhantomData<Kind>,
 }
 
+/// One version of an image.
 pub type ImageHandle = Handle<Image>;
+/// One version of a buffer.
 pub type BufferHandle = Handle<Buffer>;
 
 impl<Kind> Handle<Kind> {
@@ -139,10 +157,12 @@ impl<Kind> Handle<Kind> {
         }
     }
 
+    /// The resource this handle names: its index in `Plan::images` or `Plan::buffers`.
     pub fn id(&self) -> ResourceId {
         self.id
     }
 
+    /// Which version it is: 0 as created or imported, one more after each write.
     pub fn version(&self) -> u32 {
         self.version
     }

@@ -26,8 +26,11 @@ use versions::VersionTable;
 /// Asks the device for an image's memory: (size, alignment) in bytes.
 pub type ImageMemory<'a> = dyn Fn(&PlannedImage) -> (u64, u64) + 'a;
 
+/// What `compile()` needs besides the declarations: the output size and how to place memory.
 pub struct CompileOptions<'a> {
+    /// Width of the output in pixels, which output-relative images scale.
     pub output_width: u32,
+    /// Height of the output in pixels, which output-relative images scale.
     pub output_height: u32,
     /// (size, alignment) in bytes of an image's memory; the recorder passes a closure that asks
     /// the device (vkGetDeviceImageMemoryRequirements, no image created). `None`: an estimate
