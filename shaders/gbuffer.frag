@@ -43,7 +43,8 @@ vec2 octahedral_encode(vec3 n) {
 
 // The environment reflected by the part of the specular lobe the lights cannot carry
 // (`reflection_weight`), from the prefiltered chain (`src/env/glossy.rs`): level k stands for
-// alpha = pi 2^k / (2 H). Unshadowed; with
+// alpha = pi 2^k / (2 H). Unshadowed here: the light batches take away the share of it that
+// the lights around the mirror direction find hidden (`light_batch.frag`). With
 // a ground plane the chain was made from the map black under the horizon except the band the
 // objects see past the ground's edge, as the ground hides the rest (and a direct-lighting
 // renderer does not count light the ground reflects).

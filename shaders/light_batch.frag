@@ -1,8 +1,9 @@
 #version 460
 // One light-batch pass: shades lights [first, first + count) for every geometry pixel of the
-// G-buffer and adds the result into the HDR target (additive blending). Background pixels never
-// get here: the pass depth-tests its far-plane triangle against the G-buffer depth (the
-// FLAT_PIXELS pass, at output size, finds them in the G-buffer instead).
+// G-buffer and adds the result into the HDR target (additive blending), and takes away the
+// share of the environment reflection that its lights' shadow maps find hidden. Background
+// pixels never get here: the pass depth-tests its far-plane triangle against the G-buffer
+// depth (the FLAT_PIXELS pass, at output size, finds them in the G-buffer instead).
 #include "common.glsl"
 #include "frame.glsl"
 #include "brdf.glsl"
@@ -34,6 +35,8 @@ layout(set = 0, binding = 9) uniform sampler2DArray shadow_depths;
 // moments (d, d^2) (`shadow_moments.frag`); otherwise never read.
 layout(set = 0, binding = 10) uniform sampler2DArray shadow_moments;
 const uint MOMENTS = 1u;
+// The environment's reflection (`gbuffer.frag`), which the batch shadows.
+layout(set = 0, binding = 11) uniform sampler2D reflection_texture;
 
 // Lights [first, first + count); their shadow maps start at first_map in this batch's array.
 // shading_block: the supersampling factor S (S x S G-buffer samples per output pixel).
@@ -135,6 +138,37 @@ float map_visibility(uint map, vec3 p, vec3 n) {
     // angle to the cluster's farthest light instead was measured worse on the references.)
     float facing = dot(n, m.direction.xyz);
     return m.params.y > 0.0 ? mix(1.0, visible, clamp(facing / m.params.y, 0.0, 1.0)) : visible;
+}
+
+// How much light `l` stands for the part of the map that the environment reflection shows
+// around the mirror direction `r` (a Gaussian of `width` radians; nothing under the surface).
+// The width is the lobe's (2 alpha) or, for lobes narrower than the lights' spacing, the
+// spacing, so that a few lights always take part. Measured (relMSE at 64 / 256 lights, SSAA 2,
+// chrome and silver): half the spacing 0.0204 / 0.0236 and 0.0060 / 0.0064; the spacing 0.0202
+// / 0.0195 and 0.0075 / 0.0056; twice it 0.0201 / 0.0204 and 0.0125 / 0.0077.
+float reflection_lobe(vec3 l, vec3 r, vec3 n, float width) {
+    if (dot(n, l) <= 0.0) {
+        return 0.0;
+    }
+    return exp(-(1.0 - dot(l, r)) / (width * width));
+}
+
+// The environment reflection of the sample at `pixel`, or the mean of a block's samples.
+vec3 reflection_at(ivec2 pixel, int block) {
+    if (SAMPLES != FLAT_PIXELS) {
+        return texelFetch(reflection_texture, pixel, 0).rgb;
+    }
+    vec3 sum = vec3(0.0);
+    for (int y = 0; y < block; ++y) {
+        for (int x = 0; x < block; ++x) {
+            sum += texelFetch(reflection_texture, pixel * block + ivec2(x, y), 0).rgb;
+        }
+    }
+    return sum / float(block * block);
+}
+
+float light_luminance(uint i) {
+    return dot(lights[i].irradiance.rgb, vec3(0.2126, 0.7152, 0.0722));
 }
 
 // Whether the ground hides light `index` from point `p`: a light below the horizon reaches a
@@ -242,22 +276,45 @@ void main() {
     // ground, times this batch's share of shadowed over unshadowed irradiance, so that the
     // batches add up to environment * (shadowed / unshadowed).
     bool catcher = s.specular < 0.0;
+    // The environment reflection is unshadowed: the lights around its mirror direction say
+    // which share of it the scene hides (their shadow maps), and each batch takes its lights'
+    // part of that share away again. Normalised over all lights, so the batches add up.
+    bool shadow_reflection = SHADOWS && !catcher && s.light_specular < 1.0;
+    vec3 r = reflect(-v, s.normal);
+    float width = max(2.0 * s.roughness * s.roughness, frame.reflection.x);
+    float lobe_total = 0.0;
+    float lobe_hidden = 0.0;
+    if (shadow_reflection) {
+        for (uint j = 0u; j < frame.shadow_filter.z; ++j) {
+            lobe_total += reflection_lobe(lights[j].direction.xyz, r, s.normal, width) * light_luminance(j);
+        }
+    }
     uint end = batch.first + batch.count;
     vec3 sum = vec3(0.0);
     for (uint i = batch.first; i < end;) {
         uint map = uint(lights[i].irradiance.w);
         vec3 unshadowed = vec3(0.0);
+        float lobe = 0.0;
         for (; i < end && uint(lights[i].irradiance.w) == map; ++i) {
+            vec3 l = lights[i].direction.xyz;
+            float reflected = shadow_reflection ? reflection_lobe(l, r, s.normal, width) * light_luminance(i) : 0.0;
             if (!hidden_by_ground(i, s.position)) {
-                vec3 l = lights[i].direction.xyz;
                 vec3 response = catcher ? vec3(max(l.y, 0.0)) : shade_direction(s, v, l);
                 unshadowed += response * lights[i].irradiance.rgb;
+                lobe += reflected;
+            } else {
+                lobe_hidden += reflected;
             }
         }
-        if (SHADOWS && any(greaterThan(unshadowed, vec3(0.0)))) {
-            unshadowed *= map_visibility(map, s.position, s.normal);
+        if (SHADOWS && (any(greaterThan(unshadowed, vec3(0.0))) || lobe > 0.0)) {
+            float visible = map_visibility(map, s.position, s.normal);
+            unshadowed *= visible;
+            lobe_hidden += lobe * (1.0 - visible);
         }
         sum += unshadowed;
+    }
+    if (lobe_total > 0.0) {
+        sum -= reflection_at(pixel, block) * (lobe_hidden / lobe_total);
     }
     if (catcher) {
         vec3 behind = textureLod(environment, latlong_uv(-v), 0.0).rgb;

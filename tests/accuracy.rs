@@ -38,14 +38,17 @@ const METHOD: &str = "median-cut";
 /// c7a49a5) bunny 0.003430, chrome 0.032026, forest 0.002226, metal 0.006894, lobby 0.002325,
 /// studio 0.011654, sunrise 0.001837. The studio scenes are above 0.01 at SSAA 1: silhouette
 /// aliasing against the box-filtered reference (`tools/accuracy_report.md`).
+/// The glossy reflection then got the lights' shadows (the light batch takes away the share
+/// of it that the lights around the mirror direction find hidden): chrome 0.031944 ->
+/// 0.030027, silver 0.023935 -> 0.013375, the others unchanged.
 const MEASURED: &[(&str, f64)] = &[
     ("spot_bunny_warehouse", 0.003665),
-    ("spot_chrome_studio", 0.031944),
+    ("spot_chrome_studio", 0.030027),
     ("spot_copper_dawn", 0.004220),
     ("spot_forest_noground", 0.002470),
     ("spot_metal_bridge", 0.007775),
     ("spot_mixed_lobby", 0.002275),
-    ("spot_silver_sunset", 0.023935),
+    ("spot_silver_sunset", 0.013375),
     ("spot_studio", 0.012107),
     ("spot_sunrise", 0.001807),
 ];

@@ -157,6 +157,8 @@ impl LightBatchPass {
             Some(moments) => pass.sample_array(moments, bindings.samplers.linear_clamp),
             None => bind_shadow_maps(&mut pass, maps, nearest),
         };
+        // Binding 11: the environment's reflection, which the batch shadows.
+        pass.sample(&gbuffer.reflection, nearest);
         let hdr = pass.color(hdr, load);
         pass.draw_fullscreen(
             pipeline,

@@ -264,7 +264,12 @@ impl SceneGpu {
                 Some(ground) => [ground.height, 1.0, ground.half_size, 0.0],
                 None => [0.0; 4],
             },
-            shadow_filter: [inputs.pcf_radius, inputs.shadow_filter as u32, 0, 0],
+            shadow_filter: [
+                inputs.pcf_radius,
+                inputs.shadow_filter as u32,
+                inputs.lights.len() as u32,
+                0,
+            ],
             shadow: [1.5, inputs.shadow_resolution as f32, 0.0, 0.0],
             catcher: upward_irradiance(inputs.lights),
             reflection: [
