@@ -364,33 +364,26 @@ fn each_frame_copy_keeps_its_lights_until_it_is_used_again() {
     common::assert_no_validation_messages(&r);
 }
 
-/// Pre-filtered maps (`--shadow-filter moments`: variance shadow maps, one tap per lookup)
-/// shadow like PCF: the studio differs from its PCF render by little, but it differs (the
-/// filter ran), and the shadow under the spot stays.
-#[test]
-fn shadow_moments_shadow_like_pcf() {
-    let scene = common::scene_path("spot_studio.toml");
-    let small = Overrides {
+/// The studio at 64 x 64 with 16 lights, and what `change` sets.
+fn small_studio(change: fn(&mut Overrides)) -> Image {
+    let mut overrides = Overrides {
         width: Some(64),
         height: Some(64),
         lights: Some(16),
         ..Overrides::default()
     };
-    let pcf = render(&scene, &small);
-    let moments = render(
-        &scene,
-        &Overrides {
-            shadow_filter: Some("moments".to_owned()),
-            ..small.clone()
-        },
-    );
-    let unshadowed = render(
-        &scene,
-        &Overrides {
-            no_shadows: true,
-            ..small.clone()
-        },
-    );
+    change(&mut overrides);
+    render(&common::scene_path("spot_studio.toml"), &overrides)
+}
+
+/// Pre-filtered maps (`--shadow-filter moments`: variance shadow maps, one tap per lookup)
+/// shadow like PCF: the studio differs from its PCF render by little, but it differs (the
+/// filter ran), and the shadow under the spot stays.
+#[test]
+fn shadow_moments_shadow_like_pcf() {
+    let pcf = small_studio(|_| {});
+    let moments = small_studio(|o| o.shadow_filter = Some("moments".to_owned()));
+    let unshadowed = small_studio(|o| o.no_shadows = true);
     let error = probelight::metrics::rel_mse(&moments, &pcf).unwrap();
     let shadowing = probelight::metrics::rel_mse(&unshadowed, &pcf).unwrap();
     assert!(error > 0.0, "--shadow-filter moments changed nothing");
@@ -407,21 +400,8 @@ fn shadow_moments_shadow_like_pcf() {
 /// resolution with every caster triangle, as the paper did) differ, but by little.
 #[test]
 fn shadow_level_of_detail_keeps_the_image() {
-    let scene = common::scene_path("spot_studio.toml");
-    let small = Overrides {
-        width: Some(64),
-        height: Some(64),
-        lights: Some(16),
-        ..Overrides::default()
-    };
-    let with_lod = render(&scene, &small);
-    let without = render(
-        &scene,
-        &Overrides {
-            no_shadow_lod: true,
-            ..small.clone()
-        },
-    );
+    let with_lod = small_studio(|_| {});
+    let without = small_studio(|o| o.no_shadow_lod = true);
     let error = probelight::metrics::rel_mse(&with_lod, &without).unwrap();
     assert!(error > 0.0, "--no-shadow-lod changed nothing");
     // Measured 0.00049 (lavapipe).

@@ -13,7 +13,8 @@ use probelight_graph::{ImageDesc, ImageExtent, ImageHandle, LoadOp, RenderGraph}
 
 use super::bound::BoundPass;
 use super::{FrameBindings, PassSetup};
-use crate::vk::pipeline::{bind, push_constants, Pipeline, PipelineDesc};
+use crate::vk::binding::draw_fullscreen_layers;
+use crate::vk::pipeline::{Pipeline, PipelineDesc};
 use crate::vk::RecordCtx;
 
 /// How the light batches filter a shadow map.
@@ -138,16 +139,7 @@ impl ShadowMomentsPass {
             .storage(bindings.shadow_maps);
         let target = pass.color(target, LoadOp::DontCare);
         pass.record(move |rec, descriptors| {
-            rec.set_full_viewport();
-            bind(
-                &rec.device,
-                &rec.push_descriptor,
-                rec.cmd,
-                &pipeline,
-                descriptors,
-            );
-            push_constants(&rec.device, rec.cmd, &pipeline, &first_map);
-            unsafe { rec.device.cmd_draw(rec.cmd, 3, layers, 0, 0) };
+            draw_fullscreen_layers(rec, &pipeline, descriptors, Some(&first_map), layers);
         });
         target
     }

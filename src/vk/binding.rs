@@ -146,6 +146,18 @@ pub fn draw_fullscreen<T: bytemuck::Pod>(
     descriptors: &[Descriptor],
     constants: Option<&T>,
 ) {
+    draw_fullscreen_layers(rec, pipeline, descriptors, constants, 1);
+}
+
+/// [`draw_fullscreen`] into each of `layers` layers of a layered target: instance i draws
+/// layer i (`shadow_moments.vert` sets `gl_Layer`).
+pub fn draw_fullscreen_layers<T: bytemuck::Pod>(
+    rec: &RecordCtx,
+    pipeline: &Pipeline,
+    descriptors: &[Descriptor],
+    constants: Option<&T>,
+    layers: u32,
+) {
     rec.set_full_viewport();
     bind(
         &rec.device,
@@ -157,7 +169,7 @@ pub fn draw_fullscreen<T: bytemuck::Pod>(
     if let Some(constants) = constants {
         push_constants(&rec.device, rec.cmd, pipeline, constants);
     }
-    unsafe { rec.device.cmd_draw(rec.cmd, 3, 1, 0, 0) };
+    unsafe { rec.device.cmd_draw(rec.cmd, 3, layers, 0, 0) };
 }
 
 /// Pushes `data` as the pipeline's push constants (vertex + fragment stages).
