@@ -7,12 +7,16 @@
 //! scenes (the error a typical scene gets; a scene's own error is not known without its ground
 //! truth), and a frame-time model fitted by least squares to every calibration render:
 //!
-//! `t = c0 + c1 * P s^2 + c2 * P N + c3 * M T + c4 * M R^2`
+//! `t = c0 + c1 * P s^2 + c2 * P N + c3 * P M + c4 * M T(R) + c5 * M R^2`
 //!
-//! with P the output pixels, s the SSAA factor, N the lights, M the shadow maps, T the
-//! triangles and R the shadow-map side: a fixed cost, the G-buffer and environment per sample,
-//! the light batches per light and pixel, the shadow passes per map and triangle and per map
-//! texel. The file records how far the model was off on the renders it was fitted to.
+//! with P the output pixels, s the SSAA factor, N the lights, M the shadow maps, R the
+//! shadow-map side and T(R) the triangles each map draws (the casters as shadow level of detail
+//! simplifies them for maps of side R, `crate::shadows::lod`): a fixed cost, the G-buffer and
+//! environment per sample, the light batches per light and pixel and per map and pixel (the
+//! lookup's bookkeeping, which on lavapipe costs more than the shading), the shadow passes per
+//! map and triangle and per map texel. The file records how far the model was off on the
+//! renders it was fitted to, and the model's version ([`TIME_MODEL`]): a file fitted to another
+//! model's features is refused.
 //!
 //! The model predicts a warm frame: the calibration renders many configurations in one process,
 //! so all but its first render find their pipelines drawn with before. A process's first frame
@@ -23,6 +27,12 @@ use std::path::Path;
 
 use anyhow::{anyhow, bail, Context as _, Result};
 use serde::{Deserialize, Serialize};
+
+/// The time model's version, recorded in every calibration. 2: the per-map lookup term and the
+/// simplified casters (1 counted every scene triangle in every map).
+pub const TIME_MODEL: u32 = 2;
+/// Its number of coefficients.
+pub const FEATURES: usize = 6;
 
 /// Where `bench --calibrate` writes the calibration and `render --budget-ms` reads it.
 pub const DEFAULT_CALIBRATION: &str = "probelight-calibration.json";
@@ -37,10 +47,46 @@ pub struct Config {
 }
 
 /// What a frame costs: the quantities the time model is linear in.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Load {
     pub pixels: f64,
-    pub triangles: f64,
+    /// For each shadow-map side, the triangles each map draws.
+    pub caster_triangles: Vec<(u32, f64)>,
+}
+
+impl Load {
+    /// The load of `job`'s scene at its output size, for maps of each side in `resolutions`.
+    pub fn of(job: &crate::job::Job, resolutions: impl IntoIterator<Item = u32>) -> Load {
+        let scene = &job.scene;
+        let render = &scene.file.render;
+        let bounds = scene.object_bounds();
+        let sides: std::collections::BTreeSet<u32> = resolutions.into_iter().collect();
+        let caster_triangles = sides
+            .into_iter()
+            .map(|r| {
+                let error = crate::shadows::lod::caster_error(&bounds, r, render.shadow_lod);
+                let triangles: usize = scene
+                    .meshes
+                    .iter()
+                    .filter(|m| m.casts_shadow && !m.indices.is_empty())
+                    .map(|m| crate::shadows::lod::caster_geometry(m, error).indices.len() / 3)
+                    .sum();
+                (r, triangles as f64)
+            })
+            .collect();
+        Load {
+            pixels: f64::from(render.width) * f64::from(render.height),
+            caster_triangles,
+        }
+    }
+
+    /// The triangles each map of side `resolution` draws (of the nearest side known).
+    fn caster_triangles_at(&self, resolution: u32) -> f64 {
+        self.caster_triangles
+            .iter()
+            .min_by_key(|(r, _)| r.abs_diff(resolution))
+            .map_or(0.0, |&(_, t)| t)
+    }
 }
 
 /// The calibration's error of a configuration, over the reference scenes.
@@ -54,25 +100,33 @@ pub struct ConfigError {
 /// A device's calibration (`bench --calibrate`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Calibration {
+    /// [`TIME_MODEL`] of the fit (files of the first model have none).
+    #[serde(default = "first_model")]
+    pub time_model: u32,
     /// The Vulkan device it was measured on.
     pub device: String,
-    /// c0..c4 of the module's time model, in milliseconds per unit.
-    pub time_coefficients: [f64; 5],
+    /// c0..c5 of the module's time model, in milliseconds per unit.
+    pub time_coefficients: Vec<f64>,
     /// |predicted - measured| / measured over the fitted renders: median and worst.
     pub time_median_relative_error: f64,
     pub time_worst_relative_error: f64,
     pub configs: Vec<ConfigError>,
 }
 
+fn first_model() -> u32 {
+    1
+}
+
 /// The time model's features of `config` under `load`.
-pub fn features(config: &Config, load: &Load) -> [f64; 5] {
+pub fn features(config: &Config, load: &Load) -> [f64; FEATURES] {
     let s = f64::from(config.ssaa);
     let maps = f64::from(config.shadow_maps.min(config.lights));
     [
         1.0,
         load.pixels * s * s,
         load.pixels * f64::from(config.lights),
-        maps * load.triangles,
+        load.pixels * maps,
+        maps * load.caster_triangles_at(config.shadow_res),
         maps * f64::from(config.shadow_res).powi(2),
     ]
 }
@@ -80,8 +134,8 @@ pub fn features(config: &Config, load: &Load) -> [f64; 5] {
 /// Least-squares coefficients of `ms ~ features . c` (normal equations, Gaussian elimination
 /// with partial pivoting; features scaled to unit size first so that the system stays well
 /// conditioned). `None` without enough independent rows.
-pub fn fit_time_model(rows: &[([f64; 5], f64)]) -> Option<[f64; 5]> {
-    const K: usize = 5;
+pub fn fit_time_model(rows: &[([f64; FEATURES], f64)]) -> Option<[f64; FEATURES]> {
+    const K: usize = FEATURES;
     let mut scale = [0.0f64; K];
     for (x, _) in rows {
         for (s, v) in scale.iter_mut().zip(x) {
@@ -135,7 +189,16 @@ impl Calibration {
         })?;
         let calibration: Calibration = serde_json::from_str(&text)
             .map_err(|e| anyhow!("{}: not a probelight calibration: {e}", path.display()))?;
+        if calibration.time_model != TIME_MODEL {
+            bail!(
+                "{}: a calibration of time model {} (this probelight fits model {TIME_MODEL}); \
+                 run `probelight bench --calibrate` again",
+                path.display(),
+                calibration.time_model
+            );
+        }
         if calibration.configs.is_empty()
+            || calibration.time_coefficients.len() != FEATURES
             || !calibration.time_coefficients.iter().all(|c| c.is_finite())
         {
             bail!(
@@ -244,8 +307,9 @@ mod tests {
             worst_rel_mse: 2.0 * e,
         };
         Calibration {
+            time_model: TIME_MODEL,
             device: "test".into(),
-            time_coefficients: [10.0, 1e-4, 1e-5, 1e-6, 1e-6],
+            time_coefficients: vec![10.0, 1e-4, 1e-5, 1e-6, 1e-6, 1e-6],
             time_median_relative_error: 0.1,
             time_worst_relative_error: 0.3,
             configs: vec![
@@ -256,23 +320,26 @@ mod tests {
         }
     }
 
-    const LOAD: Load = Load {
-        pixels: 128.0 * 128.0,
-        triangles: 6000.0,
-    };
+    fn load() -> Load {
+        Load {
+            pixels: 128.0 * 128.0,
+            caster_triangles: vec![(256, 2000.0), (1024, 6000.0)],
+        }
+    }
 
     #[test]
     fn the_time_model_recovers_its_coefficients() {
-        let truth = [5.0, 2e-4, 3e-6, 4e-7, 5e-7];
+        let truth = [5.0, 2e-4, 3e-6, 2e-6, 4e-7, 5e-7];
         let mut rows = Vec::new();
         for lights in [8, 32, 128] {
             for maps in [4, 16] {
                 for res in [256, 1024] {
                     for ssaa in [1, 2] {
                         for pixels in [4096.0, 65536.0] {
+                            // Casters simplified more for coarser maps.
                             let load = Load {
                                 pixels,
-                                triangles: 6000.0 + pixels,
+                                caster_triangles: vec![(256, 900.0 + pixels), (1024, 6000.0)],
                             };
                             let x = features(&config(lights, maps, res, ssaa), &load);
                             let y: f64 = x.iter().zip(&truth).map(|(a, b)| a * b).sum();
@@ -292,24 +359,25 @@ mod tests {
     #[test]
     fn budgets_and_targets_pick_the_right_configuration() {
         let c = calibration();
+        let load = load();
         let all: Vec<f64> = c
             .configs
             .iter()
-            .map(|e| c.predict_ms(&e.config, &LOAD))
+            .map(|e| c.predict_ms(&e.config, &load))
             .collect();
-        let picked = c.for_budget(all[1] + 0.01, &LOAD).unwrap();
+        let picked = c.for_budget(all[1] + 0.01, &load).unwrap();
         assert_eq!(picked.config, c.configs[1].config, "least error that fits");
-        let picked = c.for_target_error(0.01, &LOAD).unwrap();
+        let picked = c.for_target_error(0.01, &load).unwrap();
         assert_eq!(
             picked.config, c.configs[1].config,
             "fastest that reaches it"
         );
-        assert!(c.for_budget(0.5 * all[0], &LOAD).is_err());
-        assert!(c.for_target_error(1e-4, &LOAD).is_err());
+        assert!(c.for_budget(0.5 * all[0], &load).is_err());
+        assert!(c.for_target_error(1e-4, &load).is_err());
         for bad in [0.0, -1.0, f64::NAN] {
-            let e = c.for_budget(bad, &LOAD).unwrap_err().to_string();
+            let e = c.for_budget(bad, &load).unwrap_err().to_string();
             assert!(e.starts_with("--budget-ms"), "{e}");
-            let e = c.for_target_error(bad, &LOAD).unwrap_err().to_string();
+            let e = c.for_target_error(bad, &load).unwrap_err().to_string();
             assert!(e.starts_with("--target-error"), "{e}");
         }
     }
@@ -324,6 +392,16 @@ mod tests {
         std::fs::write(&path, "{}").unwrap();
         let e = Calibration::load(&path).unwrap_err().to_string();
         assert!(e.contains("calibration.json"), "{e}");
+        // A file of the first time model (5 coefficients, no version) is refused by name.
+        let mut old = serde_json::to_value(calibration()).unwrap();
+        old.as_object_mut().unwrap().remove("time_model");
+        old["time_coefficients"] = serde_json::json!([10.0, 1e-4, 1e-5, 1e-6, 1e-6]);
+        std::fs::write(&path, old.to_string()).unwrap();
+        let e = Calibration::load(&path).unwrap_err().to_string();
+        assert!(
+            e.contains("time model 1") && e.contains("bench --calibrate"),
+            "{e}"
+        );
         let e = Calibration::load(&dir.join("missing.json")).unwrap_err();
         assert!(format!("{e:#}").contains("bench --calibrate"), "{e:#}");
     }

@@ -328,11 +328,8 @@ fn prepare_with_target(args: &RenderArgs) -> Result<(Job, Option<budget::Choice>
         (None, Some(e)) => Target::RelMse(e),
     };
     let calibration = budget::Calibration::load(&args.calibration)?;
-    let render = &job.scene.file.render;
-    let load = budget::Load {
-        pixels: f64::from(render.width) * f64::from(render.height),
-        triangles: job.scene.triangle_count() as f64,
-    };
+    let sides = calibration.configs.iter().map(|c| c.config.shadow_res);
+    let load = budget::Load::of(&job, sides);
     let choice = match target {
         Target::TimeMs(ms) => calibration.for_budget(ms, &load)?,
         Target::RelMse(e) => calibration.for_target_error(e, &load)?,

@@ -306,6 +306,28 @@ fn bad_time_and_error_targets() {
         "garbage.json",
         &out,
     );
+    // A calibration of the first time model (five coefficients, no version).
+    let old = write(
+        &dir,
+        "old-model.json",
+        br#"{"device": "d", "time_coefficients": [1, 0, 0, 0, 0],
+             "time_median_relative_error": 0.1, "time_worst_relative_error": 0.2,
+             "configs": [{"config": {"lights": 16, "shadow_maps": 8, "shadow_res": 256,
+                                     "ssaa": 1}, "median_rel_mse": 0.01, "worst_rel_mse": 0.02}]}"#,
+    );
+    fails(
+        &[
+            "render",
+            "--budget-ms",
+            "100",
+            "--calibration",
+            old.to_str().unwrap(),
+            "--out",
+            out_arg,
+        ],
+        "old-model.json",
+        &out,
+    );
 }
 
 /// A frame too large for the device's memory (16384^2 samples: 8 GiB of transient images on

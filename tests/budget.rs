@@ -6,8 +6,9 @@ use std::process::Command;
 fn calibration(dir: &std::path::Path) -> std::path::PathBuf {
     // 1 ms + 1e-4 ms per light and output pixel: 64 x 64 pixels, 16 lights ~ 7.6 ms, 64 ~ 27 ms.
     let json = r#"{
+        "time_model": 2,
         "device": "test",
-        "time_coefficients": [1.0, 0.0, 1e-4, 0.0, 0.0],
+        "time_coefficients": [1.0, 0.0, 1e-4, 0.0, 0.0, 0.0],
         "time_median_relative_error": 0.1,
         "time_worst_relative_error": 0.2,
         "configs": [

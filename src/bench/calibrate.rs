@@ -9,7 +9,7 @@ use anyhow::{bail, Result};
 
 use super::accuracy::{load_reference, reference_scenes, render_one, Setting, REFERENCE_DIR};
 use super::BenchArgs;
-use crate::budget::{features, fit_time_model, Calibration, Config, ConfigError, Load};
+use crate::budget::{features, fit_time_model, Calibration, Config, ConfigError, Load, TIME_MODEL};
 use crate::env::Method;
 use crate::renderer::Renderer;
 
@@ -51,10 +51,7 @@ pub fn run(args: &BenchArgs, renderer: &Renderer, out: &Path) -> Result<()> {
     let mut time_rows = Vec::new();
     let mut errors: Vec<Vec<f64>> = vec![Vec::new(); configs.len()];
     for reference in &mut references {
-        let load = Load {
-            pixels: (reference.image.width * reference.image.height) as f64,
-            triangles: reference.job.scene.triangle_count() as f64,
-        };
+        let load = Load::of(&reference.job, configs.iter().map(|c| c.shadow_res));
         for (config, errors) in configs.iter().zip(&mut errors) {
             bar.set_message(format!("{}: {config:?}", reference.name));
             let setting = Setting {
@@ -82,8 +79,9 @@ pub fn run(args: &BenchArgs, renderer: &Renderer, out: &Path) -> Result<()> {
         .collect();
     relative.sort_by(f64::total_cmp);
     let calibration = Calibration {
+        time_model: TIME_MODEL,
         device: renderer.ctx.device_name.clone(),
-        time_coefficients: coefficients,
+        time_coefficients: coefficients.to_vec(),
         time_median_relative_error: relative[relative.len() / 2],
         time_worst_relative_error: relative[relative.len() - 1],
         configs: configs

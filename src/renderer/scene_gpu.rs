@@ -146,11 +146,11 @@ impl SceneGpu {
     fn fill(&mut self, renderer: &Renderer, inputs: &SceneInputs) -> Result<()> {
         let ctx = &renderer.ctx;
         // Without level of detail the casters are only merged by position (no error allowed).
-        let caster_error = if inputs.shadow_lod {
-            lod::ERROR_TEXELS * lod::finest_texel(&inputs.caster_bounds, inputs.shadow_resolution)
-        } else {
-            0.0
-        };
+        let caster_error = lod::caster_error(
+            &inputs.caster_bounds,
+            inputs.shadow_resolution,
+            inputs.shadow_lod,
+        );
         for mesh in inputs.meshes {
             let vertices = interleave(mesh);
             let vertex_buffer = self.own_buffer(

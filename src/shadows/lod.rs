@@ -43,6 +43,16 @@ pub fn finest_texel(casters: &Aabb, resolution: u32) -> f32 {
     sides[1].max(sides[2] * 1e-3) / resolution.max(1) as f32
 }
 
+/// The simplification error allowed for casters of maps of side `resolution` over
+/// `caster_bounds`: [`ERROR_TEXELS`] of the finest texel, or none without level of detail.
+pub fn caster_error(caster_bounds: &Aabb, resolution: u32, level_of_detail: bool) -> f32 {
+    if level_of_detail {
+        ERROR_TEXELS * finest_texel(caster_bounds, resolution)
+    } else {
+        0.0
+    }
+}
+
 /// What a caster draws into the shadow maps: positions only, and triangles into them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CasterGeometry {
