@@ -22,7 +22,7 @@ mod calibrate;
 mod interactive;
 mod paper;
 mod performance;
-mod plot;
+pub(crate) mod plot;
 mod soak;
 
 use std::path::{Path, PathBuf};

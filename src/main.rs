@@ -61,7 +61,8 @@ struct RenderArgs {
     /// Output file: .exr (linear HDR as it enters tone mapping) or .png (tone-mapped sRGB).
     #[arg(long, default_value = "probelight.png")]
     out: PathBuf,
-    /// Per-pass GPU and CPU timings as Chrome trace / Perfetto JSON.
+    /// Per-pass GPU and CPU timings as Chrome trace / Perfetto JSON (a FILE.png: a picture of
+    /// the timeline).
     #[arg(long, value_name = "FILE.json")]
     trace: Option<PathBuf>,
     /// The frame's compiled render graph as Graphviz DOT, each pass labelled with its GPU time.
@@ -269,8 +270,7 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
     }
     let device = DeviceInfo::of(&renderer.ctx);
     if let Some(trace) = &args.trace {
-        let json = profile::chrome_trace(std::slice::from_ref(&frame.timings), &device);
-        write_atomically(trace, |tmp| Ok(std::fs::write(tmp, json.to_string())?))?;
+        profile::write_trace(trace, std::slice::from_ref(&frame.timings), &device)?;
     }
     if let Some(dot) = &args.dot {
         let text = frame.plan.to_dot(Some(&profile::dot_notes(&frame.timings)));

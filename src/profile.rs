@@ -1,10 +1,15 @@
-//! Profiling reports of a rendered frame: the Chrome / Perfetto trace, each pass's line in
-//! `render --json`, and the notes `--dot` writes into each pass's box. Every report names the
-//! device ([`DeviceInfo`]), so numbers from different machines are never mixed up.
+//! Profiling reports of a rendered frame: the Chrome / Perfetto trace (or, to a `.png`, a
+//! picture of its timeline), each pass's line in `render --json`, and the notes `--dot` writes
+//! into each pass's box. Every report names the device ([`DeviceInfo`]), so numbers from
+//! different machines are never mixed up.
 
 use std::collections::HashMap;
+use std::path::Path;
 use std::time::Instant;
 
+use anyhow::Result;
+
+use crate::bench::plot::Span;
 use crate::vk::{DeviceInfo, FrameTimings, PipelineStatistics};
 
 /// Each executed pass as `render --json` lists it: `{"name","gpu_ms"}`, with `"stats"` (its
@@ -64,23 +69,13 @@ fn statistics_text(s: &PipelineStatistics) -> String {
 /// placed on the CPU's clock by its `gpu_clock`; the CPU's scopes on another; a marker where
 /// each frame began. `otherData` names the device and says how the GPU clock was placed.
 pub fn chrome_trace(frames: &[FrameTimings], device: &DeviceInfo) -> serde_json::Value {
-    let origin = frames.iter().filter_map(frame_start).min();
-    // Microseconds from the origin (an instant before it, from a clock skew, is negative).
-    let us = |at: Instant| {
-        origin.map_or(0.0, |o| {
-            if at >= o {
-                (at - o).as_secs_f64() * 1e6
-            } else {
-                -((o - at).as_secs_f64() * 1e6)
-            }
-        })
-    };
+    let us = microseconds_since_start(frames);
     let track = |tid: u32, name: &str| serde_json::json!({"name": "thread_name", "ph": "M", "pid": 1, "tid": tid, "args": {"name": name}});
     let mut events = vec![track(1, "GPU queue"), track(2, "CPU")];
     for (frame, timings) in frames.iter().enumerate() {
         events.push(serde_json::json!({
             "name": format!("frame {frame}"), "cat": "frame", "ph": "i", "s": "p", "pid": 1,
-            "tid": 2, "ts": frame_start(timings).map_or(0.0, us),
+            "tid": 2, "ts": frame_start(timings).map_or(0.0, &us),
         }));
         let gpu_origin_us = timings
             .gpu_clock
@@ -131,6 +126,64 @@ pub fn chrome_trace(frames: &[FrameTimings], device: &DeviceInfo) -> serde_json:
         "displayTimeUnit": "ms",
         "otherData": { "device": device, "gpu_clock": clock, "timestamps": serialised },
     })
+}
+
+/// Writes `frames` to `path`: a picture of their timeline if it ends in `.png`, else Chrome
+/// trace / Perfetto JSON ([`chrome_trace`]).
+pub fn write_trace(path: &Path, frames: &[FrameTimings], device: &DeviceInfo) -> Result<()> {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+    {
+        return crate::bench::plot::write_timeline_png(path, &timeline(frames));
+    }
+    let json = chrome_trace(frames, device);
+    crate::output::write_atomically(path, |tmp| Ok(std::fs::write(tmp, json.to_string())?))
+}
+
+/// The same events as [`chrome_trace`] as spans for a picture: the GPU passes (track 0) and
+/// the CPU's scopes (track 1), in milliseconds from the first thing any frame did.
+fn timeline(frames: &[FrameTimings]) -> Vec<Span> {
+    let us = microseconds_since_start(frames);
+    let mut spans = Vec::new();
+    for timings in frames {
+        let gpu_origin_us = timings
+            .gpu_clock
+            .as_ref()
+            .map_or(0.0, |c| us(c.first_timestamp));
+        for ((name, ms), start_ms) in timings.passes.iter().zip(&timings.pass_start_ms) {
+            spans.push(Span {
+                track: 0,
+                name: name.clone(),
+                start_ms: gpu_origin_us * 1e-3 + start_ms,
+                duration_ms: *ms,
+            });
+        }
+        for scope in &timings.cpu_scopes {
+            spans.push(Span {
+                track: 1,
+                name: scope.name.to_owned(),
+                start_ms: us(scope.start) * 1e-3,
+                duration_ms: (scope.end - scope.start).as_secs_f64() * 1e3,
+            });
+        }
+    }
+    spans
+}
+
+/// Microseconds from the first thing any of `frames` did (an instant before it, from a clock
+/// skew, is negative).
+fn microseconds_since_start(frames: &[FrameTimings]) -> impl Fn(Instant) -> f64 {
+    let origin = frames.iter().filter_map(frame_start).min();
+    move |at: Instant| {
+        origin.map_or(0.0, |o| {
+            if at >= o {
+                (at - o).as_secs_f64() * 1e6
+            } else {
+                -((o - at).as_secs_f64() * 1e6)
+            }
+        })
+    }
 }
 
 /// The first thing a frame did: its first CPU scope, or its first GPU timestamp.

@@ -46,6 +46,31 @@ fn path(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// `--trace t.png` draws the trace's timeline instead: a PNG with a row for the GPU queue and
+/// one for the CPU, whose pixels are not all the background.
+#[test]
+fn render_draws_its_trace_as_a_picture() {
+    let dir = temp_dir("trace-png");
+    let (out, trace) = (dir.join("x.exr"), dir.join("t.png"));
+    succeeds(
+        &[
+            &["render", "--out", path(&out), "--trace", path(&trace)][..],
+            &SMALL,
+        ]
+        .concat(),
+    );
+    let picture = image::open(&trace).expect("a PNG").to_rgb8();
+    assert_eq!(picture.dimensions(), (1200, 260));
+    let coloured = picture
+        .pixels()
+        .filter(|p| p.0.iter().max().unwrap() - p.0.iter().min().unwrap() > 40)
+        .count();
+    assert!(
+        coloured > 10_000,
+        "{coloured} coloured pixels: no bars drawn"
+    );
+}
+
 #[test]
 fn render_writes_its_trace_dot_and_json() {
     let dir = temp_dir("render");

@@ -83,6 +83,8 @@ scene=tests/reference/spot_studio.toml
 rm "$out/08-studio.exr"
 "$probelight" render "$scene" --no-glow --lights 64 --trace "$out/08-trace.json" \
   --out "$out/08-studio.png" >/dev/null
+"$probelight" render "$scene" --no-glow --lights 64 --trace "$out/08-trace.png" \
+  --out "$out/08-studio.png" >/dev/null
 
 # Every picture the guide shows was made (a renamed figure fails here, not on the forge).
 missing=0

@@ -1,6 +1,6 @@
 //! Log-log line charts as PNG, for the bench reports: a grid of panels, each with labelled
-//! axes, one curve per series and a legend. Text uses DejaVu Sans embedded in the binary, so
-//! no system fonts are needed.
+//! axes, one curve per series and a legend; and a frame's timeline (`--trace t.png`). Text uses
+//! DejaVu Sans embedded in the binary, so no system fonts are needed.
 
 use std::path::Path;
 
@@ -46,20 +46,97 @@ pub struct Panel {
 
 /// Draws `panels` in a grid of `columns` columns and writes it to `path` as PNG.
 pub fn write_png(path: &Path, panels: &[Panel], columns: usize) -> Result<()> {
-    plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular())
-        .map_err(|_| anyhow!("the embedded DejaVu Sans font does not load"))?;
     let columns = columns.clamp(1, panels.len().max(1));
     let rows = panels.len().div_ceil(columns).max(1);
-    let (width, height) = (PANEL_WIDTH * columns as u32, PANEL_HEIGHT * rows as u32);
+    let size = (PANEL_WIDTH * columns as u32, PANEL_HEIGHT * rows as u32);
+    draw_png(path, size, |root| {
+        for (area, panel) in root.split_evenly((rows, columns)).iter().zip(panels) {
+            draw_panel(area, panel)?;
+        }
+        Ok(())
+    })
+}
+
+/// One stretch of work on a timeline: which track (0: the GPU queue, 1: the CPU), what, and
+/// when, in milliseconds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Span {
+    pub track: usize,
+    pub name: String,
+    pub start_ms: f64,
+    pub duration_ms: f64,
+}
+
+/// Draws `spans` as a timeline, one row per track, each span a bar named where it is wide
+/// enough, and writes it to `path` as PNG.
+pub fn write_timeline_png(path: &Path, spans: &[Span]) -> Result<()> {
+    const TRACKS: [&str; 2] = ["GPU queue", "CPU"];
+    let end = spans
+        .iter()
+        .map(|s| s.start_ms + s.duration_ms)
+        .fold(1e-3, f64::max);
+    let start = spans.iter().map(|s| s.start_ms).fold(0.0, f64::min);
+    draw_png(path, (1200, 260), |root| {
+        let mut chart = ChartBuilder::on(root)
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(80)
+            .build_cartesian_2d(start..end, 0.0..TRACKS.len() as f64)?;
+        chart
+            .configure_mesh()
+            .disable_y_mesh()
+            .x_desc("ms")
+            .y_labels(TRACKS.len() * 2 + 1)
+            .y_label_formatter(&|y| {
+                let row = y.floor() as usize;
+                let centre = (y - row as f64 - 0.5).abs() < 0.01;
+                match TRACKS.get(TRACKS.len().wrapping_sub(row + 1)) {
+                    Some(name) if centre => (*name).to_owned(),
+                    _ => String::new(),
+                }
+            })
+            .label_style((FONT, 12))
+            .axis_desc_style((FONT, 14))
+            .draw()?;
+        let pixels_per_ms = 1100.0 / (end - start);
+        for (i, span) in spans.iter().enumerate() {
+            // Track 0 on top.
+            let row = (TRACKS.len() - 1 - span.track.min(TRACKS.len() - 1)) as f64;
+            let (x0, x1) = (span.start_ms, span.start_ms + span.duration_ms);
+            let colour = COLORS[i % COLORS.len()];
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(x0, row + 0.15), (x1, row + 0.85)],
+                colour.mix(0.8).filled(),
+            )))?;
+            let width_px = span.duration_ms * pixels_per_ms;
+            let label_fits = width_px > 7.0 * span.name.len() as f64;
+            if label_fits {
+                chart.draw_series(std::iter::once(Text::new(
+                    span.name.clone(),
+                    (x0, row + 0.6),
+                    (FONT, 12).into_font().color(&BLACK),
+                )))?;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// Draws with `draw` on a white `size` canvas and writes it to `path` as PNG.
+fn draw_png(
+    path: &Path,
+    (width, height): (u32, u32),
+    draw: impl FnOnce(&Area) -> DrawResult<'static>,
+) -> Result<()> {
+    plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular())
+        .map_err(|_| anyhow!("the embedded DejaVu Sans font does not load"))?;
     let mut pixels = vec![0u8; width as usize * height as usize * 3];
     let drawing_error =
         |e: &dyn std::fmt::Display| anyhow!("{}: drawing the plot: {e}", path.display());
     {
         let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| drawing_error(&e))?;
-        for (area, panel) in root.split_evenly((rows, columns)).iter().zip(panels) {
-            draw_panel(area, panel).map_err(|e| drawing_error(&e))?;
-        }
+        draw(&root).map_err(|e| drawing_error(&e))?;
         root.present().map_err(|e| drawing_error(&e))?;
     }
     crate::output::write_atomically(path, |tmp| {

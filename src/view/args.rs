@@ -28,7 +28,7 @@ pub struct ViewArgs {
     pub json: bool,
     /// At exit, write every timed frame as Chrome trace / Perfetto JSON: the GPU passes at
     /// their timestamps, the CPU's recording and submission, a marker per frame (frames in
-    /// flight show where they overlap).
+    /// flight show where they overlap); a FILE.png: a picture of that timeline.
     #[cfg_attr(feature = "cli", arg(long, value_name = "FILE.json"))]
     pub trace: Option<PathBuf>,
     /// At exit, write the last presented image as a PNG (scripted runs: with `--frames N`).

@@ -111,8 +111,7 @@ pub fn run(args: &ViewArgs, mut context: ContextOptions) -> Result<()> {
     }
     if let Some(path) = &args.trace {
         let frames: Vec<_> = stats.timings.iter().map(|(_, t)| t.clone()).collect();
-        let trace = crate::profile::chrome_trace(&frames, &device);
-        crate::output::write_atomically(path, |tmp| Ok(std::fs::write(tmp, trace.to_string())?))?;
+        crate::profile::write_trace(path, &frames, &device)?;
     }
     if let Some(mean) = stats.mean_ms() {
         eprintln!(
