@@ -284,7 +284,10 @@ void main() {
     float width = max(2.0 * s.roughness * s.roughness, frame.reflection.x);
     float lobe_total = 0.0;
     float lobe_hidden = 0.0;
-    if (shadow_reflection) {
+    float lobe_of_batch = 0.0;
+    // A batch of every light (the default) sums the total in its own loop below.
+    bool whole_set = batch.first == 0u && batch.count == frame.shadow_filter.z;
+    if (shadow_reflection && !whole_set) {
         for (uint j = 0u; j < frame.shadow_filter.z; ++j) {
             lobe_total += reflection_lobe(lights[j].direction.xyz, r, s.normal, width) * light_luminance(j);
         }
@@ -298,6 +301,7 @@ void main() {
         for (; i < end && uint(lights[i].irradiance.w) == map; ++i) {
             vec3 l = lights[i].direction.xyz;
             float reflected = shadow_reflection ? reflection_lobe(l, r, s.normal, width) * light_luminance(i) : 0.0;
+            lobe_of_batch += reflected;
             if (!hidden_by_ground(i, s.position)) {
                 vec3 response = catcher ? vec3(max(l.y, 0.0)) : shade_direction(s, v, l);
                 unshadowed += response * lights[i].irradiance.rgb;
@@ -312,6 +316,9 @@ void main() {
             lobe_hidden += lobe * (1.0 - visible);
         }
         sum += unshadowed;
+    }
+    if (whole_set) {
+        lobe_total = lobe_of_batch;
     }
     if (lobe_total > 0.0) {
         sum -= reflection_at(pixel, block) * (lobe_hidden / lobe_total);

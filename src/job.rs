@@ -187,14 +187,19 @@ impl Overrides {
 /// Memory the shadow maps of one light batch may take when `--batch` is not given.
 pub const SHADOW_BATCH_BUDGET_BYTES: u64 = 512 << 20;
 
-/// All lights in one pass where their `map_count` shadow maps fit
-/// [`SHADOW_BATCH_BUDGET_BYTES`]; else the largest batch whose share of the maps fits (each
-/// batch's maps then reuse the previous batch's memory). One pass is also the most accurate:
-/// every pass rounds the fp16 sum.
-pub fn default_batch(light_count: u32, map_count: u32, shadow_resolution: u32) -> u32 {
+/// All lights in one pass where their `map_count` shadow maps (of `texel_bytes` per texel:
+/// `ShadowFilter::batch_texel_bytes`) fit [`SHADOW_BATCH_BUDGET_BYTES`]; else the largest
+/// batch whose share of the maps fits (each batch's maps then reuse the previous batch's
+/// memory). One pass is also the most accurate: every pass rounds the fp16 sum.
+pub fn default_batch(
+    light_count: u32,
+    map_count: u32,
+    shadow_resolution: u32,
+    texel_bytes: u64,
+) -> u32 {
     let light_count = u64::from(light_count.max(1));
     let map_count = u64::from(map_count.max(1)).min(light_count);
-    let bytes_per_map = u64::from(shadow_resolution).pow(2) * 2; // D16
+    let bytes_per_map = u64::from(shadow_resolution).pow(2) * texel_bytes;
     let fitting_maps = (SHADOW_BATCH_BUDGET_BYTES / bytes_per_map.max(1)).max(1);
     let lights_per_map = light_count / map_count;
     (fitting_maps * lights_per_map).clamp(1, light_count) as u32
@@ -338,9 +343,10 @@ impl Job {
             gbuffer,
             width: r.width,
             height: r.height,
-            batch: r
-                .batch
-                .unwrap_or_else(|| default_batch(light_count, shadow_maps, r.shadow_res)),
+            batch: r.batch.unwrap_or_else(|| {
+                let texel_bytes = shadow_filter.batch_texel_bytes();
+                default_batch(light_count, shadow_maps, r.shadow_res, texel_bytes)
+            }),
             shadows: r.shadows,
             shadow_resolution: r.shadow_res,
             shadow_maps,
@@ -413,12 +419,14 @@ mod tests {
 
     #[test]
     fn default_batch_keeps_a_batch_of_shadow_maps_under_the_budget() {
-        assert_eq!(default_batch(64, 64, 1024), 64); // 128 MiB: one pass
-        assert_eq!(default_batch(1024, 1024, 1024), 256); // 2 GiB in all: 4 passes of 512 MiB
-        assert_eq!(default_batch(1024, 16384, 16384), 1); // one 512 MiB map per pass
-        assert_eq!(default_batch(0, 0, 1024), 1);
+        assert_eq!(default_batch(64, 64, 1024, 2), 64); // 128 MiB: one pass
+        assert_eq!(default_batch(1024, 1024, 1024, 2), 256); // 2 GiB in all: 4 passes of 512 MiB
+        assert_eq!(default_batch(1024, 16384, 16384, 2), 1); // one 512 MiB map per pass
+        assert_eq!(default_batch(0, 0, 1024, 2), 1);
+        // Moments take 18 bytes per texel while a batch runs: 64 maps of 1024^2 need 1152 MiB.
+        assert_eq!(default_batch(64, 64, 1024, 18), 28);
         // Shared maps: 1024 lights on 32 maps of 1024^2 (64 MiB) fit one pass.
-        assert_eq!(default_batch(1024, 32, 1024), 1024);
-        assert_eq!(default_batch(1024, 32, 16384), 32); // one map (of 32 lights) per pass
+        assert_eq!(default_batch(1024, 32, 1024, 2), 1024);
+        assert_eq!(default_batch(1024, 32, 16384, 2), 32); // one map (of 32 lights) per pass
     }
 }

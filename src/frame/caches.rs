@@ -5,7 +5,7 @@
 use anyhow::Result;
 use probelight_graph::{CompiledGraph, ResourceId};
 
-use super::{FrameSettings, ShadowFilter};
+use super::FrameSettings;
 use crate::job::SHADOW_BATCH_BUDGET_BYTES;
 use crate::passes::accumulate::RunningMean;
 use crate::passes::shadow::ShadowCache;
@@ -116,11 +116,7 @@ pub fn ensure_shadow_cache(
         unsafe { ctx.device.device_wait_idle()? };
         old.destroy(ctx);
     }
-    let texel_bytes = match filter {
-        ShadowFilter::Pcf => 2,
-        ShadowFilter::Moments => 8,
-    };
-    let bytes = u64::from(resolution).pow(2) * texel_bytes * u64::from(maps.max(1));
+    let bytes = u64::from(resolution).pow(2) * filter.kept_texel_bytes() * u64::from(maps.max(1));
     if bytes <= SHADOW_BATCH_BUDGET_BYTES {
         *cache = Some(ShadowCache::new(ctx, resolution, maps, filter)?);
     }

@@ -154,7 +154,7 @@ impl LightBatchPass {
         bind_shadow_maps(&mut pass, maps, nearest);
         // Binding 10, read only with --shadow-filter moments; otherwise the depths stand in.
         match shadow_maps.and_then(|m| m.moments.as_ref()) {
-            Some(moments) => pass.sample_array(moments, bindings.samplers.linear_clamp),
+            Some(moments) => pass.sample_array(moments, bindings.samplers.moments),
             None => bind_shadow_maps(&mut pass, maps, nearest),
         };
         // Binding 11: the environment's reflection, which the batch shadows.

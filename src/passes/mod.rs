@@ -78,6 +78,9 @@ pub mod formats {
     use ash::vk;
     pub const DEPTH: vk::Format = vk::Format::D32_SFLOAT;
     pub const SHADOW: vk::Format = vk::Format::D16_UNORM;
+    /// Pre-filtered shadow maps' moments (d, d^2): 16 bits do not hold d^2 finely enough to
+    /// tell a blocker from its receiver.
+    pub const MOMENTS: vk::Format = vk::Format::R32G32_SFLOAT;
     pub const ALBEDO_METALLIC: vk::Format = vk::Format::R8G8B8A8_UNORM;
     pub const NORMAL_ROUGHNESS: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
     pub const REFLECTION: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
@@ -145,11 +148,19 @@ pub struct Samplers {
     pub shadow: vk::Sampler,
     /// Bilinear, clamped, no mip levels: the glow's upsampling.
     pub linear_clamp: vk::Sampler,
+    /// Pre-filtered shadow maps' moments: bilinear where the device filters RG32F, else point.
+    pub moments: vk::Sampler,
 }
 
 impl Samplers {
     pub fn destroy(&self, ctx: &crate::vk::Context) {
-        for sampler in [self.linear, self.nearest, self.shadow, self.linear_clamp] {
+        for sampler in [
+            self.linear,
+            self.nearest,
+            self.shadow,
+            self.linear_clamp,
+            self.moments,
+        ] {
             unsafe { ctx.device.destroy_sampler(sampler, None) };
         }
     }

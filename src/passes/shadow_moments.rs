@@ -28,6 +28,25 @@ pub enum ShadowFilter {
     Moments = 1,
 }
 
+impl ShadowFilter {
+    /// Bytes per texel of what a kept shadow map holds: D16 depths, or RG32F moments.
+    pub fn kept_texel_bytes(self) -> u64 {
+        match self {
+            ShadowFilter::Pcf => 2,
+            ShadowFilter::Moments => 8,
+        }
+    }
+
+    /// Bytes per texel a light batch's maps take while it runs: the depths, and with moments
+    /// the filter's two RG32F arrays as well.
+    pub fn batch_texel_bytes(self) -> u64 {
+        match self {
+            ShadowFilter::Pcf => 2,
+            ShadowFilter::Moments => 2 + 8 + 8,
+        }
+    }
+}
+
 impl std::str::FromStr for ShadowFilter {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
@@ -39,9 +58,8 @@ impl std::str::FromStr for ShadowFilter {
     }
 }
 
-/// The moments' format: 16 bits do not hold d^2 finely enough to tell a blocker from its
-/// receiver.
-const MOMENTS_FORMAT: vk::Format = vk::Format::R32G32_SFLOAT;
+/// The moments' format.
+const MOMENTS_FORMAT: vk::Format = super::formats::MOMENTS;
 
 /// The moments of `layers` maps of `resolution`^2.
 pub fn moments_desc(resolution: u32, layers: u32) -> ImageDesc {

@@ -159,8 +159,21 @@ fn create_samplers(ctx: &Context) -> Result<Samplers> {
     let linear_clamp = nearest
         .mag_filter(vk::Filter::LINEAR)
         .min_filter(vk::Filter::LINEAR);
+    // Linear filtering of RG32F is optional in Vulkan; without it the moments are point
+    // sampled (their box filter already smooths them).
+    let moments_filter = unsafe {
+        ctx.instance
+            .get_physical_device_format_properties(ctx.physical_device, formats::MOMENTS)
+    }
+    .optimal_tiling_features
+    .contains(vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR);
+    let moments = if moments_filter {
+        linear_clamp
+    } else {
+        nearest
+    };
     let mut made = Vec::new();
-    for info in [linear, nearest, shadow, linear_clamp] {
+    for info in [linear, nearest, shadow, linear_clamp, moments] {
         match unsafe { ctx.device.create_sampler(&info, None) } {
             Ok(sampler) => made.push(sampler),
             Err(e) => {
@@ -176,6 +189,7 @@ fn create_samplers(ctx: &Context) -> Result<Samplers> {
         nearest: made[1],
         shadow: made[2],
         linear_clamp: made[3],
+        moments: made[4],
     })
 }
 
