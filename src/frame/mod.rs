@@ -241,6 +241,27 @@ fn declare_scene(
     let mut shadow_import = None;
     let moments = settings.shadow_filter == ShadowFilter::Moments;
     let all_maps = 0..scene.shadow_map_count;
+    // Depth maps `range` of batch `index` in a transient array, and with pre-filtered maps
+    // their moments (into `kept`, a cache's image, when given).
+    let render_maps = |graph: &mut RenderGraph<RecordCtx>,
+                       range: std::ops::Range<u32>,
+                       index: u32,
+                       kept: Option<ImageHandle>| {
+        let resolution = settings.shadow_resolution;
+        let (draws, maps) = (&scene.draws, range.clone());
+        let depths = (passes.shadow).add(graph, &bindings, draws, resolution, maps, index);
+        let moments = moments.then(|| {
+            let filter = &passes.shadow_moments;
+            match kept {
+                Some(kept) => filter.add_into(graph, &bindings, &depths, range, kept, index),
+                None => filter.add(graph, &bindings, &depths, range, index),
+            }
+        });
+        ShadowArrays {
+            depths: Some(depths),
+            moments,
+        }
+    };
     let cached_maps = match caches.shadows.as_deref_mut() {
         Some(cache) if shadows => {
             let key = ShadowKey {
@@ -265,18 +286,7 @@ fn declare_scene(
                     all_maps.clone(),
                     maps,
                 )),
-                (Import::Stale(kept), true) => {
-                    let resolution = settings.shadow_resolution;
-                    let (draws, range) = (&scene.draws, all_maps.clone());
-                    let depths = (passes.shadow).add(graph, &bindings, draws, resolution, range, 0);
-                    let range = all_maps.clone();
-                    let moments =
-                        (passes.shadow_moments).add_into(graph, &bindings, &depths, range, kept, 0);
-                    ShadowArrays {
-                        depths: Some(depths),
-                        moments: Some(moments),
-                    }
-                }
+                (Import::Stale(kept), true) => render_maps(graph, all_maps.clone(), 0, Some(kept)),
             })
         }
         _ => None,
@@ -300,27 +310,10 @@ fn declare_scene(
         let maps = scene.maps_of(lights.clone());
         let (shadow_maps, first_map) = match &cached_maps {
             Some(all) => (Some(all.clone()), 0),
-            None => {
-                let arrays = shadows.then(|| {
-                    let depths = passes.shadow.add(
-                        graph,
-                        &bindings,
-                        &scene.draws,
-                        settings.shadow_resolution,
-                        maps.clone(),
-                        index as u32,
-                    );
-                    let moments = moments.then(|| {
-                        let range = maps.clone();
-                        (passes.shadow_moments).add(graph, &bindings, &depths, range, index as u32)
-                    });
-                    ShadowArrays {
-                        depths: Some(depths),
-                        moments,
-                    }
-                });
-                (arrays, maps.start)
-            }
+            None => (
+                shadows.then(|| render_maps(graph, maps.clone(), index as u32, None)),
+                maps.start,
+            ),
         };
         let light_batch = |graph: &mut RenderGraph<RecordCtx>, target, load, samples| {
             passes.light_batch.add(
