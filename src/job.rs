@@ -16,7 +16,7 @@ use crate::passes::gbuffer::GBufferLayout;
 use crate::passes::glow::GlowSettings;
 use crate::passes::shadow_moments::ShadowFilter;
 use crate::renderer::{Renderer, SceneGpu, SceneInputs};
-use crate::scene::{EnvironmentSource, ObjectDesc, Scene, SceneFile};
+use crate::scene::{EnvironmentSource, ObjectDesc, Scene, SceneFile, MAX_SHADOW_BIAS};
 use crate::shadows::default_shadow_maps;
 
 /// Options that override the scene file (the contract's shared options). `None` = keep.
@@ -69,6 +69,13 @@ pub struct Overrides {
         arg(long = "shadow-filter", value_name = "pcf|moments")
     )]
     pub shadow_filter: Option<String>,
+    /// Scale of the shadow maps' depth bias and normal offset (default 1; 0 switches the bias
+    /// off and shows the acne it prevents; at most 16).
+    #[cfg_attr(
+        feature = "cli",
+        arg(long = "shadow-bias", value_name = "SCALE", allow_negative_numbers = true)
+    )]
+    pub shadow_bias: Option<f32>,
     /// Exposure E of the tone mapping C = 1 - exp(-E * C0).
     #[cfg_attr(feature = "cli", arg(long))]
     pub exposure: Option<f32>,
@@ -152,6 +159,12 @@ impl Overrides {
         }
         if let Some(v) = &self.shadow_filter {
             r.shadow_filter = v.clone();
+        }
+        if let Some(v) = self.shadow_bias {
+            if !(0.0..=MAX_SHADOW_BIAS).contains(&v) {
+                anyhow::bail!("--shadow-bias: expected a scale in [0, {MAX_SHADOW_BIAS}], got {v}");
+            }
+            r.shadow_bias = v;
         }
         if let Some(v) = self.exposure {
             r.exposure = v;
@@ -407,6 +420,7 @@ impl Job {
             shadow_lod: scene.file.render.shadow_lod,
             pcf_radius: 1,
             shadow_filter: settings.shadow_filter,
+            shadow_bias: scene.file.render.shadow_bias,
             caster_bounds: scene.object_bounds(),
             receiver_bounds: scene.bounds,
         }

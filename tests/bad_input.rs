@@ -261,6 +261,23 @@ fn bad_values_of_the_speed_options() {
         "--shadow-filter",
         &out,
     );
+    for bias in ["-1", "nan", "17"] {
+        fails(
+            &["render", "--shadow-bias", bias, "--out", out_arg],
+            "--shadow-bias",
+            &out,
+        );
+    }
+    let scene = write(&dir, "bias.toml", b"[render]\nshadow_bias = -0.5\n");
+    let err = fails(
+        &["render", scene.to_str().unwrap(), "--out", out_arg],
+        "bias.toml",
+        &out,
+    );
+    assert!(
+        err.contains("render.shadow_bias"),
+        "the error names the key: {err}"
+    );
 }
 
 #[test]

@@ -24,7 +24,8 @@ fn render(scene: &Path, overrides: &Overrides) -> Image {
 }
 
 /// A flat caster lit by the studio map's 64 lights (many near the horizon) looks exactly the
-/// same with and without shadows: no light shadows the plane it lights.
+/// same with and without shadows: no light shadows the plane it lights. Without the bias
+/// (`--shadow-bias 0`) it does: the acne the bias is there for.
 #[test]
 fn plane_without_occluder_has_no_shadowed_pixel() {
     let dir = common::temp_dir("shadows-plane");
@@ -73,6 +74,19 @@ glow = false
     assert_eq!(
         bad, 0,
         "{bad} pixels of an unoccluded plane are shadowed (acne)"
+    );
+    let unbiased = render(
+        &scene,
+        &Overrides {
+            shadow_bias: Some(0.0),
+            ..Default::default()
+        },
+    );
+    let (acne, _) = common::bad_pixels(&unbiased, &unshadowed, tol);
+    let pixels = unshadowed.width * unshadowed.height;
+    assert!(
+        acne * 20 > pixels,
+        "without the bias only {acne} of {pixels} pixels show acne: the test no longer sees what the bias prevents"
     );
 }
 

@@ -49,6 +49,9 @@ done
 step "3 shadow maps"
 render --no-shadows --out "$out/03-no-shadows.png"
 render --out "$out/03-shadows.png"
+for bias in 0 1; do
+  render --lights 4 --no-glow --shadow-bias "$bias" --out "$out/03-bias-$bias.png"
+done
 for map in 0 5; do
   render --debug-view "shadow-map:$map" --out "$out/03-shadow-map-$map.png"
 done

@@ -100,7 +100,7 @@ impl GBufferPass {
                 depth_compare: Some(vk::CompareOp::LESS),
                 depth_write: true,
                 blend: Blend::Replace,
-                depth_bias: None,
+                dynamic_depth_bias: false,
                 specialization: &[(1, (layout == GBufferLayout::Paper) as u32)],
             })
         };

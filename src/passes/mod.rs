@@ -130,6 +130,8 @@ pub struct FrameBindings {
     pub light_count: u32,
     /// `GpuShadowMap` storage buffer: one entry per shadow map.
     pub shadow_maps: vk::Buffer,
+    /// Scale of the shadow maps' depth bias and normal offset (`render.shadow_bias`).
+    pub shadow_bias: f32,
     /// The map as the background shows it (one mip level).
     pub environment: vk::ImageView,
     /// The map as glossy surfaces reflect it: a mip chain, black where a ground plane hides

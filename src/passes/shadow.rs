@@ -1,7 +1,8 @@
 //! Shadow maps: the depth maps of one light batch rendered in one pass into one depth 2D-array
 //! image, layer i for the batch's map i (instanced draws, `gl_Layer` from the vertex shader).
 //! Which lights share a map, and each map's projection: `crate::shadows`. Depth bias is
-//! slope-scaled here and completed by a normal offset in the light-batch shader.
+//! slope-scaled here and completed by a normal offset in the light-batch shader; a scene's
+//! `render.shadow_bias` scales both (0 shows the acne they prevent).
 
 use std::ops::Range;
 
@@ -19,6 +20,12 @@ use crate::vk::pipeline::{
     bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
 };
 use crate::vk::{Context, Image, RecordCtx};
+
+/// Raster depth bias at `render.shadow_bias = 1`: constant (in the depth format's smallest
+/// steps) and slope factor. With the light batch's normal offset these keep a plane lit
+/// without acne and a contact shadow attached (`tests/shadows.rs`).
+const DEPTH_BIAS_CONSTANT: f32 = 1.25;
+const DEPTH_BIAS_SLOPE: f32 = 1.75;
 
 #[derive(Clone, Copy)]
 pub struct ShadowPass {
@@ -38,7 +45,7 @@ impl ShadowPass {
             depth_compare: Some(vk::CompareOp::LESS_OR_EQUAL),
             depth_write: true,
             blend: Blend::Replace,
-            depth_bias: Some((1.25, 1.75)),
+            dynamic_depth_bias: true,
             specialization: &[],
         })?;
         Ok(ShadowPass { pipeline })
@@ -87,6 +94,14 @@ impl ShadowPass {
                 &[Descriptor::Storage(bindings.shadow_maps)],
             );
             push_constants(&rec.device, rec.cmd, &pipeline, &maps.start);
+            unsafe {
+                rec.device.cmd_set_depth_bias(
+                    rec.cmd,
+                    DEPTH_BIAS_CONSTANT * bindings.shadow_bias,
+                    0.0,
+                    DEPTH_BIAS_SLOPE * bindings.shadow_bias,
+                );
+            }
             for mesh in &casters {
                 unsafe {
                     rec.device

@@ -20,6 +20,10 @@ use crate::scene::{Aabb, GroundPlane, Mesh, Texture, WrapMode};
 use crate::shadows::lod;
 use crate::vk::{Buffer, Context, Image, FRAMES_IN_FLIGHT};
 
+/// The light batch's normal offset at `render.shadow_bias = 1`, in shadow texels (scaled in
+/// the shader by the surface's slope to the light, 0.5-1.5x).
+const NORMAL_OFFSET_TEXELS: f32 = 1.5;
+
 /// A scene's meshes, lights, environment and per-frame constants on the GPU.
 pub struct SceneGpu {
     buffers: Vec<Buffer>,
@@ -42,6 +46,8 @@ pub struct SceneGpu {
     shadow_maps: Vec<GpuShadowMap>,
     /// For each light (in the order of the lights buffer), the index of its shadow map.
     map_of_light: Vec<u32>,
+    /// `SceneInputs::shadow_bias`, for the shadow pass's raster bias.
+    shadow_bias: f32,
     pub draws: Vec<MeshDraw>,
     pub light_count: u32,
     pub shadow_map_count: u32,
@@ -72,6 +78,9 @@ pub struct SceneInputs<'a> {
     pub shadow_lod: bool,
     pub pcf_radius: u32,
     pub shadow_filter: ShadowFilter,
+    /// Scale of the shadow maps' depth bias and normal offset (`render.shadow_bias`; 1 is
+    /// the measured default, 0 shows acne).
+    pub shadow_bias: f32,
     /// Bounds of everything that casts shadows, and of everything that receives them.
     pub caster_bounds: Aabb,
     pub receiver_bounds: Aabb,
@@ -116,6 +125,7 @@ impl SceneGpu {
             lights: Vec::new(),
             shadow_maps: Vec::new(),
             map_of_light: Vec::new(),
+            shadow_bias: inputs.shadow_bias,
             draws: Vec::new(),
             light_count: inputs.lights.len() as u32,
             shadow_map_count: 0,
@@ -256,6 +266,7 @@ impl SceneGpu {
         self.lights = lights;
         self.shadow_maps = shadow_maps;
         self.map_of_light = map_of_light;
+        self.shadow_bias = inputs.shadow_bias;
         let frame = FrameData {
             view_proj: inputs.view_proj.to_cols_array_2d(),
             inv_view_proj: inputs.view_proj.inverse().to_cols_array_2d(),
@@ -270,7 +281,12 @@ impl SceneGpu {
                 inputs.lights.len() as u32,
                 0,
             ],
-            shadow: [1.5, inputs.shadow_resolution as f32, 0.0, 0.0],
+            shadow: [
+                NORMAL_OFFSET_TEXELS * inputs.shadow_bias,
+                inputs.shadow_resolution as f32,
+                0.0,
+                0.0,
+            ],
             catcher: upward_irradiance(inputs.lights),
             reflection: [
                 light_spacing(inputs.lights.len(), inputs.light_cap.solid_angle() as f32),
@@ -353,6 +369,7 @@ impl SceneGpu {
             lights: self.light_copies[self.frame_copy].lights.buffer,
             light_count: self.light_count,
             shadow_maps: self.light_copies[self.frame_copy].shadow_maps.buffer,
+            shadow_bias: self.shadow_bias,
             environment: self.environment.view,
             reflected_environment: self.reflected_environment.view,
             samplers: renderer.samplers,

@@ -234,6 +234,10 @@ pub struct RenderDesc {
     /// pixel) or `"moments"` (variance shadow maps: filtered once, one tap per lookup).
     /// Default `"pcf"`.
     pub shadow_filter: String,
+    /// Scale of the shadow maps' depth bias and normal offset. Default 1 (measured to keep
+    /// surfaces free of acne and contact shadows attached); 0 switches the bias off; in
+    /// [0, [`MAX_SHADOW_BIAS`]].
+    pub shadow_bias: f32,
     /// Exposure `E` of the tone mapping `1 - exp(-E * C)`. Default 1.0; finite, > 0.
     pub exposure: f32,
     /// Glow stage on. Default true.
@@ -270,6 +274,7 @@ impl Default for RenderDesc {
             ssaa: 1,
             ssaa_shading: "edges".to_owned(),
             shadow_filter: "pcf".to_owned(),
+            shadow_bias: 1.0,
             exposure: 1.0,
             glow: true,
             shadows: true,
@@ -286,6 +291,8 @@ impl Default for RenderDesc {
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 /// Largest accepted number of lights.
 pub const MAX_LIGHTS: u32 = 4096;
+/// Largest accepted scale of the shadow bias (`render.shadow_bias`).
+pub const MAX_SHADOW_BIAS: f32 = 16.0;
 /// Largest accepted supersampling factor.
 pub const MAX_SSAA: u32 = 16;
 

@@ -30,7 +30,7 @@ pub use camera::Camera;
 pub use error::SceneError;
 pub use file::{
     CameraDesc, EnvironmentDesc, GroundDesc, MaterialDesc, ObjectDesc, RenderDesc, SceneFile,
-    BUILTIN_PREFIX, MAX_IMAGE_SIDE, MAX_LIGHTS, MAX_SSAA,
+    BUILTIN_PREFIX, MAX_IMAGE_SIDE, MAX_LIGHTS, MAX_SHADOW_BIAS, MAX_SSAA,
 };
 pub use mesh::{area_weighted_normals, ground_mesh, Aabb, Material, Mesh, Texture, WrapMode};
 pub use model::{load_gltf, load_gltf_bytes};

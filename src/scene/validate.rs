@@ -5,7 +5,7 @@ use std::path::Path;
 use glam::Vec3;
 
 use super::error::SceneError;
-use super::file::{SceneFile, MAX_IMAGE_SIDE, MAX_LIGHTS, MAX_SSAA};
+use super::file::{SceneFile, MAX_IMAGE_SIDE, MAX_LIGHTS, MAX_SHADOW_BIAS, MAX_SSAA};
 
 impl SceneFile {
     /// Checks every value against its documented range. The error names `self.origin` and
@@ -66,6 +66,13 @@ impl SceneFile {
         check.count("render.shadow_res", render.shadow_res, 16, MAX_IMAGE_SIDE)?;
         if let Some(maps) = render.shadow_maps {
             check.count("render.shadow_maps", maps, 1, MAX_LIGHTS)?;
+        }
+        check.finite("render.shadow_bias", render.shadow_bias)?;
+        if !(0.0..=MAX_SHADOW_BIAS).contains(&render.shadow_bias) {
+            return Err(check.fail(
+                "render.shadow_bias",
+                format!("must be in [0, {MAX_SHADOW_BIAS}], got {}", render.shadow_bias),
+            ));
         }
         check.count("render.ssaa", render.ssaa, 1, MAX_SSAA)?;
         let largest_side = u64::from(render.width.max(render.height)) * u64::from(render.ssaa);

@@ -55,8 +55,9 @@ pub struct PipelineDesc<'a> {
     pub depth_compare: Option<vk::CompareOp>,
     pub depth_write: bool,
     pub blend: Blend,
-    /// Slope-scaled raster depth bias (constant, slope), for shadow maps.
-    pub depth_bias: Option<(f32, f32)>,
+    /// Slope-scaled raster depth bias on, its factors set while recording
+    /// (`cmd_set_depth_bias`): shadow maps, whose bias a scene scales.
+    pub dynamic_depth_bias: bool,
     /// Specialization constants (bool constants as 0 or 1), by constant_id.
     pub specialization: &'a [(u32, u32)],
 }
@@ -81,7 +82,7 @@ impl<'a> PipelineDesc<'a> {
             depth_compare: None,
             depth_write: false,
             blend: Blend::Replace,
-            depth_bias: None,
+            dynamic_depth_bias: false,
             specialization: &[],
         }
     }
@@ -376,11 +377,8 @@ fn build_pipeline(
         .cull_mode(vk::CullModeFlags::NONE)
         .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
         .line_width(1.0);
-    if let Some((constant, slope)) = desc.depth_bias {
-        raster = raster
-            .depth_bias_enable(true)
-            .depth_bias_constant_factor(constant)
-            .depth_bias_slope_factor(slope);
+    if desc.dynamic_depth_bias {
+        raster = raster.depth_bias_enable(true);
     }
     let multisample = vk::PipelineMultisampleStateCreateInfo::default()
         .rasterization_samples(vk::SampleCountFlags::TYPE_1);
@@ -415,6 +413,9 @@ fn build_pipeline(
     let mut dynamic_states = vec![vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     if desc.blend == Blend::RunningMean {
         dynamic_states.push(vk::DynamicState::BLEND_CONSTANTS);
+    }
+    if desc.dynamic_depth_bias {
+        dynamic_states.push(vk::DynamicState::DEPTH_BIAS);
     }
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
     let mut rendering = vk::PipelineRenderingCreateInfo::default()
