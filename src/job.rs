@@ -73,7 +73,11 @@ pub struct Overrides {
     /// off and shows the acne it prevents; at most 16).
     #[cfg_attr(
         feature = "cli",
-        arg(long = "shadow-bias", value_name = "SCALE", allow_negative_numbers = true)
+        arg(
+            long = "shadow-bias",
+            value_name = "SCALE",
+            allow_negative_numbers = true
+        )
     )]
     pub shadow_bias: Option<f32>,
     /// Exposure E of the tone mapping C = 1 - exp(-E * C0).

@@ -71,7 +71,10 @@ impl SceneFile {
         if !(0.0..=MAX_SHADOW_BIAS).contains(&render.shadow_bias) {
             return Err(check.fail(
                 "render.shadow_bias",
-                format!("must be in [0, {MAX_SHADOW_BIAS}], got {}", render.shadow_bias),
+                format!(
+                    "must be in [0, {MAX_SHADOW_BIAS}], got {}",
+                    render.shadow_bias
+                ),
             ));
         }
         check.count("render.ssaa", render.ssaa, 1, MAX_SSAA)?;
