@@ -92,6 +92,10 @@ pub struct Overrides {
     /// Exposure from the image's log-average luminance, scaled by --exposure.
     #[cfg_attr(feature = "cli", arg(long))]
     pub auto_exposure: bool,
+    /// Darken the image toward the corners, C (1 - S r^2) with r = 1 at a corner (0..1;
+    /// default 0: no vignette pass).
+    #[cfg_attr(feature = "cli", arg(long, value_name = "S"))]
+    pub vignette: Option<f32>,
     /// Switch glow off (its passes are then not in the graph).
     #[cfg_attr(feature = "cli", arg(long = "no-glow"))]
     pub no_glow: bool,
@@ -178,6 +182,9 @@ impl Overrides {
         }
         if let Some(v) = self.glow_levels {
             r.glow_levels = v;
+        }
+        if let Some(v) = self.vignette {
+            r.vignette = v;
         }
         if self.auto_exposure {
             r.auto_exposure = true;
@@ -374,6 +381,7 @@ impl Job {
                 levels: r.glow_levels,
                 ..GlowSettings::default()
             }),
+            vignette: (r.vignette > 0.0).then_some(r.vignette),
             auto_exposure: r.auto_exposure,
             output,
             alias_transients: true,

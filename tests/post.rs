@@ -1,5 +1,5 @@
-//! Post-processing on lavapipe with the validation layer on: the SSAA resolve, the glow and
-//! tone mapping (`src/passes/{resolve,glow,tonemap}.rs`).
+//! Post-processing on lavapipe with the validation layer on: the SSAA resolve, the glow, the
+//! vignette and tone mapping (`src/passes/{resolve,glow,vignette,tonemap}.rs`).
 
 mod common;
 
@@ -281,6 +281,49 @@ fn supersampling_beyond_the_device_limit_is_refused_by_name() {
 }
 
 /// The LDR image is `1 - exp(-E * C)`, sRGB-encoded, to one 8-bit step, from E = 1e-4 to 1e4.
+/// The vignette (`--vignette S`, the pass of `docs/adding-a-pass.md`) scales each pixel of the
+/// image entering tone mapping by `1 - S r^2`, r = 1 at a corner; at S = 0 it is not in the graph.
+#[test]
+fn vignette_darkens_toward_the_corners_by_its_formula() {
+    let r = renderer();
+    let radiance = [0.75, 2.0, 300.0];
+    let job = environment_only(
+        "vignette",
+        &Image::filled(64, 32, radiance),
+        &Overrides {
+            no_glow: true,
+            ..Default::default()
+        },
+    );
+    let plain = job.settings(Output::Hdr).unwrap();
+    assert!(plain.vignette.is_none(), "the vignette is off by default");
+    assert!(!pass_names(&job, &plain).iter().any(|n| n == "vignette"));
+    let strength = 0.8;
+    let settings = FrameSettings {
+        vignette: Some(strength),
+        ..plain
+    };
+    assert!(pass_names(&job, &settings).iter().any(|n| n == "vignette"));
+    let image = render_with(&r, &job, &settings);
+    common::assert_no_validation_messages(&r);
+    let (w, h) = (image.width, image.height);
+    for y in 0..h {
+        for x in 0..w {
+            let cx = (x as f32 + 0.5) / w as f32 * 2.0 - 1.0;
+            let cy = (y as f32 + 0.5) / h as f32 * 2.0 - 1.0;
+            let factor = 1.0 - strength * 0.5 * (cx * cx + cy * cy);
+            for (c, (&got, &radiance)) in image.rgb[y * w + x].iter().zip(&radiance).enumerate() {
+                let expected = radiance * factor;
+                // fp16 targets: a few rounding steps of 2^-11 relative.
+                assert!(
+                    (got - expected).abs() <= 2e-3 * expected,
+                    "pixel ({x}, {y}) channel {c}: {got} instead of {expected}"
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn tone_mapping_matches_the_exposure_function() {
     let r = renderer();

@@ -1,4 +1,4 @@
-// Shared code of the post-processing passes (resolve, glow, tone mapping).
+// Shared code of the post-processing passes (resolve, glow, vignette, tone mapping).
 #include "common.glsl"
 
 // The input guard of every pass that reads the scene's HDR image:

@@ -80,6 +80,9 @@ pub struct FrameSettings {
     pub shadow_filter: ShadowFilter,
     /// `None`: no glow passes in the graph.
     pub glow: Option<GlowSettings>,
+    /// Strength S of the vignette, `C (1 - S r^2)` (`passes::vignette`); `None`: no vignette
+    /// pass in the graph.
+    pub vignette: Option<f32>,
     /// Multiply `exposure` by `-ln(0.82) / L_avg` (`L_avg`: the log-average luminance of the
     /// image entering tone mapping), which maps `L_avg` to 18% grey.
     pub auto_exposure: bool,
@@ -182,6 +185,10 @@ pub fn declare_shaded(
         Some(glow) => passes
             .glow
             .add(&mut graph, &bindings, &passes.resolve, &hdr, glow),
+        None => hdr,
+    };
+    let hdr = match settings.vignette {
+        Some(strength) => passes.vignette.add(&mut graph, &bindings, &hdr, strength),
         None => hdr,
     };
     let mean_log_luminance = settings.auto_exposure.then(|| {
@@ -386,12 +393,14 @@ pub fn declare(
         mean_import,
     } = declare_shaded(renderer, scene, settings, caches);
     let bindings = scene.bindings(renderer);
-    // Resolve, glow and tone mapping sanitise what they read (NaN -> 0, +Inf -> HDR_MAX). When
+    // Resolve, glow, vignette and tone mapping sanitise what they read (NaN -> 0, +Inf ->
+    // HDR_MAX). When
     // none of them reads the scene's image, a 1:1 box filter guards the EXR: blending many
     // light batches into fp16 can overflow to +Inf on drivers that do not saturate. It also
     // turns a running mean (fp32) into the HDR format the readback decodes.
     let unguarded = settings.ssaa == 1 || mean_import.is_some();
-    let hdr = if settings.output == Output::Hdr && unguarded && settings.glow.is_none() {
+    let post = settings.glow.is_some() || settings.vignette.is_some();
+    let hdr = if settings.output == Output::Hdr && unguarded && !post {
         renderer
             .passes
             .resolve

@@ -18,6 +18,7 @@ pub mod resolve;
 pub mod shadow;
 pub mod shadow_moments;
 pub mod tonemap;
+pub mod vignette;
 
 use anyhow::Result;
 use ash::vk;
@@ -52,6 +53,7 @@ pub struct Passes {
     pub light_batch: light_batch::LightBatchPass,
     pub resolve: resolve::ResolvePass,
     pub glow: glow::GlowPass,
+    pub vignette: vignette::VignettePass,
     pub tonemap: tonemap::TonemapPass,
     pub debug_view: debug_view::DebugViewPass,
 }
@@ -67,6 +69,7 @@ impl Passes {
             light_batch: light_batch::LightBatchPass::new(setup)?,
             resolve: resolve::ResolvePass::new(setup)?,
             glow: glow::GlowPass::new(setup)?,
+            vignette: vignette::VignettePass::new(setup)?,
             tonemap: tonemap::TonemapPass::new(setup)?,
             debug_view: debug_view::DebugViewPass::new(setup)?,
         })

@@ -248,6 +248,9 @@ pub struct RenderDesc {
     pub glow_strength: f32,
     /// Number of glow levels (each half the size of the one before). Default 5; in [1, 8].
     pub glow_levels: u32,
+    /// Strength S of the vignette, `C (1 - S r^2)` with r = 1 at a corner. Default 0 (no
+    /// vignette pass); in [0, 1].
+    pub vignette: f32,
     /// Glossy surfaces reflect the prefiltered environment for lobes narrower than the lights'
     /// spacing. Default true.
     pub reflection: bool,
@@ -280,6 +283,7 @@ impl Default for RenderDesc {
             shadows: true,
             glow_strength: 0.1,
             glow_levels: 5,
+            vignette: 0.0,
             reflection: true,
             auto_exposure: false,
             gbuffer: "lean".to_owned(),

@@ -88,6 +88,7 @@ impl SceneFile {
         check.positive("render.exposure", render.exposure)?;
         check.unit("render.glow_strength", render.glow_strength)?;
         check.count("render.glow_levels", render.glow_levels, 1, 8)?;
+        check.unit("render.vignette", render.vignette)?;
         if render.method.trim().is_empty() {
             return Err(check.fail("render.method", "must not be empty"));
         }

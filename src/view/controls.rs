@@ -1,7 +1,8 @@
 //! The overlay's controls applied to the window: each change invalidates only what depends on
 //! it. A new light placement, shadow-map size, count or filter, or the reflection switch re-uploads
 //! the lights (their shadow maps are then re-rendered); anything else the shaded image depends
-//! on restarts the still view's mean; exposure and glow only post-process the kept image.
+//! on restarts the still view's mean; exposure, glow and the vignette only post-process the
+//! kept image.
 
 use anyhow::Result;
 
@@ -65,6 +66,7 @@ impl App {
             shadows: s.shadows,
             shadow_lod: render.shadow_lod,
             shadow_moments: s.shadow_filter == ShadowFilter::Moments,
+            shadow_bias: render.shadow_bias,
             shadow_resolution: s.shadow_resolution,
             shadow_maps: s.shadow_maps,
             batch: s.batch,
@@ -77,6 +79,7 @@ impl App {
             glow: s.glow.is_some(),
             glow_strength: self.glow.strength,
             glow_levels: self.glow.levels,
+            vignette: s.vignette.unwrap_or(0.0),
             accumulate: self.accumulate_limit,
             debug_view: s.debug_view,
         }
@@ -125,11 +128,13 @@ impl App {
         s.gbuffer = new.gbuffer;
         self.job.scene.file.render.reflection = new.reflection;
         self.job.scene.file.render.shadow_lod = new.shadow_lod;
+        self.job.scene.file.render.shadow_bias = new.shadow_bias;
         s.exposure = new.exposure;
         s.auto_exposure = new.auto_exposure;
         self.glow.strength = new.glow_strength;
         self.glow.levels = new.glow_levels;
         s.glow = new.glow.then_some(self.glow);
+        s.vignette = (new.vignette > 0.0).then_some(new.vignette);
         self.accumulate_limit = new.accumulate;
         s.debug_view = new.debug_view;
 
@@ -165,11 +170,13 @@ impl Invalidated {
                 c.shadow_lod,
                 // The frame data says which filter the light batch uses.
                 c.shadow_moments,
+                // The depth bias and the normal offset are part of the maps.
+                c.shadow_bias,
                 c.reflection,
             )
         };
-        // Everything but exposure, glow and the debug view (which leaves the mean alone)
-        // changes the shaded image.
+        // Everything but exposure, glow, the vignette and the debug view (which leaves the
+        // mean alone) changes the shaded image.
         let with_old_post = Controls {
             debug_view: old.debug_view,
             exposure: old.exposure,
@@ -177,6 +184,7 @@ impl Invalidated {
             glow: old.glow,
             glow_strength: old.glow_strength,
             glow_levels: old.glow_levels,
+            vignette: old.vignette,
             ..new.clone()
         };
         Invalidated {
@@ -201,6 +209,7 @@ mod tests {
             shadows: true,
             shadow_lod: true,
             shadow_moments: false,
+            shadow_bias: 1.0,
             shadow_resolution: 1024,
             shadow_maps: 32,
             batch: 64,
@@ -213,6 +222,7 @@ mod tests {
             glow: true,
             glow_strength: 0.1,
             glow_levels: 5,
+            vignette: 0.0,
             accumulate: 64,
             debug_view: None,
         }
@@ -236,6 +246,8 @@ mod tests {
         check(|c| c.exposure = 2.0, false, false);
         check(|c| c.glow = false, false, false);
         check(|c| c.glow_levels = 3, false, false);
+        check(|c| c.vignette = 0.5, false, false);
+        check(|c| c.shadow_bias = 0.0, true, true);
         check(|c| c.auto_exposure = true, false, false);
         check(|c| c.debug_view = Some(DebugView::Normal), false, false);
         check(|c| c.lights = 128, true, true);

@@ -30,6 +30,8 @@ pub struct Controls {
     pub shadow_lod: bool,
     /// Pre-filtered shadow maps (`--shadow-filter moments`) instead of PCF.
     pub shadow_moments: bool,
+    /// Scale of the shadow bias (`--shadow-bias`; 0 shows acne).
+    pub shadow_bias: f32,
     pub batch: u32,
     pub ssaa: u32,
     pub ssaa_edges_only: bool,
@@ -40,6 +42,8 @@ pub struct Controls {
     pub glow: bool,
     pub glow_strength: f32,
     pub glow_levels: u32,
+    /// Vignette strength (`--vignette`; 0: no pass).
+    pub vignette: f32,
     pub accumulate: u32,
     /// A G-buffer target or a shadow map in place of the shaded image.
     pub debug_view: Option<DebugView>,
@@ -328,6 +332,7 @@ fn light_controls(ui: &mut Ui, c: &mut Controls) {
     ui.checkbox(&mut c.shadows, "shadows");
     ui.checkbox(&mut c.shadow_lod, "shadow level of detail");
     ui.checkbox(&mut c.shadow_moments, "pre-filtered shadow maps (moments)");
+    ui.add(egui::Slider::new(&mut c.shadow_bias, 0.0..=4.0).text("shadow bias (0: acne)"));
     egui::ComboBox::from_label("shadow map size")
         .selected_text(c.shadow_resolution.to_string())
         .show_ui(ui, |ui| {
@@ -382,6 +387,7 @@ fn post_controls(ui: &mut Ui, c: &mut Controls) {
         c.glow,
         egui::Slider::new(&mut c.glow_levels, 1..=MAX_GLOW_LEVELS).text("glow levels"),
     );
+    ui.add(egui::Slider::new(&mut c.vignette, 0.0..=1.0).text("vignette"));
 }
 
 #[cfg(test)]
