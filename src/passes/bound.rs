@@ -34,6 +34,8 @@ enum Bound {
     },
     /// A buffer or image that lives outside the graph (the frame's constants, the map).
     Fixed(Descriptor),
+    /// A texture the callback picks per draw (a mesh's own).
+    PerDraw,
 }
 
 /// A pass being declared, with the descriptor list its reads make (see the module docs).
@@ -97,6 +99,15 @@ impl<'g> BoundPass<'g> {
         self
     }
 
+    /// The next binding is a texture outside the graph that the callback picks for each draw
+    /// (a mesh's own): the descriptors it receives hold a null placeholder at the returned
+    /// index, to be replaced before each `bind` (in debug builds `bind` panics on a null
+    /// descriptor, naming the pipeline and the binding).
+    pub fn texture_per_draw(&mut self) -> usize {
+        self.bindings.push(Bound::PerDraw);
+        self.bindings.len() - 1
+    }
+
     /// Renders into `image` as a colour attachment; returns its new version.
     #[track_caller]
     pub fn color(&mut self, image: ImageHandle, load: LoadOp) -> ImageHandle {
@@ -126,6 +137,9 @@ impl<'g> BoundPass<'g> {
                         array: true,
                     } => Descriptor::Sampled(rec.array_view(id), sampler),
                     Bound::Fixed(descriptor) => descriptor,
+                    Bound::PerDraw => {
+                        Descriptor::Sampled(vk::ImageView::null(), vk::Sampler::null())
+                    }
                 })
                 .collect();
             record(rec, &descriptors);

@@ -6,10 +6,9 @@
 
 use anyhow::Result;
 use ash::vk;
-use probelight_graph::{
-    ClearValue, ImageDesc, ImageExtent, ImageHandle, LoadOp, PassKind, RenderGraph,
-};
+use probelight_graph::{ClearValue, ImageDesc, ImageExtent, ImageHandle, LoadOp, RenderGraph};
 
+use super::bound::BoundPass;
 use super::PassSetup;
 use super::{formats, FrameBindings, MeshDraw};
 use crate::vk::pipeline::{
@@ -138,35 +137,32 @@ impl GBufferPass {
         let position =
             (layout == GBufferLayout::Paper).then(|| image(graph, "position", color_formats[3]));
 
-        let mut pass = graph.add_pass("gbuffer", PassKind::Graphics);
+        let mut pass = BoundPass::graphics(graph, "gbuffer");
+        pass.uniform(bindings.frame);
+        let texture = pass.texture_per_draw();
+        pass.texture(bindings.reflected_environment, bindings.samplers.linear);
         let clear = LoadOp::Clear(ClearValue::Color([0.0; 4]));
-        let albedo_metallic = pass.write_color(albedo, clear);
-        let normal_roughness = pass.write_color(normal, clear);
-        let reflection = pass.write_color(reflection, clear);
-        let position = position.map(|p| pass.write_color(p, clear));
-        let depth = pass.write_depth(depth, LoadOp::Clear(ClearValue::Depth(1.0)));
+        let albedo_metallic = pass.color(albedo, clear);
+        let normal_roughness = pass.color(normal, clear);
+        let reflection = pass.color(reflection, clear);
+        let position = position.map(|p| pass.color(p, clear));
+        let depth = (pass.graph_pass()).write_depth(depth, LoadOp::Clear(ClearValue::Depth(1.0)));
         let pipeline = match layout {
             GBufferLayout::Lean => self.lean,
             GBufferLayout::Paper => self.paper,
         };
         let meshes = meshes.to_vec();
-        let bindings = *bindings;
-        pass.execute(move |rec: &mut RecordCtx| {
+        pass.record(move |rec, descriptors| {
             rec.set_full_viewport();
+            let mut descriptors = descriptors.to_vec();
             for mesh in &meshes {
+                descriptors[texture] = Descriptor::Sampled(mesh.texture, mesh.texture_sampler);
                 bind(
                     &rec.device,
                     &rec.push_descriptor,
                     rec.cmd,
                     &pipeline,
-                    &[
-                        Descriptor::Uniform(bindings.frame),
-                        Descriptor::Sampled(mesh.texture, mesh.texture_sampler),
-                        Descriptor::Sampled(
-                            bindings.reflected_environment,
-                            bindings.samplers.linear,
-                        ),
-                    ],
+                    &descriptors,
                 );
                 push_constants(&rec.device, rec.cmd, &pipeline, &mesh.material);
                 unsafe {

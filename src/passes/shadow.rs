@@ -9,16 +9,14 @@ use std::ops::Range;
 use anyhow::Result;
 use ash::vk;
 use probelight_graph::{
-    ClearValue, ImageDesc, ImageExtent, ImageHandle, ImageState, LoadOp, PassKind, Persistent,
-    RenderGraph,
+    ClearValue, ImageDesc, ImageExtent, ImageHandle, ImageState, LoadOp, Persistent, RenderGraph,
 };
 
+use super::bound::BoundPass;
 use super::shadow_moments::{self, ShadowFilter};
 use super::PassSetup;
 use super::{formats, FrameBindings, MeshDraw};
-use crate::vk::pipeline::{
-    bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
-};
+use crate::vk::pipeline::{bind, push_constants, Blend, Pipeline, PipelineDesc, VertexInput};
 use crate::vk::{Context, Image, RecordCtx};
 
 /// Raster depth bias at `render.shadow_bias = 1`: constant (in the depth format's smallest
@@ -79,27 +77,28 @@ impl ShadowPass {
         maps: Range<u32>,
         array: ImageHandle,
     ) -> ImageHandle {
-        let mut pass = graph.add_pass(name, PassKind::Graphics);
-        let array = pass.write_depth(array, LoadOp::Clear(ClearValue::Depth(1.0)));
+        let mut pass = BoundPass::graphics(graph, name);
+        pass.storage(bindings.shadow_maps);
+        let array = (pass.graph_pass()).write_depth(array, LoadOp::Clear(ClearValue::Depth(1.0)));
         let pipeline = self.pipeline;
         let casters: Vec<MeshDraw> = meshes.iter().copied().filter(|m| m.casts_shadow).collect();
-        let bindings = *bindings;
-        pass.execute(move |rec: &mut RecordCtx| {
+        let bias = bindings.shadow_bias;
+        pass.record(move |rec, descriptors| {
             rec.set_full_viewport();
             bind(
                 &rec.device,
                 &rec.push_descriptor,
                 rec.cmd,
                 &pipeline,
-                &[Descriptor::Storage(bindings.shadow_maps)],
+                descriptors,
             );
             push_constants(&rec.device, rec.cmd, &pipeline, &maps.start);
             unsafe {
                 rec.device.cmd_set_depth_bias(
                     rec.cmd,
-                    DEPTH_BIAS_CONSTANT * bindings.shadow_bias,
+                    DEPTH_BIAS_CONSTANT * bias,
                     0.0,
-                    DEPTH_BIAS_SLOPE * bindings.shadow_bias,
+                    DEPTH_BIAS_SLOPE * bias,
                 );
             }
             for mesh in &casters {

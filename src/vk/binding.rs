@@ -59,6 +59,18 @@ impl BindingLayout {
             );
         }
     }
+
+    /// Panics if a descriptor is a null handle (a per-draw binding the pass left unfilled),
+    /// naming the pipeline and the binding.
+    pub fn check_not_null(&self, descriptors: &[Descriptor]) {
+        if let Some(binding) = descriptors.iter().position(Descriptor::is_null) {
+            panic!(
+                "pipeline '{}': binding {binding}: the pass binds a null {:?}",
+                self.name,
+                descriptors[binding].ty()
+            );
+        }
+    }
 }
 
 /// A descriptor write for a push-descriptor set, built by the pass at record time.
@@ -71,6 +83,15 @@ pub enum Descriptor {
 }
 
 impl Descriptor {
+    fn is_null(&self) -> bool {
+        match *self {
+            Descriptor::Uniform(b) | Descriptor::Storage(b) => b == vk::Buffer::null(),
+            Descriptor::Sampled(view, sampler) => {
+                view == vk::ImageView::null() || sampler == vk::Sampler::null()
+            }
+        }
+    }
+
     pub fn ty(&self) -> vk::DescriptorType {
         match self {
             Descriptor::Uniform(_) => vk::DescriptorType::UNIFORM_BUFFER,
@@ -90,6 +111,7 @@ pub fn bind(
 ) {
     if cfg!(debug_assertions) {
         pipeline.bindings.check(descriptors);
+        pipeline.bindings.check_not_null(descriptors);
     }
     let buffer_infos: Vec<_> = descriptors
         .iter()
@@ -206,6 +228,19 @@ mod tests {
         layout.check(&[
             Descriptor::Sampled(view, vk::Sampler::null()),
             Descriptor::Uniform(vk::Buffer::null()),
+        ]);
+    }
+
+    #[test]
+    #[should_panic(
+        expected = "pipeline 'gbuffer': binding 1: the pass binds a null COMBINED_IMAGE_SAMPLER"
+    )]
+    fn a_per_draw_binding_left_unfilled_names_the_binding() {
+        let layout = BindingLayout::new("gbuffer", &[vk::DescriptorType::UNIFORM_BUFFER]).unwrap();
+        let buffer = vk::Handle::from_raw(1);
+        layout.check_not_null(&[
+            Descriptor::Uniform(buffer),
+            Descriptor::Sampled(vk::ImageView::null(), vk::Sampler::null()),
         ]);
     }
 
