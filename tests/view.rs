@@ -449,7 +449,8 @@ fn a_still_view_refines_and_a_moving_one_keeps_its_shadow_maps() {
     );
 }
 
-/// Edits a copy of the shaders while a window runs on it: a valid edit rebuilds the pipelines,
+/// Edits a copy of the shaders while a window runs on it: a valid edit rebuilds the pipelines
+/// that use the file,
 /// a broken one is reported with its file and line while the last good pipelines keep
 /// running (the window goes on and quits cleanly). `$0` is the binary, `$1` the copy.
 const SHADER_EDITS_START: &str = r#"PROBELIGHT_SHADER_DIR="$1" timeout 120 "$0" view --width 64 --height 48 --lights 4 --shadow-res 256 --accumulate 1 & pid=$!"#;
@@ -477,7 +478,11 @@ fn saving_a_shader_rebuilds_the_pipelines_and_an_error_keeps_them() {
     let Some(stderr) = drive_window(SHADER_EDITS_START, SHADER_EDITS, &copy, log) else {
         return;
     };
-    assert!(stderr.contains("shaders reloaded from"), "{stderr}");
+    // The comment changes tone mapping's SPIR-V (its debug info): its two pipelines alone.
+    assert!(
+        stderr.contains("shaders reloaded from") && stderr.contains(": 2 of "),
+        "{stderr}"
+    );
     assert!(
         stderr.contains("shader reload:") && stderr.contains("tonemap.frag:"),
         "the broken edit's error names the file: {stderr}"

@@ -96,11 +96,12 @@ impl Renderer {
         self.white_texture.view
     }
 
-    /// Rebuilds every pass's pipelines from the shaders in `dir` (the window's shader
-    /// reload). On a compile or build error the old pipelines stay and the error says which
-    /// file and line; on success the old ones are destroyed once the device is idle.
-    pub fn reload_shaders(&mut self, dir: &Path) -> Result<()> {
-        let mut pipelines = Pipelines::from_shader_dir(dir);
+    /// Rebuilds the passes' pipelines from the shaders in `dir` (the window's shader reload):
+    /// those whose SPIR-V changed are built again, the others are kept. On a compile or build
+    /// error the old pipelines stay and the error says which file and line; on success the
+    /// replaced ones are destroyed once the device is idle. Returns how many were rebuilt.
+    pub fn reload_shaders(&mut self, dir: &Path) -> Result<usize> {
+        let mut pipelines = Pipelines::reloading(dir, &self.pipelines);
         let mut setup = PassSetup {
             ctx: &self.ctx,
             pipelines: &mut pipelines,
@@ -110,14 +111,20 @@ impl Renderer {
         let passes = match Passes::new(&mut setup) {
             Ok(passes) => passes,
             Err(e) => {
-                pipelines.destroy(&self.ctx);
+                pipelines.abandon_reload(&self.ctx);
                 return Err(e);
             }
         };
         unsafe { self.ctx.device.device_wait_idle()? };
-        std::mem::replace(&mut self.pipelines, pipelines).destroy(&self.ctx);
+        let old = std::mem::replace(&mut self.pipelines, pipelines);
+        let rebuilt = self.pipelines.finish_reload(&self.ctx, old);
         self.passes = passes;
-        Ok(())
+        Ok(rebuilt)
+    }
+
+    /// How many pipelines the passes use.
+    pub fn pipeline_count(&self) -> usize {
+        self.pipelines.len()
     }
 }
 

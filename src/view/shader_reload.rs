@@ -1,6 +1,6 @@
 //! Shader hot reload: saving a file in the shader folder wakes the window (an event-loop user
-//! event), whose next frame rebuilds every pipeline from the folder
-//! ([`Renderer::reload_shaders`]). A compile error (file:line) is shown in the overlay and
+//! event), whose next frame compiles the folder's shaders and rebuilds the pipelines whose
+//! SPIR-V changed ([`Renderer::reload_shaders`]). A compile error (file:line) is shown in the overlay and
 //! logged, and the last good pipelines keep running.
 //!
 //! [`Renderer::reload_shaders`]: crate::renderer::Renderer::reload_shaders
@@ -87,10 +87,14 @@ impl App {
             return;
         };
         match self.renderer.reload_shaders(watcher.dir()) {
-            Ok(()) => {
-                log::info!("shaders reloaded from {}", watcher.dir().display());
+            Ok(rebuilt) => {
+                log::info!(
+                    "shaders reloaded from {}: {rebuilt} of {} pipelines rebuilt",
+                    watcher.dir().display(),
+                    self.renderer.pipeline_count()
+                );
                 self.shader_error = None;
-                if let Some(mean) = self.mean.as_mut() {
+                if let Some(mean) = self.mean.as_mut().filter(|_| rebuilt > 0) {
                     mean.restart();
                 }
             }

@@ -16,7 +16,7 @@ pub use super::binding::{bind, draw_fullscreen, push_constants, Descriptor};
 use super::binding::BindingLayout;
 use super::context::Context;
 use super::reflect;
-use super::shaders::{create_module, spirv};
+use super::shaders::{self, create_module};
 
 /// Vertex input of a pipeline.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -100,14 +100,37 @@ pub struct Pipeline {
 /// Every pipeline of the renderer, by description.
 #[derive(Default)]
 pub struct Pipelines {
-    /// (the description as text: every field, so equal text is an equal pipeline; pipeline)
-    built: Vec<(String, Pipeline)>,
+    built: Vec<Built>,
     /// Compile the shaders from this folder instead of using the built-in SPIR-V
     /// (`shaders::spirv`).
     shader_dir: Option<PathBuf>,
-    /// Each shader file's SPIR-V, compiled once for all the pipelines that use it (24
-    /// pipelines share 12 files: a reload from source compiles each once).
-    spirv: HashMap<String, Vec<u32>>,
+    /// Each shader file's SPIR-V, compiled once for all the pipelines that use it (28
+    /// pipelines share 15 files: a reload from source compiles each once).
+    spirv: HashMap<String, Compiled>,
+    /// During a shader reload: the SPIR-V in use, taken over for files whose source is
+    /// unchanged (compiling every file costs 1.5 s here; one file a tenth of that).
+    spirv_in_use: HashMap<String, Compiled>,
+    /// During a shader reload ([`Pipelines::reloading`]): the pipelines in use, which are
+    /// taken over where their description and SPIR-V are unchanged instead of being built
+    /// again (on lavapipe a build compiles the shaders to machine code: the expensive part).
+    in_use: Vec<Built>,
+}
+
+/// One shader file's SPIR-V and, when compiled from a folder, the hash of its source
+/// (`shaders::source_hash`).
+#[derive(Clone)]
+struct Compiled {
+    source_hash: Option<u64>,
+    words: Vec<u32>,
+}
+
+/// One pipeline, with what it was built from.
+#[derive(Clone)]
+struct Built {
+    /// The description as text: every field, so equal text is an equal pipeline.
+    key: String,
+    stages: Stages,
+    pipeline: Pipeline,
 }
 
 impl Pipelines {
@@ -119,28 +142,90 @@ impl Pipelines {
         }
     }
 
+    /// Pipelines compiled from `dir` that take over those of `current` whose shaders did not
+    /// change. Once the passes are built, [`Pipelines::finish_reload`] (or, on failure,
+    /// [`Pipelines::abandon_reload`]) settles who destroys what.
+    pub fn reloading(dir: &Path, current: &Pipelines) -> Pipelines {
+        Pipelines {
+            in_use: current.built.clone(),
+            spirv_in_use: current.spirv.clone(),
+            ..Pipelines::from_shader_dir(dir)
+        }
+    }
+
     /// The pipeline of `desc`, built on first use.
     pub fn get(&mut self, ctx: &Context, desc: &PipelineDesc) -> Result<Pipeline> {
         let key = format!("{desc:?}");
-        if let Some((_, pipeline)) = self.built.iter().find(|(k, _)| *k == key) {
-            return Ok(*pipeline);
+        if let Some(built) = self.built.iter().find(|b| b.key == key) {
+            return Ok(built.pipeline);
         }
         let stages = Stages {
             vertex: self.spirv(desc.vertex_shader)?,
             fragment: desc.fragment_shader.map(|f| self.spirv(f)).transpose()?,
         };
-        let pipeline = build(ctx, desc, &stages)?;
-        self.built.push((key, pipeline));
+        let unchanged = self
+            .in_use
+            .iter()
+            .find(|b| b.key == key && b.stages == stages);
+        let pipeline = match unchanged {
+            Some(built) => built.pipeline,
+            None => build(ctx, desc, &stages)?,
+        };
+        self.built.push(Built {
+            key,
+            stages,
+            pipeline,
+        });
         Ok(pipeline)
+    }
+
+    /// After a reload that built every pass: destroys the pipelines of `old` (the set in use
+    /// until now) that were not taken over (the GPU must be done with them). Returns how many
+    /// pipelines the reload built anew.
+    pub fn finish_reload(&mut self, ctx: &Context, mut old: Pipelines) -> usize {
+        let kept = std::mem::take(&mut self.in_use);
+        self.spirv_in_use.clear();
+        let rebuilt = self
+            .built
+            .iter()
+            .filter(|b| !Built::among(b, &kept))
+            .count();
+        old.built.retain(|b| !Built::among(b, &self.built));
+        old.destroy(ctx);
+        rebuilt
+    }
+
+    /// After a reload that failed: destroys what it built anew and leaves the pipelines in use
+    /// to their owner.
+    pub fn abandon_reload(mut self, ctx: &Context) {
+        let in_use = std::mem::take(&mut self.in_use);
+        self.built.retain(|b| !Built::among(b, &in_use));
+        self.destroy(ctx);
     }
 
     /// The SPIR-V of shader file `name`, compiled (or looked up) once.
     fn spirv(&mut self, name: &str) -> Result<Vec<u32>> {
-        if let Some(words) = self.spirv.get(name) {
-            return Ok(words.clone());
+        if let Some(compiled) = self.spirv.get(name) {
+            return Ok(compiled.words.clone());
         }
-        let words = spirv(name, self.shader_dir.as_deref())?;
-        self.spirv.insert(name.to_owned(), words.clone());
+        let dir = shaders::source_dir(self.shader_dir.as_deref());
+        let source_hash = dir
+            .as_deref()
+            .map(|dir| shaders::source_hash(name, dir))
+            .transpose()?;
+        let unchanged = self
+            .spirv_in_use
+            .get(name)
+            .filter(|c| source_hash.is_some() && c.source_hash == source_hash);
+        let words = match unchanged {
+            Some(compiled) => compiled.words.clone(),
+            None => shaders::spirv(name, dir.as_deref())?,
+        };
+        let compiled = Compiled {
+            source_hash,
+            words: words.clone(),
+        };
+        self.spirv.insert(name.to_owned(), compiled);
         Ok(words)
     }
 
@@ -155,7 +240,7 @@ impl Pipelines {
 
     /// Destroys every pipeline (the GPU must be done with them).
     pub fn destroy(&mut self, ctx: &Context) {
-        for (_, p) in self.built.drain(..) {
+        for Built { pipeline: p, .. } in self.built.drain(..) {
             unsafe {
                 ctx.device.destroy_pipeline(p.pipeline, None);
                 ctx.device.destroy_pipeline_layout(p.layout, None);
@@ -166,6 +251,7 @@ impl Pipelines {
 }
 
 /// The SPIR-V of `desc`'s stages.
+#[derive(Clone, PartialEq)]
 struct Stages {
     vertex: Vec<u32>,
     fragment: Option<Vec<u32>>,
@@ -195,6 +281,13 @@ impl Stages {
 
 /// Builds the pipeline of `desc`, its layout reflected from its shaders; on failure, destroys
 /// what it had created.
+impl Built {
+    fn among(&self, set: &[Built]) -> bool {
+        set.iter()
+            .any(|b| b.pipeline.pipeline == self.pipeline.pipeline)
+    }
+}
+
 fn build(ctx: &Context, desc: &PipelineDesc, stages: &Stages) -> Result<Pipeline> {
     let layout_bindings = stages.layout(desc)?;
     let types: Vec<_> = layout_bindings.iter().map(|(ty, _)| *ty).collect();

@@ -16,8 +16,7 @@ include!(concat!(env!("OUT_DIR"), "/shaders.rs"));
 /// when given (the window's shader reload), else from `PROBELIGHT_SHADER_DIR` when set, else
 /// the built-in SPIR-V.
 pub fn spirv(name: &str, dir: Option<&Path>) -> Result<Vec<u32>> {
-    let from_environment = std::env::var_os("PROBELIGHT_SHADER_DIR").map(PathBuf::from);
-    if let Some(dir) = dir.or(from_environment.as_deref()) {
+    if let Some(dir) = source_dir(dir) {
         return compile_glsl(&dir.join(name), &dir.join("include")).map_err(|e| anyhow!(e));
     }
     BUILTIN_SHADERS
@@ -25,6 +24,34 @@ pub fn spirv(name: &str, dir: Option<&Path>) -> Result<Vec<u32>> {
         .find(|(n, _)| *n == name)
         .map(|(_, words)| words.to_vec())
         .ok_or_else(|| anyhow!("no built-in shader named {name}"))
+}
+
+/// The folder [`spirv`] compiles from: `dir`, else `PROBELIGHT_SHADER_DIR`; None for the
+/// built-in SPIR-V.
+pub fn source_dir(dir: Option<&Path>) -> Option<PathBuf> {
+    dir.map(Path::to_path_buf)
+        .or_else(|| std::env::var_os("PROBELIGHT_SHADER_DIR").map(PathBuf::from))
+}
+
+/// A hash of what shader file `name` in `dir` is compiled from: its text and that of every
+/// file under `dir/include` (so an include's edit recompiles every shader). Equal hashes,
+/// equal SPIR-V: a reload compiles only the files that changed.
+pub fn source_hash(name: &str, dir: &Path) -> Result<u64> {
+    use std::hash::{Hash, Hasher};
+    let read = |path: &Path| std::fs::read(path).map_err(|e| anyhow!("{}: {e}", path.display()));
+    let mut hasher = std::hash::DefaultHasher::new();
+    read(&dir.join(name))?.hash(&mut hasher);
+    let include = dir.join("include");
+    let mut includes: Vec<PathBuf> = match std::fs::read_dir(&include) {
+        Ok(entries) => entries.filter_map(|e| e.ok().map(|e| e.path())).collect(),
+        Err(_) => Vec::new(),
+    };
+    includes.sort();
+    for path in includes.iter().filter(|p| p.is_file()) {
+        path.file_name().hash(&mut hasher);
+        read(path)?.hash(&mut hasher);
+    }
+    Ok(hasher.finish())
 }
 
 /// A shader module of the SPIR-V `words` of shader file `name`.

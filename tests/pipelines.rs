@@ -1,0 +1,75 @@
+//! Reloading the shaders (the window's hot reload, `Renderer::reload_shaders`): only the
+//! pipelines whose SPIR-V changed are built again, and a broken shader keeps the old ones.
+
+mod common;
+
+use std::path::Path;
+
+use probelight::frame::Output;
+use probelight::job::Overrides;
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_dir(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), target).unwrap();
+        }
+    }
+}
+
+fn append(path: &Path, text: &str) {
+    let mut source = std::fs::read_to_string(path).unwrap();
+    source.push_str(text);
+    std::fs::write(path, source).unwrap();
+}
+
+#[test]
+fn a_shader_reload_rebuilds_what_changed_and_an_error_keeps_the_pipelines() {
+    let copy = common::temp_dir("pipelines-reload");
+    copy_dir(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders"),
+        &copy,
+    );
+    let mut r = common::renderer();
+    let count = r.pipeline_count();
+    // From the built-in SPIR-V to the folder's, then the same folder again: nothing changed.
+    r.reload_shaders(&copy).unwrap();
+    assert_eq!(
+        r.reload_shaders(&copy).unwrap(),
+        0,
+        "an unchanged folder rebuilds nothing"
+    );
+    // The vignette's shader is used by one pipeline, tone mapping's by two.
+    append(&copy.join("vignette.frag"), "// an edit\n");
+    assert_eq!(r.reload_shaders(&copy).unwrap(), 1);
+    append(&copy.join("tonemap.frag"), "// an edit\n");
+    assert_eq!(r.reload_shaders(&copy).unwrap(), 2);
+    assert_eq!(r.pipeline_count(), count);
+    // An include is part of the files that include it (the post passes: tone mapping's two
+    // pipelines, the vignette's, the resolve's and the glow's), not of the others.
+    append(&copy.join("include/post.glsl"), "// an edit\n");
+    let rebuilt = r.reload_shaders(&copy).unwrap();
+    assert!(
+        (4..count).contains(&rebuilt),
+        "{rebuilt} of {count} pipelines rebuilt after an edit of post.glsl"
+    );
+
+    append(&copy.join("tonemap.frag"), "not glsl\n");
+    let error = format!("{:#}", r.reload_shaders(&copy).unwrap_err());
+    assert!(error.contains("tonemap.frag:"), "{error}");
+    // The pipelines in use still render, without a validation message.
+    let small = Overrides {
+        width: Some(32),
+        height: Some(32),
+        lights: Some(4),
+        ..Default::default()
+    };
+    let job = common::job("spot_studio.toml", &small);
+    let settings = job.settings(Output::Hdr).unwrap();
+    common::render_with(&r, &job, &settings);
+    common::assert_no_validation_messages(&r);
+}
