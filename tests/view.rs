@@ -537,3 +537,40 @@ path = "{}"
     );
     assert!(stderr.contains(" frames, "), "no frame report: {stderr}");
 }
+
+/// O opens the overlay's file dialog in the current directory, showing only the files a view
+/// can load: Esc closes it (and does not quit the view), Down and Enter pick the map, which
+/// then replaces the environment. `$0` is the binary, `$1` the directory to run in.
+const FILE_DIALOG_START: &str = r#"cd "$1" || exit 91
+timeout 120 "$0" view --width 480 --height 360 --lights 4 --shadow-res 256 --accumulate 1 & pid=$!"#;
+const FILE_DIALOG: &str = r#"
+sleep 2
+xdotool windowfocus --sync $wid key o
+sleep 2
+xdotool windowfocus --sync $wid key Escape
+sleep 1
+xdotool windowfocus --sync $wid key o
+sleep 2
+xdotool windowfocus --sync $wid key Down
+sleep 1
+xdotool windowfocus --sync $wid key Return
+sleep 5
+xdotool windowfocus --sync $wid key Escape
+"#;
+
+#[test]
+fn o_opens_a_file_dialog_that_loads_the_picked_map() {
+    let dir = common::temp_dir("view-file-dialog");
+    std::fs::copy(
+        common::repo().join("assets/studio.exr"),
+        dir.join("sky.exr"),
+    )
+    .unwrap();
+    std::fs::write(dir.join("notes.txt"), "not a map").unwrap();
+    let log = "warn,probelight::view=info";
+    let Some(stderr) = drive_window(FILE_DIALOG_START, FILE_DIALOG, &dir, log) else {
+        return;
+    };
+    assert!(stderr.contains("scene loaded"), "{stderr}");
+    assert!(stderr.contains(" frames, "), "no frame report: {stderr}");
+}

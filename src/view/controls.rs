@@ -47,9 +47,17 @@ impl App {
                 .map(|m| (m.frames, m.limit)),
         };
         let help = self.help;
+        let mut open_file = false;
         let frame = overlay.run(&self.renderer.ctx, &target.window, |ui| {
-            panel::show(ui, &mut controls, &readout, help)
+            open_file = panel::show(ui, &mut controls, &readout, help);
         })?;
+        if open_file {
+            overlay.open_file_dialog();
+            target.window.request_redraw();
+        }
+        if let Some(path) = overlay.take_picked_file() {
+            self.open_file(&path);
+        }
         if controls != before {
             self.apply(&before, &controls)?;
         }

@@ -38,6 +38,11 @@ impl App {
             Key::Character("h" | "H") => self.help = !self.help,
             Key::Character("p" | "P") => self.capture_requested = true,
             Key::Character("r" | "R") => self.reload_scene(),
+            Key::Character("o" | "O") => {
+                if let Some(overlay) = self.overlay.as_mut() {
+                    overlay.open_file_dialog();
+                }
+            }
             Key::Character("v" | "V") => {
                 self.settings.debug_view = super::panel::next_view(self.settings.debug_view)
             }
@@ -89,13 +94,16 @@ impl ApplicationHandler for App {
         }
         match event {
             WindowEvent::CloseRequested => event_loop.exit(),
-            WindowEvent::DroppedFile(path) => self.dropped(&path),
+            WindowEvent::DroppedFile(path) => self.open_file(&path),
             WindowEvent::Resized(_) => {
                 self.resized = true;
                 self.request_redraw();
             }
             WindowEvent::KeyboardInput { event, .. } => {
-                self.key(event_loop, &event);
+                // An open file dialog takes the keys (egui has them already): Esc closes it.
+                if !self.overlay.as_ref().is_some_and(|o| o.file_dialog_open()) {
+                    self.key(event_loop, &event);
+                }
                 self.request_redraw();
             }
             WindowEvent::MouseInput {

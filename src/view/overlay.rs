@@ -1,7 +1,8 @@
 //! The window's overlay: an egui user interface (`panel.rs`) drawn by its own render-graph pass
 //! onto the tone-mapped image, before the blit into the swapchain (and before a screenshot's
 //! readback: a screenshot is the presented image). F1 hides and shows it; `view --no-ui`
-//! starts with it hidden.
+//! starts with it hidden. Its file dialog (O, or the panel's button; `egui-file-dialog`)
+//! opens an environment map or a model as a drop on the window would.
 //!
 //! egui runs on the CPU before the frame is declared (its controls change the frame's
 //! settings); the painter (`egui-ash-renderer`) records its draws into the pass. Its vertex
@@ -9,21 +10,37 @@
 //! then only after the device is idle, as the frame in flight may be sampling them.
 
 use std::cell::RefCell;
+use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
 use anyhow::{anyhow, Result};
 use ash::vk;
 use egui_ash_renderer::{DynamicRendering, Options, RenderMode};
+use egui_file_dialog::{DialogState, FileDialog, Filter};
 use egui_winit::EventResponse;
 use probelight_graph::{ImageHandle, LoadOp, RenderGraph};
 use winit::event::WindowEvent;
 use winit::window::Window;
 
+use super::reload::Dropped;
 use crate::passes::bound::BoundPass;
 use crate::passes::formats;
 use crate::vk::{Context, RecordCtx, FRAMES_IN_FLIGHT};
 
 type Painter = egui_ash_renderer::Renderer<egui_ash_renderer::allocator::DefaultAllocator>;
+
+/// The dialog for environment maps and models, starting in the current directory and
+/// showing the files a drop accepts (`reload::Dropped`).
+fn file_dialog() -> FileDialog {
+    let loadable = "environment maps and models (.hdr, .exr, .glb, .gltf)";
+    FileDialog::new()
+        .title("Open an environment map or a model")
+        .add_file_filter(loadable, Filter::new(|p: &Path| Dropped::of(p).is_ok()))
+        .default_file_filter(loadable)
+        // Read a folder at once: the view draws only on change, and would not poll a loader
+        // thread.
+        .load_via_thread(false)
+}
 
 pub struct Overlay {
     egui: egui::Context,
@@ -31,6 +48,9 @@ pub struct Overlay {
     /// Shared with the frame's overlay pass, whose callback must own what it records with.
     painter: Rc<RefCell<Painter>>,
     pub visible: bool,
+    files: FileDialog,
+    /// The file dialog opens with the next frame.
+    open_requested: bool,
 }
 
 /// One frame's overlay, tessellated: what its pass draws.
@@ -75,7 +95,25 @@ impl Overlay {
             input,
             painter: Rc::new(RefCell::new(painter)),
             visible,
+            files: file_dialog(),
+            open_requested: false,
         })
+    }
+
+    /// Opens the file dialog with the next frame (and shows the overlay it is drawn in).
+    pub fn open_file_dialog(&mut self) {
+        self.visible = true;
+        self.open_requested = true;
+    }
+
+    /// Whether the file dialog is open: it takes the keys then (Esc closes it, not the view).
+    pub fn file_dialog_open(&self) -> bool {
+        self.visible && *self.files.state() == DialogState::Open
+    }
+
+    /// The file picked in the dialog since the last call.
+    pub fn take_picked_file(&mut self) -> Option<PathBuf> {
+        self.files.take_picked()
     }
 
     /// An image for the panel to show (egui uploads it with the next frame's textures).
@@ -101,13 +139,23 @@ impl Overlay {
         &mut self,
         ctx: &Context,
         window: &Window,
-        ui: impl FnMut(&mut egui::Ui),
+        mut ui: impl FnMut(&mut egui::Ui),
     ) -> Result<Option<OverlayFrame>> {
         if !self.visible {
             return Ok(None);
         }
         let input = self.input.take_egui_input(window);
-        let output = self.egui.run_ui(input, ui);
+        let files = &mut self.files;
+        let output = self.egui.run_ui(input, |frame_ui| {
+            ui(frame_ui);
+            files.update(frame_ui.ctx());
+        });
+        // Opened after this frame's input was handled: the key that opened it (O) would
+        // otherwise start the dialog's type-to-search.
+        let opened = std::mem::take(&mut self.open_requested);
+        if opened {
+            self.files.pick_file();
+        }
         self.input
             .handle_platform_output(window, output.platform_output);
         let mut textures = output.textures_delta;
@@ -130,10 +178,11 @@ impl Overlay {
                     .map_err(|e| anyhow!("overlay texture: {e}"))?;
             }
         }
-        let repaint = output
-            .viewport_output
-            .get(&egui::ViewportId::ROOT)
-            .is_some_and(|v| v.repaint_delay.is_zero());
+        let repaint = opened
+            || output
+                .viewport_output
+                .get(&egui::ViewportId::ROOT)
+                .is_some_and(|v| v.repaint_delay.is_zero());
         let primitives = self.egui.tessellate(output.shapes, output.pixels_per_point);
         Ok(Some(OverlayFrame {
             primitives,

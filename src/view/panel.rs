@@ -72,16 +72,18 @@ pub struct Readout<'a> {
     pub shadow_map: Option<ShadowMapSummary>,
 }
 
-/// Draws the panel (and the key help when `help`), editing `controls`.
-pub fn show(ui: &mut Ui, controls: &mut Controls, readout: &Readout, help: bool) {
+/// Draws the panel (and the key help when `help`), editing `controls`. Returns whether its
+/// "open a file" button was clicked.
+pub fn show(ui: &mut Ui, controls: &mut Controls, readout: &Readout, help: bool) -> bool {
     let ctx = ui.ctx().clone();
+    let mut open_file = false;
     egui::Window::new("probelight")
         .default_pos([8.0, 8.0])
         .default_width(420.0)
         .show(&ctx, |ui| {
             egui::ScrollArea::vertical()
                 .auto_shrink([false, true])
-                .show(ui, |ui| sections(ui, controls, readout));
+                .show(ui, |ui| open_file = sections(ui, controls, readout));
         });
     if help {
         egui::Window::new("Keys")
@@ -95,10 +97,15 @@ pub fn show(ui: &mut Ui, controls: &mut Controls, readout: &Readout, help: bool)
                 }
             });
     }
+    open_file
 }
 
-fn sections(ui: &mut Ui, controls: &mut Controls, readout: &Readout) {
+/// The panel's sections; returns whether "open a file" was clicked.
+fn sections(ui: &mut Ui, controls: &mut Controls, readout: &Readout) -> bool {
     status(ui, readout);
+    let open_file = ui
+        .button("Open an environment map or a model... (O)")
+        .clicked();
     debug_view_control(ui, &mut controls.debug_view, readout);
     egui::CollapsingHeader::new("GPU passes")
         .default_open(true)
@@ -115,6 +122,7 @@ fn sections(ui: &mut Ui, controls: &mut Controls, readout: &Readout) {
         .default_open(true)
         .show(ui, |ui| post_controls(ui, controls));
     ui.label(RichText::new("F1 hides this panel, H lists the keys").weak());
+    open_file
 }
 
 /// The window's keys and mouse, as the help lists them.
@@ -136,9 +144,13 @@ pub const KEYS: &[(&str, &str)] = &[
         "R     ",
         "reload the scene (or drop a .hdr, .exr, .glb, .gltf)",
     ),
+    (
+        "O     ",
+        "open an environment map or a model (a file dialog)",
+    ),
     ("F1    ", "overlay on / off"),
     ("H     ", "this help"),
-    ("      ", "saving a file in shaders/ rebuilds the pipelines"),
+    ("      ", "saving a file in shaders/ rebuilds its pipelines"),
     ("Esc, Q", "quit"),
 ];
 

@@ -1,6 +1,6 @@
 //! Loading the scene again in the running window: R reloads it from disk (after editing the
-//! scene file or a map), and a file dropped on the window replaces the scene's environment map
-//! (.hdr, .exr) or its objects (.glb, .gltf). The job is prepared as from the command line; a
+//! scene file or a map), and a file dropped on the window or picked in the overlay's file
+//! dialog (O) replaces the scene's environment map (.hdr, .exr) or its objects (.glb, .gltf). The job is prepared as from the command line; a
 //! bad file is reported in the overlay and the log, and the view goes on with what it had.
 
 use std::path::Path;
@@ -38,8 +38,8 @@ impl Dropped {
 }
 
 impl App {
-    /// A file dropped on the window.
-    pub(super) fn dropped(&mut self, path: &Path) {
+    /// A file dropped on the window or picked in the file dialog.
+    pub(super) fn open_file(&mut self, path: &Path) {
         let mut overrides = self.overrides.clone();
         let loaded = Dropped::of(path).and_then(|kind| {
             match kind {
