@@ -9,6 +9,7 @@
 //! - With `--interactive` (`bench/interactive.rs`): what a window's frame costs when only the camera or
 //!   only the exposure changed, against a frame that keeps nothing.
 //! - With `--soak` (`bench/soak.rs`): memory over many frames in one process.
+//! - With `--limits` (`bench/limits.rs`): environment maps at the device's largest image size.
 //! - With `--paper` (`bench/paper.rs`): the paper's results table (64 lights; its models' triangle
 //!   counts, resolutions and SSAA), each row in the paper's configuration and in the default one.
 //!
@@ -20,6 +21,7 @@
 mod accuracy;
 mod calibrate;
 mod interactive;
+mod limits;
 mod paper;
 mod performance;
 pub(crate) mod plot;
@@ -60,6 +62,10 @@ pub struct BenchArgs {
     /// report the resident and device memory after each (a leak shows as growth).
     #[cfg_attr(feature = "cli", arg(long))]
     soak: bool,
+    /// Environment maps at the device's limits (the widest image, and without --quick the
+    /// largest map the loader accepts at that width): time, memory and a finite image.
+    #[cfg_attr(feature = "cli", arg(long))]
+    limits: bool,
     /// --paper: print one JSON object (device and rows) instead of CSV.
     #[cfg_attr(feature = "cli", arg(long))]
     json: bool,
@@ -157,6 +163,8 @@ pub fn run(args: BenchArgs, options: ContextOptions) -> Result<()> {
         paper::run(&args, &renderer)
     } else if args.soak {
         soak::run(&args, &renderer)
+    } else if args.limits {
+        limits::run(&args, &renderer)
     } else {
         performance::run(&args, &renderer)
     }

@@ -1,7 +1,7 @@
 //! Every command-line path through the real binary, on tiny frames: `--trace`, `--json`,
 //! `--dot`, `--stats`, `graph --json`, `compare`, `--device` (index, name, and a bad one),
 //! `PROBELIGHT_SHADER_DIR` (also a broken shader), `bench --quick`, `bench --interactive`,
-//! `bench --paper`.
+//! `bench --paper`, `bench --limits`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -405,6 +405,17 @@ fn bench_quick_writes_its_csv() {
     succeeds(&["bench", "--quick", "--csv", path(&csv)]);
     let text = std::fs::read_to_string(&csv).unwrap();
     assert!(text.lines().count() > 2, "{text}");
+}
+
+/// `bench --limits --quick`: the widest map the device holds lights the built-in scene into a
+/// finite image (the full run adds the largest map the loader accepts: a benchmark, minutes).
+#[test]
+fn bench_limits_renders_the_widest_map() {
+    let stdout = succeeds(&["bench", "--limits", "--quick"]);
+    let row: Vec<&str> = stdout.lines().nth(1).expect("a row").split(',').collect();
+    assert_eq!(row[0], "widest map", "{stdout}");
+    assert!(row[1].parse::<u32>().unwrap() >= 4096, "{stdout}");
+    assert_eq!(row.last(), Some(&"true"), "{stdout}");
 }
 
 /// `bench --interactive` times a full frame, a camera-only frame and an exposure-only frame

@@ -193,22 +193,6 @@ fn map_at_the_device_maximum_width_renders() {
     assert_finite("widest map", &common::render_job(&r, &job));
 }
 
-/// The largest map the loader accepts at the device's maximum width (16384 x 4096 on
-/// lavapipe): slow (1 GiB of texels), so run it with `--ignored`.
-#[test]
-#[ignore]
-fn map_at_the_device_maximum_size_renders() {
-    let r = renderer();
-    let width = r.ctx.properties.limits.max_image_dimension2_d as usize;
-    let height = (width / 2).min((1 << 26) / width);
-    let mut map = Image::filled(width, height, [0.5; 3]);
-    map.rgb[height / 4 * width + width / 3] = [1e6; 3];
-    let path = synthetic_map("largest", &map);
-    drop(map);
-    let job = spot_under("largest", &path, &Overrides::default());
-    assert_finite("largest map", &common::render_job(&r, &job));
-}
-
 fn fp32_renderer() -> Renderer {
     let options = ContextOptions {
         validation: true,

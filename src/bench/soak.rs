@@ -16,12 +16,21 @@ const UPLOAD_EVERY: usize = 10;
 
 /// This process's resident memory in KiB (Linux `/proc`); 0 where it cannot be read.
 pub fn resident_kib() -> u64 {
+    process_status_kib("VmRSS:")
+}
+
+/// The most resident memory this process has had, in KiB; 0 where it cannot be read.
+pub fn peak_resident_kib() -> u64 {
+    process_status_kib("VmHWM:")
+}
+
+fn process_status_kib(field: &str) -> u64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|status| {
             status
                 .lines()
-                .find_map(|l| l.strip_prefix("VmRSS:"))
+                .find_map(|l| l.strip_prefix(field))
                 .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
         })
         .unwrap_or(0)
