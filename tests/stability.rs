@@ -10,7 +10,7 @@ use ash::vk;
 use common::{render_with, renderer};
 use probelight::frame::{self, FrameSettings, Output};
 use probelight::job::{Job, Overrides};
-use probelight::metrics::{rel_mse, write_exr, Image};
+use probelight::metrics::{rel_mse, tone_map_srgb8, write_exr, Image};
 use probelight::renderer::Renderer;
 use probelight::vk::ContextOptions;
 
@@ -167,17 +167,32 @@ fn pathological_maps_render_finite() {
                 );
             }
         }
+        // The extremes tone-map the same HDR image to a dark and a bright one: each pixel as
+        // `1 - exp(-E c)` of its HDR value says, to one 8-bit step (fp16 against f32).
         let job = spot_under(&name, &map, &Overrides::default());
+        let hdr = common::render_job(&r, &job);
         for exposure in [1e-4, 1e4] {
             let settings = FrameSettings {
                 exposure,
                 ..job.settings(Output::Ldr).unwrap()
             };
             let ldr = render_ldr(&r, &job, &settings);
+            let expected = tone_map_srgb8(&hdr, exposure).unwrap();
+            // RGBA against RGB.
             assert_eq!(
-                ldr.len(),
-                64 * 64 * 4,
-                "{name}: exposure {exposure} gives a whole image"
+                ldr.len() / 4,
+                expected.len() / 3,
+                "{name}: exposure {exposure}"
+            );
+            let rgb = ldr.chunks_exact(4).flat_map(|p| &p[..3]);
+            let worst = rgb
+                .zip(&expected)
+                .map(|(a, b)| (i32::from(*a) - i32::from(*b)).abs())
+                .max()
+                .unwrap_or(0);
+            assert!(
+                worst <= 1,
+                "{name}: exposure {exposure}: a pixel is {worst} 8-bit steps off 1 - exp(-E c)"
             );
         }
     }
@@ -223,7 +238,9 @@ fn max_relative_error(x: &Image, reference: &Image, floor: f32) -> f32 {
 fn accumulating_1024_lights_in_fp16_against_fp32() {
     let fp16 = renderer();
     let fp32 = fp32_renderer();
-    for batch in [1024, 32, 4] {
+    // relMSE bounds about 3x the measured values (lavapipe, 2026-12-17: 1.44e-7, 4.76e-5 and
+    // 1.54e-3), so that a change which makes the accumulation worse by more shows.
+    for (batch, rel_mse_bound) in [(1024, 5e-7), (32, 1.5e-4), (4, 5e-3)] {
         let overrides = Overrides {
             lights: Some(1024),
             batch: Some(batch),
@@ -240,12 +257,12 @@ fn accumulating_1024_lights_in_fp16_against_fp32() {
         let worst = max_relative_error(&half, &full, 1e-3);
         let passes = 1024 / batch;
         eprintln!("1024 lights in {passes} passes of {batch}: fp16 vs fp32 relMSE {error:.3e}, max relative error {worst:.3e}");
-        // Each blend rounds by at most half an ulp of the sum, 2^-11 relative.
+        // Each blend rounds by at most half an ulp of the sum, 2^-11 relative (measured 0.65,
+        // 0.83 and 0.68 of this bound).
         assert!(
             worst <= passes as f32 * 2f32.powi(-11) + 1e-3,
             "batch {batch}: max relative error {worst}"
         );
-        let bound = if passes == 1 { 1e-6 } else { 1e-2 };
-        assert!(error < bound, "batch {batch}: relMSE {error}");
+        assert!(error < rel_mse_bound, "batch {batch}: relMSE {error}");
     }
 }
