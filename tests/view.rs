@@ -89,6 +89,39 @@ fn without_a_display_view_fails_with_one_line() {
     );
 }
 
+/// A lost surface (simulated at the third acquisition: a real loss cannot be provoked on a
+/// virtual display) is recovered: the view makes a new surface and swapchain and renders all
+/// its frames, without a validation message.
+#[test]
+fn a_lost_surface_is_replaced_and_the_frames_go_on() {
+    if !on_path("xvfb-run") {
+        common::missing_input("xvfb-run (Debian packages xvfb and xauth; tools/setup.sh)");
+        return;
+    }
+    let args = ["view", "--frames", "5", "--width", "64", "--height", "48"];
+    let small = ["--lights", "4", "--shadow-res", "256", "--orbit", "5"];
+    let stderr = xvfb_run(
+        &[&[PROBELIGHT][..], &args, &small].concat(),
+        &[
+            ("RUST_LOG", "warn,probelight::vk::swapchain=debug"),
+            ("PROBELIGHT_TEST_LOSE_SURFACE", "3"),
+        ],
+    );
+    assert!(
+        stderr.contains("the window's surface was lost"),
+        "no recovery: {stderr}"
+    );
+    assert_eq!(
+        stderr.matches("swapchain: ").count(),
+        2,
+        "one swapchain before the loss, one after: {stderr}"
+    );
+    assert!(
+        stderr.contains("view: 5 frames"),
+        "no frame report: {stderr}"
+    );
+}
+
 #[test]
 fn three_frames_in_a_virtual_window() {
     if !on_path("xvfb-run") {

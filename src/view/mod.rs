@@ -266,6 +266,9 @@ impl App {
     fn draw(&mut self) -> Result<Drawn> {
         self.reload_changed_shaders();
         let overlay_frame = self.run_overlay()?;
+        if self.target.as_ref().is_some_and(|t| t.swapchain.is_lost()) {
+            self.recover_surface()?;
+        }
         let Some(target) = self.target.as_mut() else {
             return Ok(Drawn::Hidden);
         };
@@ -346,7 +349,7 @@ impl App {
         let frame_slot = self.slots.slot(slot);
         let index = match target.swapchain.acquire(frame_slot.acquired)? {
             Acquired::Image(index) => index,
-            Acquired::OutOfDate => return Ok(Drawn::Retry),
+            Acquired::OutOfDate | Acquired::SurfaceLost => return Ok(Drawn::Retry),
         };
         ensure_shadow_cache(
             ctx,

@@ -81,13 +81,32 @@ impl App {
         }
     }
 
-    pub(super) fn open_window(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {
-        let attributes = Window::default_attributes()
-            .with_title("probelight")
-            .with_inner_size(PhysicalSize::new(self.settings.width, self.settings.height));
-        let window = event_loop
-            .create_window(attributes)
-            .context("cannot create the window")?;
+    /// After the surface was lost: the old swapchain and surface destroyed (the device idle),
+    /// a new surface of the same window and a new swapchain. Frames go on as after a resize.
+    pub(super) fn recover_surface(&mut self) -> Result<()> {
+        let Some(WindowTarget {
+            mut swapchain,
+            surface,
+            window,
+        }) = self.target.take()
+        else {
+            return Ok(());
+        };
+        let ctx = &self.renderer.ctx;
+        swapchain.destroy(ctx);
+        surface.destroy();
+        let (surface, swapchain) = self.present_into(&window)?;
+        log::warn!("the window's surface was lost: presenting into a new one");
+        self.target = Some(WindowTarget {
+            swapchain,
+            surface,
+            window,
+        });
+        Ok(())
+    }
+
+    /// A surface of `window` and its swapchain.
+    fn present_into(&self, window: &Window) -> Result<(Surface, Swapchain)> {
         let handle = window
             .window_handle()
             .map_err(|e| anyhow!("no window handle: {e}"))?
@@ -97,13 +116,24 @@ impl App {
         // the event loop still holds the display connection.
         let surface = unsafe { Surface::new(ctx, self.display, handle)? };
         let extent = extent_of(window.inner_size());
-        let mut swapchain = match Swapchain::new(ctx, &surface, extent, self.vsync) {
-            Ok(swapchain) => swapchain,
+        match Swapchain::new(ctx, &surface, extent, self.vsync) {
+            Ok(swapchain) => Ok((surface, swapchain)),
             Err(e) => {
                 surface.destroy();
-                return Err(e);
+                Err(e)
             }
-        };
+        }
+    }
+
+    pub(super) fn open_window(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {
+        let attributes = Window::default_attributes()
+            .with_title("probelight")
+            .with_inner_size(PhysicalSize::new(self.settings.width, self.settings.height));
+        let window = event_loop
+            .create_window(attributes)
+            .context("cannot create the window")?;
+        let (surface, mut swapchain) = self.present_into(&window)?;
+        let ctx = &self.renderer.ctx;
         match Overlay::new(ctx, &window, self.overlay_at_start) {
             Ok(overlay) => self.overlay = Some(overlay),
             Err(e) => {

@@ -74,6 +74,27 @@ pub enum Acquired {
     /// The swapchain no longer matches the surface (resized): it is now stale; rebuild it and
     /// try again.
     OutOfDate,
+    /// The surface is gone (`VK_ERROR_SURFACE_LOST_KHR`): make a new surface of the window
+    /// and a new swapchain, and try again.
+    SurfaceLost,
+}
+
+/// `PROBELIGHT_TEST_LOSE_SURFACE=N` (debug builds): the N-th acquisition of the process
+/// reports a lost surface once, for the test of the recovery (`tests/view.rs`); a real loss
+/// cannot be provoked on a virtual display.
+fn simulate_surface_loss() -> bool {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    static ACQUISITIONS: AtomicU32 = AtomicU32::new(0);
+    if !cfg!(debug_assertions) {
+        return false;
+    }
+    let Some(at) = std::env::var("PROBELIGHT_TEST_LOSE_SURFACE")
+        .ok()
+        .and_then(|v| v.parse::<u32>().ok())
+    else {
+        return false;
+    };
+    ACQUISITIONS.fetch_add(1, Ordering::Relaxed) + 1 == at
 }
 
 /// The swapchain of a [`Surface`] and its images.
@@ -89,6 +110,8 @@ pub struct Swapchain {
     vsync: bool,
     /// See [`Swapchain::is_stale`].
     stale: bool,
+    /// See [`Swapchain::is_lost`].
+    lost: bool,
 }
 
 impl Swapchain {
@@ -111,6 +134,7 @@ impl Swapchain {
             present_mode: vk::PresentModeKHR::FIFO,
             vsync,
             stale: true,
+            lost: false,
         };
         if let Err(e) = swapchain.rebuild(ctx, surface, extent) {
             swapchain.destroy(ctx);
@@ -123,6 +147,12 @@ impl Swapchain {
     /// out of date, or the surface had no area at the last rebuild.
     pub fn is_stale(&self) -> bool {
         self.stale
+    }
+
+    /// Whether acquiring or presenting reported the surface lost: the window needs a new
+    /// surface and swapchain (`view::window`).
+    pub fn is_lost(&self) -> bool {
+        self.lost
     }
 
     /// Replaces the swapchain with one of the surface's current size (after a resize or an
@@ -224,6 +254,10 @@ impl Swapchain {
     /// The next image's index (waiting at most ten seconds for one); `acquired` is signalled
     /// when the image may be written.
     pub fn acquire(&mut self, acquired: vk::Semaphore) -> Result<Acquired> {
+        if simulate_surface_loss() {
+            self.lost = true;
+            return Ok(Acquired::SurfaceLost);
+        }
         let result = unsafe {
             self.loader.acquire_next_image(
                 self.swapchain,
@@ -240,6 +274,10 @@ impl Swapchain {
             Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => {
                 self.stale = true;
                 return Ok(Acquired::OutOfDate);
+            }
+            Err(vk::Result::ERROR_SURFACE_LOST_KHR) => {
+                self.lost = true;
+                return Ok(Acquired::SurfaceLost);
             }
             Err(vk::Result::TIMEOUT | vk::Result::NOT_READY) => {
                 bail!("the window system handed out no swapchain image for 10 s")
@@ -262,6 +300,7 @@ impl Swapchain {
         match unsafe { self.loader.queue_present(ctx.queue, &info) } {
             Ok(suboptimal) => self.stale |= suboptimal,
             Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => self.stale = true,
+            Err(vk::Result::ERROR_SURFACE_LOST_KHR) => self.lost = true,
             Err(e) => bail!("vkQueuePresentKHR failed: {e}"),
         }
         Ok(())
