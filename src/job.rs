@@ -94,7 +94,10 @@ pub struct Overrides {
     pub auto_exposure: bool,
     /// Darken the image toward the corners, C (1 - S r^2) with r = 1 at a corner (0..1;
     /// default 0: no vignette pass).
-    #[cfg_attr(feature = "cli", arg(long, value_name = "S"))]
+    #[cfg_attr(
+        feature = "cli",
+        arg(long, value_name = "S", allow_negative_numbers = true)
+    )]
     pub vignette: Option<f32>,
     /// Switch glow off (its passes are then not in the graph).
     #[cfg_attr(feature = "cli", arg(long = "no-glow"))]
@@ -184,6 +187,9 @@ impl Overrides {
             r.glow_levels = v;
         }
         if let Some(v) = self.vignette {
+            if !(0.0..=1.0).contains(&v) {
+                anyhow::bail!("--vignette: expected a strength in [0, 1], got {v}");
+            }
             r.vignette = v;
         }
         if self.auto_exposure {

@@ -261,6 +261,13 @@ fn bad_values_of_the_speed_options() {
         "--shadow-filter",
         &out,
     );
+    for strength in ["-0.5", "nan", "2"] {
+        fails(
+            &["render", "--vignette", strength, "--out", out_arg],
+            "--vignette",
+            &out,
+        );
+    }
     for bias in ["-1", "nan", "17"] {
         fails(
             &["render", "--shadow-bias", bias, "--out", out_arg],

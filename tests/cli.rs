@@ -407,15 +407,22 @@ fn bench_quick_writes_its_csv() {
     assert!(text.lines().count() > 2, "{text}");
 }
 
-/// `bench --limits --quick`: the widest map the device holds lights the built-in scene into a
-/// finite image (the full run adds the largest map the loader accepts: a benchmark, minutes).
+/// `bench --limits --quick`: the widest map the device holds lights the built-in scene (the
+/// command fails on a non-finite image; the full run adds the largest map the loader accepts:
+/// a benchmark, minutes). One row, every column filled.
 #[test]
 fn bench_limits_renders_the_widest_map() {
     let stdout = succeeds(&["bench", "--limits", "--quick"]);
-    let row: Vec<&str> = stdout.lines().nth(1).expect("a row").split(',').collect();
-    assert_eq!(row[0], "widest map", "{stdout}");
-    assert!(row[1].parse::<u32>().unwrap() >= 4096, "{stdout}");
-    assert_eq!(row.last(), Some(&"true"), "{stdout}");
+    let lines: Vec<&str> = stdout.lines().collect();
+    assert_eq!(lines.len(), 2, "{stdout}");
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let row: Vec<&str> = lines[1].split(',').collect();
+    assert_eq!(row.len(), header.len(), "{stdout}");
+    assert_eq!((row[0], row[2]), ("widest map", "8"), "{stdout}");
+    assert!(
+        row[3..].iter().all(|v| v.parse::<f64>().is_ok()),
+        "{stdout}"
+    );
 }
 
 /// `bench --interactive` times a full frame, a camera-only frame and an exposure-only frame

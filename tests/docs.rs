@@ -48,6 +48,9 @@ fn adding_a_pass_shows_the_vignette_as_it_is_in_the_tree() {
     let passes = read("src/passes/mod.rs");
     for line in blocks[2].lines() {
         let code = line.split("//").next().unwrap().trim();
+        if code.is_empty() {
+            continue;
+        }
         assert!(
             passes.lines().any(|l| l.trim() == code),
             "step 3: src/passes/mod.rs has no line `{code}`"

@@ -49,15 +49,14 @@ fn a_shader_reload_rebuilds_what_changed_and_an_error_keeps_the_pipelines() {
     append(&copy.join("tonemap.frag"), "// an edit\n");
     assert_eq!(r.reload_shaders(&copy).unwrap(), 2);
     assert_eq!(r.pipeline_count(), count);
-    // An include is part of the files that include it (the post passes: tone mapping's two
-    // pipelines, the vignette's, the resolve's and the glow's), not of the others.
+    // An include is part of the files that include it: post.glsl of the accumulation's,
+    // the glow composite's, the resolve's three, tone mapping's two and the vignette's.
     append(&copy.join("include/post.glsl"), "// an edit\n");
-    let rebuilt = r.reload_shaders(&copy).unwrap();
-    assert!(
-        (4..count).contains(&rebuilt),
-        "{rebuilt} of {count} pipelines rebuilt after an edit of post.glsl"
-    );
+    assert_eq!(r.reload_shaders(&copy).unwrap(), 8);
 
+    // The vignette is built anew before tone mapping fails: the failed reload destroys it
+    // and keeps every pipeline in use.
+    append(&copy.join("vignette.frag"), "// another edit\n");
     append(&copy.join("tonemap.frag"), "not glsl\n");
     let error = format!("{:#}", r.reload_shaders(&copy).unwrap_err());
     assert!(error.contains("tonemap.frag:"), "{error}");

@@ -280,7 +280,6 @@ fn supersampling_beyond_the_device_limit_is_refused_by_name() {
     );
 }
 
-/// The LDR image is `1 - exp(-E * C)`, sRGB-encoded, to one 8-bit step, from E = 1e-4 to 1e4.
 /// The vignette (`--vignette S`, the pass of `docs/adding-a-pass.md`) scales each pixel of the
 /// image entering tone mapping by `1 - S r^2`, r = 1 at a corner; at S = 0 it is not in the graph.
 #[test]
@@ -324,6 +323,7 @@ fn vignette_darkens_toward_the_corners_by_its_formula() {
     }
 }
 
+/// The LDR image is `1 - exp(-E * C)`, sRGB-encoded, to one 8-bit step, from E = 1e-4 to 1e4.
 #[test]
 fn tone_mapping_matches_the_exposure_function() {
     let r = renderer();

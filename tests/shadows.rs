@@ -84,8 +84,9 @@ glow = false
     );
     let (acne, _) = common::bad_pixels(&unbiased, &unshadowed, tol);
     let pixels = unshadowed.width * unshadowed.height;
+    // Measured: 7,296 of 9,216 pixels (79%).
     assert!(
-        acne * 20 > pixels,
+        acne * 2 > pixels,
         "without the bias only {acne} of {pixels} pixels show acne: the test no longer sees what the bias prevents"
     );
 }

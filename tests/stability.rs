@@ -122,7 +122,7 @@ fn assert_finite(what: &str, image: &Image) {
 
 /// Every pathological map renders a finite, non-negative HDR image in each configuration that
 /// reads the scene's HDR target differently (raw, resolved, glowing, many blended batches), and
-/// the exposure extremes tone-map it to all-dark and all-bright LDR images.
+/// the exposure extremes (1e-4, 1e4) tone-map it pixel by pixel as `1 - exp(-E c)` says.
 #[test]
 fn pathological_maps_render_finite() {
     let r = renderer();

@@ -483,9 +483,9 @@ fn a_still_view_refines_and_a_moving_one_keeps_its_shadow_maps() {
 }
 
 /// Edits a copy of the shaders while a window runs on it: a valid edit rebuilds the pipelines
-/// that use the file,
-/// a broken one is reported with its file and line while the last good pipelines keep
-/// running (the window goes on and quits cleanly). `$0` is the binary, `$1` the copy.
+/// that use the file, a broken one is reported with its file and line while the last good
+/// pipelines keep running (the window goes on and quits cleanly). `$0` is the binary, `$1` the
+/// copy.
 const SHADER_EDITS_START: &str = r#"PROBELIGHT_SHADER_DIR="$1" timeout 120 "$0" view --width 64 --height 48 --lights 4 --shadow-res 256 --accumulate 1 & pid=$!"#;
 const SHADER_EDITS: &str = r#"
 sleep 1

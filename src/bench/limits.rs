@@ -3,8 +3,9 @@
 //! largest the loader accepts at that width (`env::MAX_PIXELS` texels: 16384 x 4096 on
 //! lavapipe, 768 MiB of RGB floats), each with one texel a million times brighter than the
 //! rest, lighting the built-in scene: how long loading and light extraction, the upload and
-//! the frame take, how much memory they need, and whether the image stays finite. The
-//! validation layer must stay silent.
+//! the frame take and how much memory they need (the peak resident memory, and the device
+//! memory in use after the frame, the scene still uploaded). The image must stay finite and
+//! the validation layer silent, else the benchmark fails.
 
 use std::time::Instant;
 
@@ -29,7 +30,7 @@ pub(super) fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
     std::fs::create_dir_all(&dir)?;
     let mut rows = vec![
         "case,width,height,prepare_ms,upload_ms,frame_wall_ms,gpu_ms,peak_resident_mib,\
-         device_mib,finite"
+         device_mib"
             .to_owned(),
     ];
     let result = cases.iter().try_for_each(|&(case, w, h)| {
@@ -76,12 +77,13 @@ fn measure(
         .iter()
         .flatten()
         .all(|v| v.is_finite() && *v >= 0.0);
+    // A benchmark that fails: the image must stay finite at the limits.
     if !finite {
         bail!("{case} ({w}x{h}): the frame has non-finite or negative values");
     }
     let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
     Ok(format!(
-        "{case},{w},{h},{:.0},{:.0},{:.0},{:.1},{},{},{finite}",
+        "{case},{w},{h},{:.0},{:.0},{:.0},{:.1},{},{}",
         ms(prepared),
         ms(uploaded - prepared),
         rendered.timings.wall_ms,

@@ -394,10 +394,9 @@ pub fn declare(
     } = declare_shaded(renderer, scene, settings, caches);
     let bindings = scene.bindings(renderer);
     // Resolve, glow, vignette and tone mapping sanitise what they read (NaN -> 0, +Inf ->
-    // HDR_MAX). When
-    // none of them reads the scene's image, a 1:1 box filter guards the EXR: blending many
-    // light batches into fp16 can overflow to +Inf on drivers that do not saturate. It also
-    // turns a running mean (fp32) into the HDR format the readback decodes.
+    // HDR_MAX). When none of them reads the scene's image, a 1:1 box filter guards the EXR:
+    // blending many light batches into fp16 can overflow to +Inf on drivers that do not
+    // saturate. It also turns a running mean (fp32) into the HDR format the readback decodes.
     let unguarded = settings.ssaa == 1 || mean_import.is_some();
     let post = settings.glow.is_some() || settings.vignette.is_some();
     let hdr = if settings.output == Output::Hdr && unguarded && !post {

@@ -4,7 +4,8 @@
 //! same inputs to place barriers; the callback must push them as descriptors in that order.
 //! [`BoundPass`] makes that one list: every `sample`, `uniform`, `storage` or `texture` call
 //! declares the access (for graph images) and appends the descriptor for the next binding, and
-//! the callback receives the descriptors resolved to this frame's images. In debug builds the
+//! the callback receives the descriptors resolved to this frame's images (with a null
+//! placeholder for a `texture_per_draw` binding, which it fills before each draw). In debug builds the
 //! list is checked against the bindings reflected from the pipeline's shaders
 //! ([`crate::vk::binding::BindingLayout::check`]), and a lookup of an image the pass did not
 //! declare panics ([`RecordCtx`]), both naming the pass.
@@ -112,6 +113,12 @@ impl<'g> BoundPass<'g> {
     #[track_caller]
     pub fn color(&mut self, image: ImageHandle, load: LoadOp) -> ImageHandle {
         self.pass.write_color(image, load)
+    }
+
+    /// Renders into `image` as the depth attachment; returns its new version.
+    #[track_caller]
+    pub fn depth(&mut self, image: ImageHandle, load: LoadOp) -> ImageHandle {
+        self.pass.write_depth(image, load)
     }
 
     /// The graph's pass builder, for accesses that bind nothing (depth attachments).

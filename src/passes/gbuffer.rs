@@ -146,7 +146,7 @@ impl GBufferPass {
         let normal_roughness = pass.color(normal, clear);
         let reflection = pass.color(reflection, clear);
         let position = position.map(|p| pass.color(p, clear));
-        let depth = (pass.graph_pass()).write_depth(depth, LoadOp::Clear(ClearValue::Depth(1.0)));
+        let depth = pass.depth(depth, LoadOp::Clear(ClearValue::Depth(1.0)));
         let pipeline = match layout {
             GBufferLayout::Lean => self.lean,
             GBufferLayout::Paper => self.paper,

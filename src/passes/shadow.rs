@@ -79,7 +79,7 @@ impl ShadowPass {
     ) -> ImageHandle {
         let mut pass = BoundPass::graphics(graph, name);
         pass.storage(bindings.shadow_maps);
-        let array = (pass.graph_pass()).write_depth(array, LoadOp::Clear(ClearValue::Depth(1.0)));
+        let array = pass.depth(array, LoadOp::Clear(ClearValue::Depth(1.0)));
         let pipeline = self.pipeline;
         let casters: Vec<MeshDraw> = meshes.iter().copied().filter(|m| m.casts_shadow).collect();
         let bias = bindings.shadow_bias;

@@ -115,7 +115,10 @@ impl Renderer {
                 return Err(e);
             }
         };
-        unsafe { self.ctx.device.device_wait_idle()? };
+        if let Err(e) = unsafe { self.ctx.device.device_wait_idle() } {
+            pipelines.abandon_reload(&self.ctx);
+            return Err(e.into());
+        }
         let old = std::mem::replace(&mut self.pipelines, pipelines);
         let rebuilt = self.pipelines.finish_reload(&self.ctx, old);
         self.passes = passes;

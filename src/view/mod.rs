@@ -265,6 +265,8 @@ impl App {
     /// Renders and presents one frame, if the window can show one.
     fn draw(&mut self) -> Result<Drawn> {
         self.reload_changed_shaders();
+        let completed = self.slots.collect_completed(&self.renderer.ctx)?;
+        self.stats.push(completed);
         let overlay_frame = self.run_overlay()?;
         if self.target.as_ref().is_some_and(|t| t.swapchain.is_lost()) {
             self.recover_surface()?;
@@ -293,9 +295,7 @@ impl App {
         let started = Instant::now();
         // The next frame slot: its last frame completed; its times arrive now.
         let (slot, completed) = self.slots.next_slot(ctx)?;
-        if let Some(timings) = completed {
-            self.stats.timings.push((timings.wall_ms, timings));
-        }
+        self.stats.push(completed);
         if self.scene.is_none() {
             self.scene = Some(self.job.upload(&self.renderer, &self.settings)?);
         }

@@ -10,6 +10,7 @@ use crate::passes::debug_view::DebugView;
 use crate::passes::gbuffer::GBufferLayout;
 use crate::passes::glow::MAX_GLOW_LEVELS;
 use crate::renderer::ShadowMapSummary;
+use crate::scene::MAX_SHADOW_BIAS;
 use crate::vk::FrameTimings;
 
 /// Frames the pass-time chart spans.
@@ -344,7 +345,10 @@ fn light_controls(ui: &mut Ui, c: &mut Controls) {
     ui.checkbox(&mut c.shadows, "shadows");
     ui.checkbox(&mut c.shadow_lod, "shadow level of detail");
     ui.checkbox(&mut c.shadow_moments, "pre-filtered shadow maps (moments)");
-    ui.add(egui::Slider::new(&mut c.shadow_bias, 0.0..=4.0).text("shadow bias (0: acne)"));
+    // The whole range the scene file accepts: a slider clamps the value it shows.
+    ui.add(
+        egui::Slider::new(&mut c.shadow_bias, 0.0..=MAX_SHADOW_BIAS).text("shadow bias (0: acne)"),
+    );
     egui::ComboBox::from_label("shadow map size")
         .selected_text(c.shadow_resolution.to_string())
         .show_ui(ui, |ui| {

@@ -1,6 +1,7 @@
 //! Loading the scene again in the running window: R reloads it from disk (after editing the
 //! scene file or a map), and a file dropped on the window or picked in the overlay's file
-//! dialog (O) replaces the scene's environment map (.hdr, .exr) or its objects (.glb, .gltf). The job is prepared as from the command line; a
+//! dialog (O) replaces the scene's environment map (.hdr, .exr) or its objects (.glb,
+//! .gltf). The job is prepared as from the command line; a
 //! bad file is reported in the overlay and the log, and the view goes on with what it had.
 
 use std::path::Path;
@@ -83,8 +84,10 @@ impl App {
     }
 
     /// Prepares the job with `overrides` and, if that works, replaces the GPU scene with it
-    /// (uploaded by the next frame). The window's own settings (size, exposure, switches)
-    /// stay; the light-dependent ones follow the new scene.
+    /// (uploaded by the next frame). The window's own settings (size, exposure, glow,
+    /// vignette, SSAA and the other frame switches) stay; the light-dependent ones follow the
+    /// new scene, and the scene file's keys the overlay edits in the job (reflection, shadow
+    /// level of detail, shadow bias) are the file's again.
     fn reload(&mut self, overrides: Overrides) -> Result<()> {
         let job = Job::prepare(self.scene_path.as_deref(), &overrides)?;
         let fresh = job.settings(Output::Ldr)?;

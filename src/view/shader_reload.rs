@@ -1,7 +1,8 @@
 //! Shader hot reload: saving a file in the shader folder wakes the window (an event-loop user
-//! event), whose next frame compiles the folder's shaders and rebuilds the pipelines whose
-//! SPIR-V changed ([`Renderer::reload_shaders`]). A compile error (file:line) is shown in the overlay and
-//! logged, and the last good pipelines keep running.
+//! event), whose next frame compiles the changed shaders and rebuilds the pipelines whose
+//! SPIR-V changed ([`Renderer::reload_shaders`]); kept shadow maps and the still view's mean
+//! start over. A compile error (file:line) is shown in the overlay and logged, and the last
+//! good pipelines keep running.
 //!
 //! [`Renderer::reload_shaders`]: crate::renderer::Renderer::reload_shaders
 
@@ -94,8 +95,13 @@ impl App {
                     self.renderer.pipeline_count()
                 );
                 self.shader_error = None;
-                if let Some(mean) = self.mean.as_mut().filter(|_| rebuilt > 0) {
-                    mean.restart();
+                if rebuilt > 0 {
+                    // Kept shadow maps and the still view's mean are of the old shaders: the
+                    // lights go up again (a new shadow generation), the mean starts over.
+                    self.lights_stale = true;
+                    if let Some(mean) = self.mean.as_mut() {
+                        mean.restart();
+                    }
                 }
             }
             Err(e) => {

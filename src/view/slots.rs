@@ -97,6 +97,25 @@ impl FrameSlots {
         Ok((index, slot.executor.completed(ctx)))
     }
 
+    /// The times of the frames in flight that have completed by now, oldest first, without
+    /// waiting: the overlay shows a frame's pass times once it is done, not only once its slot
+    /// is reused two frames later.
+    pub fn collect_completed(&mut self, ctx: &Context) -> Result<Vec<FrameTimings>> {
+        let count = self.slots.len();
+        let mut times = Vec::new();
+        // From the oldest submission on; one queue completes them in order.
+        for k in 0..count {
+            let slot = &mut self.slots[(self.next + k) % count];
+            let done = unsafe { ctx.device.get_fence_status(slot.done) }
+                .context("polling a frame in flight (device lost?)")?;
+            if !done {
+                break;
+            }
+            times.extend(slot.executor.completed(ctx));
+        }
+        Ok(times)
+    }
+
     pub fn slot(&mut self, index: usize) -> &mut FrameSlot {
         &mut self.slots[index]
     }

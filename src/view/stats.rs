@@ -13,6 +13,12 @@ pub struct FrameStats {
 }
 
 impl FrameStats {
+    /// Adds the times of completed frames, oldest first.
+    pub fn push(&mut self, completed: impl IntoIterator<Item = crate::vk::FrameTimings>) {
+        self.timings
+            .extend(completed.into_iter().map(|t| (t.wall_ms, t)));
+    }
+
     pub fn mean_ms(&self) -> Option<f64> {
         (self.frames > 0).then(|| self.total_ms / self.frames as f64)
     }

@@ -29,10 +29,7 @@ impl App {
         // The frames in flight complete first; after an error only the device is waited for.
         if self.error.is_none() {
             match self.slots.finish(ctx) {
-                Ok(times) => self
-                    .stats
-                    .timings
-                    .extend(times.into_iter().map(|t| (t.wall_ms, t))),
+                Ok(times) => self.stats.push(times),
                 Err(e) => self.error = Some(e),
             }
         }

@@ -236,7 +236,11 @@ mod tests {
         expected = "pipeline 'gbuffer': binding 1: the pass binds a null COMBINED_IMAGE_SAMPLER"
     )]
     fn a_per_draw_binding_left_unfilled_names_the_binding() {
-        let layout = BindingLayout::new("gbuffer", &[vk::DescriptorType::UNIFORM_BUFFER]).unwrap();
+        let types = [
+            vk::DescriptorType::UNIFORM_BUFFER,
+            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+        ];
+        let layout = BindingLayout::new("gbuffer", &types).unwrap();
         let buffer = vk::Handle::from_raw(1);
         layout.check_not_null(&[
             Descriptor::Uniform(buffer),

@@ -110,9 +110,9 @@ pub struct Pipelines {
     /// During a shader reload: the SPIR-V in use, taken over for files whose source is
     /// unchanged (compiling every file costs 1.5 s here; one file a tenth of that).
     spirv_in_use: HashMap<String, Compiled>,
-    /// During a shader reload ([`Pipelines::reloading`]): the pipelines in use, which are
-    /// taken over where their description and SPIR-V are unchanged instead of being built
-    /// again (on lavapipe a build compiles the shaders to machine code: the expensive part).
+    /// During a shader reload ([`Pipelines::reloading`]): the pipelines in use that were not
+    /// taken over (yet). Those whose description and SPIR-V are unchanged are taken over
+    /// instead of being built again; what is left is replaced.
     in_use: Vec<Built>,
 }
 
@@ -131,6 +131,9 @@ struct Built {
     key: String,
     stages: Stages,
     pipeline: Pipeline,
+    /// During a reload: taken over from the set in use (which still owns it until the reload
+    /// is finished).
+    taken_over: bool,
 }
 
 impl Pipelines {
@@ -163,43 +166,49 @@ impl Pipelines {
             vertex: self.spirv(desc.vertex_shader)?,
             fragment: desc.fragment_shader.map(|f| self.spirv(f)).transpose()?,
         };
+        // A pipeline in use with the same description and SPIR-V is taken over: it leaves
+        // `in_use`, so what is left there at the end is what the reload replaced.
         let unchanged = self
             .in_use
             .iter()
-            .find(|b| b.key == key && b.stages == stages);
-        let pipeline = match unchanged {
-            Some(built) => built.pipeline,
-            None => build(ctx, desc, &stages)?,
+            .position(|b| b.key == key && b.stages == stages);
+        let (pipeline, taken_over) = match unchanged {
+            Some(index) => (self.in_use.swap_remove(index).pipeline, true),
+            None => (build(ctx, desc, &stages)?, false),
         };
         self.built.push(Built {
             key,
             stages,
             pipeline,
+            taken_over,
         });
         Ok(pipeline)
     }
 
-    /// After a reload that built every pass: destroys the pipelines of `old` (the set in use
-    /// until now) that were not taken over (the GPU must be done with them). Returns how many
-    /// pipelines the reload built anew.
+    /// After a reload that built every pass, which replaces `old` (the set in use until now):
+    /// destroys the pipelines of `old` that were not taken over (the GPU must be done with
+    /// them). Returns how many pipelines the reload built anew.
     pub fn finish_reload(&mut self, ctx: &Context, mut old: Pipelines) -> usize {
-        let kept = std::mem::take(&mut self.in_use);
+        // `old` owned nothing that is not either taken over (now owned here) or replaced.
+        old.built.clear();
+        let mut replaced = Pipelines {
+            built: std::mem::take(&mut self.in_use),
+            ..Pipelines::default()
+        };
+        replaced.destroy(ctx);
         self.spirv_in_use.clear();
-        let rebuilt = self
-            .built
-            .iter()
-            .filter(|b| !Built::among(b, &kept))
-            .count();
-        old.built.retain(|b| !Built::among(b, &self.built));
-        old.destroy(ctx);
+        let rebuilt = self.built.iter().filter(|b| !b.taken_over).count();
+        for built in &mut self.built {
+            built.taken_over = false;
+        }
         rebuilt
     }
 
     /// After a reload that failed: destroys what it built anew and leaves the pipelines in use
-    /// to their owner.
+    /// (also those it had taken over) to their owner.
     pub fn abandon_reload(mut self, ctx: &Context) {
-        let in_use = std::mem::take(&mut self.in_use);
-        self.built.retain(|b| !Built::among(b, &in_use));
+        self.in_use.clear();
+        self.built.retain(|b| !b.taken_over);
         self.destroy(ctx);
     }
 
@@ -240,6 +249,10 @@ impl Pipelines {
 
     /// Destroys every pipeline (the GPU must be done with them).
     pub fn destroy(&mut self, ctx: &Context) {
+        debug_assert!(
+            self.in_use.is_empty(),
+            "a reload's pipelines destroyed before the reload was finished or abandoned"
+        );
         for Built { pipeline: p, .. } in self.built.drain(..) {
             unsafe {
                 ctx.device.destroy_pipeline(p.pipeline, None);
@@ -281,13 +294,6 @@ impl Stages {
 
 /// Builds the pipeline of `desc`, its layout reflected from its shaders; on failure, destroys
 /// what it had created.
-impl Built {
-    fn among(&self, set: &[Built]) -> bool {
-        set.iter()
-            .any(|b| b.pipeline.pipeline == self.pipeline.pipeline)
-    }
-}
-
 fn build(ctx: &Context, desc: &PipelineDesc, stages: &Stages) -> Result<Pipeline> {
     let layout_bindings = stages.layout(desc)?;
     let types: Vec<_> = layout_bindings.iter().map(|(ty, _)| *ty).collect();

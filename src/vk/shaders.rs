@@ -34,24 +34,36 @@ pub fn source_dir(dir: Option<&Path>) -> Option<PathBuf> {
 }
 
 /// A hash of what shader file `name` in `dir` is compiled from: its text and that of every
-/// file under `dir/include` (so an include's edit recompiles every shader). Equal hashes,
-/// equal SPIR-V: a reload compiles only the files that changed.
+/// file under `dir/include` (so an include's edit recompiles every shader). An unchanged hash
+/// means unchanged source: a reload compiles only the files that changed.
 pub fn source_hash(name: &str, dir: &Path) -> Result<u64> {
     use std::hash::{Hash, Hasher};
-    let read = |path: &Path| std::fs::read(path).map_err(|e| anyhow!("{}: {e}", path.display()));
     let mut hasher = std::hash::DefaultHasher::new();
     read(&dir.join(name))?.hash(&mut hasher);
-    let include = dir.join("include");
-    let mut includes: Vec<PathBuf> = match std::fs::read_dir(&include) {
-        Ok(entries) => entries.filter_map(|e| e.ok().map(|e| e.path())).collect(),
-        Err(_) => Vec::new(),
-    };
+    let mut includes = Vec::new();
+    files_under(&dir.join("include"), &mut includes);
     includes.sort();
-    for path in includes.iter().filter(|p| p.is_file()) {
-        path.file_name().hash(&mut hasher);
+    for path in &includes {
+        path.hash(&mut hasher);
         read(path)?.hash(&mut hasher);
     }
     Ok(hasher.finish())
+}
+
+fn read(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|e| anyhow!("{}: {e}", path.display()))
+}
+
+/// Every file below `dir`, in any order (nothing where it cannot be read).
+fn files_under(dir: &Path, files: &mut Vec<PathBuf>) {
+    for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let path = entry.path();
+        if path.is_dir() {
+            files_under(&path, files);
+        } else {
+            files.push(path);
+        }
+    }
 }
 
 /// A shader module of the SPIR-V `words` of shader file `name`.
