@@ -1,8 +1,11 @@
 //! `probelight view` through the real binary: frames in a window on a virtual X display (Xvfb)
-//! with the validation layer on, a session driven by synthetic input (xdotool), and a clean
+//! with the validation layer on, a session driven by synthetic input (xdotool), a file
+//! dragged onto the window (an XDND source of the test's own, `view/xdnd.rs`), and a clean
 //! one-line failure without a display.
 
 mod common;
+#[path = "view/xdnd.rs"]
+mod xdnd;
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -606,4 +609,98 @@ fn o_opens_a_file_dialog_that_loads_the_picked_map() {
     };
     assert!(stderr.contains("scene loaded"), "{stderr}");
     assert!(stderr.contains(" frames, "), "no frame report: {stderr}");
+}
+
+/// An Xvfb server on a display it picks itself, stopped when dropped.
+struct Xvfb {
+    server: std::process::Child,
+    display: String,
+}
+
+impl Xvfb {
+    fn start() -> Xvfb {
+        use std::io::BufRead;
+        let mut server = Command::new("Xvfb")
+            .args([
+                "-displayfd",
+                "1",
+                "-screen",
+                "0",
+                "640x480x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("start Xvfb");
+        let mut line = String::new();
+        let stdout = server.stdout.take().expect("Xvfb's stdout");
+        std::io::BufReader::new(stdout)
+            .read_line(&mut line)
+            .expect("Xvfb's display number");
+        Xvfb {
+            server,
+            display: format!(":{}", line.trim()),
+        }
+    }
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.server.kill();
+        let _ = self.server.wait();
+    }
+}
+
+/// A map dragged from another client onto the window and dropped (XDND, as a file manager
+/// does) replaces the environment: winit turns the drop into the file's path, and the view
+/// loads it as it loads R's and the file dialog's files.
+#[test]
+fn a_map_dropped_on_the_window_replaces_the_environment() {
+    if !on_path("Xvfb") {
+        common::missing_input("Xvfb (Debian package xvfb; tools/setup.sh)");
+        return;
+    }
+    let _one_at_a_time = XVFB.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let xvfb = Xvfb::start();
+    let dir = common::temp_dir("view-drop");
+    // A space in the name: the URI carries it percent-encoded.
+    let map = dir.join("dropped sky.exr");
+    std::fs::copy(common::repo().join("assets/studio.exr"), &map).unwrap();
+    let uri = format!("file://{}", map.display()).replace(' ', "%20");
+    let log_path = dir.join("view.log");
+    let mut view = validated(PROBELIGHT)
+        .args(["view", "--width", "96", "--height", "64", "--lights", "4"])
+        .args(["--shadow-res", "256", "--accumulate", "1"])
+        .env("DISPLAY", &xvfb.display)
+        .env("RUST_LOG", "warn,probelight::view=info")
+        .stderr(std::fs::File::create(&log_path).unwrap())
+        .spawn()
+        .expect("start probelight view");
+    let x = xdnd::Display::connect(&xvfb.display);
+    let window = x.find_window("probelight", std::time::Duration::from_secs(60));
+    let log = || std::fs::read_to_string(&log_path).unwrap_or_default();
+    let Some(window) = window else {
+        let _ = view.kill();
+        panic!("no probelight window: {}", log());
+    };
+    let accepted = x.drop_uri(window, &uri);
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while !log().contains("scene loaded") && std::time::Instant::now() < deadline {
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    }
+    x.close(window);
+    let status = view.wait().expect("wait for probelight view");
+    let log = log();
+    assert!(accepted, "the window did not accept the drop: {log}");
+    assert!(status.success(), "view failed ({status:?}): {log}");
+    assert!(
+        log.contains("scene loaded"),
+        "the dropped map was not loaded: {log}"
+    );
+    assert!(
+        !log.contains("vulkan validation"),
+        "validation messages: {log}"
+    );
 }
