@@ -15,7 +15,7 @@
 
 use glam::DVec3;
 
-use super::map::{luminance, EnvMap};
+use super::map::{direction_from_uv, luminance, EnvMap};
 
 /// Texels brighter than this many times the map's mean radiance get the exact GGX kernel.
 pub const BRIGHT_FACTOR: f64 = 16.0;
@@ -37,25 +37,37 @@ impl EnvMap {
         if bright.is_empty() {
             return chain;
         }
+        let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
         for (k, level) in chain.iter_mut().enumerate().skip(1) {
             let alpha = std::f64::consts::PI * (1u64 << k) as f64 / (2.0 * self.height as f64);
             let norm = lobe_integral(alpha);
-            for y in 0..level.height {
-                for x in 0..level.width {
-                    let r = level.texel_direction(x, y);
-                    let mut sum = [0.0f64; 3];
-                    for b in &bright {
-                        let w = ggx_lobe(r, b.dir, alpha);
-                        for (s, e) in sum.iter_mut().zip(b.energy) {
-                            *s += e * w;
+            let (width, height) = (level.width, level.height);
+            // Rows in parallel: texels x bright texels per level is most of an upload's time.
+            let rows_per_thread = height.div_ceil(threads).max(1);
+            let bright = &bright;
+            std::thread::scope(|scope| {
+                for (part, rows) in level.texels.chunks_mut(rows_per_thread * width).enumerate() {
+                    scope.spawn(move || {
+                        for (i, texel) in rows.iter_mut().enumerate() {
+                            let (x, y) = (i % width, part * rows_per_thread + i / width);
+                            let r = direction_from_uv(
+                                (x as f64 + 0.5) / width as f64,
+                                (y as f64 + 0.5) / height as f64,
+                            );
+                            let mut sum = [0.0f64; 3];
+                            for b in bright {
+                                let w = ggx_lobe(r, b.dir, alpha);
+                                for (s, e) in sum.iter_mut().zip(b.energy) {
+                                    *s += e * w;
+                                }
+                            }
+                            for (t, s) in texel.iter_mut().zip(sum) {
+                                *t += (s / norm) as f32;
+                            }
                         }
-                    }
-                    let t = &mut level.texels[y * level.width + x];
-                    for (t, s) in t.iter_mut().zip(sum) {
-                        *t += (s / norm) as f32;
-                    }
+                    });
                 }
-            }
+            });
         }
         chain
     }
@@ -105,10 +117,10 @@ fn ggx_lobe(r: DVec3, l: DVec3, alpha: f64) -> f64 {
     if cos_l <= 0.0 {
         return 0.0;
     }
-    let h = (r + l).normalize();
-    let cos_h = r.dot(h);
+    // (r.h)^2 with h = (r + l) / |r + l| and |r + l|^2 = 2 + 2 r.l: no square root.
+    let cos_h_squared = 0.5 * (1.0 + cos_l);
     let a2 = alpha * alpha;
-    let d = cos_h * cos_h * (a2 - 1.0) + 1.0;
+    let d = cos_h_squared * (a2 - 1.0) + 1.0;
     a2 / (std::f64::consts::PI * d * d) * cos_l
 }
 
