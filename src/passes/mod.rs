@@ -23,7 +23,8 @@ pub mod vignette;
 use anyhow::Result;
 use ash::vk;
 
-use crate::vk::pipeline::{Pipeline, PipelineDesc, Pipelines};
+use crate::vk::pipeline::{Pipeline, PipelineDesc};
+use crate::vk::pipelines::Pipelines;
 use crate::vk::Context;
 
 /// What a pass's `new` builds its pipelines with.

@@ -8,7 +8,7 @@ use anyhow::Result;
 use ash::vk;
 
 use crate::passes::{formats, PassSetup, Passes, Samplers};
-use crate::vk::pipeline::Pipelines;
+use crate::vk::pipelines::Pipelines;
 use crate::vk::{Context, ContextOptions, Image};
 
 mod gpu_lights;

@@ -9,7 +9,7 @@
 //!
 //! 1. **Ownership.** Every handle is created by one owner ([`Context`] for the device, queue,
 //!    command pool and allocator; [`memory::Buffer`] and [`memory::Image`] for theirs;
-//!    `pipeline::Pipelines` for pipelines, layouts and shader modules; the [`Executor`] for
+//!    `pipelines::Pipelines` for pipelines, layouts and shader modules; the [`Executor`] for
 //!    transient images, their memory and its query pools; the window's frame slots for their
 //!    command buffers, fences and semaphores) and destroyed by it exactly once, children before
 //!    their parent, after the device is done with them (`device_wait_idle` or the owning
@@ -36,6 +36,7 @@ pub mod device_info;
 pub mod executor;
 pub mod memory;
 pub mod pipeline;
+pub mod pipelines;
 pub mod reflect;
 pub mod shader_compiler;
 pub mod shaders;
