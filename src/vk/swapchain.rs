@@ -84,14 +84,17 @@ pub enum Acquired {
 /// cannot be provoked on a virtual display.
 fn simulate_surface_loss() -> bool {
     use std::sync::atomic::{AtomicU32, Ordering};
+    use std::sync::OnceLock;
     static ACQUISITIONS: AtomicU32 = AtomicU32::new(0);
-    if !cfg!(debug_assertions) {
-        return false;
-    }
-    let Some(at) = std::env::var("PROBELIGHT_TEST_LOSE_SURFACE")
-        .ok()
-        .and_then(|v| v.parse::<u32>().ok())
-    else {
+    // Read once, not at every frame's acquisition.
+    static LOSE_AT: OnceLock<Option<u32>> = OnceLock::new();
+    let lose_at = LOSE_AT.get_or_init(|| {
+        std::env::var("PROBELIGHT_TEST_LOSE_SURFACE")
+            .ok()
+            .and_then(|v| v.parse::<u32>().ok())
+            .filter(|_| cfg!(debug_assertions))
+    });
+    let Some(at) = *lose_at else {
         return false;
     };
     ACQUISITIONS.fetch_add(1, Ordering::Relaxed) + 1 == at
