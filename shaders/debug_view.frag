@@ -1,6 +1,7 @@
 #version 460
 // A debug view in place of the tone-mapped image: one G-buffer target (the paper's Figure 3),
-// one shadow map or one glow level, made visible. Background pixels (no geometry) are black.
+// one shadow map, one glow level or the first light batch's shadow lookups, made visible.
+// Background pixels (no geometry) are black.
 #include "common.glsl"
 #include "frame.glsl"
 
@@ -11,6 +12,7 @@ const uint ROUGHNESS_METALLIC = 3u;
 const uint REFLECTION = 4u;
 const uint SHADOW_MAP = 5u;
 const uint GLOW_LEVEL = 6u;
+const uint SHADOW_LOOKUPS = 7u;
 
 layout(set = 0, binding = 0) uniform Frame { FrameData frame; };
 layout(set = 0, binding = 1) uniform sampler2D depth_texture;
@@ -19,11 +21,16 @@ layout(set = 0, binding = 3) uniform sampler2D normal_roughness_texture;
 layout(set = 0, binding = 4) uniform sampler2D reflection_texture;
 layout(set = 0, binding = 5) uniform sampler2DArray shadow_depths;
 layout(set = 0, binding = 6) uniform sampler2D glow_level;
+// SHADOW_LOOKUPS: the first light batch's tile masks (`light_tiles.frag`).
+layout(set = 0, binding = 7) uniform usampler2D tile_masks;
 
 layout(push_constant) uniform View {
     uint mode;
     uint layer;        // SHADOW_MAP: which map
     uint paper_layout; // 1: the paper's G-buffer (normal xyz, glossiness), 0: the lean one
+    uint map_count;    // SHADOW_LOOKUPS: the batch's maps (the masks' bits)
+    uint tile_side;    // SHADOW_LOOKUPS: G-buffer samples per tile side; 0: every map everywhere
+    uint ssaa;         // G-buffer samples per output pixel and axis
 } view;
 
 layout(location = 0) in vec2 in_uv;
@@ -64,6 +71,16 @@ void main() {
     } else if (view.mode == ROUGHNESS_METALLIC) {
         float roughness = view.paper_layout == 1u ? 1.0 - normal_roughness.w : normal_roughness.z;
         c = vec3(roughness, albedo_metallic.a, 0.0);
+    } else if (view.mode == SHADOW_LOOKUPS) {
+        // The share of the batch's maps that the pixel's tile looks up: white, every map
+        // (also without culling); black, none.
+        float looked_up = float(view.map_count);
+        if (view.tile_side > 0u) {
+            ivec2 tile = ivec2(gl_FragCoord.xy) * int(view.ssaa) / int(view.tile_side);
+            uvec4 mask = texelFetch(tile_masks, tile, 0);
+            looked_up = float(bitCount(mask.x) + bitCount(mask.y) + bitCount(mask.z) + bitCount(mask.w));
+        }
+        c = vec3(looked_up / max(float(view.map_count), 1.0));
     } else {
         c = 1.0 - exp(-finite_or_zero(textureLod(reflection_texture, in_uv, 0.0).rgb));
     }

@@ -8,8 +8,16 @@
 #include "frame.glsl"
 #include "brdf.glsl"
 #include "lights.glsl"
+#include "gbuffer_read.glsl"
 
 layout(constant_id = 0) const bool SHADOWS = true;
+// With shadows: look the maps up as pre-filtered moments (`--shadow-filter moments`) instead of
+// by percentage-closer filtering. A pipeline of its own rather than a branch on the frame's
+// setting: llvmpipe runs both sides of a branch, which cost the PCF pipeline 5%.
+layout(constant_id = 3) const bool MOMENTS = false;
+// With shadows: look a map up only where the pixel's tile needs it (`light_tiles.frag`);
+// false (`--no-shadow-culling`) looks every map up at every pixel.
+layout(constant_id = 4) const bool CULLED = true;
 layout(constant_id = 1) const bool PAPER_LAYOUT = false;
 // Which fragments shade. Edge-aware supersampling splits a batch into two passes: EDGE_SAMPLES
 // at the supersampled size shades the samples of pixels that span a silhouette, crease or
@@ -31,26 +39,30 @@ layout(set = 0, binding = 7) uniform sampler2D position_texture;   // paper layo
 layout(std430, set = 0, binding = 8) readonly buffer ShadowMaps { GpuShadowMap shadow_data[]; };
 // The same shadow maps without comparison: blocker depths for the penumbra estimate.
 layout(set = 0, binding = 9) uniform sampler2DArray shadow_depths;
-// With `--shadow-filter moments` (frame.shadow_filter.y == MOMENTS): the maps' filtered
-// moments (d, d^2) (`shadow_moments.frag`); otherwise never read.
+// With MOMENTS: the maps' filtered moments (d, d^2) (`shadow_moments.frag`); otherwise never
+// read.
 layout(set = 0, binding = 10) uniform sampler2DArray shadow_moments;
-const uint MOMENTS = 1u;
 // The environment's reflection (`gbuffer.frag`), which the batch shadows.
 layout(set = 0, binding = 11) uniform sampler2D reflection_texture;
+// Per tile of the G-buffer, the maps of this batch to look up (`light_tiles.frag`): bit k of
+// the mask is map batch.mask_first_map + k.
+layout(set = 0, binding = 12) uniform usampler2D tile_masks;
 
 // Lights [first, first + count); their shadow maps start at first_map in this batch's array.
 // shading_block: the supersampling factor S (S x S G-buffer samples per output pixel).
+// CULLED: the tile masks' bit 0 is map mask_first_map; tile_side: G-buffer samples per tile
+// side.
 layout(push_constant) uniform Batch {
     uint first;
     uint count;
     uint first_map;
     uint shading_block;
+    uint mask_first_map;
+    uint tile_side;
 } batch;
 
 layout(location = 0) out vec4 out_radiance;
 
-// Where the blocker search taps, as a share of the search radius.
-const float BLOCKER_SEARCH_REACH = 0.7;
 
 // Share of the filter region of a map of one light or a cluster that is lit at depth
 // `reference`: percentage-closer filtering with explicit (2r+1)^2 comparison taps (lavapipe
@@ -129,9 +141,8 @@ float map_visibility(uint map, vec3 p, vec3 n) {
     uv *= m.params.w;  // the corner of the layer the map was rendered into
     float reference = min(ndc.z, 1.0);
     float layer = float(map - batch.first_map);
-    float visible = frame.shadow_filter.y == MOMENTS
-        ? moment_visibility(m, uv, layer, reference)
-        : filtered_visibility(m, uv, layer, reference);
+    float visible = MOMENTS ? moment_visibility(m, uv, layer, reference)
+                            : filtered_visibility(m, uv, layer, reference);
     // Near the terminator of its mean direction a surface shadows itself in the shared map,
     // while the cluster's lights that still face it do not shadow it at all (the white
     // furnace's sphere): the map's verdict fades out within the cluster's spread of it. (Fading over the
@@ -171,6 +182,21 @@ float light_luminance(uint i) {
     return dot(lights[i].irradiance.rgb, vec3(0.2126, 0.7152, 0.0722));
 }
 
+// What light i adds to a pixel before shadowing: its BRDF response times its irradiance (a
+// shadow catcher's: the irradiance of an upward surface).
+vec3 light_response(uint i, Surface s, vec3 v, bool catcher) {
+    vec3 l = lights[i].direction.xyz;
+    vec3 response = catcher ? vec3(max(l.y, 0.0)) : shade_direction(s, v, l);
+    return response * lights[i].irradiance.rgb;
+}
+
+// Light i's weight in the shadowed part of the environment reflection (`reflection_lobe`), 0
+// where the reflection is not shadowed.
+float light_lobe(uint i, Surface s, vec3 r, float width, bool shadow_reflection) {
+    vec3 l = lights[i].direction.xyz;
+    return shadow_reflection ? reflection_lobe(l, r, s.normal, width) * light_luminance(i) : 0.0;
+}
+
 // Whether the ground hides light `index` from point `p`: a light below the horizon reaches a
 // point above the ground only past the ground's edge (the ground is a square of half side
 // frame.ground.z centred under the origin, as in the reference renders).
@@ -185,21 +211,19 @@ bool hidden_by_ground(uint index, vec3 p) {
 
 // The G-buffer's surface at one sample.
 Surface surface_at(ivec2 pixel) {
-    vec2 ndc_xy = (vec2(pixel) + 0.5) / vec2(textureSize(depth_texture, 0)) * 2.0 - 1.0;
-    float depth = texelFetch(depth_texture, pixel, 0).r;
-    vec4 world = frame.inv_view_proj * vec4(ndc_xy, depth, 1.0);
     vec4 albedo_metallic = texelFetch(albedo_metallic_texture, pixel, 0);
     vec4 normal_roughness = texelFetch(normal_roughness_texture, pixel, 0);
     Surface s;
+    s.normal = decode_normal(normal_roughness, PAPER_LAYOUT);
     if (PAPER_LAYOUT) {
         vec4 position = texelFetch(position_texture, pixel, 0);
         s.position = position.xyz;
-        s.normal = normalize(normal_roughness.xyz);
         s.roughness = 1.0 - normal_roughness.w;
         s.specular = position.w;
     } else {
-        s.position = world.xyz / world.w;
-        s.normal = octahedral_decode(normal_roughness.xy);
+        float depth = texelFetch(depth_texture, pixel, 0).r;
+        vec2 size = vec2(textureSize(depth_texture, 0));
+        s.position = world_position(pixel, depth, size, frame.inv_view_proj);
         s.roughness = normal_roughness.z;
         s.specular = normal_roughness.w;
     }
@@ -265,11 +289,12 @@ void main() {
     s.light_specular = 1.0 - reflection_weight(s.roughness, frame.reflection.x) * frame.reflection.w;
     vec3 v = normalize(frame.camera_pos.xyz - s.position);
 
-    // The lights are sorted by shadow map: each pass of the outer loop takes the run of lights
-    // that share one map, sums their unshadowed contributions and looks the map up once for all
-    // of them. Looping map by map (rather than light by light with a cached lookup) keeps the
-    // map's index the same for every pixel, which llvmpipe turns into one load instead of a
-    // load per pixel: the light batches took 0.8x the time at 512 x 512.
+    // CULLED: every light of the batch is shaded unshadowed first; then each shadow map that
+    // the pixel's tile may find in shadow (`light_tiles.frag`) is looked up once for the run of
+    // lights that share it, and takes away the share of their light it hides. Maps the tile
+    // cannot see shadowed are not looked up at all: on lavapipe the lookups are most of the
+    // batch's time, and a loop over fewer maps is what saves it (a branch per pixel would not:
+    // llvmpipe runs a branch's code for every pixel of a group).
     //
     // A shadow catcher (differential rendering, Debevec 1998) sums the irradiance from the
     // ground's side instead of shading: it shows the photographed environment behind the
@@ -294,28 +319,68 @@ void main() {
     }
     uint end = batch.first + batch.count;
     vec3 sum = vec3(0.0);
-    for (uint i = batch.first; i < end;) {
-        uint map = uint(lights[i].irradiance.w);
-        vec3 unshadowed = vec3(0.0);
-        float lobe = 0.0;
-        for (; i < end && uint(lights[i].irradiance.w) == map; ++i) {
-            vec3 l = lights[i].direction.xyz;
-            float reflected = shadow_reflection ? reflection_lobe(l, r, s.normal, width) * light_luminance(i) : 0.0;
+    if (SHADOWS && CULLED) {
+        for (uint i = batch.first; i < end; ++i) {
+            float reflected = light_lobe(i, s, r, width, shadow_reflection);
             lobe_of_batch += reflected;
-            if (!hidden_by_ground(i, s.position)) {
-                vec3 response = catcher ? vec3(max(l.y, 0.0)) : shade_direction(s, v, l);
-                unshadowed += response * lights[i].irradiance.rgb;
-                lobe += reflected;
-            } else {
+            if (hidden_by_ground(i, s.position)) {
                 lobe_hidden += reflected;
+            } else {
+                sum += light_response(i, s, v, catcher);
             }
         }
-        if (SHADOWS && (any(greaterThan(unshadowed, vec3(0.0))) || lobe > 0.0)) {
-            float visible = map_visibility(map, s.position, s.normal);
-            unshadowed *= visible;
-            lobe_hidden += lobe * (1.0 - visible);
+        ivec2 sample_pixel = SAMPLES == FLAT_PIXELS ? pixel * block : pixel;
+        uvec4 mask = texelFetch(tile_masks, sample_pixel / int(batch.tile_side), 0);
+        for (uint word = 0u; word < 4u; ++word) {
+            uint bits = mask[word];
+            while (bits != 0u) {
+                uint map = batch.mask_first_map + 32u * word + uint(findLSB(bits));
+                bits &= bits - 1u;
+                // The map's lights in this batch (a map's run may straddle two batches).
+                uint run_start = max(shadow_data[map].lights.x, batch.first);
+                uint run_end = min(shadow_data[map].lights.x + shadow_data[map].lights.y, end);
+                vec3 unshadowed = vec3(0.0);
+                float lobe = 0.0;
+                for (uint i = run_start; i < run_end; ++i) {
+                    if (!hidden_by_ground(i, s.position)) {
+                        unshadowed += light_response(i, s, v, catcher);
+                        lobe += light_lobe(i, s, r, width, shadow_reflection);
+                    }
+                }
+                float hidden = 1.0 - map_visibility(map, s.position, s.normal);
+                if (hidden > 0.0) {  // (an infinite light's 0 x inf would be NaN)
+                    sum -= unshadowed * hidden;
+                    lobe_hidden += lobe * hidden;
+                }
+            }
         }
-        sum += unshadowed;
+        // What a map takes away is what its lights added: only rounding can go below zero.
+        sum = max(sum, vec3(0.0));
+    } else {
+        // Every map at every pixel: the runs of lights that share a map, each run's map
+        // looked up once. (The culled path's second shading of a looked-up map's lights
+        // would cost this one time for nothing.)
+        for (uint i = batch.first; i < end;) {
+            uint map = uint(lights[i].irradiance.w);
+            vec3 unshadowed = vec3(0.0);
+            float lobe = 0.0;
+            for (; i < end && uint(lights[i].irradiance.w) == map; ++i) {
+                float reflected = light_lobe(i, s, r, width, shadow_reflection);
+                lobe_of_batch += reflected;
+                if (hidden_by_ground(i, s.position)) {
+                    lobe_hidden += reflected;
+                } else {
+                    unshadowed += light_response(i, s, v, catcher);
+                    lobe += reflected;
+                }
+            }
+            if (SHADOWS && (any(greaterThan(unshadowed, vec3(0.0))) || lobe > 0.0)) {
+                float visible = map_visibility(map, s.position, s.normal);
+                unshadowed *= visible;
+                lobe_hidden += lobe * (1.0 - visible);
+            }
+            sum += unshadowed;
+        }
     }
     if (whole_set) {
         lobe_total = lobe_of_batch;

@@ -111,6 +111,9 @@ pub struct Overrides {
     /// Every shadow map at full resolution with every caster triangle (no shadow level of detail).
     #[cfg_attr(feature = "cli", arg(long = "no-shadow-lod"))]
     pub no_shadow_lod: bool,
+    /// Look every shadow map up at every pixel (no per-tile culling of the maps that can only say "lit"; the image is the same)
+    #[cfg_attr(feature = "cli", arg(long = "no-shadow-culling"))]
+    pub no_shadow_culling: bool,
     /// Keep every light the method places, also those of black regions (the paper's full grid).
     #[cfg_attr(feature = "cli", arg(long))]
     pub keep_dim_lights: bool,
@@ -206,6 +209,9 @@ impl Overrides {
         }
         if self.no_shadow_lod {
             r.shadow_lod = false;
+        }
+        if self.no_shadow_culling {
+            r.shadow_culling = false;
         }
         if self.keep_dim_lights {
             r.merge_dim_lights = false;
@@ -378,6 +384,7 @@ impl Job {
                 default_batch(light_count, shadow_maps, r.shadow_res, texel_bytes)
             }),
             shadows: r.shadows,
+            shadow_culling: r.shadow_culling,
             shadow_resolution: r.shadow_res,
             shadow_maps,
             exposure: r.exposure,

@@ -425,3 +425,133 @@ fn shadow_level_of_detail_keeps_the_image() {
         "level of detail moved the image by relMSE {error}"
     );
 }
+
+/// Culling the shadow-map lookups per tile (`passes::light_tiles`) changes no pixel beyond
+/// the HDR target's rounding, and neither does every way a light batch can read the tiles: supersampled with
+/// edge-aware shading (pixels shaded once at their samples' mean), batches whose maps straddle
+/// two batches, pre-filtered moments, the paper's G-buffer, a shadow catcher.
+#[test]
+fn culling_the_shadow_lookups_per_tile_changes_no_pixel() {
+    let r = common::renderer();
+    let small = Overrides {
+        width: Some(96),
+        height: Some(96),
+        ..Overrides::default()
+    };
+    let configs: Vec<(&str, Option<&str>, Overrides)> = vec![
+        ("default scene", None, small.clone()),
+        (
+            "SSAA 3, edges",
+            None,
+            Overrides {
+                ssaa: Some(3),
+                ..small.clone()
+            },
+        ),
+        (
+            "batches of 5",
+            None,
+            Overrides {
+                batch: Some(5),
+                ..small.clone()
+            },
+        ),
+        (
+            "moments",
+            None,
+            Overrides {
+                shadow_filter: Some("moments".into()),
+                ..small.clone()
+            },
+        ),
+        (
+            "paper G-buffer",
+            None,
+            Overrides {
+                gbuffer: Some("paper".into()),
+                ..small.clone()
+            },
+        ),
+        ("shadow catcher", Some("spot_catcher.toml"), small.clone()),
+    ];
+    for (name, scene, overrides) in configs {
+        let job = |no_shadow_culling| {
+            let overrides = Overrides {
+                no_shadow_culling,
+                ..overrides.clone()
+            };
+            match scene {
+                Some(scene) => common::job(scene, &overrides),
+                None => Job::prepare(None, &overrides).unwrap(),
+            }
+        };
+        let culled = common::render_job(&r, &job(false));
+        let everywhere = common::render_job(&r, &job(true));
+        let error = probelight::metrics::rel_mse(&culled, &everywhere).unwrap();
+        let largest = culled
+            .rgb
+            .iter()
+            .zip(&everywhere.rgb)
+            .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs() / b[c].abs().max(1e-3)))
+            .fold(0.0f32, f32::max);
+        println!("{name}: relMSE {error:.2e}, largest relative difference {largest:.2e}");
+        // The two sum the same terms in another order: a pixel may round to the next fp16
+        // value (2^-10 relative) or the one after.
+        assert!(
+            error < 1e-9 && largest < 2.0 * 2f32.powi(-10),
+            "{name}: relMSE {error}, largest {largest}"
+        );
+    }
+}
+
+/// The shares of the first light batch's maps that each pixel's tile looks up, from the
+/// `shadow-lookups` debug view (sRGB grey levels): their sum, and the number of pixels that
+/// look some map up.
+fn shadow_lookups(r: &probelight::renderer::Renderer, overrides: &Overrides) -> (f64, usize) {
+    let job = Job::prepare(None, overrides).unwrap();
+    let mut settings = job.settings(probelight::frame::Output::Ldr).unwrap();
+    settings.debug_view = Some(probelight::passes::debug_view::DebugView::ShadowLookups);
+    let mut scene = job.upload(r, &settings).unwrap();
+    let frame = probelight::frame::render(r, &scene, &settings);
+    scene.destroy(&r.ctx);
+    let frame = frame.unwrap();
+    common::assert_no_validation_messages(r);
+    let to_linear = |c: u8| {
+        let c = c as f64 / 255.0;
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let shares: Vec<f64> = frame
+        .ldr_rgba
+        .chunks_exact(4)
+        .filter(|p| p[0] > 0)
+        .map(|p| to_linear(p[0]))
+        .collect();
+    (shares.iter().sum::<f64>(), shares.len())
+}
+
+/// The culling is not vacuous: on the default scene the tiles look up fewer than 3/4 of the
+/// maps on average (the ground away from the spot few, the spot itself most), and without it
+/// every pixel with geometry looks up every map.
+#[test]
+fn the_tiles_look_up_fewer_maps_than_the_batch_has() {
+    let r = common::renderer();
+    let small = Overrides {
+        width: Some(128),
+        height: Some(128),
+        ..Overrides::default()
+    };
+    let (culled, _) = shadow_lookups(&r, &small);
+    let everywhere = Overrides {
+        no_shadow_culling: true,
+        ..small.clone()
+    };
+    let (all, geometry) = shadow_lookups(&r, &everywhere);
+    let share = culled / geometry as f64;
+    println!("maps looked up: {share:.3} of the batch's on {geometry} pixels with geometry");
+    assert!(share < 0.75 && share > 0.05, "{share}");
+    assert!((all - geometry as f64).abs() < 1e-6, "{all} on {geometry}");
+}

@@ -63,6 +63,7 @@ done
 
 step "5 light batches"
 graph_svg 05-graph-batches-of-4 --lights 16 --batch 4 --no-glow
+render --debug-view shadow-lookups --out "$out/05-shadow-lookups.png"
 
 step "6 glow, supersampling, tone mapping"
 render --no-glow --out "$out/06-no-glow.png"

@@ -17,8 +17,12 @@ float smith_visibility(float n_dot_l, float n_dot_v, float alpha) {
     return 0.5 / max(gv + gl, 1e-7);
 }
 
+// (1 - v.h)^5 by multiplications: llvmpipe turns pow() into exp2(log2()) polynomials, and the
+// light batch evaluates this twice per light and pixel (the light batches took 0.9x the time).
 vec3 fresnel_schlick(vec3 f0, float v_dot_h) {
-    return f0 + (1.0 - f0) * pow(1.0 - v_dot_h, 5.0);
+    float m = 1.0 - v_dot_h;
+    float m2 = m * m;
+    return f0 + (1.0 - f0) * (m2 * m2 * m);
 }
 
 struct Surface {

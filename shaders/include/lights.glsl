@@ -7,14 +7,20 @@ struct GpuLight {
 // One shadow map, shared by a cluster of nearby lights (`src/shadows/`).
 struct GpuShadowMap {
     mat4 view_proj;   // world -> the map's orthographic clip space, depth in [0,1]
-    vec4 direction;   // xyz: the cluster's mean direction toward its lights
+    vec4 direction;   // xyz: the cluster's mean direction toward its lights; w: the depth of
+                      // the casters' nearest point (of their bounding box)
     vec4 params;      // x: texel size (m); y: tan of the cluster's RMS angular spread (0: one
                       // light); z: metres between depth 0 and depth 1; w: the share of its
                       // layer's side the map renders into, [0, w)^2 (`src/shadows/lod.rs`)
+    vec4 caster_uv;   // the casters' bounding box in the map's uv (before the w scaling):
+                      // u_min, v_min, u_max, v_max; nothing is drawn into the map outside it
+    uvec4 lights;     // x: the map's first light, y: its number of lights
 };
 
 // Widest penumbra filtered, in texels (a bound on the taps' spacing, not on their count).
 const float MAX_PENUMBRA_TEXELS = 16.0;
+// Where the blocker search of a cluster's map taps, as a share of the search radius.
+const float BLOCKER_SEARCH_REACH = 0.7;
 // Tap spacing of a shared map per unit of tan(spread) x blocker distance. Measured against the
 // references (256 lights on 32 maps, relMSE against 256 maps): 0 (the hard shadow of the mean
 // direction) +26% sunrise, +12% forest, +21% lobby; 0.3 +5%, +3%, +13%; 0.5 +8%, +5%, +15%;

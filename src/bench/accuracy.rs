@@ -300,6 +300,9 @@ pub(super) fn render_one(
     if setting.moments {
         settings.shadow_filter = ShadowFilter::Moments;
     }
+    if setting.no_culling {
+        settings.shadow_culling = false;
+    }
     let accumulate = setting.accumulate.unwrap_or(1);
     let (frame, gpu_ms, wall_ms) = if accumulate > 1 {
         // The time to the image: every accumulated frame counts.

@@ -103,7 +103,7 @@ pub fn write_timeline_png(path: &Path, spans: &[Span]) -> Result<()> {
             // Track 0 on top.
             let row = (TRACKS.len() - 1 - span.track.min(TRACKS.len() - 1)) as f64;
             let (x0, x1) = (span.start_ms, span.start_ms + span.duration_ms);
-            let colour = COLORS[i % COLORS.len()];
+            let colour = bar_colour(i);
             chart.draw_series(std::iter::once(Rectangle::new(
                 [(x0, row + 0.15), (x1, row + 0.85)],
                 colour.mix(0.8).filled(),
@@ -120,6 +120,13 @@ pub fn write_timeline_png(path: &Path, spans: &[Span]) -> Result<()> {
         }
         Ok(())
     })
+}
+
+/// The colour of the timeline's `i`-th bar: one of [`COLORS`] but its grey, which would read
+/// as the background.
+fn bar_colour(i: usize) -> RGBColor {
+    let colours: Vec<&RGBColor> = COLORS.iter().filter(|c| c.0 != c.1 || c.1 != c.2).collect();
+    *colours[i % colours.len()]
 }
 
 /// Draws with `draw` on a white `size` canvas and writes it to `path` as PNG.

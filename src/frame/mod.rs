@@ -3,10 +3,13 @@
 //! tone-mapping pass when the HDR image is read back).
 //!
 //! ```text
-//!                              shadow_maps_0   shadow_maps_k
+//!                   shadow_maps_0, light_tiles_0   shadow_maps_k, light_tiles_k
 //!                                    │               │
 //! gbuffer ─> environment ─> light_batch_0 ─> ... ─> light_batch_k ─> [resolve] ─> [glow] ─> tonemap ─> readback
 //! ```
+//!
+//! Each `light_tiles_i` reads the G-buffer and tells its light batch which shadow maps each
+//! tile needs looked up (`passes::light_tiles`).
 
 use ash::vk;
 use probelight_graph::{
@@ -14,6 +17,7 @@ use probelight_graph::{
 };
 
 use crate::passes::debug_view::DebugView;
+use crate::passes::debug_view::ShadowLookups;
 use crate::passes::gbuffer::{GBuffer, GBufferLayout};
 use crate::passes::glow::GlowSettings;
 use crate::passes::light_batch::{Samples, ShadowArrays};
@@ -78,6 +82,9 @@ pub struct FrameSettings {
     pub ssaa_shading: SsaaShading,
     /// How the light batches filter the shadow maps.
     pub shadow_filter: ShadowFilter,
+    /// Look a map up only in the tiles of the G-buffer where it can find a shadow
+    /// (`passes::light_tiles`); false: every map everywhere.
+    pub shadow_culling: bool,
     /// `None`: no glow passes in the graph.
     pub glow: Option<GlowSettings>,
     /// Strength S of the vignette, `C (1 - S r^2)` (`passes::vignette`); `None`: no vignette
@@ -142,7 +149,9 @@ pub fn declare_shaded(
             _ => None,
         };
         let images_in = (&images.gbuffer, maps, glow_level);
-        let ldr = (passes.debug_view).add(&mut graph, &bindings, images_in, view);
+        let tile_masks = renderer.fallback_tile_masks.view;
+        let lookups = (&images.lookups, tile_masks, settings.ssaa);
+        let ldr = (passes.debug_view).add(&mut graph, &bindings, images_in, lookups, view);
         return Shaded {
             graph,
             hdr: images.hdr,
@@ -220,6 +229,8 @@ struct SceneImages {
     /// With a shadow cache: all shadow maps, and the id to import them under.
     shadow_maps: Option<ImageHandle>,
     shadow_import: Option<ResourceId>,
+    /// What the first light batch looks up (the `shadow-lookups` debug view).
+    lookups: ShadowLookups,
 }
 
 /// The scene's image at output size, before the post-processing: shadow maps (kept in
@@ -310,8 +321,12 @@ fn declare_scene(
     });
     // Per batch of lights: their shadow maps, then their shading. A batch's shadow maps are
     // dead once it is shaded, so every batch's maps can share one allocation.
-    for (index, first) in (0..scene.light_count).step_by(batch as usize).enumerate() {
-        let lights = first..(first + batch).min(scene.light_count);
+    let gbuffer_size = (
+        settings.width * settings.ssaa.max(1),
+        settings.height * settings.ssaa.max(1),
+    );
+    let mut lookups = ShadowLookups::default();
+    for (index, lights) in scene.batches(batch).into_iter().enumerate() {
         // The maps this batch's lights share (a map whose lights straddle two batches is
         // rendered for each).
         let maps = scene.maps_of(lights.clone());
@@ -322,13 +337,41 @@ fn declare_scene(
                 maps.start,
             ),
         };
+        // Which of those maps each tile of the G-buffer needs looked up.
+        let culled = shadow_maps.as_ref().filter(|_| settings.shadow_culling);
+        let tiles = culled.map(|arrays| {
+            let (lights, maps, moments) = (lights.clone(), maps.clone(), arrays.moments.is_some());
+            let (size, ssaa) = (gbuffer_size, settings.ssaa);
+            let tiles = &passes.light_tiles;
+            tiles.add(
+                graph,
+                &bindings,
+                &gbuffer,
+                size,
+                ssaa,
+                lights,
+                maps,
+                moments,
+                index as u32,
+            )
+        });
+        if index == 0 && shadow_maps.is_some() {
+            lookups = ShadowLookups {
+                maps: maps.len() as u32,
+                tiles: tiles.clone(),
+            };
+        }
         let light_batch = |graph: &mut RenderGraph<RecordCtx>, target, load, samples| {
             passes.light_batch.add(
                 graph,
                 &bindings,
                 &gbuffer,
                 shadow_maps.as_ref(),
-                renderer.fallback_shadow_map.view,
+                tiles.as_ref(),
+                (
+                    renderer.fallback_shadow_map.view,
+                    renderer.fallback_tile_masks.view,
+                ),
                 target,
                 load,
                 lights.clone(),
@@ -362,6 +405,7 @@ fn declare_scene(
         gbuffer,
         shadow_maps: cached_maps.and_then(|c| c.depths.or(c.moments)),
         shadow_import,
+        lookups,
     }
 }
 

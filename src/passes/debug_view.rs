@@ -12,6 +12,7 @@ use probelight_graph::{ImageDesc, ImageHandle, LoadOp, RenderGraph};
 use super::bound::BoundPass;
 use super::gbuffer::{GBuffer, GBufferLayout};
 use super::glow::MAX_GLOW_LEVELS;
+use super::light_tiles::TileMasks;
 use super::{formats, FrameBindings, PassSetup};
 use crate::vk::pipeline::{Pipeline, PipelineDesc};
 use crate::vk::RecordCtx;
@@ -28,6 +29,9 @@ pub enum DebugView {
     ShadowMap(u32),
     /// One level of the glow (from 1, the finest), tone-mapped.
     GlowLevel(u32),
+    /// The share of the first light batch's shadow maps that each tile looks up
+    /// (`super::light_tiles`): white every map, black none.
+    ShadowLookups,
 }
 
 impl DebugView {
@@ -50,6 +54,7 @@ impl DebugView {
             DebugView::Reflection => 4,
             DebugView::ShadowMap(_) => 5,
             DebugView::GlowLevel(_) => 6,
+            DebugView::ShadowLookups => 7,
         }
     }
 }
@@ -65,6 +70,7 @@ impl fmt::Display for DebugView {
             DebugView::Reflection => f.write_str("reflection"),
             DebugView::ShadowMap(map) => write!(f, "shadow-map:{map}"),
             DebugView::GlowLevel(level) => write!(f, "glow-level:{level}"),
+            DebugView::ShadowLookups => f.write_str("shadow-lookups"),
         }
     }
 }
@@ -89,9 +95,10 @@ impl FromStr for DebugView {
         }
         DebugView::GBUFFER
             .into_iter()
+            .chain([DebugView::ShadowLookups])
             .find(|v| v.to_string() == name)
             .ok_or_else(|| {
-                format!("unknown debug view '{name}' (expected depth, normal, base-colour, roughness-metallic, reflection, shadow-map:N or glow-level:N)")
+                format!("unknown debug view '{name}' (expected depth, normal, base-colour, roughness-metallic, reflection, shadow-map:N, glow-level:N or shadow-lookups)")
             })
     }
 }
@@ -103,6 +110,9 @@ struct ViewConstants {
     mode: u32,
     layer: u32,
     paper_layout: u32,
+    map_count: u32,
+    tile_side: u32,
+    ssaa: u32,
 }
 
 #[derive(Clone, Copy)]
@@ -120,8 +130,9 @@ impl DebugViewPass {
     }
 
     /// Draws `view` of `gbuffer` (or of `shadow_maps`, without them or for a map index past
-    /// their layers `fallback_shadow_map`; or of `glow_level`) into a new LDR image at output
-    /// size.
+    /// their layers `fallback_shadow_map`; or of `glow_level`; or of the first batch's
+    /// `lookups`: its maps and their tile masks, without masks `fallback_tile_masks`) into a
+    /// new LDR image at output size (`ssaa` G-buffer samples per pixel and axis).
     pub fn add(
         &self,
         graph: &mut RenderGraph<RecordCtx>,
@@ -131,6 +142,7 @@ impl DebugViewPass {
             (Option<&ImageHandle>, vk::ImageView),
             Option<&ImageHandle>,
         ),
+        (lookups, fallback_tile_masks, ssaa): (&ShadowLookups, vk::ImageView, u32),
         view: DebugView,
     ) -> ImageHandle {
         let ldr = graph.create_image("ldr", ImageDesc::output_relative(formats::LDR, 1.0));
@@ -155,15 +167,30 @@ impl DebugViewPass {
         // Binding 6 is read only by the glow view; the reflection fills it otherwise.
         let glow = glow_level.unwrap_or(&gbuffer.reflection);
         pass.sample(glow, bindings.samplers.linear_clamp);
+        match &lookups.tiles {
+            Some(tiles) => pass.sample(&tiles.masks, nearest),
+            None => pass.texture(fallback_tile_masks, nearest),
+        };
         let ldr = pass.color(ldr, LoadOp::DontCare);
         let constants = ViewConstants {
             mode: view.mode(),
             layer,
             paper_layout: u32::from(gbuffer.layout == GBufferLayout::Paper),
+            map_count: lookups.maps,
+            tile_side: lookups.tiles.as_ref().map_or(0, |t| t.tile_side),
+            ssaa: ssaa.max(1),
         };
         pass.draw_fullscreen(self.pipeline, constants);
         ldr
     }
+}
+
+/// What the first light batch looks up: its number of shadow maps, and their tile masks
+/// (`None`: no culling, every map everywhere).
+#[derive(Clone, Debug, Default)]
+pub struct ShadowLookups {
+    pub maps: u32,
+    pub tiles: Option<TileMasks>,
 }
 
 #[cfg(test)]
@@ -172,10 +199,11 @@ mod tests {
 
     #[test]
     fn names_round_trip() {
-        for view in DebugView::GBUFFER
-            .into_iter()
-            .chain([DebugView::ShadowMap(7), DebugView::GlowLevel(3)])
-        {
+        for view in DebugView::GBUFFER.into_iter().chain([
+            DebugView::ShadowMap(7),
+            DebugView::GlowLevel(3),
+            DebugView::ShadowLookups,
+        ]) {
             assert_eq!(view.to_string().parse::<DebugView>(), Ok(view));
         }
         assert!("shadow-map:x".parse::<DebugView>().is_err());

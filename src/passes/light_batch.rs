@@ -16,6 +16,7 @@ use probelight_graph::{ImageHandle, LoadOp, RenderGraph};
 
 use super::bound::BoundPass;
 use super::gbuffer::{GBuffer, GBufferLayout};
+use super::light_tiles::TileMasks;
 use super::PassSetup;
 use super::{formats, FrameBindings};
 use crate::vk::pipeline::{Blend, Pipeline, PipelineDesc};
@@ -55,23 +56,58 @@ struct BatchConstants {
     first_map: u32,
     /// The supersampling factor S: S x S G-buffer samples per output pixel.
     shading_block: u32,
+    /// The map of the tile masks' bit 0, and G-buffer samples per tile side.
+    mask_first_map: u32,
+    tile_side: u32,
 }
 
-/// One pipeline per (samples) x (shadows on/off) x (G-buffer layout), from specialization
-/// constants.
+/// How a light batch looks its shadow maps up (`SHADOWS`, `MOMENTS` and `CULLED` in
+/// `light_batch.frag`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Lookup {
+    shadows: bool,
+    /// Pre-filtered moments instead of PCF.
+    moments: bool,
+    /// Only the maps the pixel's tile needs (`super::light_tiles`), not every map everywhere.
+    culled: bool,
+}
+
+impl Lookup {
+    const ALL: [Lookup; 5] = [
+        Lookup::new(false, false, false),
+        Lookup::new(true, false, false),
+        Lookup::new(true, false, true),
+        Lookup::new(true, true, false),
+        Lookup::new(true, true, true),
+    ];
+
+    const fn new(shadows: bool, moments: bool, culled: bool) -> Self {
+        Lookup {
+            shadows,
+            moments,
+            culled,
+        }
+    }
+}
+
+/// One pipeline per (samples) x (lookup) x (G-buffer layout), from specialization constants.
 #[derive(Clone, Copy)]
 pub struct LightBatchPass {
-    variants: [Pipeline; 12],
+    variants: [Pipeline; 30],
 }
 
-fn variant_index(samples: Samples, shadows: bool, layout: GBufferLayout) -> usize {
-    (samples as usize * 2 + shadows as usize) * 2 + (layout == GBufferLayout::Paper) as usize
+fn variant_index(samples: Samples, lookup: Lookup, layout: GBufferLayout) -> usize {
+    let lookup = Lookup::ALL
+        .iter()
+        .position(|&l| l == lookup)
+        .expect("every lookup has a pipeline");
+    (samples as usize * Lookup::ALL.len() + lookup) * 2 + (layout == GBufferLayout::Paper) as usize
 }
 
 impl LightBatchPass {
     pub fn new(setup: &mut PassSetup) -> Result<Self> {
         let hdr_format = setup.hdr_format;
-        let mut variant = |samples: Samples, shadows: bool, layout: GBufferLayout| {
+        let mut variant = |samples: Samples, lookup: Lookup, layout: GBufferLayout| {
             // The flat pass runs at the output size, smaller than the G-buffer's depth: it
             // finds the background in the G-buffer instead of by a depth test.
             let depth_test = samples != Samples::FlatPixels;
@@ -81,13 +117,15 @@ impl LightBatchPass {
                 depth_compare: depth_test.then_some(vk::CompareOp::GREATER),
                 blend: Blend::Additive,
                 specialization: &[
-                    (0, shadows as u32),
+                    (0, lookup.shadows as u32),
                     (1, (layout == GBufferLayout::Paper) as u32),
                     (2, samples as u32),
+                    (3, lookup.moments as u32),
+                    (4, lookup.culled as u32),
                 ],
                 ..PipelineDesc::fullscreen(
                     &format!(
-                        "{} ({samples:?}, shadows {shadows}, {layout:?} G-buffer)",
+                        "{} ({samples:?}, {lookup:?}, {layout:?} G-buffer)",
                         samples.name()
                     ),
                     "light_batch.frag",
@@ -95,17 +133,17 @@ impl LightBatchPass {
                 )
             })
         };
-        let mut variants = Vec::with_capacity(12);
+        let mut variants = Vec::with_capacity(30);
         for samples in Samples::ALL {
-            for shadows in [false, true] {
+            for lookup in Lookup::ALL {
                 for layout in [GBufferLayout::Lean, GBufferLayout::Paper] {
-                    variants.push(variant(samples, shadows, layout)?);
+                    variants.push(variant(samples, lookup, layout)?);
                 }
             }
         }
-        let variants: [Pipeline; 12] = variants
+        let variants: [Pipeline; 30] = variants
             .try_into()
-            .unwrap_or_else(|_| unreachable!("3 x 2 x 2 variants"));
+            .unwrap_or_else(|_| unreachable!("3 x 5 x 2 variants"));
         Ok(LightBatchPass { variants })
     }
 
@@ -113,9 +151,10 @@ impl LightBatchPass {
     /// (the supersampled target, or for [`Samples::FlatPixels`] the output-sized one), which
     /// starts from `load`.
     /// `shadow_maps` are the batch's shadow-map arrays (layer 0 is the frame's map
-    /// `first_map`), or, with shadows off, `fallback_shadow_map` (a constant image that is
-    /// never sampled but keeps the descriptor valid). `ssaa` is the G-buffer's samples per
-    /// output pixel and axis.
+    /// `first_map`), or, with shadows off, `fallbacks.0` (a constant image that is never
+    /// sampled but keeps the descriptor valid); they are looked up where the batch's `tiles`
+    /// say, or without masks (`fallbacks.1` bound instead) everywhere. `ssaa` is the G-buffer's
+    /// samples per output pixel and axis.
     #[allow(clippy::too_many_arguments)]
     pub fn add(
         &self,
@@ -123,7 +162,8 @@ impl LightBatchPass {
         bindings: &FrameBindings,
         gbuffer: &GBuffer,
         shadow_maps: Option<&ShadowArrays>,
-        fallback_shadow_map: vk::ImageView,
+        tiles: Option<&TileMasks>,
+        fallbacks: (vk::ImageView, vk::ImageView),
         hdr: ImageHandle,
         load: LoadOp,
         lights: Range<u32>,
@@ -132,7 +172,12 @@ impl LightBatchPass {
         ssaa: u32,
         batch_index: u32,
     ) -> ImageHandle {
-        let pipeline = self.variants[variant_index(samples, shadow_maps.is_some(), gbuffer.layout)];
+        let lookup = match shadow_maps {
+            None => Lookup::ALL[0],
+            Some(maps) => Lookup::new(true, maps.moments.is_some(), tiles.is_some()),
+        };
+        let (fallback_shadow_map, fallback_tile_masks) = fallbacks;
+        let pipeline = self.variants[variant_index(samples, lookup, gbuffer.layout)];
         let mut pass = BoundPass::graphics(graph, &format!("{}_{batch_index}", samples.name()));
         if samples != Samples::FlatPixels {
             pass.graph_pass().read_depth(&gbuffer.depth);
@@ -159,6 +204,11 @@ impl LightBatchPass {
         };
         // Binding 11: the environment's reflection, which the batch shadows.
         pass.sample(&gbuffer.reflection, nearest);
+        // Binding 12: the maps each tile needs looked up.
+        match tiles {
+            Some(tiles) => pass.sample(&tiles.masks, nearest),
+            None => pass.texture(fallback_tile_masks, nearest),
+        };
         let hdr = pass.color(hdr, load);
         pass.draw_fullscreen(
             pipeline,
@@ -167,6 +217,8 @@ impl LightBatchPass {
                 count: lights.len() as u32,
                 first_map,
                 shading_block: ssaa.max(1),
+                mask_first_map: tiles.map_or(0, |t| t.first_map),
+                tile_side: tiles.map_or(0, |t| t.tile_side),
             },
         );
         hdr

@@ -12,6 +12,7 @@ pub mod environment;
 pub mod gbuffer;
 pub mod glow;
 pub mod light_batch;
+pub mod light_tiles;
 pub mod present;
 pub mod readback;
 pub mod resolve;
@@ -51,6 +52,7 @@ pub struct Passes {
     pub accumulate: accumulate::AccumulatePass,
     pub gbuffer: gbuffer::GBufferPass,
     pub environment: environment::EnvironmentPass,
+    pub light_tiles: light_tiles::LightTilesPass,
     pub light_batch: light_batch::LightBatchPass,
     pub resolve: resolve::ResolvePass,
     pub glow: glow::GlowPass,
@@ -67,6 +69,7 @@ impl Passes {
             accumulate: accumulate::AccumulatePass::new(setup)?,
             gbuffer: gbuffer::GBufferPass::new(setup)?,
             environment: environment::EnvironmentPass::new(setup)?,
+            light_tiles: light_tiles::LightTilesPass::new(setup)?,
             light_batch: light_batch::LightBatchPass::new(setup)?,
             resolve: resolve::ResolvePass::new(setup)?,
             glow: glow::GlowPass::new(setup)?,
@@ -210,9 +213,15 @@ pub struct GpuLight {
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuShadowMap {
     pub view_proj: [[f32; 4]; 4],
-    /// xyz: the cluster's mean direction toward its lights.
+    /// xyz: the cluster's mean direction toward its lights; w: the map depth of the casters'
+    /// bounding box's nearest corner (nothing in the map is nearer).
     pub direction: [f32; 4],
     /// x: texel size (m); y: tan of the cluster's RMS angular spread; z: metres from depth 0
-    /// to 1.
+    /// to 1; w: the share of its layer's side the map renders into.
     pub params: [f32; 4],
+    /// The casters' bounding box in the map's uv, [0, 1] over what the map covers: u_min,
+    /// v_min, u_max, v_max (nothing is drawn into the map outside it).
+    pub caster_uv: [f32; 4],
+    /// x: the map's first light, y: its number of lights (the lights are sorted by map).
+    pub lights: [u32; 4],
 }

@@ -29,6 +29,8 @@ pub struct Renderer {
     white_texture: Image,
     /// A one-layer shadow map that is bound, never sampled, when shadows are off.
     pub fallback_shadow_map: Image,
+    /// Tile masks (`passes::light_tiles`) bound, never read, when shadows are off.
+    pub fallback_tile_masks: Image,
     pub hdr_format: vk::Format,
     // Declared last: dropped after everything above was destroyed with it.
     pub ctx: Context,
@@ -55,31 +57,36 @@ impl Renderer {
                 return Err(e);
             }
         };
-        let textures = Image::with_data(
-            &ctx,
-            "white",
-            vk::Format::R8G8B8A8_UNORM,
-            vk::Extent2D {
+        let mut images = Vec::new();
+        let made = (|| -> Result<()> {
+            let one = vk::Extent2D {
                 width: 1,
                 height: 1,
-            },
-            &[255; 4],
-        )
-        .and_then(|mut white| match cleared_depth_array(&ctx) {
-            Ok(fallback) => Ok((white, fallback)),
-            Err(e) => {
-                white.destroy(&ctx);
-                Err(e)
+            };
+            let white = vk::Format::R8G8B8A8_UNORM;
+            images.push(Image::with_data(&ctx, "white", white, one, &[255; 4])?);
+            images.push(cleared_depth_array(&ctx)?);
+            let masks = crate::passes::light_tiles::MASK_FORMAT;
+            images.push(Image::with_data(
+                &ctx,
+                "no tile masks",
+                masks,
+                one,
+                &[0; 16],
+            )?);
+            Ok(())
+        })();
+        if let Err(e) = made {
+            for mut image in images {
+                image.destroy(&ctx);
             }
-        });
-        let (white_texture, fallback_shadow_map) = match textures {
-            Ok(textures) => textures,
-            Err(e) => {
-                pipelines.destroy(&ctx);
-                samplers.destroy(&ctx);
-                return Err(e);
-            }
-        };
+            pipelines.destroy(&ctx);
+            samplers.destroy(&ctx);
+            return Err(e);
+        }
+        let [white_texture, fallback_shadow_map, fallback_tile_masks]: [Image; 3] = images
+            .try_into()
+            .unwrap_or_else(|_| unreachable!("three images made"));
         log::debug!("{} pipelines built", pipelines.len());
         Ok(Renderer {
             passes,
@@ -87,6 +94,7 @@ impl Renderer {
             samplers,
             white_texture,
             fallback_shadow_map,
+            fallback_tile_masks,
             hdr_format,
             ctx,
         })
@@ -140,6 +148,7 @@ impl Drop for Renderer {
         self.pipelines.destroy(ctx);
         self.white_texture.destroy(ctx);
         self.fallback_shadow_map.destroy(ctx);
+        self.fallback_tile_masks.destroy(ctx);
         self.samplers.destroy(ctx);
     }
 }

@@ -353,6 +353,13 @@ impl SceneGpu {
         summarize(&self.lights, &self.shadow_maps, map, resolution)
     }
 
+    /// The lights in batches of at most `max_lights`, cut also where a batch would need more
+    /// shadow maps than a tile mask has bits (`passes::light_tiles::MAX_MAPS`).
+    pub fn batches(&self, max_lights: u32) -> Vec<Range<u32>> {
+        let max_maps = crate::passes::light_tiles::MAX_MAPS;
+        split_batches(&self.map_of_light, self.light_count, max_lights, max_maps)
+    }
+
     /// The shadow maps that lights `lights` (a batch) are shadowed by: consecutive, as the
     /// lights are sorted by map.
     pub fn maps_of(&self, lights: Range<u32>) -> Range<u32> {
@@ -454,4 +461,45 @@ fn upload_environment(ctx: &Context, name: &str, levels: &[EnvMap]) -> Result<Im
         },
         &bytes,
     )
+}
+
+/// Lights `0..light_count` (their maps `map_of_light`, sorted) in batches of at most
+/// `max_lights` lights and `max_maps` maps.
+fn split_batches(
+    map_of_light: &[u32],
+    light_count: u32,
+    max_lights: u32,
+    max_maps: u32,
+) -> Vec<Range<u32>> {
+    let mut batches = Vec::new();
+    let mut first = 0;
+    while first < light_count {
+        let mut end = (first + max_lights.max(1)).min(light_count);
+        if let Some(maps) = map_of_light.get(first as usize..end as usize) {
+            let past_last_map = maps[0] + max_maps;
+            end = first + maps.partition_point(|&map| map < past_last_map) as u32;
+        }
+        batches.push(first..end);
+        first = end;
+    }
+    batches
+}
+
+#[cfg(test)]
+mod tests {
+    use super::split_batches;
+
+    #[test]
+    fn batches_hold_at_most_so_many_lights_and_maps() {
+        // Two lights per map, six maps.
+        let maps: Vec<u32> = (0..12).map(|i| i / 2).collect();
+        assert_eq!(split_batches(&maps, 12, 12, 128), vec![(0..12)]);
+        assert_eq!(split_batches(&maps, 12, 5, 128), [0..5, 5..10, 10..12]);
+        assert_eq!(split_batches(&maps, 12, 12, 4), [0..8, 8..12]);
+        // A batch that starts within a map's run counts that map too.
+        assert_eq!(split_batches(&maps, 12, 3, 2), [0..3, 3..6, 6..9, 9..12]);
+        assert_eq!(split_batches(&maps, 12, 5, 2), [0..4, 4..8, 8..12]);
+        // Without maps (no shadows), by light count alone.
+        assert_eq!(split_batches(&[], 7, 3, 2), [0..3, 3..6, 6..7]);
+    }
 }

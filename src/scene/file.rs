@@ -224,6 +224,10 @@ pub struct RenderDesc {
     /// Shadow level of detail (`probelight::shadows::lod`): simplified casters, and dim maps
     /// at lower resolution. Default true; false draws every map in full, as the paper did.
     pub shadow_lod: bool,
+    /// Per-tile culling of the shadow-map lookups (`probelight::passes::light_tiles`): a light
+    /// batch looks a map up only in the tiles where it can find a shadow. Default true; false
+    /// looks every map up everywhere (the same image, slower; the paper's way).
+    pub shadow_culling: bool,
     /// Supersampling factor per axis (1 = off). Default 1; in [1, 16], and
     /// `width * ssaa` and `height * ssaa` at most 16384.
     pub ssaa: u32,
@@ -274,6 +278,7 @@ impl Default for RenderDesc {
             shadow_res: 1024,
             shadow_maps: None,
             shadow_lod: true,
+            shadow_culling: true,
             ssaa: 1,
             ssaa_shading: "edges".to_owned(),
             shadow_filter: "pcf".to_owned(),

@@ -74,6 +74,7 @@ impl App {
             shadows: s.shadows,
             shadow_lod: render.shadow_lod,
             shadow_moments: s.shadow_filter == ShadowFilter::Moments,
+            shadow_culling: s.shadow_culling,
             shadow_bias: render.shadow_bias,
             shadow_resolution: s.shadow_resolution,
             shadow_maps: s.shadow_maps,
@@ -126,6 +127,7 @@ impl App {
         } else {
             ShadowFilter::Pcf
         };
+        s.shadow_culling = new.shadow_culling;
         s.shadow_resolution = new.shadow_resolution;
         s.ssaa = new.ssaa;
         s.ssaa_shading = if new.ssaa_edges_only {
@@ -183,10 +185,11 @@ impl Invalidated {
                 c.reflection,
             )
         };
-        // Everything but exposure, glow, the vignette and the debug view (which leaves the
-        // mean alone) changes the shaded image.
+        // Everything but exposure, glow, the vignette, the debug view (which leaves the mean
+        // alone) and the shadow culling (the same image) changes the shaded image.
         let with_old_post = Controls {
             debug_view: old.debug_view,
+            shadow_culling: old.shadow_culling,
             exposure: old.exposure,
             auto_exposure: old.auto_exposure,
             glow: old.glow,
@@ -217,6 +220,7 @@ mod tests {
             shadows: true,
             shadow_lod: true,
             shadow_moments: false,
+            shadow_culling: true,
             shadow_bias: 1.0,
             shadow_resolution: 1024,
             shadow_maps: 32,
@@ -263,6 +267,7 @@ mod tests {
         check(|c| c.hemisphere = Hemisphere::Full, true, true);
         check(|c| c.shadow_lod = false, true, true);
         check(|c| c.shadow_moments = true, true, true);
+        check(|c| c.shadow_culling = false, false, false);
         check(|c| c.shadow_resolution = 512, true, true);
         check(|c| c.shadow_maps = 8, true, true);
         check(|c| c.reflection = false, true, true);

@@ -31,6 +31,8 @@ pub struct Controls {
     pub shadow_lod: bool,
     /// Pre-filtered shadow maps (`--shadow-filter moments`) instead of PCF.
     pub shadow_moments: bool,
+    /// Per-tile culling of the shadow lookups (`--no-shadow-culling` switches it off).
+    pub shadow_culling: bool,
     /// Scale of the shadow bias (`--shadow-bias`; 0 shows acne).
     pub shadow_bias: f32,
     pub batch: u32,
@@ -301,7 +303,7 @@ fn debug_view_control(ui: &mut Ui, view: &mut Option<DebugView>, readout: &Reado
 }
 
 /// The views the window offers, in the order V steps through them.
-pub const VIEWS: [Option<DebugView>; 8] = [
+pub const VIEWS: [Option<DebugView>; 9] = [
     None,
     Some(DebugView::Depth),
     Some(DebugView::Normal),
@@ -309,6 +311,7 @@ pub const VIEWS: [Option<DebugView>; 8] = [
     Some(DebugView::RoughnessMetallic),
     Some(DebugView::Reflection),
     Some(DebugView::ShadowMap(0)),
+    Some(DebugView::ShadowLookups),
     Some(DebugView::GlowLevel(1)),
 ];
 
@@ -345,6 +348,7 @@ fn light_controls(ui: &mut Ui, c: &mut Controls) {
     ui.checkbox(&mut c.shadows, "shadows");
     ui.checkbox(&mut c.shadow_lod, "shadow level of detail");
     ui.checkbox(&mut c.shadow_moments, "pre-filtered shadow maps (moments)");
+    ui.checkbox(&mut c.shadow_culling, "shadow lookups culled per tile");
     // The whole range the scene file accepts: a slider clamps the value it shows.
     ui.add(
         egui::Slider::new(&mut c.shadow_bias, 0.0..=MAX_SHADOW_BIAS).text("shadow bias (0: acne)"),
@@ -419,8 +423,8 @@ mod tests {
             assert_eq!(view, *expected);
         }
         // Any map or level counts as its view.
-        let glow = Some(DebugView::GlowLevel(1));
-        assert_eq!(next_view(Some(DebugView::ShadowMap(5))), glow);
+        let lookups = Some(DebugView::ShadowLookups);
+        assert_eq!(next_view(Some(DebugView::ShadowMap(5))), lookups);
         assert_eq!(next_view(Some(DebugView::GlowLevel(4))), None);
     }
 

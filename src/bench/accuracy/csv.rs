@@ -121,6 +121,7 @@ mod tests {
                 batch: Some(4),
                 ssaa: Some(2),
                 moments: true,
+                no_culling: true,
                 ..Setting::of(Method::MedianCut)
             },
             lights_requested: 64,

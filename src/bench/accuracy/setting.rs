@@ -20,6 +20,8 @@ pub(in crate::bench) struct Setting {
     pub(in crate::bench) accumulate: Option<u32>,
     /// Pre-filtered shadow maps (`--shadow-filter moments`) instead of PCF.
     pub(in crate::bench) moments: bool,
+    /// Every shadow map looked up at every pixel (`--no-shadow-culling`).
+    pub(in crate::bench) no_culling: bool,
 }
 
 impl Setting {
@@ -32,6 +34,7 @@ impl Setting {
             shadow_maps: None,
             accumulate: None,
             moments: false,
+            no_culling: false,
         }
     }
 
@@ -55,11 +58,15 @@ impl Setting {
         if self.moments {
             label.push_str(", moments");
         }
+        if self.no_culling {
+            label.push_str(", no culling");
+        }
         label
     }
 
     /// The inverse of [`Setting::label`]:
-    /// `method[, batch B][, shadow R][, SSAA S][, maps M][, accumulate K][, moments]`.
+    /// `method[, batch B][, shadow R][, SSAA S][, maps M][, accumulate K][, moments][, no
+    /// culling]`.
     pub(in crate::bench) fn from_label(label: &str, method: Method) -> Result<Setting> {
         let mut parts = label.split(", ");
         if parts.next() != Some(method.name()) {
@@ -69,6 +76,10 @@ impl Setting {
         for part in parts {
             if part == "moments" {
                 setting.moments = true;
+                continue;
+            }
+            if part == "no culling" {
+                setting.no_culling = true;
                 continue;
             }
             let (key, value) = part

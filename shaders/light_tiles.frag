@@ -1,0 +1,134 @@
+#version 460
+// Which shadow maps a light batch must look up in each tile of the G-buffer (tile_side^2
+// samples): a bit per map of the batch, set unless the map can only say "lit" there. A map is
+// left out of a tile where none of its lights faces any of the tile's normals (they add
+// nothing), or where the tile's receivers, grown by the lookup's normal offset and seen
+// within its widest filter, lie beside the casters' box in the map or in front of it (every
+// texel the lookup reads is then farther than the receiver). Both tests are conservative, so
+// the light batch's image is the one it makes looking every map up everywhere; on lavapipe,
+// which runs a branch's code for every pixel of a group, only a loop over fewer maps saves
+// time.
+#include "common.glsl"
+#include "frame.glsl"
+#include "lights.glsl"
+#include "gbuffer_read.glsl"
+
+layout(constant_id = 1) const bool PAPER_LAYOUT = false;
+// Whether the light batch reads pre-filtered moments (`--shadow-filter moments`).
+layout(constant_id = 3) const bool SHADOW_MOMENTS = false;
+
+layout(set = 0, binding = 0) uniform Frame { FrameData frame; };
+layout(set = 0, binding = 1) uniform sampler2D depth_texture;
+layout(set = 0, binding = 2) uniform sampler2D normal_roughness_texture;
+layout(set = 0, binding = 3) uniform sampler2D position_texture;   // paper layout only
+layout(std430, set = 0, binding = 4) readonly buffer Lights { GpuLight lights[]; };
+layout(std430, set = 0, binding = 5) readonly buffer ShadowMaps { GpuShadowMap shadow_data[]; };
+
+layout(push_constant) uniform Tiles {
+    uint first;       // the batch's lights [first, first + count)
+    uint count;
+    uint first_map;   // the map of bit 0: the batch's maps [first_map, first_map + map_count)
+    uint map_count;   // at most 128, the mask's bits
+    uint tile_side;   // G-buffer samples along a tile's side
+} tiles;
+
+layout(location = 0) out uvec4 out_mask;
+
+// How far from the point's own texel a lookup of map m reads (`light_batch.frag`), in texels,
+// for receivers no deeper than `deepest`: a map of one light filters one texel apart; a
+// cluster's map searches for blockers up to BLOCKER_SEARCH_REACH of a radius that grows with
+// the depth and spaces its PCF taps by the depth between blocker (no nearer than the casters'
+// nearest point) and receiver; moments are a box of their filter's radius. Plus the texel a
+// tap falls into.
+float lookup_reach_texels(GpuShadowMap m, float deepest, float pcf_radius) {
+    float reach = pcf_radius;
+    if (SHADOW_MOMENTS) {
+        reach = moment_filter_radius(m) + 1.0;
+    } else if (m.params.y > 0.0) {
+        float texels_per_depth = penumbra_texels_per_depth(m);
+        float search = clamp(texels_per_depth * deepest, 1.0, MAX_PENUMBRA_TEXELS);
+        float spacing = clamp(texels_per_depth * (deepest - m.direction.w), 1.0,
+                              MAX_PENUMBRA_TEXELS);
+        reach = max(BLOCKER_SEARCH_REACH * search, pcf_radius * spacing);
+    }
+    return reach + 2.0;
+}
+
+void main() {
+    ivec2 size = textureSize(depth_texture, 0);
+    ivec2 origin = ivec2(gl_FragCoord.xy) * int(tiles.tile_side);
+    // Bounding boxes of the tile's positions and of its normals.
+    vec3 lo = vec3(1e30);
+    vec3 hi = vec3(-1e30);
+    vec3 normal_lo = vec3(1.0);
+    vec3 normal_hi = vec3(-1.0);
+    for (uint y = 0u; y < tiles.tile_side; ++y) {
+        for (uint x = 0u; x < tiles.tile_side; ++x) {
+            ivec2 pixel = origin + ivec2(x, y);
+            if (any(greaterThanEqual(pixel, size))) {
+                continue;
+            }
+            float depth = texelFetch(depth_texture, pixel, 0).r;
+            if (depth >= 1.0) {
+                continue;  // background
+            }
+            vec3 position = PAPER_LAYOUT
+                ? texelFetch(position_texture, pixel, 0).xyz
+                : world_position(pixel, depth, vec2(size), frame.inv_view_proj);
+            vec3 n = decode_normal(texelFetch(normal_roughness_texture, pixel, 0), PAPER_LAYOUT);
+            lo = min(lo, position);
+            hi = max(hi, position);
+            normal_lo = min(normal_lo, n);
+            normal_hi = max(normal_hi, n);
+        }
+    }
+    uvec4 mask = uvec4(0u);
+    if (lo.x > hi.x) {
+        out_mask = mask;  // no geometry in the tile
+        return;
+    }
+    // The maps with a light that faces some normal of the box (an edge-aware pixel's mean
+    // normal, normalised, faces a light only where the box does).
+    uint end = tiles.first + tiles.count;
+    for (uint i = tiles.first; i < end; ++i) {
+        vec3 l = lights[i].direction.xyz;
+        float largest_n_dot_l = dot(max(normal_lo * l, normal_hi * l), vec3(1.0));
+        if (largest_n_dot_l > 0.0) {
+            uint k = uint(lights[i].irradiance.w) - tiles.first_map;
+            mask[k >> 5] |= 1u << (k & 31u);
+        }
+    }
+    // Of those, the maps whose casters can be in front of the tile within the lookup's reach.
+    float pcf_radius = float(frame.shadow_filter.x);
+    for (uint k = 0u; k < tiles.map_count; ++k) {
+        uint bit = 1u << (k & 31u);
+        if ((mask[k >> 5] & bit) == 0u) {
+            continue;
+        }
+        GpuShadowMap m = shadow_data[tiles.first_map + k];
+        // The lookup moves the point along its normal by at most 1.5 of these (`map_visibility`).
+        vec3 offset = vec3(m.params.x * frame.shadow.x * 1.5);
+        vec3 box_lo = lo - offset;
+        vec3 box_hi = hi + offset;
+        vec2 uv_lo = vec2(1e30);
+        vec2 uv_hi = vec2(-1e30);
+        float deepest = -1e30;
+        for (int c = 0; c < 8; ++c) {
+            vec3 corner = mix(box_lo, box_hi, vec3(float(c & 1), float((c >> 1) & 1), float(c >> 2)));
+            vec4 clip = m.view_proj * vec4(corner, 1.0);
+            vec3 ndc = clip.xyz / clip.w;
+            uv_lo = min(uv_lo, ndc.xy * 0.5 + 0.5);
+            uv_hi = max(uv_hi, ndc.xy * 0.5 + 0.5);
+            deepest = max(deepest, ndc.z);
+        }
+        float reach = lookup_reach_texels(m, min(deepest, 1.0), pcf_radius)
+            / (frame.shadow.y * m.params.w);
+        bool beside = any(lessThan(uv_hi + reach, m.caster_uv.xy))
+            || any(greaterThan(uv_lo - reach, m.caster_uv.zw));
+        bool in_front = min(deepest, 1.0) < m.direction.w;
+        if (beside || in_front) {
+            mask[k >> 5] &= ~bit;
+        }
+    }
+    out_mask = mask;
+}
