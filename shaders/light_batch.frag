@@ -289,10 +289,10 @@ void main() {
     s.light_specular = 1.0 - reflection_weight(s.roughness, frame.reflection.x) * frame.reflection.w;
     vec3 v = normalize(frame.camera_pos.xyz - s.position);
 
-    // CULLED: every light of the batch is shaded unshadowed first; then each shadow map that
-    // the pixel's tile may find in shadow (`light_tiles.frag`) is looked up once for the run of
-    // lights that share it, and takes away the share of their light it hides. Maps the tile
-    // cannot see shadowed are not looked up at all: on lavapipe the lookups are most of the
+    // CULLED: the lights whose maps the pixel's tile cannot find in shadow
+    // (`light_tiles.frag`) add their light unshadowed; each map the tile needs is looked up
+    // once for the run of lights that share it. Maps the tile leaves out are not looked up at
+    // all: on lavapipe the lookups are most of the
     // batch's time, and a loop over fewer maps is what saves it (a branch per pixel would not:
     // llvmpipe runs a branch's code for every pixel of a group).
     //
@@ -320,17 +320,21 @@ void main() {
     uint end = batch.first + batch.count;
     vec3 sum = vec3(0.0);
     if (SHADOWS && CULLED) {
+        ivec2 sample_pixel = SAMPLES == FLAT_PIXELS ? pixel * block : pixel;
+        uvec4 mask = texelFetch(tile_masks, sample_pixel / int(batch.tile_side), 0);
+        // The lights whose maps the tile leaves out add their light unshadowed.
         for (uint i = batch.first; i < end; ++i) {
             float reflected = light_lobe(i, s, r, width, shadow_reflection);
             lobe_of_batch += reflected;
+            uint k = uint(lights[i].irradiance.w) - batch.mask_first_map;
+            bool looked_up = (mask[k >> 5] & (1u << (k & 31u))) != 0u;
             if (hidden_by_ground(i, s.position)) {
                 lobe_hidden += reflected;
-            } else {
+            } else if (!looked_up) {
                 sum += light_response(i, s, v, catcher);
             }
         }
-        ivec2 sample_pixel = SAMPLES == FLAT_PIXELS ? pixel * block : pixel;
-        uvec4 mask = texelFetch(tile_masks, sample_pixel / int(batch.tile_side), 0);
+        // Each map the tile needs, looked up once for its run of lights.
         for (uint word = 0u; word < 4u; ++word) {
             uint bits = mask[word];
             while (bits != 0u) {
@@ -347,18 +351,14 @@ void main() {
                         lobe += light_lobe(i, s, r, width, shadow_reflection);
                     }
                 }
-                float hidden = 1.0 - map_visibility(map, s.position, s.normal);
-                if (hidden > 0.0) {  // (an infinite light's 0 x inf would be NaN)
-                    sum -= unshadowed * hidden;
-                    lobe_hidden += lobe * hidden;
-                }
+                float visible = map_visibility(map, s.position, s.normal);
+                sum += unshadowed * visible;
+                lobe_hidden += lobe * (1.0 - visible);
             }
         }
-        // What a map takes away is what its lights added: only rounding can go below zero.
-        sum = max(sum, vec3(0.0));
     } else {
         // Every map at every pixel: the runs of lights that share a map, each run's map
-        // looked up once. (The culled path's second shading of a looked-up map's lights
+        // looked up once. (The culled path shades a looked-up map's lights twice, which
         // would cost this one time for nothing.)
         for (uint i = batch.first; i < end;) {
             uint map = uint(lights[i].irradiance.w);

@@ -5,7 +5,8 @@
 // nothing), or where the tile's receivers, grown by the lookup's normal offset and seen
 // within its widest filter, lie beside the casters' box in the map or in front of it (every
 // texel the lookup reads is then farther than the receiver). Both tests are conservative, so
-// the light batch's image is the one it makes looking every map up everywhere; on lavapipe,
+// the light batch's image is the one it makes looking every map up everywhere (up to the
+// rounding of a sum in another order); on lavapipe,
 // which runs a branch's code for every pixel of a group, only a loop over fewer maps saves
 // time.
 #include "common.glsl"
@@ -87,6 +88,9 @@ void main() {
         out_mask = mask;  // no geometry in the tile
         return;
     }
+    // A position that is not finite (a broken G-buffer) would make the box meaningless: the
+    // geometric test then keeps every facing map.
+    bool finite_box = !any(isinf(lo)) && !any(isinf(hi)) && !any(isnan(lo)) && !any(isnan(hi));
     // The maps with a light that faces some normal of the box (an edge-aware pixel's mean
     // normal, normalised, faces a light only where the box does).
     uint end = tiles.first + tiles.count;
@@ -114,7 +118,8 @@ void main() {
         vec2 uv_hi = vec2(-1e30);
         float deepest = -1e30;
         for (int c = 0; c < 8; ++c) {
-            vec3 corner = mix(box_lo, box_hi, vec3(float(c & 1), float((c >> 1) & 1), float(c >> 2)));
+            // A select, not a blend: exactly the box's coordinates.
+            vec3 corner = mix(box_lo, box_hi, bvec3((c & 1) != 0, (c & 2) != 0, (c & 4) != 0));
             vec4 clip = m.view_proj * vec4(corner, 1.0);
             vec3 ndc = clip.xyz / clip.w;
             uv_lo = min(uv_lo, ndc.xy * 0.5 + 0.5);
@@ -125,8 +130,10 @@ void main() {
             / (frame.shadow.y * m.params.w);
         bool beside = any(lessThan(uv_hi + reach, m.caster_uv.xy))
             || any(greaterThan(uv_lo - reach, m.caster_uv.zw));
-        bool in_front = min(deepest, 1.0) < m.direction.w;
-        if (beside || in_front) {
+        // With a margin of two steps of the maps' 16-bit depth: a stored depth may round half
+        // a step nearer than the caster's (and the bias can be 0).
+        bool in_front = min(deepest, 1.0) < m.direction.w - 2.0 / 65535.0;
+        if (finite_box && (beside || in_front)) {
             mask[k >> 5] &= ~bit;
         }
     }

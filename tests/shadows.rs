@@ -9,6 +9,7 @@ use glam::Vec3;
 use probelight::env::EnvMap;
 use probelight::job::{Job, Overrides};
 use probelight::metrics::Image;
+use probelight::passes::light_tiles::MAX_MAPS;
 
 /// A square of side `size` at y = 0, as a caster (unlike the ground plane, which never casts).
 fn write_quad(path: &Path, size: f32) {
@@ -456,11 +457,31 @@ fn culling_the_shadow_lookups_per_tile_changes_no_pixel() {
                 ..small.clone()
             },
         ),
+        // Culled, the one batch of 200 maps is cut at 128; compared with the same two batches
+        // unculled (a sum over two passes rounds differently in the fp16 target).
         (
-            "moments",
+            "200 maps",
+            None,
+            Overrides {
+                lights: Some(200),
+                shadow_maps: Some(200),
+                ..small.clone()
+            },
+        ),
+        (
+            "no shadow bias",
+            None,
+            Overrides {
+                shadow_bias: Some(0.0),
+                ..small.clone()
+            },
+        ),
+        (
+            "moments, SSAA 2",
             None,
             Overrides {
                 shadow_filter: Some("moments".into()),
+                ssaa: Some(2),
                 ..small.clone()
             },
         ),
@@ -475,9 +496,14 @@ fn culling_the_shadow_lookups_per_tile_changes_no_pixel() {
         ("shadow catcher", Some("spot_catcher.toml"), small.clone()),
     ];
     for (name, scene, overrides) in configs {
-        let job = |no_shadow_culling| {
+        let job = |no_shadow_culling: bool| {
+            let batch = match (no_shadow_culling, overrides.shadow_maps) {
+                (true, Some(maps)) if maps > MAX_MAPS => Some(MAX_MAPS),
+                _ => overrides.batch,
+            };
             let overrides = Overrides {
                 no_shadow_culling,
+                batch,
                 ..overrides.clone()
             };
             match scene {

@@ -326,7 +326,8 @@ fn declare_scene(
         settings.height * settings.ssaa.max(1),
     );
     let mut lookups = ShadowLookups::default();
-    for (index, lights) in scene.batches(batch).into_iter().enumerate() {
+    let culled = shadows && settings.shadow_culling;
+    for (index, lights) in scene.batches(batch, culled).into_iter().enumerate() {
         // The maps this batch's lights share (a map whose lights straddle two batches is
         // rendered for each).
         let maps = scene.maps_of(lights.clone());
@@ -338,8 +339,7 @@ fn declare_scene(
             ),
         };
         // Which of those maps each tile of the G-buffer needs looked up.
-        let culled = shadow_maps.as_ref().filter(|_| settings.shadow_culling);
-        let tiles = culled.map(|arrays| {
+        let tiles = shadow_maps.as_ref().filter(|_| culled).map(|arrays| {
             let (lights, maps, moments) = (lights.clone(), maps.clone(), arrays.moments.is_some());
             let (size, ssaa) = (gbuffer_size, settings.ssaa);
             let tiles = &passes.light_tiles;

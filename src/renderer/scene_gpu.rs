@@ -353,10 +353,15 @@ impl SceneGpu {
         summarize(&self.lights, &self.shadow_maps, map, resolution)
     }
 
-    /// The lights in batches of at most `max_lights`, cut also where a batch would need more
-    /// shadow maps than a tile mask has bits (`passes::light_tiles::MAX_MAPS`).
-    pub fn batches(&self, max_lights: u32) -> Vec<Range<u32>> {
-        let max_maps = crate::passes::light_tiles::MAX_MAPS;
+    /// The lights in batches of at most `max_lights`; with `culled` lookups cut also where a
+    /// batch would need more shadow maps than a tile mask has bits
+    /// (`passes::light_tiles::MAX_MAPS`).
+    pub fn batches(&self, max_lights: u32, culled: bool) -> Vec<Range<u32>> {
+        let max_maps = if culled {
+            crate::passes::light_tiles::MAX_MAPS
+        } else {
+            u32::MAX
+        };
         split_batches(&self.map_of_light, self.light_count, max_lights, max_maps)
     }
 
@@ -476,7 +481,7 @@ fn split_batches(
     while first < light_count {
         let mut end = (first + max_lights.max(1)).min(light_count);
         if let Some(maps) = map_of_light.get(first as usize..end as usize) {
-            let past_last_map = maps[0] + max_maps;
+            let past_last_map = maps[0].saturating_add(max_maps);
             end = first + maps.partition_point(|&map| map < past_last_map) as u32;
         }
         batches.push(first..end);
@@ -494,6 +499,7 @@ mod tests {
         // Two lights per map, six maps.
         let maps: Vec<u32> = (0..12).map(|i| i / 2).collect();
         assert_eq!(split_batches(&maps, 12, 12, 128), vec![(0..12)]);
+        assert_eq!(split_batches(&maps, 12, 12, u32::MAX), vec![(0..12)]);
         assert_eq!(split_batches(&maps, 12, 5, 128), [0..5, 5..10, 10..12]);
         assert_eq!(split_batches(&maps, 12, 12, 4), [0..8, 8..12]);
         // A batch that starts within a map's run counts that map too.
