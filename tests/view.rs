@@ -34,12 +34,22 @@ fn xvfb_run(args: &[&str], extra_env: &[(&str, &str)]) -> String {
 /// [`xvfb_run`], returning stdout and stderr.
 fn xvfb_run_output(args: &[&str], extra_env: &[(&str, &str)]) -> (String, String) {
     let _one_at_a_time = XVFB.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-    let output = validated("xvfb-run")
-        .args(["-a", "-s", "-screen 0 640x480x24"])
-        .args(args)
-        .envs(extra_env.iter().copied())
-        .output()
-        .expect("run xvfb-run");
+    let run = || {
+        validated("xvfb-run")
+            .args(["-a", "-s", "-screen 0 640x480x24"])
+            .args(args)
+            .envs(extra_env.iter().copied())
+            .output()
+            .expect("run xvfb-run")
+    };
+    let mut output = run();
+    // Once in a cold CI run the program could not connect to the display xvfb-run had just
+    // started (before any window, so before a session's script changed anything): that is
+    // the display server's failure, not the program's, and it gets one more try.
+    if !output.status.success() && stderr_of(&output).contains("cannot connect to the display") {
+        eprintln!("xvfb-run: no connection to its display; trying once more");
+        output = run();
+    }
     let stderr = stderr_of(&output);
     assert!(
         output.status.success(),
