@@ -73,8 +73,9 @@ struct Lookup {
 }
 
 impl Lookup {
+    const NO_SHADOWS: Lookup = Lookup::new(false, false, false);
     const ALL: [Lookup; 5] = [
-        Lookup::new(false, false, false),
+        Lookup::NO_SHADOWS,
         Lookup::new(true, false, false),
         Lookup::new(true, false, true),
         Lookup::new(true, true, false),
@@ -173,7 +174,7 @@ impl LightBatchPass {
         batch_index: u32,
     ) -> ImageHandle {
         let lookup = match shadow_maps {
-            None => Lookup::ALL[0],
+            None => Lookup::NO_SHADOWS,
             Some(maps) => Lookup::new(true, maps.moments.is_some(), tiles.is_some()),
         };
         let (fallback_shadow_map, fallback_tile_masks) = fallbacks;

@@ -133,8 +133,8 @@ fn light_runs(map_of_light: &[u32], maps: usize) -> Vec<[u32; 4]> {
 /// Where the casters can be in a map of projection `view_proj`: their bounding box's uv
 /// rectangle (u_min, v_min, u_max, v_max) and its nearest depth. The light batch's tiles
 /// (`passes::light_tiles`) skip a map where their receivers lie outside both.
-pub(super) fn caster_footprint(view_proj: Mat4, casters: &Aabb) -> ([f32; 4], f32) {
-    if casters.min.cmpgt(casters.max).any() {
+fn caster_footprint(view_proj: Mat4, casters: &Aabb) -> ([f32; 4], f32) {
+    if casters.is_empty() {
         return ([1.0, 1.0, 0.0, 0.0], 1.0); // no casters: an empty rectangle
     }
     let mut uv = [
