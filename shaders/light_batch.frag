@@ -33,10 +33,10 @@ layout(set = 0, binding = 1) uniform sampler2D depth_texture;
 layout(set = 0, binding = 2) uniform sampler2D albedo_metallic_texture;
 layout(set = 0, binding = 3) uniform sampler2D normal_roughness_texture;
 layout(set = 0, binding = 4) uniform sampler2DArrayShadow shadow_maps;
-layout(std430, set = 0, binding = 5) readonly buffer Lights { GpuLight lights[]; };
+layout(set = 0, binding = 5) uniform usamplerBuffer lights;   // GpuLight records
 layout(set = 0, binding = 6) uniform sampler2D environment;
 layout(set = 0, binding = 7) uniform sampler2D position_texture;   // paper layout only
-layout(std430, set = 0, binding = 8) readonly buffer ShadowMaps { GpuShadowMap shadow_data[]; };
+layout(set = 0, binding = 8) uniform usamplerBuffer shadow_data;   // GpuShadowMap records
 // The same shadow maps without comparison: blocker depths for the penumbra estimate.
 layout(set = 0, binding = 9) uniform sampler2DArray shadow_depths;
 // With MOMENTS: the maps' filtered moments (d, d^2) (`shadow_moments.frag`); otherwise never
@@ -44,9 +44,10 @@ layout(set = 0, binding = 9) uniform sampler2DArray shadow_depths;
 layout(set = 0, binding = 10) uniform sampler2DArray shadow_moments;
 // The environment's reflection (`gbuffer.frag`), which the batch shadows.
 layout(set = 0, binding = 11) uniform sampler2D reflection_texture;
-// Per tile of the G-buffer, the maps of this batch to look up (`light_tiles.frag`): bit k of
-// the mask is map batch.mask_first_map + k.
-layout(set = 0, binding = 12) uniform usampler2D tile_masks;
+// Per tile of the G-buffer, the maps of this batch to look up and the maps with a light that
+// faces the tile (`light_tiles.frag`): bit k of a mask is map batch.mask_first_map + k.
+layout(set = 0, binding = 12) uniform usampler2D tile_lookups;
+layout(set = 0, binding = 13) uniform usampler2D tile_facing;
 
 // Lights [first, first + count); their shadow maps start at first_map in this batch's array.
 // shading_block: the supersampling factor S (S x S G-buffer samples per output pixel).
@@ -128,7 +129,7 @@ float moment_visibility(GpuShadowMap m, vec2 uv, float layer, float reference) {
 
 // Fraction of shadow map `map`'s lights that reach `p`.
 float map_visibility(uint map, vec3 p, vec3 n) {
-    GpuShadowMap m = shadow_data[map];
+    GpuShadowMap m = shadow_map_record(shadow_data, map);
     // Normal offset grows as the surface turns away from the light (where acne starts).
     float slope = 1.0 - clamp(dot(n, m.direction.xyz), 0.0, 1.0);
     vec3 offset_p = p + n * (m.params.x * frame.shadow.x * (0.5 + slope));
@@ -178,35 +179,62 @@ vec3 reflection_at(ivec2 pixel, int block) {
     return sum / float(block * block);
 }
 
-float light_luminance(uint i) {
-    return dot(lights[i].irradiance.rgb, vec3(0.2126, 0.7152, 0.0722));
+float light_luminance(GpuLight light) {
+    return dot(light.irradiance.rgb, vec3(0.2126, 0.7152, 0.0722));
 }
 
-// What light i adds to a pixel before shadowing: its BRDF response times its irradiance (a
+// What a light adds to a pixel before shadowing: its BRDF response times its irradiance (a
 // shadow catcher's: the irradiance of an upward surface).
-vec3 light_response(uint i, Surface s, vec3 v, bool catcher) {
-    vec3 l = lights[i].direction.xyz;
+vec3 light_response(GpuLight light, Surface s, vec3 v, bool catcher) {
+    vec3 l = light.direction.xyz;
     vec3 response = catcher ? vec3(max(l.y, 0.0)) : shade_direction(s, v, l);
-    return response * lights[i].irradiance.rgb;
+    return response * light.irradiance.rgb;
 }
 
-// Light i's weight in the shadowed part of the environment reflection (`reflection_lobe`), 0
+// A light's weight in the shadowed part of the environment reflection (`reflection_lobe`), 0
 // where the reflection is not shadowed.
-float light_lobe(uint i, Surface s, vec3 r, float width, bool shadow_reflection) {
-    vec3 l = lights[i].direction.xyz;
-    return shadow_reflection ? reflection_lobe(l, r, s.normal, width) * light_luminance(i) : 0.0;
+float light_lobe(GpuLight light, Surface s, vec3 r, float width, bool shadow_reflection) {
+    vec3 l = light.direction.xyz;
+    return shadow_reflection ? reflection_lobe(l, r, s.normal, width) * light_luminance(light)
+                             : 0.0;
 }
 
-// Whether the ground hides light `index` from point `p`: a light below the horizon reaches a
-// point above the ground only past the ground's edge (the ground is a square of half side
+// Whether the ground hides a light from point `p`: a light below the horizon reaches a point
+// above the ground only past the ground's edge (the ground is a square of half side
 // frame.ground.z centred under the origin, as in the reference renders).
-bool hidden_by_ground(uint index, vec3 p) {
-    vec3 l = lights[index].direction.xyz;
-    if (lights[index].direction.w < 0.5 || p.y < frame.ground.x - 1e-4) {
+bool hidden_by_ground(GpuLight light, vec3 p) {
+    vec3 l = light.direction.xyz;
+    if (light.direction.w < 0.5 || p.y < frame.ground.x - 1e-4) {
         return false;
     }
     vec2 hit = p.xz + l.xz * ((p.y - frame.ground.x) / -l.y);
     return all(lessThanEqual(abs(hit), vec2(frame.ground.z)));
+}
+
+// Map `map`'s lights within this batch, [x, y) (a map's run may straddle two batches).
+uvec2 run_in_batch(uint map, uint end) {
+    uvec2 run = texelFetch(shadow_data, int(8u * map + 7u)).xy;  // GpuShadowMap::lights
+    return uvec2(max(run.x, batch.first), min(run.x + run.y, end));
+}
+
+// Shades the batch's lights [start, stop), which share one shadow map: adds their unshadowed
+// light to `unshadowed` and their weight in the shadowed part of the environment reflection
+// to `lobe`, and counts that weight in `lobe_of_batch` (all of it) and `lobe_hidden` (the
+// lights the ground hides, which add no light).
+void shade_run(uint start, uint stop, Surface s, vec3 v, vec3 r, float width, bool catcher,
+               bool shadow_reflection, inout vec3 unshadowed, inout float lobe,
+               inout float lobe_of_batch, inout float lobe_hidden) {
+    for (uint i = start; i < stop; ++i) {
+        GpuLight light = light_record(lights, i);
+        float reflected = light_lobe(light, s, r, width, shadow_reflection);
+        lobe_of_batch += reflected;
+        if (hidden_by_ground(light, s.position)) {
+            lobe_hidden += reflected;
+        } else {
+            unshadowed += light_response(light, s, v, catcher);
+            lobe += reflected;
+        }
+    }
 }
 
 // The G-buffer's surface at one sample.
@@ -289,12 +317,13 @@ void main() {
     s.light_specular = 1.0 - reflection_weight(s.roughness, frame.reflection.x) * frame.reflection.w;
     vec3 v = normalize(frame.camera_pos.xyz - s.position);
 
-    // CULLED: the lights whose maps the pixel's tile cannot find in shadow
-    // (`light_tiles.frag`) add their light unshadowed; each map the tile needs is looked up
-    // once for the run of lights that share it. Maps the tile leaves out are not looked up at
-    // all: on lavapipe the lookups are most of the
-    // batch's time, and a loop over fewer maps is what saves it (a branch per pixel would not:
-    // llvmpipe runs a branch's code for every pixel of a group).
+    // CULLED: the pixel's tile says which maps have a light that faces it and which of those
+    // can find it in shadow (`light_tiles.frag`). The lights of the first add their light
+    // unshadowed, each map of the second is looked up once for the run of lights that share
+    // it, and the lights of every other map add nothing and are not shaded at all. On lavapipe
+    // the lookups and the shading are the batch's time, and a loop over fewer maps is what
+    // saves it (a branch per pixel would not: llvmpipe runs a branch's code for every pixel of
+    // a group).
     //
     // A shadow catcher (differential rendering, Debevec 1998) sums the irradiance from the
     // ground's side instead of shading: it shows the photographed environment behind the
@@ -314,43 +343,38 @@ void main() {
     bool whole_set = batch.first == 0u && batch.count == frame.shadow_filter.z;
     if (shadow_reflection && !whole_set) {
         for (uint j = 0u; j < frame.shadow_filter.z; ++j) {
-            lobe_total += reflection_lobe(lights[j].direction.xyz, r, s.normal, width) * light_luminance(j);
+            GpuLight light = light_record(lights, j);
+            lobe_total += reflection_lobe(light.direction.xyz, r, s.normal, width)
+                * light_luminance(light);
         }
     }
     uint end = batch.first + batch.count;
     vec3 sum = vec3(0.0);
     if (SHADOWS && CULLED) {
-        ivec2 sample_pixel = SAMPLES == FLAT_PIXELS ? pixel * block : pixel;
-        uvec4 mask = texelFetch(tile_masks, sample_pixel / int(batch.tile_side), 0);
-        // The lights whose maps the tile leaves out add their light unshadowed.
-        for (uint i = batch.first; i < end; ++i) {
-            float reflected = light_lobe(i, s, r, width, shadow_reflection);
-            lobe_of_batch += reflected;
-            uint k = uint(lights[i].irradiance.w) - batch.mask_first_map;
-            bool looked_up = (mask[k >> 5] & (1u << (k & 31u))) != 0u;
-            if (hidden_by_ground(i, s.position)) {
-                lobe_hidden += reflected;
-            } else if (!looked_up) {
-                sum += light_response(i, s, v, catcher);
-            }
-        }
-        // Each map the tile needs, looked up once for its run of lights.
+        ivec2 tile = (SAMPLES == FLAT_PIXELS ? pixel * block : pixel) / int(batch.tile_side);
+        uvec4 lookups = texelFetch(tile_lookups, tile, 0);
+        uvec4 facing = texelFetch(tile_facing, tile, 0);
         for (uint word = 0u; word < 4u; ++word) {
-            uint bits = mask[word];
+            // The facing maps that cannot find the tile in shadow: their lights unshadowed.
+            uint bits = facing[word] & ~lookups[word];
             while (bits != 0u) {
                 uint map = batch.mask_first_map + 32u * word + uint(findLSB(bits));
                 bits &= bits - 1u;
-                // The map's lights in this batch (a map's run may straddle two batches).
-                uint run_start = max(shadow_data[map].lights.x, batch.first);
-                uint run_end = min(shadow_data[map].lights.x + shadow_data[map].lights.y, end);
+                uvec2 run = run_in_batch(map, end);
+                float lobe = 0.0;
+                shade_run(run.x, run.y, s, v, r, width, catcher, shadow_reflection, sum, lobe,
+                          lobe_of_batch, lobe_hidden);
+            }
+            // The maps the tile needs, each looked up once for its run of lights.
+            bits = lookups[word];
+            while (bits != 0u) {
+                uint map = batch.mask_first_map + 32u * word + uint(findLSB(bits));
+                bits &= bits - 1u;
+                uvec2 run = run_in_batch(map, end);
                 vec3 unshadowed = vec3(0.0);
                 float lobe = 0.0;
-                for (uint i = run_start; i < run_end; ++i) {
-                    if (!hidden_by_ground(i, s.position)) {
-                        unshadowed += light_response(i, s, v, catcher);
-                        lobe += light_lobe(i, s, r, width, shadow_reflection);
-                    }
-                }
+                shade_run(run.x, run.y, s, v, r, width, catcher, shadow_reflection, unshadowed,
+                          lobe, lobe_of_batch, lobe_hidden);
                 float visible = map_visibility(map, s.position, s.normal);
                 sum += unshadowed * visible;
                 lobe_hidden += lobe * (1.0 - visible);
@@ -358,22 +382,18 @@ void main() {
         }
     } else {
         // Every map at every pixel: the runs of lights that share a map, each run's map
-        // looked up once. (The culled path shades a looked-up map's lights twice, which
-        // would cost this one time for nothing.)
+        // looked up once.
         for (uint i = batch.first; i < end;) {
-            uint map = uint(lights[i].irradiance.w);
+            uint map = uint(light_record(lights, i).irradiance.w);
+            uint stop = i + 1u;
+            while (stop < end && uint(light_record(lights, stop).irradiance.w) == map) {
+                ++stop;
+            }
             vec3 unshadowed = vec3(0.0);
             float lobe = 0.0;
-            for (; i < end && uint(lights[i].irradiance.w) == map; ++i) {
-                float reflected = light_lobe(i, s, r, width, shadow_reflection);
-                lobe_of_batch += reflected;
-                if (hidden_by_ground(i, s.position)) {
-                    lobe_hidden += reflected;
-                } else {
-                    unshadowed += light_response(i, s, v, catcher);
-                    lobe += reflected;
-                }
-            }
+            shade_run(i, stop, s, v, r, width, catcher, shadow_reflection, unshadowed, lobe,
+                      lobe_of_batch, lobe_hidden);
+            i = stop;
             if (SHADOWS && (any(greaterThan(unshadowed, vec3(0.0))) || lobe > 0.0)) {
                 float visible = map_visibility(map, s.position, s.normal);
                 unshadowed *= visible;

@@ -1,12 +1,13 @@
 #version 460
-// Which shadow maps a light batch must look up in each tile of the G-buffer (tile_side^2
-// samples): a bit per map of the batch, set unless the map can only say "lit" there. A map is
-// left out of a tile where none of its lights faces any of the tile's normals (they add
-// nothing), or where the tile's receivers, grown by the lookup's normal offset and seen
-// within its widest filter, lie beside the casters' box in the map or in front of it (every
-// texel the lookup reads is then farther than the receiver). Both tests are conservative, so
-// the light batch's image is the one it makes looking every map up everywhere (up to the
-// rounding of a sum in another order); on lavapipe,
+// Which shadow maps' lights a light batch must shade in each tile of the G-buffer (tile_side^2
+// samples), and which of those maps it must look up: two masks with a bit per map of the
+// batch. A map's bit is set in the facing mask where one of its lights faces one of the
+// tile's normals (the others add exactly nothing there), and in the lookup mask where, in
+// addition, the map can say "shadowed": not where the tile's receivers, grown by the lookup's
+// normal offset and seen within its widest filter, lie beside the casters' box in the map or
+// in front of it (every texel the lookup reads is then farther than the receiver). Both tests
+// are conservative, so the light batch's image is the one it makes shading every light and
+// looking every map up everywhere (up to the rounding of a sum in another order). On lavapipe,
 // which runs a branch's code for every pixel of a group, only a loop over fewer maps saves
 // time.
 #include "common.glsl"
@@ -22,8 +23,8 @@ layout(set = 0, binding = 0) uniform Frame { FrameData frame; };
 layout(set = 0, binding = 1) uniform sampler2D depth_texture;
 layout(set = 0, binding = 2) uniform sampler2D normal_roughness_texture;
 layout(set = 0, binding = 3) uniform sampler2D position_texture;   // paper layout only
-layout(std430, set = 0, binding = 4) readonly buffer Lights { GpuLight lights[]; };
-layout(std430, set = 0, binding = 5) readonly buffer ShadowMaps { GpuShadowMap shadow_data[]; };
+layout(set = 0, binding = 4) uniform usamplerBuffer lights;   // GpuLight records
+layout(set = 0, binding = 5) uniform usamplerBuffer shadow_data;   // GpuShadowMap records
 
 layout(push_constant) uniform Tiles {
     uint first;       // the batch's lights [first, first + count)
@@ -33,7 +34,8 @@ layout(push_constant) uniform Tiles {
     uint tile_side;   // G-buffer samples along a tile's side
 } tiles;
 
-layout(location = 0) out uvec4 out_mask;
+layout(location = 0) out uvec4 out_lookups;
+layout(location = 1) out uvec4 out_facing;
 
 // How far from the point's own texel a lookup of map m reads (`light_batch.frag`), in texels,
 // for receivers no deeper than `deepest`: a map of one light filters one texel apart; a
@@ -85,23 +87,27 @@ void main() {
     }
     uvec4 mask = uvec4(0u);
     if (lo.x > hi.x) {
-        out_mask = mask;  // no geometry in the tile
+        out_lookups = mask;  // no geometry in the tile
+        out_facing = mask;
         return;
     }
     // A position that is not finite (a broken G-buffer) would make the box meaningless: the
     // geometric test then keeps every facing map.
     bool finite_box = !any(isinf(lo)) && !any(isinf(hi)) && !any(isnan(lo)) && !any(isnan(hi));
-    // The maps with a light that faces some normal of the box (an edge-aware pixel's mean
-    // normal, normalised, faces a light only where the box does).
+    // The maps with a light that faces some normal of the box. Conservative for every normal
+    // the light batch shades with: a sample's is in the box, and an edge-aware pixel's mean
+    // normal, normalised, faces a light only where one of its samples' normals does.
     uint end = tiles.first + tiles.count;
     for (uint i = tiles.first; i < end; ++i) {
-        vec3 l = lights[i].direction.xyz;
+        GpuLight light = light_record(lights, i);
+        vec3 l = light.direction.xyz;
         float largest_n_dot_l = dot(max(normal_lo * l, normal_hi * l), vec3(1.0));
         if (largest_n_dot_l > 0.0) {
-            uint k = uint(lights[i].irradiance.w) - tiles.first_map;
+            uint k = uint(light.irradiance.w) - tiles.first_map;
             mask[k >> 5] |= 1u << (k & 31u);
         }
     }
+    out_facing = mask;
     // Of those, the maps whose casters can be in front of the tile within the lookup's reach.
     float pcf_radius = float(frame.shadow_filter.x);
     for (uint k = 0u; k < tiles.map_count; ++k) {
@@ -109,7 +115,7 @@ void main() {
         if ((mask[k >> 5] & bit) == 0u) {
             continue;
         }
-        GpuShadowMap m = shadow_data[tiles.first_map + k];
+        GpuShadowMap m = shadow_map_record(shadow_data, tiles.first_map + k);
         // The lookup moves the point along its normal by at most 1.5 of these (`map_visibility`).
         vec3 offset = vec3(m.params.x * frame.shadow.x * 1.5);
         vec3 box_lo = lo - offset;
@@ -137,5 +143,5 @@ void main() {
             mask[k >> 5] &= ~bit;
         }
     }
-    out_mask = mask;
+    out_lookups = mask;
 }

@@ -5,14 +5,14 @@
 #extension GL_ARB_shader_viewport_layer_array : require
 #include "lights.glsl"
 
-layout(std430, set = 0, binding = 0) readonly buffer ShadowMaps { GpuShadowMap shadow_maps[]; };
+layout(set = 0, binding = 0) uniform usamplerBuffer shadow_maps;   // GpuShadowMap records
 layout(push_constant) uniform Batch { uint first_map; } batch;
 
 layout(location = 0) in vec3 in_position;   // world space
 
 void main() {
     gl_Layer = gl_InstanceIndex;
-    GpuShadowMap map = shadow_maps[batch.first_map + gl_InstanceIndex];
+    GpuShadowMap map = shadow_map_record(shadow_maps, batch.first_map + uint(gl_InstanceIndex));
     vec4 clip = map.view_proj * vec4(in_position, 1.0);
     // A map of lower resolution renders into the corner [0, scale)^2 of its layer.
     clip.xy = (clip.xy + clip.w) * map.params.w - clip.w;

@@ -8,7 +8,7 @@
 layout(constant_id = 0) const bool FROM_DEPTH = true;
 
 layout(set = 0, binding = 0) uniform sampler2DArray source;  // depths, or horizontal moments
-layout(std430, set = 0, binding = 1) readonly buffer ShadowMaps { GpuShadowMap shadow_data[]; };
+layout(set = 0, binding = 1) uniform usamplerBuffer shadow_data;   // GpuShadowMap records
 // The frame's map of layer 0.
 layout(push_constant) uniform Maps { uint first_map; } maps;
 
@@ -16,7 +16,7 @@ layout(location = 0) flat in int in_layer;
 layout(location = 0) out vec2 out_moments;
 
 void main() {
-    GpuShadowMap m = shadow_data[maps.first_map + in_layer];
+    GpuShadowMap m = shadow_map_record(shadow_data, maps.first_map + in_layer);
     ivec2 texel = ivec2(gl_FragCoord.xy);
     // The corner [0, side)^2 of the layer that the map was rendered into (the vertex shader
     // draws nothing else; the texels beyond it stay undefined and are never sampled).

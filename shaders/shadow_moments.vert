@@ -6,14 +6,14 @@
 #extension GL_ARB_shader_viewport_layer_array : require
 #include "lights.glsl"
 
-layout(std430, set = 0, binding = 1) readonly buffer ShadowMaps { GpuShadowMap shadow_data[]; };
+layout(set = 0, binding = 1) uniform usamplerBuffer shadow_data;   // GpuShadowMap records
 layout(push_constant) uniform Maps { uint first_map; } maps;
 
 layout(location = 0) flat out int out_layer;
 
 void main() {
     vec2 uv = vec2((gl_VertexIndex << 1) & 2, gl_VertexIndex & 2);
-    float scale = shadow_data[maps.first_map + gl_InstanceIndex].params.w;
+    float scale = shadow_map_record(shadow_data, maps.first_map + gl_InstanceIndex).params.w;
     gl_Layer = gl_InstanceIndex;
     out_layer = gl_InstanceIndex;
     gl_Position = vec4(uv * 2.0 * scale - 1.0, 0.0, 1.0);

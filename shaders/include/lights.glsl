@@ -1,4 +1,5 @@
-// One extracted light as the light-batch and shadow passes see it (std430).
+// One extracted light as the light-batch and shadow passes see it (`GpuLight` in
+// `src/passes/mod.rs`, 32 bytes).
 struct GpuLight {
     vec4 direction;   // xyz: unit vector toward the light; w: 1 if below the horizon of a ground
     vec4 irradiance;  // rgb: E_i, the light's integral of radiance; w: index of its shadow map
@@ -16,6 +17,34 @@ struct GpuShadowMap {
                       // u_min, v_min, u_max, v_max; nothing is drawn into the map outside it
     uvec4 lights;     // x: the map's first light, y: its number of lights
 };
+
+// The records are read from texel buffers of four 32-bit words per texel (RGBA32UI,
+// `src/vk/memory.rs: TexelBuffer`): llvmpipe loads a storage buffer lane by lane and word by
+// word, where a texel fetch is one gather.
+vec4 record_texel(usamplerBuffer records, uint texel) {
+    return uintBitsToFloat(texelFetch(records, int(texel)));
+}
+
+// Light i of `records` (two texels each).
+GpuLight light_record(usamplerBuffer records, uint i) {
+    GpuLight light;
+    light.direction = record_texel(records, 2u * i);
+    light.irradiance = record_texel(records, 2u * i + 1u);
+    return light;
+}
+
+// Shadow map `map` of `records` (eight texels each).
+GpuShadowMap shadow_map_record(usamplerBuffer records, uint map) {
+    uint at = 8u * map;
+    GpuShadowMap m;
+    m.view_proj = mat4(record_texel(records, at), record_texel(records, at + 1u),
+                       record_texel(records, at + 2u), record_texel(records, at + 3u));
+    m.direction = record_texel(records, at + 4u);
+    m.params = record_texel(records, at + 5u);
+    m.caster_uv = record_texel(records, at + 6u);
+    m.lights = texelFetch(records, int(at + 7u));
+    return m;
+}
 
 // Widest penumbra filtered, in texels (a bound on the taps' spacing, not on their count).
 const float MAX_PENUMBRA_TEXELS = 16.0;

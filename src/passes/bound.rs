@@ -2,7 +2,7 @@
 //!
 //! A pass's shader reads its inputs at `layout(binding = N)`; the render graph must know the
 //! same inputs to place barriers; the callback must push them as descriptors in that order.
-//! [`BoundPass`] makes that one list: every `sample`, `uniform`, `storage` or `texture` call
+//! [`BoundPass`] makes that one list: every `sample`, `uniform`, `texel_buffer` or `texture` call
 //! declares the access (for graph images) and appends the descriptor for the next binding, and
 //! the callback receives the descriptors resolved to this frame's images (with a null
 //! placeholder for a `texture_per_draw` binding, which it fills before each draw). In debug builds the
@@ -86,10 +86,10 @@ impl<'g> BoundPass<'g> {
         self
     }
 
-    /// The next binding is the storage buffer `buffer` (outside the graph, written before it).
-    pub fn storage(&mut self, buffer: vk::Buffer) -> &mut Self {
+    /// The next binding is the texel buffer `view` (outside the graph, written before it).
+    pub fn texel_buffer(&mut self, view: vk::BufferView) -> &mut Self {
         self.bindings
-            .push(Bound::Fixed(Descriptor::Storage(buffer)));
+            .push(Bound::Fixed(Descriptor::TexelBuffer(view)));
         self
     }
 

@@ -168,7 +168,7 @@ impl DebugViewPass {
         let glow = glow_level.unwrap_or(&gbuffer.reflection);
         pass.sample(glow, bindings.samplers.linear_clamp);
         match &lookups.tiles {
-            Some(tiles) => pass.sample(&tiles.masks, nearest),
+            Some(tiles) => pass.sample(&tiles.lookups, nearest),
             None => pass.texture(fallback_tile_masks, nearest),
         };
         let ldr = pass.color(ldr, LoadOp::DontCare);

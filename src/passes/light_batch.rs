@@ -191,12 +191,12 @@ impl LightBatchPass {
             .sample(&gbuffer.albedo_metallic, nearest)
             .sample(&gbuffer.normal_roughness, nearest);
         bind_shadow_maps(&mut pass, maps, shadow)
-            .storage(bindings.lights)
+            .texel_buffer(bindings.lights)
             .texture(bindings.environment, bindings.samplers.linear)
             // The lean layout has no position target; binding 7 then gets the depth image,
             // which the shader (PAPER_LAYOUT = false) never reads.
             .sample(gbuffer.position.as_ref().unwrap_or(&gbuffer.depth), nearest)
-            .storage(bindings.shadow_maps);
+            .texel_buffer(bindings.shadow_maps);
         bind_shadow_maps(&mut pass, maps, nearest);
         // Binding 10, read only with --shadow-filter moments; otherwise the depths stand in.
         match shadow_maps.and_then(|m| m.moments.as_ref()) {
@@ -205,10 +205,14 @@ impl LightBatchPass {
         };
         // Binding 11: the environment's reflection, which the batch shadows.
         pass.sample(&gbuffer.reflection, nearest);
-        // Binding 12: the maps each tile needs looked up.
+        // Bindings 12 and 13: the maps each tile needs looked up, and those it needs shaded.
         match tiles {
-            Some(tiles) => pass.sample(&tiles.masks, nearest),
-            None => pass.texture(fallback_tile_masks, nearest),
+            Some(tiles) => pass
+                .sample(&tiles.lookups, nearest)
+                .sample(&tiles.facing, nearest),
+            None => pass
+                .texture(fallback_tile_masks, nearest)
+                .texture(fallback_tile_masks, nearest),
         };
         let hdr = pass.color(hdr, load);
         pass.draw_fullscreen(

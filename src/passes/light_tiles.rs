@@ -1,7 +1,9 @@
-//! The light batch's tiles (`shaders/light_tiles.frag`): for each tile of the G-buffer, the
-//! shadow maps of a light batch that can find any of its pixels in shadow, as a 128-bit mask.
-//! The light batch looks only those maps up: a map none of whose lights faces the tile, or
-//! whose casters lie beside or behind the tile's receivers, can only answer "lit" there.
+//! The light batch's tiles (`shaders/light_tiles.frag`): for each tile of the G-buffer, two
+//! 128-bit masks of a light batch's shadow maps: the maps with a light that faces one of the
+//! tile's normals, and of those the maps that can find any of its pixels in shadow. The light
+//! batch shades only the first maps' lights and looks only the second up: a map none of whose
+//! lights faces the tile adds nothing there, and one whose casters lie beside or behind the
+//! tile's receivers can only answer "lit".
 //!
 //! Why a pass of its own rather than a test per pixel: lavapipe runs the code of a branch for
 //! every pixel of a group whether or not a pixel takes it, so a per-pixel test saves nothing,
@@ -47,7 +49,10 @@ struct TileConstants {
 /// A batch's tile masks and how the light batch reads them.
 #[derive(Clone, Debug)]
 pub struct TileMasks {
-    pub masks: ImageHandle,
+    /// Per tile, the maps to look up.
+    pub lookups: ImageHandle,
+    /// Per tile, the maps with a light that faces it (a superset of `lookups`).
+    pub facing: ImageHandle,
     /// The map of the masks' bit 0.
     pub first_map: u32,
     pub tile_side: u32,
@@ -75,7 +80,7 @@ impl LightTilesPass {
                 ..PipelineDesc::fullscreen(
                     &format!("light_tiles ({layout:?} G-buffer, moments {moments})"),
                     "light_tiles.frag",
-                    &[MASK_FORMAT],
+                    &[MASK_FORMAT, MASK_FORMAT],
                 )
             })
         };
@@ -109,14 +114,13 @@ impl LightTilesPass {
     ) -> TileMasks {
         debug_assert!(maps.len() as u32 <= MAX_MAPS, "{maps:?}");
         let tile_side = tile_side(ssaa);
-        let masks = graph.create_image(
-            &format!("tile_masks_{batch_index}"),
-            ImageDesc::absolute(
-                MASK_FORMAT,
-                gbuffer_size.0.div_ceil(tile_side),
-                gbuffer_size.1.div_ceil(tile_side),
-            ),
+        let mask_desc = ImageDesc::absolute(
+            MASK_FORMAT,
+            gbuffer_size.0.div_ceil(tile_side),
+            gbuffer_size.1.div_ceil(tile_side),
         );
+        let lookups = graph.create_image(&format!("tile_lookups_{batch_index}"), mask_desc);
+        let facing = graph.create_image(&format!("tile_facing_{batch_index}"), mask_desc);
         let pipeline = self.variants[variant_index(gbuffer.layout, moments)];
         let nearest = bindings.samplers.nearest;
         let mut pass = BoundPass::graphics(graph, &format!("light_tiles_{batch_index}"));
@@ -126,10 +130,11 @@ impl LightTilesPass {
             // The lean layout has no position target; the shader (PAPER_LAYOUT = false) never
             // reads binding 3 then.
             .sample(gbuffer.position.as_ref().unwrap_or(&gbuffer.depth), nearest)
-            .storage(bindings.lights)
-            .storage(bindings.shadow_maps);
+            .texel_buffer(bindings.lights)
+            .texel_buffer(bindings.shadow_maps);
         // Every tile is written.
-        let masks = pass.color(masks, LoadOp::DontCare);
+        let lookups = pass.color(lookups, LoadOp::DontCare);
+        let facing = pass.color(facing, LoadOp::DontCare);
         pass.draw_fullscreen(
             pipeline,
             TileConstants {
@@ -141,7 +146,8 @@ impl LightTilesPass {
             },
         );
         TileMasks {
-            masks,
+            lookups,
+            facing,
             first_map: maps.start,
             tile_side,
         }

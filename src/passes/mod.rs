@@ -132,11 +132,11 @@ pub const SHADOW_CATCHER: f32 = -1.0;
 pub struct FrameBindings {
     /// `FrameData` uniform buffer (`shaders/include/frame.glsl`).
     pub frame: vk::Buffer,
-    /// `GpuLight` storage buffer (`shaders/include/lights.glsl`).
-    pub lights: vk::Buffer,
+    /// `GpuLight` records, read as a texel buffer (`shaders/include/lights.glsl`).
+    pub lights: vk::BufferView,
     pub light_count: u32,
-    /// `GpuShadowMap` storage buffer: one entry per shadow map.
-    pub shadow_maps: vk::Buffer,
+    /// `GpuShadowMap` records, one per shadow map, read as a texel buffer.
+    pub shadow_maps: vk::BufferView,
     /// Scale of the shadow maps' depth bias and normal offset (`render.shadow_bias`).
     pub shadow_bias: f32,
     /// The map as the background shows it (one mip level).

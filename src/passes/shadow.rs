@@ -78,7 +78,7 @@ impl ShadowPass {
         array: ImageHandle,
     ) -> ImageHandle {
         let mut pass = BoundPass::graphics(graph, name);
-        pass.storage(bindings.shadow_maps);
+        pass.texel_buffer(bindings.shadow_maps);
         let array = pass.depth(array, LoadOp::Clear(ClearValue::Depth(1.0)));
         let pipeline = self.pipeline;
         let casters: Vec<MeshDraw> = meshes.iter().copied().filter(|m| m.casts_shadow).collect();

@@ -154,7 +154,7 @@ impl ShadowMomentsPass {
         let first_map = maps.start;
         let mut pass = BoundPass::graphics(graph, &format!("shadow_moments_{axis}_{batch_index}"));
         pass.sample_array(source, bindings.samplers.nearest)
-            .storage(bindings.shadow_maps);
+            .texel_buffer(bindings.shadow_maps);
         let target = pass.color(target, LoadOp::DontCare);
         pass.record(move |rec, descriptors| {
             draw_fullscreen_layers(rec, &pipeline, descriptors, Some(&first_map), layers);

@@ -2,51 +2,39 @@
 //! with its projection, and one copy of them per frame in flight.
 
 use anyhow::Result;
-use ash::vk;
 
 use super::scene_gpu::SceneInputs;
 use crate::env::Light;
 use crate::passes::{GpuLight, GpuShadowMap};
 use crate::scene::Aabb;
 use crate::shadows::{cluster_lights, cluster_lights_above_ground, fit_projection, lod};
-use crate::vk::{Buffer, Context};
+use crate::vk::{Context, TexelBuffer};
 use glam::Mat4;
-
-/// Writes `bytes` into the storage buffer `buffer` (the GPU done with it), replaced by a
-/// larger one if they do not fit.
-pub(super) fn overwrite(
-    ctx: &Context,
-    buffer: &mut Buffer,
-    name: &str,
-    bytes: &[u8],
-) -> Result<()> {
-    if bytes.len() as u64 <= buffer.size {
-        buffer.mapped_mut()[..bytes.len()].copy_from_slice(bytes);
-    } else {
-        let usage = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let larger = Buffer::with_data(ctx, name, bytes, usage)?;
-        std::mem::replace(buffer, larger).destroy(ctx);
-    }
-    Ok(())
-}
 
 /// One frame in flight's copy of the lights and their shadow maps.
 pub(super) struct LightCopy {
-    pub(super) lights: Buffer,
-    pub(super) shadow_maps: Buffer,
+    pub(super) lights: TexelBuffer,
+    pub(super) shadow_maps: TexelBuffer,
     /// The `SceneGpu::shadow_generation` the copy holds.
     pub(super) generation: u64,
 }
 
 impl LightCopy {
     pub(super) fn new(ctx: &Context) -> Result<Self> {
-        let empty =
-            |name| Buffer::with_data(ctx, name, &[0; 16], vk::BufferUsageFlags::STORAGE_BUFFER);
-        Ok(LightCopy {
-            lights: empty("lights")?,
-            shadow_maps: empty("shadow maps")?,
-            generation: 0,
-        })
+        let empty = |name| TexelBuffer::with_data(ctx, name, &[0; 16]);
+        let lights = empty("lights")?;
+        match empty("shadow maps") {
+            Ok(shadow_maps) => Ok(LightCopy {
+                lights,
+                shadow_maps,
+                generation: 0,
+            }),
+            Err(e) => {
+                let mut lights = lights;
+                lights.destroy(ctx);
+                Err(e)
+            }
+        }
     }
 }
 

@@ -8,7 +8,7 @@ use ash::vk;
 use glam::{Mat4, Vec3};
 
 use super::gpu_lights::{
-    gpu_lights, light_spacing, overwrite, summarize, upward_irradiance, LightCopy, ShadowMapSummary,
+    gpu_lights, light_spacing, summarize, upward_irradiance, LightCopy, ShadowMapSummary,
 };
 use super::Renderer;
 use crate::env::{EnvMap, Light, PolarCap};
@@ -310,15 +310,13 @@ impl SceneGpu {
         if copy.generation == self.shadow_generation {
             return Ok(());
         }
-        overwrite(
-            ctx,
-            &mut copy.lights,
-            "lights",
-            bytemuck::cast_slice(&self.lights),
-        )?;
+        if !self.lights.is_empty() {
+            let lights = bytemuck::cast_slice(&self.lights);
+            copy.lights.overwrite(ctx, "lights", lights)?;
+        }
         if !self.shadow_maps.is_empty() {
             let maps = bytemuck::cast_slice(&self.shadow_maps);
-            overwrite(ctx, &mut copy.shadow_maps, "shadow maps", maps)?;
+            copy.shadow_maps.overwrite(ctx, "shadow maps", maps)?;
         }
         copy.generation = self.shadow_generation;
         Ok(())
@@ -378,9 +376,9 @@ impl SceneGpu {
     pub fn bindings(&self, renderer: &Renderer) -> FrameBindings {
         FrameBindings {
             frame: self.frames[self.frame_copy].buffer,
-            lights: self.light_copies[self.frame_copy].lights.buffer,
+            lights: self.light_copies[self.frame_copy].lights.view,
             light_count: self.light_count,
-            shadow_maps: self.light_copies[self.frame_copy].shadow_maps.buffer,
+            shadow_maps: self.light_copies[self.frame_copy].shadow_maps.view,
             shadow_bias: self.shadow_bias,
             environment: self.environment.view,
             reflected_environment: self.reflected_environment.view,

@@ -77,7 +77,8 @@ impl BindingLayout {
 #[derive(Clone, Copy, Debug)]
 pub enum Descriptor {
     Uniform(vk::Buffer),
-    Storage(vk::Buffer),
+    /// A buffer of records read as texels (`usamplerBuffer`).
+    TexelBuffer(vk::BufferView),
     /// Combined image sampler in `READ_ONLY_OPTIMAL`.
     Sampled(vk::ImageView, vk::Sampler),
 }
@@ -85,7 +86,8 @@ pub enum Descriptor {
 impl Descriptor {
     fn is_null(&self) -> bool {
         match *self {
-            Descriptor::Uniform(b) | Descriptor::Storage(b) => b == vk::Buffer::null(),
+            Descriptor::Uniform(b) => b == vk::Buffer::null(),
+            Descriptor::TexelBuffer(view) => view == vk::BufferView::null(),
             Descriptor::Sampled(view, sampler) => {
                 view == vk::ImageView::null() || sampler == vk::Sampler::null()
             }
@@ -95,7 +97,7 @@ impl Descriptor {
     pub fn ty(&self) -> vk::DescriptorType {
         match self {
             Descriptor::Uniform(_) => vk::DescriptorType::UNIFORM_BUFFER,
-            Descriptor::Storage(_) => vk::DescriptorType::STORAGE_BUFFER,
+            Descriptor::TexelBuffer(_) => vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
             Descriptor::Sampled(..) => vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
         }
     }
@@ -116,12 +118,12 @@ pub fn bind(
     let buffer_infos: Vec<_> = descriptors
         .iter()
         .map(|d| match d {
-            Descriptor::Uniform(b) | Descriptor::Storage(b) => [vk::DescriptorBufferInfo {
+            Descriptor::Uniform(b) => [vk::DescriptorBufferInfo {
                 buffer: *b,
                 offset: 0,
                 range: vk::WHOLE_SIZE,
             }],
-            Descriptor::Sampled(..) => [vk::DescriptorBufferInfo::default()],
+            _ => [vk::DescriptorBufferInfo::default()],
         })
         .collect();
     let image_infos: Vec<_> = descriptors
@@ -135,6 +137,13 @@ pub fn bind(
             _ => [vk::DescriptorImageInfo::default()],
         })
         .collect();
+    let texel_views: Vec<_> = descriptors
+        .iter()
+        .map(|d| match d {
+            Descriptor::TexelBuffer(view) => [*view],
+            _ => [vk::BufferView::null()],
+        })
+        .collect();
     let writes: Vec<_> = descriptors
         .iter()
         .enumerate()
@@ -143,7 +152,8 @@ pub fn bind(
                 .dst_binding(i as u32)
                 .descriptor_type(d.ty());
             match d {
-                Descriptor::Uniform(_) | Descriptor::Storage(_) => w.buffer_info(&buffer_infos[i]),
+                Descriptor::Uniform(_) => w.buffer_info(&buffer_infos[i]),
+                Descriptor::TexelBuffer(_) => w.texel_buffer_view(&texel_views[i]),
                 Descriptor::Sampled(..) => w.image_info(&image_infos[i]),
             }
         })

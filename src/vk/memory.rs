@@ -101,6 +101,65 @@ impl Buffer {
     }
 }
 
+/// A host-visible buffer of records that shaders read as texels of four 32-bit words
+/// (`usamplerBuffer`, `RGBA32_UINT`, `shaders/include/lights.glsl`). A texel buffer rather
+/// than a storage buffer: llvmpipe loads a storage buffer lane by lane and word by word, with
+/// a branch per lane, where a texel fetch is one gather; the light batch spent a third of its
+/// time loading the lights' records (`tools/accuracy_report.md`, "Records as texel buffers").
+pub struct TexelBuffer {
+    pub buffer: Buffer,
+    pub view: vk::BufferView,
+}
+
+impl TexelBuffer {
+    /// `bytes` (a multiple of 16, at least one texel) in a new buffer and its view.
+    pub fn with_data(ctx: &Context, name: &str, bytes: &[u8]) -> Result<Self> {
+        debug_assert!(
+            bytes.len().is_multiple_of(16) && !bytes.is_empty(),
+            "{name}: {}",
+            bytes.len()
+        );
+        let usage = vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER;
+        let mut buffer = Buffer::with_data(ctx, name, bytes, usage)?;
+        let view = unsafe {
+            ctx.device.create_buffer_view(
+                &vk::BufferViewCreateInfo::default()
+                    .buffer(buffer.buffer)
+                    .format(vk::Format::R32G32B32A32_UINT)
+                    .range(vk::WHOLE_SIZE),
+                None,
+            )
+        };
+        match view {
+            Ok(view) => Ok(TexelBuffer { buffer, view }),
+            Err(e) => {
+                buffer.destroy(ctx);
+                Err(e).with_context(|| format!("cannot create a texel view of buffer '{name}'"))
+            }
+        }
+    }
+
+    /// Writes `bytes` at the start (the GPU done with the buffer), into a larger buffer if
+    /// they do not fit.
+    pub fn overwrite(&mut self, ctx: &Context, name: &str, bytes: &[u8]) -> Result<()> {
+        if bytes.len() as u64 <= self.buffer.size {
+            self.buffer.mapped_mut()[..bytes.len()].copy_from_slice(bytes);
+        } else {
+            let larger = TexelBuffer::with_data(ctx, name, bytes)?;
+            std::mem::replace(self, larger).destroy(ctx);
+        }
+        Ok(())
+    }
+
+    pub fn destroy(&mut self, ctx: &Context) {
+        if self.view != vk::BufferView::null() {
+            unsafe { ctx.device.destroy_buffer_view(self.view, None) };
+            self.view = vk::BufferView::null();
+        }
+        self.buffer.destroy(ctx);
+    }
+}
+
 /// A 2D (array) image with its own memory and a view of all its layers.
 pub struct Image {
     pub image: vk::Image,

@@ -48,7 +48,7 @@ pub use executor::{
     execute, CpuScope, ExecuteOptions, Executor, FrameTimings, GpuClock, Imports,
     PipelineStatistics, RecordCtx, Submission,
 };
-pub use memory::{Buffer, Image};
+pub use memory::{Buffer, Image, TexelBuffer};
 
 /// How many frames the window lets the GPU work on while the CPU prepares the next.
 pub const FRAMES_IN_FLIGHT: usize = 2;

@@ -34,6 +34,8 @@ const DECORATION_BINDING: u32 = 33;
 const DECORATION_DESCRIPTOR_SET: u32 = 34;
 const STORAGE_UNIFORM_CONSTANT: u32 = 0;
 const STORAGE_UNIFORM: u32 = 2;
+/// `OpTypeImage`'s dimensionality of a texel buffer (`samplerBuffer`).
+const DIM_BUFFER: u32 = 5;
 const STORAGE_STORAGE_BUFFER: u32 = 12;
 
 /// What the module says about one id, gathered in one pass over its instructions.
@@ -133,7 +135,15 @@ pub fn descriptor_bindings(shader: &str, spirv: &[u32]) -> Result<Vec<ReflectedB
             ty = ids[ty].operands[0] as usize;
         }
         let pointee = ids.get(ty).ok_or_else(|| format!("{}: bad type", what()))?;
+        // An image type's operands after the result id: sampled type, dimensionality,
+        // depth, arrayed, multisampled, sampled (1: with a sampler, 2: storage), format.
+        let image = &pointee.operands;
+        let texel_buffer = image.get(1) == Some(&DIM_BUFFER) && image.get(5) == Some(&1);
         let descriptor = match (storage, pointee.op) {
+            // `samplerBuffer`: glslang declares the image itself, without a sampler.
+            (STORAGE_UNIFORM_CONSTANT, OP_TYPE_IMAGE) if texel_buffer => {
+                vk::DescriptorType::UNIFORM_TEXEL_BUFFER
+            }
             (STORAGE_UNIFORM_CONSTANT, OP_TYPE_SAMPLED_IMAGE) => {
                 vk::DescriptorType::COMBINED_IMAGE_SAMPLER
             }
@@ -277,6 +287,25 @@ mod tests {
                 },
             ]
         );
+    }
+
+    #[test]
+    fn a_sampled_buffer_is_a_texel_buffer() {
+        // The module's sampler made a texel buffer: `usamplerBuffer hdr`, which glslang
+        // declares as the image type itself, of dimensionality Buffer.
+        let mut m = module();
+        let image = m
+            .iter()
+            .position(|&w| w == (9 << 16 | OP_TYPE_IMAGE))
+            .expect("the module has an image type");
+        m[image + 3] = DIM_BUFFER;
+        let pointer = m
+            .windows(4)
+            .position(|w| w == [4 << 16 | OP_TYPE_POINTER, 4, STORAGE_UNIFORM_CONSTANT, 3])
+            .expect("the module has the sampler's pointer type");
+        m[pointer + 3] = 2; // to the image type
+        let bindings = descriptor_bindings("test.frag", &m).unwrap();
+        assert_eq!(bindings[1].ty, vk::DescriptorType::UNIFORM_TEXEL_BUFFER);
     }
 
     #[test]
