@@ -153,9 +153,9 @@ impl LightBatchPass {
     /// starts from `load`.
     /// `shadow_maps` are the batch's shadow-map arrays (layer 0 is the frame's map
     /// `first_map`), or, with shadows off, `fallbacks.0` (a constant image that is never
-    /// sampled but keeps the descriptor valid); they are looked up where the batch's `tiles`
-    /// say, or without masks (`fallbacks.1` bound instead) everywhere. `ssaa` is the G-buffer's
-    /// samples per output pixel and axis.
+    /// sampled but keeps the descriptor valid); the batch shades the lights and looks the
+    /// maps up where its `tiles` say, or without masks (`fallbacks.1` bound for both)
+    /// everywhere. `ssaa` is the G-buffer's samples per output pixel and axis.
     #[allow(clippy::too_many_arguments)]
     pub fn add(
         &self,

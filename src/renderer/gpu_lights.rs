@@ -21,20 +21,14 @@ pub(super) struct LightCopy {
 
 impl LightCopy {
     pub(super) fn new(ctx: &Context) -> Result<Self> {
-        let empty = |name| TexelBuffer::with_data(ctx, name, &[0; 16]);
-        let lights = empty("lights")?;
-        match empty("shadow maps") {
-            Ok(shadow_maps) => Ok(LightCopy {
-                lights,
-                shadow_maps,
-                generation: 0,
-            }),
-            Err(e) => {
-                let mut lights = lights;
-                lights.destroy(ctx);
-                Err(e)
-            }
-        }
+        let mut lights = TexelBuffer::with_data(ctx, "lights", &[0; 16])?;
+        let shadow_maps = TexelBuffer::with_data(ctx, "shadow maps", &[0; 16])
+            .inspect_err(|_| lights.destroy(ctx))?;
+        Ok(LightCopy {
+            lights,
+            shadow_maps,
+            generation: 0,
+        })
     }
 }
 
