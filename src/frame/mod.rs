@@ -130,10 +130,6 @@ pub fn declare_shaded(
     let mut shadow_import = None;
     if let Some(view) = settings.debug_view {
         let images = declare_scene(&mut graph, renderer, scene, settings, caches);
-        let maps = (
-            images.shadow_maps.as_ref(),
-            renderer.fallback_shadow_map.view,
-        );
         let glow_levels = match view {
             DebugView::GlowLevel(_) => {
                 let glow = settings.glow.unwrap_or_default();
@@ -148,9 +144,8 @@ pub fn declare_shaded(
             }
             _ => None,
         };
-        let images_in = (&images.gbuffer, maps, glow_level);
-        let tile_masks = renderer.fallback_tile_masks.view;
-        let lookups = (&images.lookups, tile_masks, settings.ssaa);
+        let images_in = (&images.gbuffer, images.shadow_maps.as_ref(), glow_level);
+        let lookups = (&images.lookups, settings.ssaa);
         let ldr = (passes.debug_view).add(&mut graph, &bindings, images_in, lookups, view);
         return Shaded {
             graph,
@@ -368,10 +363,6 @@ fn declare_scene(
                 &gbuffer,
                 shadow_maps.as_ref(),
                 tiles.as_ref(),
-                (
-                    renderer.fallback_shadow_map.view,
-                    renderer.fallback_tile_masks.view,
-                ),
                 target,
                 load,
                 lights.clone(),

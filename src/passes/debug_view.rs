@@ -6,7 +6,6 @@ use std::fmt;
 use std::str::FromStr;
 
 use anyhow::Result;
-use ash::vk;
 use probelight_graph::{ImageDesc, ImageHandle, LoadOp, RenderGraph};
 
 use super::bound::BoundPass;
@@ -130,19 +129,15 @@ impl DebugViewPass {
     }
 
     /// Draws `view` of `gbuffer` (or of `shadow_maps`, without them or for a map index past
-    /// their layers `fallback_shadow_map`; or of `glow_level`; or of the first batch's
-    /// `lookups`: its maps and their tile masks, without masks `fallback_tile_masks`) into a
-    /// new LDR image at output size (`ssaa` G-buffer samples per pixel and axis).
+    /// their layers the bindings' fallback shadow map; or of `glow_level`; or of the first
+    /// batch's `lookups`: its maps and their tile masks, without masks the fallback masks)
+    /// into a new LDR image at output size (`ssaa` G-buffer samples per pixel and axis).
     pub fn add(
         &self,
         graph: &mut RenderGraph<RecordCtx>,
         bindings: &FrameBindings,
-        (gbuffer, (shadow_maps, fallback_shadow_map), glow_level): (
-            &GBuffer,
-            (Option<&ImageHandle>, vk::ImageView),
-            Option<&ImageHandle>,
-        ),
-        (lookups, fallback_tile_masks, ssaa): (&ShadowLookups, vk::ImageView, u32),
+        (gbuffer, shadow_maps, glow_level): (&GBuffer, Option<&ImageHandle>, Option<&ImageHandle>),
+        (lookups, ssaa): (&ShadowLookups, u32),
         view: DebugView,
     ) -> ImageHandle {
         let ldr = graph.create_image("ldr", ImageDesc::output_relative(formats::LDR, 1.0));
@@ -160,7 +155,7 @@ impl DebugViewPass {
                 map
             }
             _ => {
-                pass.texture(fallback_shadow_map, nearest);
+                pass.texture(bindings.fallback_shadow_map, nearest);
                 0
             }
         };
@@ -169,7 +164,7 @@ impl DebugViewPass {
         pass.sample(glow, bindings.samplers.linear_clamp);
         match &lookups.tiles {
             Some(tiles) => pass.sample(&tiles.lookups, nearest),
-            None => pass.texture(fallback_tile_masks, nearest),
+            None => pass.texture(bindings.fallback_tile_masks, nearest),
         };
         let ldr = pass.color(ldr, LoadOp::DontCare);
         let constants = ViewConstants {

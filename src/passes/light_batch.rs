@@ -152,10 +152,10 @@ impl LightBatchPass {
     /// (the supersampled target, or for [`Samples::FlatPixels`] the output-sized one), which
     /// starts from `load`.
     /// `shadow_maps` are the batch's shadow-map arrays (layer 0 is the frame's map
-    /// `first_map`), or, with shadows off, `fallbacks.0` (a constant image that is never
-    /// sampled but keeps the descriptor valid); the batch shades the lights and looks the
-    /// maps up where its `tiles` say, or without masks (`fallbacks.1` bound for both)
-    /// everywhere. `ssaa` is the G-buffer's samples per output pixel and axis.
+    /// `first_map`), or, with shadows off, the bindings' fallback shadow map; the batch shades
+    /// the lights and looks the maps up where its `tiles` say, or without masks (the fallback
+    /// tile masks bound for both) everywhere. `ssaa` is the G-buffer's samples per output
+    /// pixel and axis.
     #[allow(clippy::too_many_arguments)]
     pub fn add(
         &self,
@@ -164,7 +164,6 @@ impl LightBatchPass {
         gbuffer: &GBuffer,
         shadow_maps: Option<&ShadowArrays>,
         tiles: Option<&TileMasks>,
-        fallbacks: (vk::ImageView, vk::ImageView),
         hdr: ImageHandle,
         load: LoadOp,
         lights: Range<u32>,
@@ -177,7 +176,6 @@ impl LightBatchPass {
             None => Lookup::NO_SHADOWS,
             Some(maps) => Lookup::new(true, maps.moments.is_some(), tiles.is_some()),
         };
-        let (fallback_shadow_map, fallback_tile_masks) = fallbacks;
         let pipeline = self.variants[variant_index(samples, lookup, gbuffer.layout)];
         let mut pass = BoundPass::graphics(graph, &format!("{}_{batch_index}", samples.name()));
         if samples != Samples::FlatPixels {
@@ -185,7 +183,7 @@ impl LightBatchPass {
         }
         let (nearest, shadow) = (bindings.samplers.nearest, bindings.samplers.shadow);
         let depths = shadow_maps.and_then(|m| m.depths.as_ref());
-        let maps = (depths, fallback_shadow_map);
+        let maps = (depths, bindings.fallback_shadow_map);
         pass.uniform(bindings.frame)
             .sample(&gbuffer.depth, nearest)
             .sample(&gbuffer.albedo_metallic, nearest)
@@ -211,8 +209,8 @@ impl LightBatchPass {
                 .sample(&tiles.lookups, nearest)
                 .sample(&tiles.facing, nearest),
             None => pass
-                .texture(fallback_tile_masks, nearest)
-                .texture(fallback_tile_masks, nearest),
+                .texture(bindings.fallback_tile_masks, nearest)
+                .texture(bindings.fallback_tile_masks, nearest),
         };
         let hdr = pass.color(hdr, load);
         pass.draw_fullscreen(

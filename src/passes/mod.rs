@@ -145,6 +145,11 @@ pub struct FrameBindings {
     /// it (under the horizon, except the band the objects see past the ground's edge).
     pub reflected_environment: vk::ImageView,
     pub samplers: Samplers,
+    /// Constant images bound where a pass's shader declares an input the frame does not have
+    /// (never sampled then, but the descriptor must be valid): a one-layer shadow map (shadows
+    /// off) and tile masks (no culling).
+    pub fallback_shadow_map: vk::ImageView,
+    pub fallback_tile_masks: vk::ImageView,
 }
 
 #[derive(Clone, Copy, Debug)]

@@ -383,6 +383,8 @@ impl SceneGpu {
             environment: self.environment.view,
             reflected_environment: self.reflected_environment.view,
             samplers: renderer.samplers,
+            fallback_shadow_map: renderer.fallback_shadow_map.view,
+            fallback_tile_masks: renderer.fallback_tile_masks.view,
         }
     }
 
