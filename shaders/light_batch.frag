@@ -213,7 +213,7 @@ bool hidden_by_ground(GpuLight light, vec3 p) {
 
 // Map `map`'s lights within this batch, [x, y) (a map's run may straddle two batches).
 uvec2 run_in_batch(uint map, uint end) {
-    uvec2 run = texelFetch(shadow_data, int(8u * map + 7u)).xy;  // GpuShadowMap::lights
+    uvec2 run = shadow_map_record(shadow_data, map).lights.xy;
     return uvec2(max(run.x, batch.first), min(run.x + run.y, end));
 }
 
