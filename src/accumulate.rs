@@ -37,7 +37,7 @@ fn radical_inverse(mut i: u32, base: u32) -> f32 {
     result as f32
 }
 
-/// Frame k's offset from the pixel centre in output pixels, each in [-0.5, 0.5): none for the
+/// Frame k's offset in samples of the supersampled grid, each in [-0.5, 0.5): none for the
 /// first frame, then Halton (2, 3).
 pub fn jitter(k: u32) -> (f32, f32) {
     if k == 0 {
@@ -46,7 +46,22 @@ pub fn jitter(k: u32) -> (f32, f32) {
     (radical_inverse(k, 2) - 0.5, radical_inverse(k, 3) - 0.5)
 }
 
-/// `view_proj` moved by `offset` output pixels on an image of `width` x `height`.
+/// Frame k's `view_proj` for `settings`: moved by [`jitter`]`(k)` of one sample, not of one
+/// output pixel. With SSAA S each of a pixel's S x S samples then moves within its own cell,
+/// and the mean converges to the pixel's box filter; a jitter of a whole output pixel would
+/// widen the filter to (2S - 1) / S pixels and blur every edge (measured on the studio
+/// reference, SSAA 2, 64 lights: relMSE 0.0075 after one frame, 0.0146 after 16).
+pub fn frame_view_projection(view_proj: Mat4, k: u32, settings: &frame::FrameSettings) -> Mat4 {
+    let samples = settings.ssaa.max(1);
+    jittered(
+        view_proj,
+        jitter(k),
+        settings.width * samples,
+        settings.height * samples,
+    )
+}
+
+/// `view_proj` moved by `offset` pixels on an image of `width` x `height`.
 pub fn jittered(view_proj: Mat4, offset: (f32, f32), width: u32, height: u32) -> Mat4 {
     let ndc = Vec3::new(
         2.0 * offset.0 / width as f32,
@@ -130,7 +145,7 @@ pub fn render_accumulated(
             Ok(())
         } else {
             let lights = frame_lights.light_set(job, k, frames);
-            let view_proj = jittered(base_view_proj, jitter(k), settings.width, settings.height);
+            let view_proj = frame_view_projection(base_view_proj, k, settings);
             scene.set_lights(ctx, &job.scene_inputs(settings, &lights, view_proj))
         };
         let rendered = updated.and_then(|()| {

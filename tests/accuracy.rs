@@ -177,6 +177,52 @@ fn environment_reflection_lowers_the_glossy_error() {
     );
 }
 
+/// Supersampled frames accumulate to the box filter of the pixel: each frame's jitter moves
+/// the S x S samples within their own cells (`accumulate::frame_view_projection`), so with SSAA
+/// 2 the mean of 4 frames is closer to the reference than one frame. Measured on the studio
+/// (64 lights): 0.0075 after one frame, 0.0040 after 4; with a jitter of a whole output pixel
+/// (the filter widened to 1.5 pixels) 0.018 after 4, the ground's far edge smeared into the
+/// black curtains above it.
+#[test]
+fn supersampled_frames_accumulate_to_the_box_filter() {
+    let renderer = common::renderer();
+    let name = "spot_studio";
+    let Some(scene) = reference_scene(name) else {
+        return;
+    };
+    let reference = read_exr(reference_dir().join(format!("{name}.exr"))).expect("reference EXR");
+    let overrides = Overrides {
+        lights: Some(64),
+        ssaa: Some(2),
+        no_glow: true,
+        ..Default::default()
+    };
+    let job = Job::prepare(Some(&scene), &overrides).expect("reference scene loads");
+    let settings = job.settings(probelight::frame::Output::Hdr).unwrap();
+    let errors: Vec<f64> = [1, 4]
+        .iter()
+        .map(|&frames| {
+            let frame = probelight::accumulate::render_accumulated(
+                &renderer,
+                &job,
+                &settings,
+                frames,
+                |_| {},
+            )
+            .expect("accumulated render");
+            let mean = probelight::metrics::Image {
+                width: frame.width as usize,
+                height: frame.height as usize,
+                rgb: frame.hdr_rgb,
+            };
+            rel_mse(&mean, &reference).unwrap()
+        })
+        .collect();
+    common::assert_no_validation_messages(&renderer);
+    eprintln!("{name}, SSAA 2: relMSE after 1 and 4 frames {errors:?}");
+    assert!(errors[1] < 0.7 * errors[0], "{name}, SSAA 2, after 1 and 4 frames: {errors:?}");
+}
+
 /// Progressive refinement beats brute force: the mean of 16 frames of 64 lights (each frame
 /// with a sub-pixel jitter and its lights at texels drawn from their regions,
 /// `probelight::accumulate`) reaches less than half the error of one frame of 256 lights with

@@ -323,9 +323,8 @@ impl App {
             scene.use_frame_copy(ctx, slot)?;
         }
         if let Some(scene) = self.scene.as_mut().filter(|_| !finished) {
-            let (w, h) = (self.settings.width, self.settings.height);
             let view_proj = self.job.view_projection(&self.settings);
-            let view_proj = accumulate::jittered(view_proj, accumulate::jitter(k), w, h);
+            let view_proj = accumulate::frame_view_projection(view_proj, k, &self.settings);
             if self.lights_frame == k && !self.lights_stale {
                 // The scene holds frame k's lights already (frame 0's, or a debug view's
                 // frames, which do not advance the mean).
