@@ -187,7 +187,7 @@ float light_luminance(GpuLight light) {
 // shadow catcher's: the irradiance of an upward surface).
 vec3 light_response(GpuLight light, Surface s, vec3 v, bool catcher) {
     vec3 l = light.direction.xyz;
-    vec3 response = catcher ? vec3(max(l.y, 0.0)) : shade_direction(s, v, l);
+    vec3 response = catcher ? vec3(max(l.y, 0.0)) : shade_direction(s, v, l, light_spread(light));
     return response * light.irradiance.rgb;
 }
 
@@ -204,7 +204,7 @@ float light_lobe(GpuLight light, Surface s, vec3 r, float width, bool shadow_ref
 // frame.ground.z centred under the origin, as in the reference renders).
 bool hidden_by_ground(GpuLight light, vec3 p) {
     vec3 l = light.direction.xyz;
-    if (light.direction.w < 0.5 || p.y < frame.ground.x - 1e-4) {
+    if (!light_below_horizon(light) || p.y < frame.ground.x - 1e-4) {
         return false;
     }
     vec2 hit = p.xz + l.xz * ((p.y - frame.ground.x) / -l.y);

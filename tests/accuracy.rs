@@ -40,14 +40,19 @@ const METHOD: &str = "median-cut";
 /// aliasing against the box-filtered reference (`tools/accuracy_report.md`).
 /// The glossy reflection then got the lights' shadows (the light batch takes away the share
 /// of it that the lights around the mirror direction find hidden): chrome 0.031944 ->
-/// 0.030027, silver 0.023935 -> 0.013375, the others unchanged.
+/// 0.030027, silver 0.023935 -> 0.013375, the others unchanged. On 2026-12-17 each light got
+/// the spread of the radiance it stands for, which widens the glossy lobes it meets, and the
+/// environment reflection hands narrower lobes back to the lights (`shaders/include/brdf.glsl`,
+/// `LOBE_WIDENING`, `reflection_weight`): chrome 0.030027 -> 0.025027, metal 0.007775 ->
+/// 0.007353, bunny 0.003665 -> 0.003602, copper 0.004220 -> 0.004212, lobby 0.002275 ->
+/// 0.002254, the others unchanged.
 const MEASURED: &[(&str, f64)] = &[
-    ("spot_bunny_warehouse", 0.003665),
-    ("spot_chrome_studio", 0.030027),
-    ("spot_copper_dawn", 0.004220),
+    ("spot_bunny_warehouse", 0.003602),
+    ("spot_chrome_studio", 0.025027),
+    ("spot_copper_dawn", 0.004212),
     ("spot_forest_noground", 0.002470),
-    ("spot_metal_bridge", 0.007775),
-    ("spot_mixed_lobby", 0.002275),
+    ("spot_metal_bridge", 0.007353),
+    ("spot_mixed_lobby", 0.002254),
     ("spot_silver_sunset", 0.013375),
     ("spot_studio", 0.012107),
     ("spot_sunrise", 0.001807),
@@ -148,9 +153,11 @@ fn every_reference_scene_has_a_threshold() {
 }
 
 /// The environment reflection lowers the error of a glossy scene: the chrome spot (roughness
-/// 0.2) at 256 lights, against its reference, with the reflection and with the lights carrying
-/// the whole specular lobe (`--no-reflection`). Measured: 0.032 with, 0.094 without
-/// (`tools/accuracy_report.md`); the test asks for at least a factor 2.
+/// 0.2) at 64 lights, whose spacing is wider than its lobe, against its reference, with the
+/// reflection and with the lights carrying the whole specular lobe (`--no-reflection`).
+/// Measured: 0.031 with, 0.085 without (at 256 lights, since the lights widen their lobes by
+/// their spread, the lights carry the chrome's lobe themselves); the test asks for at least a
+/// factor 2.
 #[test]
 fn environment_reflection_lowers_the_glossy_error() {
     let name = "spot_chrome_studio";
@@ -161,7 +168,7 @@ fn environment_reflection_lowers_the_glossy_error() {
     let reference = read_exr(reference_dir().join(format!("{name}.exr"))).expect("reference EXR");
     let error = |no_reflection| {
         let overrides = Overrides {
-            lights: Some(LIGHTS),
+            lights: Some(64),
             method: Some(METHOD.into()),
             no_reflection,
             ..Default::default()
@@ -220,7 +227,10 @@ fn supersampled_frames_accumulate_to_the_box_filter() {
         .collect();
     common::assert_no_validation_messages(&renderer);
     eprintln!("{name}, SSAA 2: relMSE after 1 and 4 frames {errors:?}");
-    assert!(errors[1] < 0.7 * errors[0], "{name}, SSAA 2, after 1 and 4 frames: {errors:?}");
+    assert!(
+        errors[1] < 0.7 * errors[0],
+        "{name}, SSAA 2, after 1 and 4 frames: {errors:?}"
+    );
 }
 
 /// Progressive refinement beats brute force: the mean of 16 frames of 64 lights (each frame

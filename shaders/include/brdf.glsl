@@ -36,15 +36,17 @@ struct Surface {
     float light_specular;
 };
 
-// N lights cannot draw a lobe narrower than their spacing: a mirror would show N dots. The
-// environment reflection takes over the specular lobe while its reflected width (about 4 alpha
-// radians across) is under the lights' angular spacing, and hands it back once it is twice
-// that. Measured against the references with 256 lights (spacing 0.157), SSAA 2: chrome
-// (alpha 0.04) relMSE 0.061 with lights only, 0.021 with the reflection; the roughness-0.4
-// metal (alpha 0.16) 0.0026 with lights only, 0.032 if the reflection took it over.
+// N lights cannot draw a lobe much narrower than their spacing: a mirror would show N dots.
+// The environment reflection takes over the specular lobe while its reflected width (about 4
+// alpha radians across) is under half the lights' angular spacing, and hands it back once it
+// is the spacing (the lights widen each lobe by their own spread, `LOBE_WIDENING`, which is
+// what lets them carry lobes this narrow). Measured against the references, SSAA 2, relMSE
+// of chrome (alpha 0.04) at 64 / 256 lights (spacing 0.31 / 0.157): lights only 0.067 /
+// 0.0147, the reflection 0.0202 / 0.0195, this hand-over 0.0202 / 0.0143 (at twice these
+// widths, the hand-over before the lights had a spread: 0.0202 / 0.0195).
 float reflection_weight(float roughness, float light_spacing) {
     float alpha = roughness * roughness;
-    return 1.0 - smoothstep(0.25 * light_spacing, 0.5 * light_spacing, alpha);
+    return 1.0 - smoothstep(0.125 * light_spacing, 0.25 * light_spacing, alpha);
 }
 
 // Directional albedo of the GGX lobe, F0 * A + B (Karis 2014's fit of the split-sum table).
@@ -57,8 +59,18 @@ vec3 environment_brdf(vec3 f0, float roughness, float n_dot_v) {
     return f0 * ab.x + ab.y;
 }
 
-// f_r(l, v) * (n . l): the contribution of unit irradiance from direction l.
-vec3 shade_direction(Surface s, vec3 v, vec3 l) {
+// A light stands for radiance spread around its direction (`light_spread`, an RMS angle
+// sigma); a lobe narrower than that would draw the whole region as one point. Its GGX
+// distribution is therefore widened as if convolved with the spread: alpha^2 + LOBE_WIDENING
+// sigma^2 (1/4 for Gaussians, as the half vector turns half as far as l). Measured (64
+// lights, SSAA 2, relMSE on metal / lobby / bunny; copper within 1%): no widening 0.0092 /
+// 0.00163 / 0.00163; 1/4 0.0044 / 0.00155 / 0.00160; 1/2 0.0036 / 0.00152 / 0.00157; 1
+// 0.0039 / 0.00156 / 0.00166.
+const float LOBE_WIDENING = 0.5;
+
+// f_r(l, v) * (n . l): the contribution of unit irradiance from direction l, spread over an
+// RMS angle `spread` around it.
+vec3 shade_direction(Surface s, vec3 v, vec3 l, float spread) {
     float n_dot_l = dot(s.normal, l);
     if (n_dot_l <= 0.0) {
         return vec3(0.0);
@@ -72,7 +84,8 @@ vec3 shade_direction(Surface s, vec3 v, vec3 l) {
     float v_dot_h = max(dot(v, h), 0.0);
     vec3 fresnel = mix(s.specular * fresnel_schlick(vec3(0.04), v_dot_h),
                        fresnel_schlick(s.base_color, v_dot_h), s.metallic);
-    vec3 specular = ggx_distribution(max(dot(s.normal, h), 0.0), alpha)
+    float lobe_alpha = sqrt(alpha * alpha + LOBE_WIDENING * spread * spread);
+    vec3 specular = ggx_distribution(max(dot(s.normal, h), 0.0), lobe_alpha)
         * smith_visibility(n_dot_l, n_dot_v, alpha) * fresnel * s.light_specular;
     return (diffuse + specular) * n_dot_l;
 }

@@ -1,7 +1,9 @@
 // One extracted light as the light-batch and shadow passes see it (`GpuLight` in
 // `src/passes/mod.rs`, 32 bytes).
 struct GpuLight {
-    vec4 direction;   // xyz: unit vector toward the light; w: 1 if below the horizon of a ground
+    vec4 direction;   // xyz: unit vector toward the light; w: its spread (the RMS angle of the
+                      // radiance it stands for), or -1 - spread if below the horizon of a
+                      // ground (`light_below_horizon`, `light_spread`)
     vec4 irradiance;  // rgb: E_i, the light's integral of radiance; w: index of its shadow map
 };
 
@@ -31,6 +33,16 @@ GpuLight light_record(usamplerBuffer records, uint i) {
     light.direction = record_texel(records, 2u * i);
     light.irradiance = record_texel(records, 2u * i + 1u);
     return light;
+}
+
+// Whether a ground's horizon is above the light (see GpuLight.direction.w).
+bool light_below_horizon(GpuLight light) {
+    return light.direction.w < 0.0;
+}
+
+// The RMS angle of the radiance the light stands for around its direction.
+float light_spread(GpuLight light) {
+    return light_below_horizon(light) ? -1.0 - light.direction.w : light.direction.w;
 }
 
 // Shadow map `map` of `records` (eight texels each).

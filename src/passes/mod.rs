@@ -206,7 +206,8 @@ pub struct FrameData {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuLight {
-    /// xyz: unit vector toward the light; w: 1 if the ground hides it.
+    /// xyz: unit vector toward the light; w: its spread (`env::Light::spread`), or
+    /// -1 - spread if it is below the horizon of a ground.
     pub direction: [f32; 4],
     /// rgb: the light's `E_i`; w: the index of its shadow map.
     pub irradiance: [f32; 4],

@@ -47,12 +47,17 @@ pub(super) fn gpu_lights(inputs: &SceneInputs) -> (Vec<GpuLight>, Vec<GpuShadowM
         .map(|(light, &map)| {
             let dir = light.dir.normalize();
             let hidden_by_ground = inputs.ground.is_some() && dir.y < 0.0;
+            let spread = light.spread.max(0.0);
             GpuLight {
                 direction: [
                     dir.x,
                     dir.y,
                     dir.z,
-                    if hidden_by_ground { 1.0 } else { 0.0 },
+                    if hidden_by_ground {
+                        -1.0 - spread
+                    } else {
+                        spread
+                    },
                 ],
                 irradiance: [light.rgb[0], light.rgb[1], light.rgb[2], map as f32],
             }

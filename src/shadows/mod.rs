@@ -282,6 +282,7 @@ mod tests {
         Light {
             dir: dir.normalize(),
             rgb: [e; 3],
+            spread: 0.0,
         }
     }
 

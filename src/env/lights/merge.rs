@@ -2,7 +2,7 @@
 
 use glam::DVec3;
 
-use super::Light;
+use super::{rms_angle, Light};
 use crate::env::map::luminance;
 
 /// Merges every light whose luminance energy is below `threshold` (absolute) into the
@@ -56,6 +56,9 @@ pub(super) fn merge_dim(lights: Vec<Light>, threshold: f64) -> Vec<Light> {
 struct Accumulator {
     rgb: [f64; 3],
     weighted_dir: DVec3,
+    luminance: f64,
+    /// sum of luminance x spread^2 of the lights added.
+    weighted_spread_squared: f64,
 }
 
 impl Accumulator {
@@ -63,10 +66,21 @@ impl Accumulator {
         for c in 0..3 {
             self.rgb[c] += light.rgb[c] as f64;
         }
-        self.weighted_dir += light.dir.as_dvec3() * luminance(light.rgb);
+        let y = luminance(light.rgb);
+        self.weighted_dir += light.dir.as_dvec3() * y;
+        self.luminance += y;
+        self.weighted_spread_squared += y * f64::from(light.spread).powi(2);
     }
 
+    /// The merged light: its spread is the RMS angle of the merged lights' radiance, their
+    /// own spreads and their spread around the merged direction added in squares.
     fn finish(self, fallback: DVec3) -> Light {
+        let around = rms_angle(self.weighted_dir, self.luminance);
+        let own = if self.luminance > 0.0 {
+            self.weighted_spread_squared / self.luminance
+        } else {
+            0.0
+        };
         Light {
             dir: self
                 .weighted_dir
@@ -74,6 +88,7 @@ impl Accumulator {
                 .unwrap_or(fallback)
                 .as_vec3(),
             rgb: self.rgb.map(|c| c as f32),
+            spread: (around * around + own).sqrt() as f32,
         }
     }
 }

@@ -29,11 +29,24 @@ use glam::Vec3;
 use super::map::{EnvMap, Hemisphere, PolarCap};
 
 /// A directional light: `dir` points from the scene toward the light (unit length), `rgb` is
-/// `E_i`, the integral of radiance over the solid angle it stands for.
+/// `E_i`, the integral of radiance over the solid angle it stands for, and `spread` the RMS
+/// angle (radians) of that radiance around `dir`: how far from a point the light is. The light
+/// batch widens a glossy lobe by it (`shaders/include/brdf.glsl`); 0 for a light at one texel.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Light {
     pub dir: Vec3,
     pub rgb: [f32; 3],
+    pub spread: f32,
+}
+
+/// The RMS angle around their mean direction of directions whose weighted sum is `weighted`
+/// and whose weights sum to `total`: with the mean resultant length `R = |weighted| / total`,
+/// `E[theta^2] ~ 2 (1 - R)` (exact to second order in the angles).
+pub(crate) fn rms_angle(weighted: glam::DVec3, total: f64) -> f64 {
+    if total <= 0.0 {
+        return 0.0;
+    }
+    (2.0 * (1.0 - weighted.length() / total)).max(0.0).sqrt()
 }
 
 /// The lights extracted from a map, and the energies to check them against.
@@ -298,13 +311,13 @@ impl LightSet {
         }
     }
 
-    /// The contract's `--json` shape:
-    /// `{"lights":[{"dir":[x,y,z],"rgb":[r,g,b]},...],"total_rgb":[...],"map_integral_rgb":[...]}`.
+    /// The contract's `--json` shape, each light with its `spread` added:
+    /// `{"lights":[{"dir":[x,y,z],"rgb":[r,g,b],"spread":s},...],"total_rgb":[...],"map_integral_rgb":[...]}`.
     pub fn to_json(&self) -> serde_json::Value {
         let lights: Vec<serde_json::Value> = self
             .lights
             .iter()
-            .map(|l| serde_json::json!({ "dir": l.dir.to_array(), "rgb": l.rgb }))
+            .map(|l| serde_json::json!({ "dir": l.dir.to_array(), "rgb": l.rgb, "spread": l.spread }))
             .collect();
         serde_json::json!({
             "lights": lights,

@@ -6,7 +6,7 @@ use std::collections::BinaryHeap;
 
 use glam::DVec3;
 
-use super::{Light, LightPosition};
+use super::{rms_angle, Light, LightPosition};
 use crate::env::map::{luminance, EnvMap};
 
 /// Per-row and per-column trigonometry of a band of the map's rows, so that per-texel
@@ -271,6 +271,7 @@ impl SampledRegion {
         Some(Light {
             dir: geometry.direction(x, y).as_vec3(),
             rgb: texel.map(|c| (f64::from(c) * scale) as f32),
+            spread: 0.0,
         })
     }
 }
@@ -296,6 +297,7 @@ fn stratum(r: Rect, frame: u32, of: u32) -> f64 {
 fn centroid_light(map: &EnvMap, geometry: &Geometry, r: &Rect) -> Light {
     let mut rgb = [0.0f64; 3];
     let mut weighted = DVec3::ZERO;
+    let mut energy = 0.0;
     let mut area = DVec3::ZERO;
     for y in r.y0..r.y1 {
         let dw = geometry.dw[y];
@@ -306,6 +308,7 @@ fn centroid_light(map: &EnvMap, geometry: &Geometry, r: &Rect) -> Light {
                 rgb[c] += texel[c] as f64 * dw;
             }
             weighted += w * (luminance(texel) * dw);
+            energy += luminance(texel) * dw;
             area += w * dw;
         }
     }
@@ -316,5 +319,6 @@ fn centroid_light(map: &EnvMap, geometry: &Geometry, r: &Rect) -> Light {
     Light {
         dir: dir.as_vec3(),
         rgb: rgb.map(|c| c as f32),
+        spread: rms_angle(weighted, energy) as f32,
     }
 }
