@@ -956,3 +956,56 @@ fn band_under_the_horizon_gets_lights_of_its_own() {
     assert_eq!(Hemisphere::Upper.widened(10.0).rows(5), 5);
     assert_eq!(upper_rows, 64);
 }
+
+/// Each light's spread is the RMS angle of the radiance it stands for: on a constant map the
+/// regions of N lights over the upper hemisphere are about sqrt(2 pi / N) across, so their
+/// spreads are about that over sqrt(6) (a uniform square); the light that holds a very bright
+/// texel stands for that texel alone, so its spread is under the texel's size; and a light
+/// at a drawn texel (accumulated frames) has none.
+#[test]
+fn a_lights_spread_is_the_angle_of_its_radiance() {
+    let n = 64;
+    let size = (2.0 * PI / n as f64).sqrt();
+    let map = EnvMap::constant(256, 128, [1.0; 3]);
+    for method in PARTITIONING {
+        let set = extract_lights(&map, n, method, Hemisphere::Upper);
+        for light in &set.lights {
+            let ratio = f64::from(light.spread) / (size / 6f64.sqrt());
+            assert!(
+                (0.5..2.0).contains(&ratio),
+                "{method}: spread {} against a region of {size:.3} rad",
+                light.spread
+            );
+        }
+    }
+    let uniform = extract_lights(&map, n, Method::Uniform, Hemisphere::Upper);
+    assert!(uniform
+        .lights
+        .iter()
+        .all(|l| (0.5..2.0).contains(&(f64::from(l.spread) / (size / 6f64.sqrt())))));
+
+    let (width, height) = (256, 128);
+    let texel = PI / height as f64;
+    let spike = spike_map(width, height, 60, 30, 1e6);
+    let set = extract_lights(&spike, n, Method::MedianCut, Hemisphere::Upper);
+    let brightest = set
+        .lights
+        .iter()
+        .max_by(|a, b| luminance(a.rgb).total_cmp(&luminance(b.rgb)))
+        .unwrap();
+    assert!(
+        f64::from(brightest.spread) < texel,
+        "the spike's light: spread {} against a texel of {texel:.4} rad",
+        brightest.spread
+    );
+
+    let partition = Partition::new(
+        &map,
+        n,
+        Method::MedianCut,
+        Hemisphere::Upper,
+        &ExtractOptions::default(),
+    );
+    let drawn = partition.lights(&map, LightPosition::Stratified { frame: 1, of: 4 });
+    assert!(drawn.lights.iter().all(|l| l.spread == 0.0));
+}
