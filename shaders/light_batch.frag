@@ -165,6 +165,52 @@ float reflection_lobe(vec3 l, vec3 r, vec3 n, float width) {
     return exp(-(1.0 - dot(l, r)) / (width * width));
 }
 
+// Whether the mirror ray from `p` along `r` leaves the screen or the scene without passing
+// behind the G-buffer's surface: a march in steps growing by MIRROR_RAY_GROWTH from a share of
+// the distance to the camera (so that a scene of any scale marches alike), a hit where the ray
+// is behind the surface by more than MIRROR_RAY_BIAS and less than MIRROR_RAY_THICKNESS of that
+// distance (the surface's own depth steps are under the first). The shadow maps
+// only know the directions of the lights; a mirror needs its own direction, which the
+// G-buffer holds for what is on screen. Measured (relMSE, SSAA 2, silver / chrome at 64 and
+// 256 lights): without 0.0075 / 0.0202, 0.0056 / 0.0143; with 0.0058 / 0.0206, 0.0046 / 0.0143;
+// 12 steps instead of 24 0.0060 / 0.0205 at 64 lights; a thickness of 0.25 m instead of 0.1
+// (at 2.3 m from the camera) 0.0060 / 0.0209.
+const int MIRROR_RAY_STEPS = 24;
+const float MIRROR_RAY_GROWTH = 1.3;
+const float MIRROR_RAY_FIRST_STEP = 0.005;
+const float MIRROR_RAY_BIAS = 0.0043;
+const float MIRROR_RAY_THICKNESS = 0.043;
+float mirror_ray_visible(vec3 p, vec3 n, vec3 r) {
+    vec2 size = vec2(textureSize(depth_texture, 0));
+    vec3 camera = frame.camera_pos.xyz;
+    float scale = distance(camera, p);
+    // Off the surface by half the bias, so that the first steps do not find the surface itself.
+    vec3 origin = p + n * (0.5 * MIRROR_RAY_BIAS * scale);
+    float t = MIRROR_RAY_FIRST_STEP * scale;
+    for (int i = 0; i < MIRROR_RAY_STEPS; ++i) {
+        t *= MIRROR_RAY_GROWTH;
+        vec3 q = origin + r * t;
+        vec4 clip = frame.view_proj * vec4(q, 1.0);
+        if (clip.w <= 0.0) {
+            return 1.0;
+        }
+        vec2 ndc = clip.xy / clip.w;
+        if (any(greaterThan(abs(ndc), vec2(1.0)))) {
+            return 1.0;
+        }
+        ivec2 sample_pixel = ivec2((ndc * 0.5 + 0.5) * size);
+        float depth = texelFetch(depth_texture, sample_pixel, 0).r;
+        if (depth < 1.0) {
+            vec3 surface = world_position(sample_pixel, depth, size, frame.inv_view_proj);
+            float behind = distance(camera, q) - distance(camera, surface);
+            if (behind > MIRROR_RAY_BIAS * scale && behind < MIRROR_RAY_THICKNESS * scale) {
+                return 0.0;
+            }
+        }
+    }
+    return 1.0;
+}
+
 // The environment reflection of the sample at `pixel`, or the mean of a block's samples.
 vec3 reflection_at(ivec2 pixel, int block) {
     if (SAMPLES != FLAT_PIXELS) {
@@ -330,9 +376,11 @@ void main() {
     // ground, times this batch's share of shadowed over unshadowed irradiance, so that the
     // batches add up to environment * (shadowed / unshadowed).
     bool catcher = s.specular < 0.0;
-    // The environment reflection is unshadowed: the lights around its mirror direction say
-    // which share of it the scene hides (their shadow maps), and each batch takes its lights'
-    // part of that share away again. Normalised over all lights, so the batches add up.
+    // The environment reflection is unshadowed: the mirror ray marched through the G-buffer
+    // says whether what is on screen hides it (`mirror_ray_visible`), and the lights around
+    // its mirror direction which share of it the scene hides (their shadow maps); each batch
+    // takes its lights' part of that share away again. Normalised over all lights, so the
+    // batches add up.
     bool shadow_reflection = SHADOWS && !catcher && s.light_specular < 1.0;
     vec3 r = reflect(-v, s.normal);
     float width = max(2.0 * s.roughness * s.roughness, frame.reflection.x);
@@ -405,8 +453,14 @@ void main() {
     if (whole_set) {
         lobe_total = lobe_of_batch;
     }
-    if (lobe_total > 0.0) {
-        sum -= reflection_at(pixel, block) * (lobe_hidden / lobe_total);
+    if (shadow_reflection) {
+        // The share of the reflection hidden: where the mirror ray is blocked on screen, all
+        // of it (taken by the first batch); elsewhere this batch's share of what its lights
+        // find hidden. The batches add up to 1 - visible x (1 - hidden / total).
+        float visible = mirror_ray_visible(s.position, s.normal, r);
+        float hidden = lobe_total > 0.0 ? lobe_hidden / lobe_total : 0.0;
+        float taken = visible * hidden + (batch.first == 0u ? 1.0 - visible : 0.0);
+        sum -= reflection_at(pixel, block) * taken;
     }
     if (catcher) {
         vec3 behind = textureLod(environment, latlong_uv(-v), 0.0).rgb;

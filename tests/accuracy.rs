@@ -45,7 +45,9 @@ const METHOD: &str = "median-cut";
 /// environment reflection hands narrower lobes back to the lights (`shaders/include/brdf.glsl`,
 /// `LOBE_WIDENING`, `reflection_weight`): chrome 0.030027 -> 0.025027, metal 0.007775 ->
 /// 0.007353, bunny 0.003665 -> 0.003602, copper 0.004220 -> 0.004212, lobby 0.002275 ->
-/// 0.002254, the others unchanged.
+/// 0.002254, the others unchanged. Then the reflection's mirror ray, marched through the
+/// G-buffer's depth (`mirror_ray_visible`), also hides it where the scene on screen blocks it:
+/// silver 0.013375 -> 0.012382, chrome and the others unchanged.
 const MEASURED: &[(&str, f64)] = &[
     ("spot_bunny_warehouse", 0.003602),
     ("spot_chrome_studio", 0.025027),
@@ -53,7 +55,7 @@ const MEASURED: &[(&str, f64)] = &[
     ("spot_forest_noground", 0.002470),
     ("spot_metal_bridge", 0.007353),
     ("spot_mixed_lobby", 0.002254),
-    ("spot_silver_sunset", 0.013375),
+    ("spot_silver_sunset", 0.012382),
     ("spot_studio", 0.012107),
     ("spot_sunrise", 0.001807),
 ];
