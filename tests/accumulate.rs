@@ -80,23 +80,6 @@ fn later_frames_converge_to_the_maps_irradiance() {
     }
 }
 
-fn accumulated(
-    renderer: &probelight::renderer::Renderer,
-    job: &Job,
-    frames: u32,
-) -> probelight::metrics::Image {
-    let settings = job.settings(probelight::frame::Output::Hdr).unwrap();
-    let frame =
-        probelight::accumulate::render_accumulated(renderer, job, &settings, frames, |_| {})
-            .expect("accumulated render");
-    common::assert_no_validation_messages(renderer);
-    probelight::metrics::Image {
-        width: frame.width as usize,
-        height: frame.height as usize,
-        rgb: frame.hdr_rgb,
-    }
-}
-
 /// The mean of K frames converges toward the box-filtered image of the whole map: against a
 /// render with 4x the lights and plain SSAA 4, the error falls as K grows, and one frame is a
 /// plain render.
@@ -115,11 +98,11 @@ fn the_still_image_converges_as_frames_accumulate() {
     let reference = common::render_job(&r, &common::job("spot_studio.toml", &small(256, 4, "all")));
     let job = common::job("spot_studio.toml", &small(32, 1, "all"));
     let plain = common::render_job(&r, &job);
-    let one = accumulated(&r, &job, 1);
+    let one = common::accumulated(&r, &job, 1);
     assert_eq!(one.rgb, plain.rgb, "--accumulate 1 is a plain frame");
     let errors: Vec<f64> = [1, 4, 16]
         .iter()
-        .map(|&k| probelight::metrics::rmse(&accumulated(&r, &job, k), &reference).unwrap())
+        .map(|&k| probelight::metrics::rmse(&common::accumulated(&r, &job, k), &reference).unwrap())
         .collect();
     // RMSE, not relMSE: at 64 x 64 the horns' pixels against the dark studio are lit in some
     // jittered frames and not in others, which relMSE weighs by 1 / 0.01.
@@ -154,7 +137,7 @@ ssaa = 2
         &Overrides::default(),
     )
     .unwrap();
-    let image = accumulated(&r, &job, 3);
+    let image = common::accumulated(&r, &job, 3);
     assert!(image
         .rgb
         .iter()

@@ -207,27 +207,10 @@ fn supersampled_frames_accumulate_to_the_box_filter() {
         ..Default::default()
     };
     let job = Job::prepare(Some(&scene), &overrides).expect("reference scene loads");
-    let settings = job.settings(probelight::frame::Output::Hdr).unwrap();
     let errors: Vec<f64> = [1, 4]
         .iter()
-        .map(|&frames| {
-            let frame = probelight::accumulate::render_accumulated(
-                &renderer,
-                &job,
-                &settings,
-                frames,
-                |_| {},
-            )
-            .expect("accumulated render");
-            let mean = probelight::metrics::Image {
-                width: frame.width as usize,
-                height: frame.height as usize,
-                rgb: frame.hdr_rgb,
-            };
-            rel_mse(&mean, &reference).unwrap()
-        })
+        .map(|&frames| rel_mse(&common::accumulated(&renderer, &job, frames), &reference).unwrap())
         .collect();
-    common::assert_no_validation_messages(&renderer);
     eprintln!("{name}, SSAA 2: relMSE after 1 and 4 frames {errors:?}");
     assert!(
         errors[1] < 0.7 * errors[0],
@@ -259,17 +242,7 @@ fn sixteen_accumulated_frames_beat_one_frame_of_four_times_the_lights() {
             Job::prepare(Some(&scene), &overrides).expect("reference scene loads")
         };
         let brute = rel_mse(&common::render_job(&renderer, &job(256, 2)), &reference).unwrap();
-        let still = job(64, 1);
-        let settings = still.settings(probelight::frame::Output::Hdr).unwrap();
-        let frame =
-            probelight::accumulate::render_accumulated(&renderer, &still, &settings, 16, |_| {})
-                .expect("accumulated render");
-        common::assert_no_validation_messages(&renderer);
-        let mean = probelight::metrics::Image {
-            width: frame.width as usize,
-            height: frame.height as usize,
-            rgb: frame.hdr_rgb,
-        };
+        let mean = common::accumulated(&renderer, &job(64, 1), 16);
         let accumulated = rel_mse(&mean, &reference).unwrap();
         eprintln!("{name}: 16 frames of 64 lights {accumulated:.6}, 256 lights SSAA 2 {brute:.6}");
         assert!(

@@ -65,6 +65,21 @@ pub fn render_job(renderer: &Renderer, job: &Job) -> Image {
     render_with(renderer, job, &settings)
 }
 
+/// The mean of `frames` still frames of `job` (`render --accumulate`), its linear HDR image;
+/// the validation layer must stay silent.
+pub fn accumulated(renderer: &Renderer, job: &Job, frames: u32) -> Image {
+    let settings = job.settings(Output::Hdr).expect("settings");
+    let frame =
+        probelight::accumulate::render_accumulated(renderer, job, &settings, frames, |_| {})
+            .expect("accumulated render");
+    assert_no_validation_messages(renderer);
+    Image {
+        width: frame.width as usize,
+        height: frame.height as usize,
+        rgb: frame.hdr_rgb,
+    }
+}
+
 pub fn render_with(renderer: &Renderer, job: &Job, settings: &frame::FrameSettings) -> Image {
     let mut scene = job.upload(renderer, settings).expect("upload");
     let frame = frame::render(renderer, &scene, settings);

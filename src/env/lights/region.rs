@@ -307,8 +307,9 @@ fn centroid_light(map: &EnvMap, geometry: &Geometry, r: &Rect) -> Light {
             for c in 0..3 {
                 rgb[c] += texel[c] as f64 * dw;
             }
-            weighted += w * (luminance(texel) * dw);
-            energy += luminance(texel) * dw;
+            let y = luminance(texel) * dw;
+            weighted += w * y;
+            energy += y;
             area += w * dw;
         }
     }

@@ -43,9 +43,10 @@ pub(super) fn lights(map: &EnvMap, n: usize, cap: PolarCap) -> Vec<Light> {
     for (r, &count) in columns.iter().enumerate() {
         let (theta0, theta1) = (d_theta * r as f64, d_theta * (r + 1) as f64);
         let solid_angle = TAU / count as f64 * (theta0.cos() - theta1.cos());
-        let v = (theta0 + theta1) / 2.0 / std::f64::consts::PI;
+        let theta = (theta0 + theta1) / 2.0;
+        let v = theta / std::f64::consts::PI;
         // The RMS angle of a cell of d_theta x d_phi sin(theta) around its centre.
-        let d_across = TAU / count as f64 * ((theta0 + theta1) / 2.0).sin();
+        let d_across = TAU / count as f64 * theta.sin();
         let spread = ((d_theta * d_theta + d_across * d_across) / 12.0).sqrt() as f32;
         for j in 0..count {
             let dir = direction_from_uv((j as f64 + 0.5) / count as f64, v).as_vec3();
