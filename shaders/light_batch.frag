@@ -50,10 +50,12 @@ layout(set = 0, binding = 12) uniform usampler2D tile_lookups;
 layout(set = 0, binding = 13) uniform usampler2D tile_facing;
 
 // Lights [first, first + count); their shadow maps start at first_map in this batch's array.
+// upward_irradiance.rgb: sum E_i max(l_i.y, 0) over those lights (`upward_light`).
 // shading_block: the supersampling factor S (S x S G-buffer samples per output pixel).
 // CULLED: the tile masks' bit 0 is map mask_first_map; tile_side: G-buffer samples per tile
 // side.
 layout(push_constant) uniform Batch {
+    vec4 upward_irradiance;
     uint first;
     uint count;
     uint first_map;
@@ -257,6 +259,18 @@ bool hidden_by_ground(GpuLight light, vec3 p) {
     return all(lessThanEqual(abs(hit), vec2(frame.ground.z)));
 }
 
+// Whether the surface gets the batch's `upward_irradiance` from its lights, unshadowed, so
+// that only the lights of maps that can shadow it need shading: a shadow catcher (which sums
+// the irradiance of an upward surface whatever its normal) or a Lambertian surface facing
+// exactly up (the ground: no specular layer, so no dependence on the view or the lights'
+// spread, and max(n.l, 0) = max(l.y, 0); a light under the horizon adds nothing to it either
+// way). `scale` is what the irradiance is multiplied by.
+bool upward_light(Surface s, bool catcher, bool shadow_reflection, out vec3 scale) {
+    scale = catcher ? vec3(1.0) : s.base_color / PI;
+    return catcher || (s.specular == 0.0 && s.metallic == 0.0 && !shadow_reflection &&
+                       s.normal == vec3(0.0, 1.0, 0.0));
+}
+
 // Map `map`'s lights within this batch, [x, y) (a map's run may straddle two batches).
 uvec2 run_in_batch(uint map, uint end) {
     uvec2 run = shadow_map_record(shadow_data, map).lights.xy;
@@ -398,13 +412,27 @@ void main() {
     }
     uint end = batch.first + batch.count;
     vec3 sum = vec3(0.0);
-    if (SHADOWS && CULLED) {
+    // An upward-lit surface (the ground, a catcher) starts from all of the batch's light,
+    // unshadowed; the looked-up maps then take away what they find hidden (on the default
+    // scene the ground is about half of the batch's pixels, and most of its tiles look few
+    // maps up). Not where every map is looked up at every pixel (`--no-shadow-culling`), the
+    // sum the culled one is tested against.
+    vec3 upward_scale;
+    bool upward = (CULLED || !SHADOWS) && upward_light(s, catcher, shadow_reflection,
+                                                       upward_scale);
+    if (upward) {
+        sum = upward_scale * batch.upward_irradiance.rgb;
+    }
+    if (upward && !SHADOWS) {
+        // Nothing to take away.
+    } else if (SHADOWS && CULLED) {
         ivec2 tile = (SAMPLES == FLAT_PIXELS ? pixel * block : pixel) / int(batch.tile_side);
         uvec4 lookups = texelFetch(tile_lookups, tile, 0);
         uvec4 facing = texelFetch(tile_facing, tile, 0);
         for (uint word = 0u; word < 4u; ++word) {
-            // The facing maps that cannot find the tile in shadow: their lights unshadowed.
-            uint bits = facing[word] & ~lookups[word];
+            // The facing maps that cannot find the tile in shadow: their lights unshadowed
+            // (already in an upward-lit surface's sum).
+            uint bits = upward ? 0u : facing[word] & ~lookups[word];
             while (bits != 0u) {
                 uint map = batch.mask_first_map + 32u * word + uint(findLSB(bits));
                 bits &= bits - 1u;
@@ -424,7 +452,7 @@ void main() {
                 shade_run(run.x, run.y, s, v, r, width, catcher, shadow_reflection, unshadowed,
                           lobe, lobe_of_batch, lobe_hidden);
                 float visible = map_visibility(map, s.position, s.normal);
-                sum += unshadowed * visible;
+                sum += unshadowed * (upward ? visible - 1.0 : visible);
                 lobe_hidden += lobe * (1.0 - visible);
             }
         }

@@ -430,7 +430,10 @@ fn shadow_level_of_detail_keeps_the_image() {
 /// Culling the shadow-map lookups per tile (`passes::light_tiles`) changes no pixel beyond
 /// the HDR target's rounding, and neither does every way a light batch can read the tiles: supersampled with
 /// edge-aware shading (pixels shaded once at their samples' mean), batches whose maps straddle
-/// two batches, pre-filtered moments, the paper's G-buffer, a shadow catcher.
+/// two batches, pre-filtered moments, the paper's G-buffer, a shadow catcher. Culled, the
+/// ground and the catcher start from their batch's upward irradiance and shade only the
+/// looked-up maps' lights (`upward_light` in `light_batch.frag`); unculled, they shade every
+/// light.
 #[test]
 fn culling_the_shadow_lookups_per_tile_changes_no_pixel() {
     let r = common::renderer();

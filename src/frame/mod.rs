@@ -366,6 +366,7 @@ fn declare_scene(
                 target,
                 load,
                 lights.clone(),
+                scene.upward_irradiance(lights.clone()),
                 first_map,
                 samples,
                 settings.ssaa,

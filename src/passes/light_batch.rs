@@ -51,6 +51,9 @@ impl Samples {
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct BatchConstants {
+    /// rgb: the irradiance the batch's lights give an upward-facing surface, unshadowed
+    /// (`SceneGpu::upward_irradiance`).
+    upward_irradiance: [f32; 4],
     first: u32,
     count: u32,
     first_map: u32,
@@ -155,7 +158,8 @@ impl LightBatchPass {
     /// `first_map`), or, with shadows off, the bindings' fallback shadow map; the batch shades
     /// the lights and looks the maps up where its `tiles` say, or without masks (the fallback
     /// tile masks bound for both) everywhere. `ssaa` is the G-buffer's samples per output
-    /// pixel and axis.
+    /// pixel and axis; `upward_irradiance` is what the lights give an upward-facing surface
+    /// unshadowed.
     #[allow(clippy::too_many_arguments)]
     pub fn add(
         &self,
@@ -167,6 +171,7 @@ impl LightBatchPass {
         hdr: ImageHandle,
         load: LoadOp,
         lights: Range<u32>,
+        upward_irradiance: [f32; 4],
         first_map: u32,
         samples: Samples,
         ssaa: u32,
@@ -216,6 +221,7 @@ impl LightBatchPass {
         pass.draw_fullscreen(
             pipeline,
             BatchConstants {
+                upward_irradiance,
                 first: lights.start,
                 count: lights.len() as u32,
                 first_map,

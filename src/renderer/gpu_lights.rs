@@ -4,7 +4,6 @@
 use anyhow::Result;
 
 use super::scene_gpu::SceneInputs;
-use crate::env::Light;
 use crate::passes::{GpuLight, GpuShadowMap};
 use crate::scene::Aabb;
 use crate::shadows::{cluster_lights, cluster_lights_above_ground, fit_projection, lod};
@@ -147,11 +146,11 @@ pub(super) fn light_spacing(n: usize, solid_angle: f32) -> f32 {
 }
 
 /// `sum E_i max(0, l_i.y)`: the irradiance of an upward-facing, unshadowed surface.
-pub(super) fn upward_irradiance(lights: &[Light]) -> [f32; 4] {
+pub(super) fn upward_irradiance(lights: &[GpuLight]) -> [f32; 4] {
     let mut sum = [0.0f64; 3];
     for light in lights {
-        let cos = light.dir.normalize().y.max(0.0) as f64;
-        for (s, e) in sum.iter_mut().zip(light.rgb) {
+        let cos = light.direction[1].max(0.0) as f64;
+        for (s, e) in sum.iter_mut().zip(light.irradiance) {
             *s += e as f64 * cos;
         }
     }

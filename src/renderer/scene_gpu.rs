@@ -287,7 +287,7 @@ impl SceneGpu {
                 0.0,
                 0.0,
             ],
-            catcher: upward_irradiance(inputs.lights),
+            catcher: upward_irradiance(&self.lights),
             reflection: [
                 light_spacing(inputs.lights.len(), inputs.light_cap.solid_angle() as f32),
                 inputs.environment.mip_chain_len() as f32,
@@ -361,6 +361,12 @@ impl SceneGpu {
             u32::MAX
         };
         split_batches(&self.map_of_light, self.light_count, max_lights, max_maps)
+    }
+
+    /// The irradiance lights `lights` (a batch) give an upward-facing surface, unshadowed: the
+    /// light batch's sum for a level Lambertian surface or a shadow catcher.
+    pub fn upward_irradiance(&self, lights: Range<u32>) -> [f32; 4] {
+        upward_irradiance(&self.lights[lights.start as usize..lights.end as usize])
     }
 
     /// The shadow maps that lights `lights` (a batch) are shadowed by: consecutive, as the
