@@ -423,9 +423,7 @@ void main() {
     if (upward) {
         sum = upward_scale * batch.upward_irradiance.rgb;
     }
-    if (upward && !SHADOWS) {
-        // Nothing to take away.
-    } else if (SHADOWS && CULLED) {
+    if (SHADOWS && CULLED) {
         ivec2 tile = (SAMPLES == FLAT_PIXELS ? pixel * block : pixel) / int(batch.tile_side);
         uvec4 lookups = texelFetch(tile_lookups, tile, 0);
         uvec4 facing = texelFetch(tile_facing, tile, 0);
@@ -456,9 +454,9 @@ void main() {
                 lobe_hidden += lobe * (1.0 - visible);
             }
         }
-    } else {
+    } else if (!upward) {
         // Every map at every pixel: the runs of lights that share a map, each run's map
-        // looked up once.
+        // looked up once (with shadows off, an upward-lit surface's sum is complete).
         for (uint i = batch.first; i < end;) {
             uint map = uint(light_record(lights, i).irradiance.w);
             uint stop = i + 1u;
