@@ -47,8 +47,12 @@ vec2 octahedral_encode(vec3 n) {
 // the lights around the mirror direction find hidden (`light_batch.frag`). With
 // a ground plane the chain was made from the map black under the horizon except the band the
 // objects see past the ground's edge, as the ground hides the rest (and a direct-lighting
-// renderer does not count light the ground reflects).
-vec3 environment_reflection(vec3 n, vec3 v, vec3 base, float roughness, float metallic, float specular) {
+// renderer does not count light the ground reflects). The band is what some point of the
+// objects sees; what the ground hides from this point `p` is taken away here, the share of a
+// lobe of width 2 alpha around the mirror direction (`ground_hidden_share`), of the radiance
+// from near its centre (the chain's alpha, `src/env/glossy.rs`).
+vec3 environment_reflection(vec3 p, vec3 n, vec3 v, vec3 base, float roughness, float metallic,
+                            float specular) {
     float weight = reflection_weight(roughness, frame.reflection.x) * frame.reflection.w;
     vec3 r = reflect(-v, n);
     if (weight <= 0.0 || specular < 0.0) {
@@ -56,11 +60,13 @@ vec3 environment_reflection(vec3 n, vec3 v, vec3 base, float roughness, float me
     }
     float alpha = roughness * roughness;
     float lod = clamp(log2(max(2.0 * alpha * frame.reflection.z / PI, 1.0)), 0.0, frame.reflection.y - 1.0);
-    vec3 radiance = textureLod(reflected_environment, latlong_uv(r), lod).rgb;
+    vec4 radiance = textureLod(reflected_environment, latlong_uv(r), lod);
     float n_dot_v = max(dot(n, v), 1e-4);
     vec3 albedo = mix(specular * environment_brdf(vec3(0.04), roughness, n_dot_v),
                       environment_brdf(base, roughness, n_dot_v), metallic);
-    return weight * radiance * albedo;
+    // The ground hides the lobe's centre (alpha: its share of the radiance), not the tails.
+    float unhidden = 1.0 - ground_hidden_share(p, r, 2.0 * alpha, frame.ground) * radiance.a;
+    return weight * unhidden * radiance.rgb * albedo;
 }
 
 void main() {
@@ -77,6 +83,6 @@ void main() {
     } else {
         out_normal_roughness = vec4(octahedral_encode(n), material.roughness, material.specular);
     }
-    vec3 reflection = environment_reflection(n, v, base, material.roughness, material.metallic, material.specular);
+    vec3 reflection = environment_reflection(in_position, n, v, base, material.roughness, material.metallic, material.specular);
     out_reflection = vec4(min(finite_or_zero(reflection), vec3(HDR_MAX)), 0.0);
 }

@@ -251,12 +251,7 @@ float light_lobe(GpuLight light, Surface s, vec3 r, float width, bool shadow_ref
 // above the ground only past the ground's edge (the ground is a square of half side
 // frame.ground.z centred under the origin, as in the reference renders).
 bool hidden_by_ground(GpuLight light, vec3 p) {
-    vec3 l = light.direction.xyz;
-    if (!light_below_horizon(light) || p.y < frame.ground.x - 1e-4) {
-        return false;
-    }
-    vec2 hit = p.xz + l.xz * ((p.y - frame.ground.x) / -l.y);
-    return all(lessThanEqual(abs(hit), vec2(frame.ground.z)));
+    return light_below_horizon(light) && ground_hides(p, light.direction.xyz, frame.ground);
 }
 
 // Whether the surface gets the batch's `upward_irradiance` from its lights, unshadowed, so
@@ -279,21 +274,21 @@ uvec2 run_in_batch(uint map, uint end) {
 
 // Shades the batch's lights [start, stop), which share one shadow map: adds their unshadowed
 // light to `unshadowed` and their weight in the shadowed part of the environment reflection
-// to `lobe`, and counts that weight in `lobe_of_batch` (all of it) and `lobe_hidden` (the
-// lights the ground hides, which add no light).
+// to `lobe` and to `lobe_of_batch`. A light the ground hides adds neither: its light does not
+// reach the surface, and its part of the reflection is not in the G-buffer's (which leaves
+// out what the ground hides, `environment_reflection` in `gbuffer.frag`).
 void shade_run(uint start, uint stop, Surface s, vec3 v, vec3 r, float width, bool catcher,
                bool shadow_reflection, inout vec3 unshadowed, inout float lobe,
-               inout float lobe_of_batch, inout float lobe_hidden) {
+               inout float lobe_of_batch) {
     for (uint i = start; i < stop; ++i) {
         GpuLight light = light_record(lights, i);
+        if (hidden_by_ground(light, s.position)) {
+            continue;
+        }
         float reflected = light_lobe(light, s, r, width, shadow_reflection);
         lobe_of_batch += reflected;
-        if (hidden_by_ground(light, s.position)) {
-            lobe_hidden += reflected;
-        } else {
-            unshadowed += light_response(light, s, v, catcher);
-            lobe += reflected;
-        }
+        unshadowed += light_response(light, s, v, catcher);
+        lobe += reflected;
     }
 }
 
@@ -406,8 +401,10 @@ void main() {
     if (shadow_reflection && !whole_set) {
         for (uint j = 0u; j < frame.shadow_filter.z; ++j) {
             GpuLight light = light_record(lights, j);
-            lobe_total += reflection_lobe(light.direction.xyz, r, s.normal, width)
-                * light_luminance(light);
+            if (!hidden_by_ground(light, s.position)) {
+                lobe_total += reflection_lobe(light.direction.xyz, r, s.normal, width)
+                    * light_luminance(light);
+            }
         }
     }
     uint end = batch.first + batch.count;
@@ -437,7 +434,7 @@ void main() {
                 uvec2 run = run_in_batch(map, end);
                 float lobe = 0.0;
                 shade_run(run.x, run.y, s, v, r, width, catcher, shadow_reflection, sum, lobe,
-                          lobe_of_batch, lobe_hidden);
+                          lobe_of_batch);
             }
             // The maps the tile needs, each looked up once for its run of lights.
             bits = lookups[word];
@@ -448,7 +445,7 @@ void main() {
                 vec3 unshadowed = vec3(0.0);
                 float lobe = 0.0;
                 shade_run(run.x, run.y, s, v, r, width, catcher, shadow_reflection, unshadowed,
-                          lobe, lobe_of_batch, lobe_hidden);
+                          lobe, lobe_of_batch);
                 float visible = map_visibility(map, s.position, s.normal);
                 sum += unshadowed * (upward ? visible - 1.0 : visible);
                 lobe_hidden += lobe * (1.0 - visible);
@@ -466,7 +463,7 @@ void main() {
             vec3 unshadowed = vec3(0.0);
             float lobe = 0.0;
             shade_run(i, stop, s, v, r, width, catcher, shadow_reflection, unshadowed, lobe,
-                      lobe_of_batch, lobe_hidden);
+                      lobe_of_batch);
             i = stop;
             if (SHADOWS && (any(greaterThan(unshadowed, vec3(0.0))) || lobe > 0.0)) {
                 float visible = map_visibility(map, s.position, s.normal);

@@ -7,6 +7,8 @@
 //! 0.475): the environment reflection is darker than the lights there (it loses the GGX
 //! tails, `tools/accuracy_report.md`, "Glossy metals"). That is a seam, which issue 12 asks
 //! to remove; until then this test guards against it growing (at most 20%).
+//!
+//! And a mirror over the ground: what the ground hides from each point is black.
 
 mod common;
 
@@ -77,4 +79,115 @@ fn a_roughness_ramp_has_no_seam() {
         "the roughness ramp rises by {:.1}% (measured 12.5%)",
         100.0 * rise
     );
+}
+
+/// A mirror shows no sky where the ground hides it. A mirror sphere (radius 0.5, centred 1 m
+/// over a 20 m ground) under a constant map of radiance 1: a direct-lighting renderer counts
+/// no light the ground reflects, so each pixel whose mirror ray meets the ground's square is
+/// black, and one whose mirror ray rises is 1 (F0 = 1). The prefiltered environment keeps the
+/// band under the horizon that some point of the objects sees past the ground's edge (9
+/// degrees here); until 2026-12-17 every point of the sphere showed that band (measured: the
+/// 776 pixels of the first kind had a mean of 0.048, now 0.0000; the 780 of the second 0.972).
+#[test]
+fn a_mirror_shows_no_sky_where_the_ground_hides_it() {
+    let dir = common::temp_dir("mirror-over-ground");
+    let (radius, centre_y, size) = (0.5f32, 1.0f32, 64usize);
+    common::write_sphere_gltf(
+        &dir.join("sphere.gltf"),
+        radius,
+        [0.0, centre_y, 0.0],
+        48,
+        96,
+    );
+    probelight::env::EnvMap::constant(128, 64, [1.0; 3])
+        .write_exr(&dir.join("white.exr"))
+        .unwrap();
+    let camera = glam::Vec3::new(0.0, centre_y, 2.5);
+    let fov_y_deg = 30.0f32;
+    let scene = common::write_scene(
+        &dir,
+        &format!(
+            r#"
+[environment]
+path = "white.exr"
+[camera]
+position = [{}, {}, {}]
+target = [0.0, {centre_y}, 0.0]
+fov_y_deg = {fov_y_deg}
+[[object]]
+path = "sphere.gltf"
+[object.material]
+base_color = [1.0, 1.0, 1.0]
+roughness = 0.05
+metallic = 1.0
+[ground]
+enabled = true
+height = 0.0
+size = 20.0
+[render]
+width = {size}
+height = {size}
+lights = 64
+glow = false
+shadows = false
+"#,
+            camera.x, camera.y, camera.z
+        ),
+    );
+    let job = Job::prepare(Some(&scene), &Overrides::default()).unwrap();
+    let image = common::render_job(&common::renderer(), &job);
+
+    // Each pixel's mirror ray, traced here: the camera looks down -z, row 0 at the top.
+    let centre = glam::Vec3::new(0.0, centre_y, 0.0);
+    let tan_half = (fov_y_deg.to_radians() / 2.0).tan();
+    let (mut hidden, mut sky) = (Vec::new(), Vec::new());
+    for y in 0..size {
+        for x in 0..size {
+            let ndc_x = 2.0 * (x as f32 + 0.5) / size as f32 - 1.0;
+            let ndc_y = 1.0 - 2.0 * (y as f32 + 0.5) / size as f32;
+            let d = glam::Vec3::new(ndc_x * tan_half, ndc_y * tan_half, -1.0).normalize();
+            // Ray and sphere: |camera + t d - centre| = radius.
+            let oc = camera - centre;
+            let b = oc.dot(d);
+            let disc = b * b - (oc.length_squared() - radius * radius);
+            if disc <= 0.0 {
+                continue;
+            }
+            let p = camera + d * (-b - disc.sqrt());
+            let n = (p - centre).normalize();
+            if n.dot(-d) < 0.3 {
+                continue; // near the silhouette
+            }
+            let r = d - 2.0 * d.dot(n) * n;
+            let luminance = probelight::env::luminance(image.rgb[y * size + x]);
+            if r.y < 0.0 {
+                let hit = p + r * (p.y / -r.y);
+                if hit.x.abs() < 9.0 && hit.z.abs() < 9.0 {
+                    hidden.push(luminance);
+                }
+            } else if r.y > 0.1 {
+                sky.push(luminance);
+            }
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    eprintln!(
+        "mirror ray meets the ground: {} pixels, mean {:.4}; rises: {} pixels, mean {:.4}",
+        hidden.len(),
+        mean(&hidden),
+        sky.len(),
+        mean(&sky)
+    );
+    assert!(
+        hidden.len() > 50 && sky.len() > 50,
+        "{} / {}",
+        hidden.len(),
+        sky.len()
+    );
+    assert!(
+        mean(&hidden) < 0.02,
+        "the ground's side shows {:.4}",
+        mean(&hidden)
+    );
+    assert!(mean(&sky) > 0.9, "the sky's side shows {:.4}", mean(&sky));
 }

@@ -12,6 +12,11 @@
 //! * the rest is box-filtered ([`EnvMap::mip_chain`]).
 //!
 //! Level 0 is the map itself (a mirror).
+//!
+//! Each texel also keeps the share of its luminance that the box-filtered rest gives: the part
+//! of the reflection from directions near the lobe's centre, which is what the ground hides
+//! where the mirror direction meets it (`environment_reflection` in `shaders/gbuffer.frag`;
+//! the bright texels' tails come from all over the sky and stay).
 
 use glam::DVec3;
 
@@ -22,6 +27,13 @@ pub const BRIGHT_FACTOR: f64 = 16.0;
 /// At most this many of the brightest texels do (the cost is texels x bright texels per level).
 pub const MAX_BRIGHT_TEXELS: usize = 256;
 
+/// The prefiltered levels, and per texel of each the share of its luminance from near the
+/// lobe's centre (1 on level 0, a mirror).
+pub struct GlossyChain {
+    pub levels: Vec<EnvMap>,
+    pub centre_share: Vec<Vec<f32>>,
+}
+
 /// One bright texel: direction and radiance times solid angle.
 struct BrightTexel {
     dir: DVec3,
@@ -30,13 +42,39 @@ struct BrightTexel {
 
 impl EnvMap {
     /// The chain the renderer samples for glossy reflections (see the module docs).
-    pub fn glossy_chain(&self) -> Vec<EnvMap> {
+    pub fn glossy_chain(&self) -> GlossyChain {
         let (bright, dim) = self.split_bright();
         let mut chain = dim.mip_chain();
         chain[0] = self.clone();
+        let centre_share = |level: &EnvMap, dim: Option<&EnvMap>| -> Vec<f32> {
+            match dim {
+                None => vec![1.0; level.texels.len()],
+                Some(dim) => level
+                    .texels
+                    .iter()
+                    .zip(&dim.texels)
+                    .map(|(total, centre)| {
+                        let total = luminance(*total);
+                        if total > 0.0 {
+                            (luminance(*centre) / total).clamp(0.0, 1.0) as f32
+                        } else {
+                            1.0
+                        }
+                    })
+                    .collect(),
+            }
+        };
         if bright.is_empty() {
-            return chain;
+            let centre_share = chain
+                .iter()
+                .map(|level| centre_share(level, None))
+                .collect();
+            return GlossyChain {
+                levels: chain,
+                centre_share,
+            };
         }
+        let box_filtered = chain.clone();
         let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
         for (k, level) in chain.iter_mut().enumerate().skip(1) {
             let alpha = std::f64::consts::PI * (1u64 << k) as f64 / (2.0 * self.height as f64);
@@ -69,7 +107,16 @@ impl EnvMap {
                 }
             });
         }
-        chain
+        let centre_share = chain
+            .iter()
+            .zip(&box_filtered)
+            .enumerate()
+            .map(|(k, (level, dim))| centre_share(level, (k > 0).then_some(dim)))
+            .collect();
+        GlossyChain {
+            levels: chain,
+            centre_share,
+        }
     }
 
     /// The brightest texels (as energies) and the map without them.
@@ -150,11 +197,29 @@ mod tests {
     #[test]
     fn a_constant_map_stays_constant() {
         let chain = EnvMap::constant(64, 32, [2.0; 3]).glossy_chain();
-        for level in &chain {
+        for level in &chain.levels {
             for t in &level.texels {
                 assert!((t[0] - 2.0).abs() < 1e-3, "{t:?}");
             }
         }
+    }
+
+    #[test]
+    fn the_centre_share_is_what_the_box_filter_gives() {
+        let mut map = EnvMap::constant(128, 64, [0.01; 3]);
+        map.texels[20 * 128 + 40] = [1e4; 3];
+        let chain = map.glossy_chain();
+        assert!(chain.centre_share[0].iter().all(|&s| s == 1.0));
+        let level = 2;
+        let (width, share) = (chain.levels[level].width, &chain.centre_share[level]);
+        let scale = 1 << level;
+        // Around the bright texel its lobe is nearly all of the radiance; half the sphere
+        // away the box-filtered rest is.
+        let at = (20 / scale) * width + 40 / scale;
+        let opposite = (44 / scale) * width + 104 / scale;
+        assert!(share[at] < 0.1, "{}", share[at]);
+        assert!(share[opposite] > 0.9, "{}", share[opposite]);
+        assert!(share.iter().all(|s| (0.0..=1.0).contains(s)));
     }
 
     #[test]
@@ -164,7 +229,7 @@ mod tests {
         let chain = map.glossy_chain();
         let integral = |m: &EnvMap| m.integral(crate::env::Hemisphere::Full)[0];
         let reference = integral(&map);
-        for level in chain.iter().filter(|l| l.height >= 8) {
+        for level in chain.levels.iter().filter(|l| l.height >= 8) {
             let e = integral(level);
             assert!(
                 (e - reference).abs() < 0.05 * reference,

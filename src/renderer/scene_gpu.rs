@@ -97,16 +97,21 @@ impl SceneGpu {
                 ctx,
                 "environment",
                 std::slice::from_ref(inputs.environment),
+                None,
             )?,
-            reflected_environment: upload_environment(
-                ctx,
-                "reflected environment",
-                &match inputs.ground {
+            reflected_environment: {
+                let chain = match inputs.ground {
                     Some(_) => inputs.environment.only_within(inputs.light_cap),
                     None => inputs.environment.clone(),
                 }
-                .glossy_chain(),
-            )?,
+                .glossy_chain();
+                upload_environment(
+                    ctx,
+                    "reflected environment",
+                    &chain.levels,
+                    Some(&chain.centre_share),
+                )?
+            },
             frames: (0..FRAMES_IN_FLIGHT)
                 .map(|_| {
                     Buffer::with_data(
@@ -448,16 +453,24 @@ fn interleave(mesh: &Mesh) -> Vec<[f32; 11]> {
 }
 
 /// A lat-long map with its mip levels (`levels[0]` the map itself, already rotated and scaled)
-/// as an RGBA32F texture.
-fn upload_environment(ctx: &Context, name: &str, levels: &[EnvMap]) -> Result<Image> {
+/// as an RGBA32F texture; alpha from `alpha` (one value per texel of each level), else 1.
+fn upload_environment(
+    ctx: &Context,
+    name: &str,
+    levels: &[EnvMap],
+    alpha: Option<&[Vec<f32>]>,
+) -> Result<Image> {
     let map = &levels[0];
     let levels: Vec<Vec<[f32; 4]>> = levels
         .iter()
-        .map(|level| {
+        .enumerate()
+        .map(|(k, level)| {
+            let alpha = alpha.map(|a| &a[k]);
             level
                 .texels
                 .iter()
-                .map(|t| [t[0], t[1], t[2], 1.0])
+                .enumerate()
+                .map(|(i, t)| [t[0], t[1], t[2], alpha.map_or(1.0, |a| a[i])])
                 .collect()
         })
         .collect();
