@@ -114,6 +114,9 @@ pub struct Overrides {
     /// Look every shadow map up at every pixel (no per-tile culling of the maps that can only say "lit"; the image is the same)
     #[cfg_attr(feature = "cli", arg(long = "no-shadow-culling"))]
     pub no_shadow_culling: bool,
+    /// Draw every triangle into the G-buffer (no geometry level of detail for meshes finer than their pixels)
+    #[cfg_attr(feature = "cli", arg(long = "no-geometry-lod"))]
+    pub no_geometry_lod: bool,
     /// Keep every light the method places, also those of black regions (the paper's full grid).
     #[cfg_attr(feature = "cli", arg(long))]
     pub keep_dim_lights: bool,
@@ -212,6 +215,9 @@ impl Overrides {
         }
         if self.no_shadow_culling {
             r.shadow_culling = false;
+        }
+        if self.no_geometry_lod {
+            r.geometry_lod = false;
         }
         if self.keep_dim_lights {
             r.merge_dim_lights = false;
@@ -385,6 +391,7 @@ impl Job {
             }),
             shadows: r.shadows,
             shadow_culling: r.shadow_culling,
+            geometry_lod: r.geometry_lod,
             shadow_resolution: r.shadow_res,
             shadow_maps,
             exposure: r.exposure,

@@ -225,6 +225,37 @@ fn glossy_references_reach_the_issue_target_with_ssaa_2() {
     assert!(failures.is_empty(), "{}", failures.join("; "));
 }
 
+/// Geometry level of detail (`probelight::scene::lod`) keeps the error: the bunny (69k
+/// triangles over about 40 x 40 of the 128 x 128 pixels) is drawn into the G-buffer as its
+/// 16k-triangle copy at SSAA 1 and its 31k one at SSAA 2. Measured on 2026-12-17, relMSE with
+/// / without: 0.004122 / 0.004120, and 0.001571 / 0.001568 with SSAA 2.
+#[test]
+fn geometry_level_of_detail_keeps_the_error() {
+    let name = "spot_bunny_warehouse";
+    let Some(scene) = reference_scene(name) else {
+        return;
+    };
+    let renderer = common::renderer();
+    let reference = read_exr(reference_dir().join(format!("{name}.exr"))).expect("reference EXR");
+    for ssaa in [1, 2] {
+        let error = |no_geometry_lod| {
+            let overrides = Overrides {
+                ssaa: Some(ssaa),
+                no_geometry_lod,
+                ..Default::default()
+            };
+            let job = Job::prepare(Some(&scene), &overrides).expect("reference scene loads");
+            rel_mse(&common::render_job(&renderer, &job), &reference).unwrap()
+        };
+        let (simplified, full) = (error(false), error(true));
+        eprintln!("{name}, SSAA {ssaa}: relMSE {simplified:.6} simplified, {full:.6} in full");
+        assert!(
+            simplified <= 1.01 * full,
+            "SSAA {ssaa}: {simplified} simplified against {full} in full"
+        );
+    }
+}
+
 /// Supersampled frames accumulate to the box filter of the pixel: each frame's jitter moves
 /// the S x S samples within their own cells (`accumulate::frame_view_projection`), so with SSAA
 /// 2 the mean of 4 frames is closer to the reference than one frame. Measured on the studio

@@ -192,7 +192,8 @@ fn render_stats_counts_each_pass() {
             "--trace",
             path(&trace),
         ][..],
-        &["--dot", path(&dot)],
+        // Every triangle: at 24 x 16 the G-buffer would draw a simplified copy of the spot.
+        &["--dot", path(&dot), "--no-geometry-lod"],
         &SMALL,
     ]
     .concat();

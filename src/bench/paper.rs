@@ -83,6 +83,7 @@ impl Config {
             o.shadow_maps = Some(LIGHTS);
             o.no_shadow_lod = true;
             o.no_shadow_culling = true;
+            o.no_geometry_lod = true;
             o.ssaa_shading = Some("all".into());
         }
         o

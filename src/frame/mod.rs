@@ -85,6 +85,9 @@ pub struct FrameSettings {
     /// Look a map up only in the tiles of the G-buffer where it can find a shadow
     /// (`passes::light_tiles`); false: every map everywhere.
     pub shadow_culling: bool,
+    /// The G-buffer draws each mesh as its coarsest copy that stays within a share of a
+    /// sample (`crate::scene::lod`); false: every mesh in full.
+    pub geometry_lod: bool,
     /// `None`: no glow passes in the graph.
     pub glow: Option<GlowSettings>,
     /// Strength S of the vignette, `C (1 - S r^2)` (`passes::vignette`); `None`: no vignette
@@ -243,9 +246,10 @@ fn declare_scene(
     // Shadow maps only when something casts a shadow.
     let shadows =
         settings.shadows && scene.draws.iter().any(|d| d.casts_shadow) && scene.light_count > 0;
+    let gbuffer_draws = scene.gbuffer_draws(settings.height * settings.ssaa, settings.geometry_lod);
     let gbuffer = passes
         .gbuffer
-        .add(graph, &bindings, &scene.draws, scale, settings.gbuffer);
+        .add(graph, &bindings, &gbuffer_draws, scale, settings.gbuffer);
     let mut hdr = passes
         .environment
         .add(graph, &bindings, &gbuffer, renderer.hdr_format, scale);

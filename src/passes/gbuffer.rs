@@ -174,8 +174,14 @@ impl GBufferPass {
                         0,
                         vk::IndexType::UINT32,
                     );
-                    rec.device
-                        .cmd_draw_indexed(rec.cmd, mesh.index_count, 1, 0, 0, 0);
+                    rec.device.cmd_draw_indexed(
+                        rec.cmd,
+                        mesh.index_count,
+                        1,
+                        mesh.first_index,
+                        0,
+                        0,
+                    );
                 }
             }
         });

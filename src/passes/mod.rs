@@ -101,6 +101,9 @@ pub mod formats {
 pub struct MeshDraw {
     pub vertices: vk::Buffer,
     pub indices: vk::Buffer,
+    /// The triangles the G-buffer draws: the mesh, or one of its simplified copies after it
+    /// in `indices` (`crate::scene::lod`).
+    pub first_index: u32,
     pub index_count: u32,
     /// What the shadow maps draw (`crate::shadows::lod`): packed positions, u32 indices.
     pub shadow_vertices: vk::Buffer,

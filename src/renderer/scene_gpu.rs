@@ -16,6 +16,7 @@ use crate::passes::shadow_moments::ShadowFilter;
 use crate::passes::{
     FrameBindings, FrameData, GpuLight, GpuShadowMap, MaterialConstants, MeshDraw,
 };
+use crate::scene::lod::{self as mesh_lod, LodLevel};
 use crate::scene::{Aabb, GroundPlane, Mesh, Texture, WrapMode};
 use crate::shadows::lod;
 use crate::vk::{Buffer, Context, Image, FRAMES_IN_FLIGHT};
@@ -49,6 +50,8 @@ pub struct SceneGpu {
     /// `SceneInputs::shadow_bias`, for the shadow pass's raster bias.
     shadow_bias: f32,
     pub draws: Vec<MeshDraw>,
+    /// Per draw, its mesh's bounds and G-buffer copies (`gbuffer_draws`).
+    draw_levels: Vec<(Aabb, Vec<LodLevel>)>,
     pub light_count: u32,
     pub shadow_map_count: u32,
     /// Changes whenever the lights (and with them the shadow maps) are replaced: the key a
@@ -132,6 +135,7 @@ impl SceneGpu {
             map_of_light: Vec::new(),
             shadow_bias: inputs.shadow_bias,
             draws: Vec::new(),
+            draw_levels: Vec::new(),
             light_count: inputs.lights.len() as u32,
             shadow_map_count: 0,
             shadow_generation: 0,
@@ -174,10 +178,22 @@ impl SceneGpu {
                 bytemuck::cast_slice(&vertices),
                 vk::BufferUsageFlags::VERTEX_BUFFER,
             )?;
+            // The mesh's indices, then those of its simplified copies for the G-buffer.
+            let started = std::time::Instant::now();
+            let (indices, levels) = mesh_lod::lod_chain(mesh);
+            log::debug!(
+                "{}: G-buffer copies (triangles, error in mm) {:?} in {:.0} ms",
+                mesh.name,
+                levels
+                    .iter()
+                    .map(|l| (l.index_count / 3, (l.error * 1e4).round() / 10.0))
+                    .collect::<Vec<_>>(),
+                started.elapsed().as_secs_f64() * 1e3
+            );
             let index_buffer = self.own_buffer(
                 ctx,
                 &format!("{} indices", mesh.name),
-                bytemuck::cast_slice(&mesh.indices),
+                bytemuck::cast_slice(&indices),
                 vk::BufferUsageFlags::INDEX_BUFFER,
             )?;
             // Shadow maps draw a simplified copy (`shadows::lod`); meshes that cast none, none.
@@ -228,9 +244,11 @@ impl SceneGpu {
                 None => (renderer.white_texture(), renderer.samplers.linear),
             };
             let m = &mesh.material;
+            self.draw_levels.push((mesh.bounds, levels));
             self.draws.push(MeshDraw {
                 vertices: vertex_buffer,
                 indices: index_buffer,
+                first_index: 0,
                 index_count: mesh.indices.len() as u32,
                 shadow_vertices,
                 shadow_indices,
@@ -382,6 +400,28 @@ impl SceneGpu {
             return 0..0;
         }
         map(lights.start)..map(lights.end - 1) + 1
+    }
+
+    /// The draws of the G-buffer for an image `height` samples high: with `level_of_detail`
+    /// each mesh's coarsest copy whose error stays under a share of a sample at the current
+    /// camera (`crate::scene::lod`), else every mesh itself.
+    pub fn gbuffer_draws(&self, height: u32, level_of_detail: bool) -> Vec<MeshDraw> {
+        let view_proj = Mat4::from_cols_array_2d(&self.frame_data.view_proj);
+        self.draws
+            .iter()
+            .zip(&self.draw_levels)
+            .map(|(draw, (bounds, levels))| {
+                let scale = level_of_detail
+                    .then(|| mesh_lod::pixels_per_metre(&view_proj, bounds, height))
+                    .flatten();
+                let level = mesh_lod::choose(levels, scale);
+                MeshDraw {
+                    first_index: level.first_index,
+                    index_count: level.index_count,
+                    ..*draw
+                }
+            })
+            .collect()
     }
 
     pub fn bindings(&self, renderer: &Renderer) -> FrameBindings {

@@ -228,6 +228,10 @@ pub struct RenderDesc {
     /// batch looks a map up only in the tiles where it can find a shadow. Default true; false
     /// looks every map up everywhere (the same image, slower; the paper's way).
     pub shadow_culling: bool,
+    /// Geometry level of detail (`probelight::scene::lod`): the G-buffer draws a mesh finer
+    /// than its pixels as a simplified copy whose surface stays within 0.1 of a sample.
+    /// Default true; false draws every triangle, as the paper did.
+    pub geometry_lod: bool,
     /// Supersampling factor per axis (1 = off). Default 1; in [1, 16], and
     /// `width * ssaa` and `height * ssaa` at most 16384.
     pub ssaa: u32,
@@ -279,6 +283,7 @@ impl Default for RenderDesc {
             shadow_maps: None,
             shadow_lod: true,
             shadow_culling: true,
+            geometry_lod: true,
             ssaa: 1,
             ssaa_shading: "edges".to_owned(),
             shadow_filter: "pcf".to_owned(),

@@ -17,6 +17,7 @@ mod camera;
 mod error;
 mod file;
 mod gltf_json;
+pub mod lod;
 mod mesh;
 mod model;
 mod topology;

@@ -75,6 +75,7 @@ impl App {
             shadow_lod: render.shadow_lod,
             shadow_moments: s.shadow_filter == ShadowFilter::Moments,
             shadow_culling: s.shadow_culling,
+            geometry_lod: s.geometry_lod,
             shadow_bias: render.shadow_bias,
             shadow_resolution: s.shadow_resolution,
             shadow_maps: s.shadow_maps,
@@ -128,6 +129,7 @@ impl App {
             ShadowFilter::Pcf
         };
         s.shadow_culling = new.shadow_culling;
+        s.geometry_lod = new.geometry_lod;
         s.shadow_resolution = new.shadow_resolution;
         s.ssaa = new.ssaa;
         s.ssaa_shading = if new.ssaa_edges_only {
@@ -221,6 +223,7 @@ mod tests {
             shadow_lod: true,
             shadow_moments: false,
             shadow_culling: true,
+            geometry_lod: true,
             shadow_bias: 1.0,
             shadow_resolution: 1024,
             shadow_maps: 32,
@@ -268,6 +271,7 @@ mod tests {
         check(|c| c.shadow_lod = false, true, true);
         check(|c| c.shadow_moments = true, true, true);
         check(|c| c.shadow_culling = false, false, false);
+        check(|c| c.geometry_lod = false, false, true);
         check(|c| c.shadow_resolution = 512, true, true);
         check(|c| c.shadow_maps = 8, true, true);
         check(|c| c.reflection = false, true, true);

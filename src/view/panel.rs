@@ -33,6 +33,8 @@ pub struct Controls {
     pub shadow_moments: bool,
     /// Per-tile culling of the shadow lookups (`--no-shadow-culling` switches it off).
     pub shadow_culling: bool,
+    /// Simplified copies of meshes finer than their pixels (`--no-geometry-lod` switches it off).
+    pub geometry_lod: bool,
     /// Scale of the shadow bias (`--shadow-bias`; 0 shows acne).
     pub shadow_bias: f32,
     pub batch: u32,
@@ -376,6 +378,7 @@ fn light_controls(ui: &mut Ui, c: &mut Controls) {
 fn shading_controls(ui: &mut Ui, c: &mut Controls) {
     ui.add(egui::Slider::new(&mut c.ssaa, 1..=4).text("SSAA"));
     ui.checkbox(&mut c.ssaa_edges_only, "supersample edges only");
+    ui.checkbox(&mut c.geometry_lod, "geometry level of detail");
     egui::ComboBox::from_label("G-buffer")
         .selected_text(c.gbuffer.name())
         .show_ui(ui, |ui| {
