@@ -16,21 +16,21 @@ use super::{Aabb, Mesh};
 
 /// Surface error allowed, in pixels of the G-buffer (a sample with SSAA). Measured on the
 /// bunny reference (128 x 128, pixels 17 mm at the bunny, 64 lights), relMSE against the mesh
-/// in full: 0.06 here (the bunny's 31k-triangle copy of 0.6 mm) -0.2% at SSAA 1 and the same
-/// image at SSAA 2 (no copy fine enough); 0.1 (16k triangles at SSAA 1, 31k at SSAA 2) +0.05%
-/// and +0.2%. Copies simplified without their borders locked, 2 mm (0.12 pixel) +2.4%, 4 mm
-/// (0.24 pixel) +19%.
+/// in full: 0.1 draws its 24k-triangle copy (1.6 mm) at SSAA 1, -0.4%, and its 41k one (0.6
+/// mm) at SSAA 2, +0.0%; the G-buffer pass took 0.45-0.55x the time (`bench` of that scene,
+/// 64 lights, 8 maps of 256^2, three interleaved runs). Copies simplified without their
+/// borders locked: 2 mm (0.12 pixel) +2.4%, 4 mm (0.24 pixel) +19%.
 pub const ERROR_PIXELS: f32 = 0.1;
 
-/// The errors tried, doubling, as shares of the mesh's bounding-box diagonal.
+/// The errors tried, growing by sqrt 2, as shares of the mesh's bounding-box diagonal.
 const FIRST_ERROR: f32 = 1.0 / 4096.0;
 const LAST_ERROR: f32 = 1.0 / 16.0;
 
 /// A copy is kept when it has at most this share of the triangles of the last one kept.
 const MIN_REDUCTION: f32 = 0.7;
 
-/// One copy of a mesh: its triangles' range in the mesh's index buffer and the surface error
-/// (metres) it was simplified to (0 for the mesh itself).
+/// One copy of a mesh: its triangles' range in the mesh's index buffer and a bound on its
+/// surface's distance from the mesh (metres; 0 for the mesh itself).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LodLevel {
     pub first_index: u32,
@@ -68,30 +68,36 @@ pub fn lod_chain(mesh: &Mesh) -> (Vec<u32>, Vec<LodLevel>) {
         vec![0.0; 3 * mesh.positions.len()]
     };
     let locks = vec![false; mesh.positions.len()];
+    // Each copy is simplified from the last one kept (far cheaper than from the mesh: a 1M-
+    // triangle mesh took 11.5 s in full, each time), by what its error may still grow, so
+    // that the errors add up to at most the one it is allowed.
     let mut error = FIRST_ERROR * diagonal;
     while error <= LAST_ERROR * diagonal {
+        let kept = *levels.last().expect("level 0");
+        let mut grown = 0.0;
         let simplified = meshopt::simplify_with_attributes_and_locks(
-            &mesh.indices,
+            &indices[kept.first_index as usize..(kept.first_index + kept.index_count) as usize],
             &adapter,
             &normals,
             &[0.5; 3],
             12,
             &locks,
             0,
-            error,
+            error - kept.error,
             meshopt::SimplifyOptions::ErrorAbsolute | meshopt::SimplifyOptions::LockBorder,
-            None,
+            Some(&mut grown),
         );
-        let previous = levels.last().expect("level 0").index_count;
-        if !simplified.is_empty() && simplified.len() as f32 <= MIN_REDUCTION * previous as f32 {
+        if !simplified.is_empty()
+            && simplified.len() as f32 <= MIN_REDUCTION * kept.index_count as f32
+        {
             levels.push(LodLevel {
                 first_index: indices.len() as u32,
                 index_count: simplified.len() as u32,
-                error,
+                error: kept.error + grown.max(0.0),
             });
             indices.extend_from_slice(&simplified);
         }
-        error *= 2.0;
+        error *= std::f32::consts::SQRT_2;
     }
     (indices, levels)
 }
