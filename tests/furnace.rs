@@ -7,7 +7,6 @@
 
 mod common;
 
-use probelight::env::EnvMap;
 use probelight::job::Overrides;
 
 /// Renders a white sphere of radius 0.5 centred at height `center_y` under a constant map of
@@ -15,10 +14,7 @@ use probelight::job::Overrides;
 /// the worst pixel's distance from 1.
 fn furnace_worst_pixel(name: &str, center_y: f32, ground: &str, shadow_maps: Option<u32>) -> f32 {
     let dir = common::temp_dir(name);
-    common::write_sphere_gltf(&dir.join("sphere.gltf"), 0.5, [0.0, center_y, 0.0], 48, 96);
-    EnvMap::constant(128, 64, [1.0; 3])
-        .write_exr(&dir.join("white.exr"))
-        .unwrap();
+    common::write_sphere_under_white_map(&dir, 0.5, center_y);
     let scene = common::write_scene(
         &dir,
         &format!(

@@ -92,16 +92,7 @@ fn a_roughness_ramp_has_no_seam() {
 fn a_mirror_shows_no_sky_where_the_ground_hides_it() {
     let dir = common::temp_dir("mirror-over-ground");
     let (radius, centre_y, size) = (0.5f32, 1.0f32, 64usize);
-    common::write_sphere_gltf(
-        &dir.join("sphere.gltf"),
-        radius,
-        [0.0, centre_y, 0.0],
-        48,
-        96,
-    );
-    probelight::env::EnvMap::constant(128, 64, [1.0; 3])
-        .write_exr(&dir.join("white.exr"))
-        .unwrap();
+    common::write_sphere_under_white_map(&dir, radius, centre_y);
     let camera = glam::Vec3::new(0.0, centre_y, 2.5);
     let fov_y_deg = 30.0f32;
     let scene = common::write_scene(

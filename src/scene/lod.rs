@@ -49,13 +49,8 @@ pub fn lod_chain(mesh: &Mesh) -> (Vec<u32>, Vec<LodLevel>) {
         error: 0.0,
     }];
     let diagonal = (mesh.bounds.max - mesh.bounds.min).length();
-    let positions: Vec<u8> = mesh
-        .positions
-        .iter()
-        .flatten()
-        .flat_map(|c| c.to_ne_bytes())
-        .collect();
-    let Ok(adapter) = meshopt::VertexDataAdapter::new(&positions, 12, 0) else {
+    let positions: &[u8] = bytemuck::cast_slice(&mesh.positions);
+    let Ok(adapter) = meshopt::VertexDataAdapter::new(positions, 12, 0) else {
         return (indices, levels);
     };
     if mesh.indices.is_empty() || !diagonal.is_finite() || diagonal <= 0.0 {

@@ -69,13 +69,8 @@ pub fn caster_geometry(mesh: &Mesh, max_error: f32) -> CasterGeometry {
     if max_error.is_nan() || max_error <= 0.0 || merged.indices.is_empty() {
         return merged;
     }
-    let bytes: Vec<u8> = merged
-        .positions
-        .iter()
-        .flatten()
-        .flat_map(|c| c.to_ne_bytes())
-        .collect();
-    let Ok(adapter) = meshopt::VertexDataAdapter::new(&bytes, 12, 0) else {
+    let bytes: &[u8] = bytemuck::cast_slice(&merged.positions);
+    let Ok(adapter) = meshopt::VertexDataAdapter::new(bytes, 12, 0) else {
         return merged;
     };
     let indices = meshopt::simplify(

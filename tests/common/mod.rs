@@ -205,6 +205,21 @@ pub fn mean(image: &Image) -> [f64; 3] {
     s.map(|v| v / image.rgb.len() as f64)
 }
 
+/// Writes the white furnace's files into `dir`: `sphere.gltf`, a sphere of `radius` centred
+/// at height `center_y` (48 x 96 quads), and `white.exr`, a constant map of radiance 1.
+pub fn write_sphere_under_white_map(dir: &Path, radius: f32, center_y: f32) {
+    write_sphere_gltf(
+        &dir.join("sphere.gltf"),
+        radius,
+        [0.0, center_y, 0.0],
+        48,
+        96,
+    );
+    probelight::env::EnvMap::constant(128, 64, [1.0; 3])
+        .write_exr(&dir.join("white.exr"))
+        .expect("white.exr");
+}
+
 /// Writes a UV sphere of `radius` at `center` as a self-contained `.gltf` (base64 buffer).
 pub fn write_sphere_gltf(path: &Path, radius: f32, center: [f32; 3], rings: u32, segments: u32) {
     let mut positions = Vec::new();
