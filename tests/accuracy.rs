@@ -292,12 +292,19 @@ fn supersampled_frames_accumulate_to_the_box_filter() {
 /// with a sub-pixel jitter and its lights at texels drawn from their regions,
 /// `probelight::accumulate`) reaches less than half the error of one frame of 256 lights with
 /// SSAA 2 (issue 11's goal). Measured: sunrise 0.00021 against 0.00062, lobby 0.00028 against
-/// 0.00097, bunny 0.00035 against 0.00115. The studio misses it (0.0037 against 0.0066: its
-/// silhouettes against the black curtains want more than 16 samples), so it is not gated.
+/// 0.00097, bunny 0.00035 against 0.00115. The studio's silhouettes against the black curtains
+/// want more than 16 samples (0.0037 against 0.0066 with frames of SSAA 1); with SSAA 2 in
+/// each accumulated frame (supersampling its edge pixels only) it gets there: 0.002925 against
+/// 0.006604 (2026-12-17).
 #[test]
 fn sixteen_accumulated_frames_beat_one_frame_of_four_times_the_lights() {
     let renderer = common::renderer();
-    for name in ["spot_sunrise", "spot_mixed_lobby", "spot_bunny_warehouse"] {
+    for (name, accumulated_ssaa) in [
+        ("spot_sunrise", 1),
+        ("spot_mixed_lobby", 1),
+        ("spot_bunny_warehouse", 1),
+        ("spot_studio", 2),
+    ] {
         let Some(scene) = reference_scene(name) else {
             continue;
         };
@@ -312,9 +319,12 @@ fn sixteen_accumulated_frames_beat_one_frame_of_four_times_the_lights() {
             Job::prepare(Some(&scene), &overrides).expect("reference scene loads")
         };
         let brute = rel_mse(&common::render_job(&renderer, &job(256, 2)), &reference).unwrap();
-        let mean = common::accumulated(&renderer, &job(64, 1), 16);
+        let mean = common::accumulated(&renderer, &job(64, accumulated_ssaa), 16);
         let accumulated = rel_mse(&mean, &reference).unwrap();
-        eprintln!("{name}: 16 frames of 64 lights {accumulated:.6}, 256 lights SSAA 2 {brute:.6}");
+        eprintln!(
+            "{name}: 16 frames of 64 lights (SSAA {accumulated_ssaa}) {accumulated:.6}, \
+             256 lights SSAA 2 {brute:.6}"
+        );
         assert!(
             accumulated < 0.5 * brute,
             "{name}: 16 frames of 64 lights {accumulated}, one of 256 lights with SSAA 2 {brute}"
