@@ -288,6 +288,7 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
             "chosen": chosen,
             "method": job.method.name(),
             "triangles": job.scene.triangle_count(),
+            "gbuffer_triangles": frame.gbuffer_triangles,
             "gpu_ms": frame.timings.gpu_total_ms,
             "wall_ms": frame.timings.wall_ms,
             "passes": profile::passes_json(&frame.timings),

@@ -658,3 +658,33 @@ fn debug_views_render_each_target() {
         assert!(!out.exists());
     }
 }
+
+/// `render --json` says how many triangles the G-buffer drew: at 24 x 16 a simplified copy of
+/// the spot (`probelight::scene::lod`), with `--no-geometry-lod` every triangle of the scene.
+#[test]
+fn render_json_counts_the_gbuffer_triangles() {
+    let dir = temp_dir("gbuffer-triangles");
+    let out = dir.join("x.png");
+    let counts = |extra: &[&str]| {
+        let args = [
+            &["render", "--json", "--out", path(&out)][..],
+            extra,
+            &SMALL,
+        ]
+        .concat();
+        let stdout = succeeds(&args);
+        let json: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+        let count = |key: &str| {
+            json[key]
+                .as_u64()
+                .unwrap_or_else(|| panic!("{key}: {json}"))
+        };
+        (count("triangles"), count("gbuffer_triangles"))
+    };
+    let (scene, simplified) = counts(&[]);
+    assert!(
+        simplified < scene,
+        "{simplified} of {scene} triangles drawn"
+    );
+    assert_eq!(counts(&["--no-geometry-lod"]), (scene, scene));
+}

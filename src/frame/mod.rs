@@ -231,6 +231,12 @@ struct SceneImages {
     lookups: ShadowLookups,
 }
 
+/// What the G-buffer draws: with geometry level of detail, each mesh's copy for the
+/// supersampled image at the current camera.
+fn gbuffer_draws(scene: &SceneGpu, settings: &FrameSettings) -> Vec<crate::passes::MeshDraw> {
+    scene.gbuffer_draws(settings.height * settings.ssaa, settings.geometry_lod)
+}
+
 /// The scene's image at output size, before the post-processing: shadow maps (kept in
 /// `caches.shadows` when given), G-buffer, environment, light batches, resolve.
 fn declare_scene(
@@ -246,7 +252,7 @@ fn declare_scene(
     // Shadow maps only when something casts a shadow.
     let shadows =
         settings.shadows && scene.draws.iter().any(|d| d.casts_shadow) && scene.light_count > 0;
-    let gbuffer_draws = scene.gbuffer_draws(settings.height * settings.ssaa, settings.geometry_lod);
+    let gbuffer_draws = gbuffer_draws(scene, settings);
     let gbuffer = passes
         .gbuffer
         .add(graph, &bindings, &gbuffer_draws, scale, settings.gbuffer);

@@ -55,6 +55,9 @@ pub struct RenderedFrame {
     pub ldr_rgba: Vec<u8>,
     pub timings: FrameTimings,
     pub plan: Plan,
+    /// The triangles the G-buffer drew (fewer than the scene's where geometry level of detail
+    /// drew simplified copies).
+    pub gbuffer_triangles: u64,
 }
 
 /// Declares, compiles and executes one frame and reads its output back.
@@ -149,6 +152,10 @@ pub fn render_cached(
             ldr_rgba,
             timings,
             plan: compiled.plan.clone(),
+            gbuffer_triangles: super::gbuffer_draws(scene, settings)
+                .iter()
+                .map(|draw| u64::from(draw.index_count / 3))
+                .sum(),
         }
     });
     buffer.destroy(ctx);
