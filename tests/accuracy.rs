@@ -50,15 +50,18 @@ const METHOD: &str = "median-cut";
 /// silver 0.013375 -> 0.012382, chrome and the others unchanged. Then the reflection left out
 /// what the ground hides from each point (`ground_hidden_share`, the band under the horizon
 /// that only some points see past the ground's edge): silver 0.012382 -> 0.010270, chrome
-/// 0.025027 -> 0.025042, the others unchanged.
+/// 0.025027 -> 0.025042, the others unchanged. Then the G-buffer's geometry level of detail
+/// (`probelight::scene::lod`): bunny 0.003602 -> 0.003593; and the glossy chain's tails from
+/// 1024 texels above 4x the mean in groups (`src/env/glossy.rs`): chrome 0.025042 ->
+/// 0.025080, silver 0.010270 -> 0.010280.
 const MEASURED: &[(&str, f64)] = &[
-    ("spot_bunny_warehouse", 0.003602),
-    ("spot_chrome_studio", 0.025042),
+    ("spot_bunny_warehouse", 0.003593),
+    ("spot_chrome_studio", 0.025080),
     ("spot_copper_dawn", 0.004212),
     ("spot_forest_noground", 0.002470),
     ("spot_metal_bridge", 0.007353),
     ("spot_mixed_lobby", 0.002254),
-    ("spot_silver_sunset", 0.010270),
+    ("spot_silver_sunset", 0.010280),
     ("spot_studio", 0.012107),
     ("spot_sunrise", 0.001807),
 ];
@@ -190,9 +193,9 @@ fn environment_reflection_lowers_the_glossy_error() {
 }
 
 /// Issue 12's criterion: the glossy references reach relMSE 0.005 at the default light count
-/// (64) with SSAA 2. Measured on 2026-12-17: metal 0.003658, copper 0.002018, silver 0.003625
+/// (64) with SSAA 2. Measured on 2026-12-17: metal 0.003658, copper 0.002018, silver 0.003605
 /// (0.005757 before the reflection left out what the ground hides). The chrome does not
-/// (0.019223: its reflection lacks the GGX tails of the broad bright regions,
+/// (0.016606: its reflection lacks the GGX tails of the broad, not very bright regions,
 /// `tools/accuracy_report.md`, "Glossy metals"); it is held to its measured value x MARGIN.
 #[test]
 fn glossy_references_reach_the_issue_target_with_ssaa_2() {
@@ -201,7 +204,7 @@ fn glossy_references_reach_the_issue_target_with_ssaa_2() {
         ("spot_metal_bridge", TARGET),
         ("spot_copper_dawn", TARGET),
         ("spot_silver_sunset", TARGET),
-        ("spot_chrome_studio", 0.019223 * MARGIN),
+        ("spot_chrome_studio", 0.016606 * MARGIN),
     ];
     let renderer = common::renderer();
     let overrides = Overrides {

@@ -7,8 +7,9 @@
 //! split in two:
 //!
 //! * its brightest texels (above [`BRIGHT_FACTOR`] times the mean radiance, at most
-//!   [`MAX_BRIGHT_TEXELS`]) are convolved exactly with each level's GGX lobe over the whole
-//!   sphere (with `n = v = r`, as split-sum prefiltering assumes);
+//!   [`MAX_BRIGHT_TEXELS`]) are convolved with each level's GGX lobe over the whole sphere
+//!   (with `n = v = r`, as split-sum prefiltering assumes), texel by texel near the lobe's
+//!   centre and as groups of neighbours far from it ([`GROUP_CELL`]);
 //! * the rest is box-filtered ([`EnvMap::mip_chain`]).
 //!
 //! Level 0 is the map itself (a mirror).
@@ -23,9 +24,30 @@ use glam::DVec3;
 use super::map::{direction_from_uv, luminance, EnvMap};
 
 /// Texels brighter than this many times the map's mean radiance get the exact GGX kernel.
-pub const BRIGHT_FACTOR: f64 = 16.0;
-/// At most this many of the brightest texels do (the cost is texels x bright texels per level).
-pub const MAX_BRIGHT_TEXELS: usize = 256;
+pub const BRIGHT_FACTOR: f64 = 4.0;
+/// At most this many of the brightest texels do, in at most [`MAX_BRIGHT_GROUPS`] groups (the
+/// most energetic; the rest stay in the box-filtered part), so that the cost stays about
+/// texels x groups whatever the map.
+pub const MAX_BRIGHT_TEXELS: usize = 1024;
+pub const MAX_BRIGHT_GROUPS: usize = 256;
+
+/// Bright texels are grouped by lat-long cells of this many texels a side; a group's summed
+/// energy at its mean direction stands for it where the lobe varies little over the group:
+/// where the group's angular radius is under [`GROUP_REACH`] of the larger of its distance
+/// from the lobe's centre and the lobe's width (the cost is then about texels x groups).
+const GROUP_CELL: usize = 8;
+const GROUP_REACH: f64 = 0.2;
+
+/// Which bright texels spread GGX tails.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Tails {
+    /// All of them (no ground).
+    WholeSphere,
+    /// Only those above the horizon: under it, what a point sees past a ground's edge depends
+    /// on the point, and the reflection hides it per point from the box-filtered part
+    /// (`ground_hidden_share`), which the texels under the horizon then stay in.
+    AboveHorizon,
+}
 
 /// The prefiltered levels, and per texel of each the share of its luminance from near the
 /// lobe's centre (1 on level 0, a mirror).
@@ -34,16 +56,46 @@ pub struct GlossyChain {
     pub centre_share: Vec<Vec<f32>>,
 }
 
-/// One bright texel: direction and radiance times solid angle.
+/// One bright texel: its index in the map, direction, and radiance times solid angle.
 struct BrightTexel {
+    index: usize,
     dir: DVec3,
     energy: [f64; 3],
 }
 
+/// Bright texels of one cell: their summed energy, its mean direction, the largest angle
+/// (radians) of a member from it, and the members.
+struct BrightGroup {
+    dir: DVec3,
+    energy: [f64; 3],
+    radius: f64,
+    members: Vec<BrightTexel>,
+}
+
+impl BrightGroup {
+    /// The group's texels convolved with the lobe of `alpha` around `r`, added to `sum`.
+    fn add_lobe(&self, r: DVec3, alpha: f64, sum: &mut [f64; 3]) {
+        let distance = r.dot(self.dir).clamp(-1.0, 1.0).acos();
+        if self.radius <= GROUP_REACH * distance.max(alpha) {
+            let w = ggx_lobe(r, self.dir, alpha);
+            for (s, e) in sum.iter_mut().zip(self.energy) {
+                *s += e * w;
+            }
+        } else {
+            for b in &self.members {
+                let w = ggx_lobe(r, b.dir, alpha);
+                for (s, e) in sum.iter_mut().zip(b.energy) {
+                    *s += e * w;
+                }
+            }
+        }
+    }
+}
+
 impl EnvMap {
     /// The chain the renderer samples for glossy reflections (see the module docs).
-    pub fn glossy_chain(&self) -> GlossyChain {
-        let (bright, dim) = self.split_bright();
+    pub fn glossy_chain(&self, tails: Tails) -> GlossyChain {
+        let (bright, dim) = self.split_bright(tails);
         let mut chain = dim.mip_chain();
         chain[0] = self.clone();
         let centre_share = |level: &EnvMap, dim: Option<&EnvMap>| -> Vec<f32> {
@@ -93,11 +145,8 @@ impl EnvMap {
                                 (y as f64 + 0.5) / height as f64,
                             );
                             let mut sum = [0.0f64; 3];
-                            for b in bright {
-                                let w = ggx_lobe(r, b.dir, alpha);
-                                for (s, e) in sum.iter_mut().zip(b.energy) {
-                                    *s += e * w;
-                                }
+                            for group in bright {
+                                group.add_lobe(r, alpha, &mut sum);
                             }
                             for (t, s) in texel.iter_mut().zip(sum) {
                                 *t += (s / norm) as f32;
@@ -119,8 +168,8 @@ impl EnvMap {
         }
     }
 
-    /// The brightest texels (as energies) and the map without them.
-    fn split_bright(&self) -> (Vec<BrightTexel>, EnvMap) {
+    /// The brightest texels (as energies, in groups) and the map without them.
+    fn split_bright(&self, tails: Tails) -> (Vec<BrightGroup>, EnvMap) {
         let mut total = 0.0;
         let mut solid_angle = 0.0;
         for y in 0..self.height {
@@ -137,23 +186,61 @@ impl EnvMap {
             .enumerate()
             .map(|(i, t)| (luminance(*t), i))
             .filter(|(l, _)| *l > threshold && threshold > 0.0)
+            .filter(|&(_, i)| {
+                tails == Tails::WholeSphere
+                    || self.texel_direction(i % self.width, i / self.width).y >= 0.0
+            })
             .collect();
         candidates.sort_by(|a, b| b.0.total_cmp(&a.0));
         candidates.truncate(MAX_BRIGHT_TEXELS);
         let mut dim = self.clone();
-        let bright = candidates
-            .into_iter()
-            .map(|(_, i)| {
-                let (x, y) = (i % self.width, i / self.width);
-                let dw = self.texel_solid_angle(y);
-                dim.texels[i] = [0.0; 3];
-                BrightTexel {
+        let mut cells: std::collections::BTreeMap<(usize, usize), Vec<BrightTexel>> =
+            std::collections::BTreeMap::new();
+        for (_, i) in candidates {
+            let (x, y) = (i % self.width, i / self.width);
+            let dw = self.texel_solid_angle(y);
+            dim.texels[i] = [0.0; 3];
+            cells
+                .entry((x / GROUP_CELL, y / GROUP_CELL))
+                .or_default()
+                .push(BrightTexel {
+                    index: i,
                     dir: self.texel_direction(x, y),
                     energy: self.texels[i].map(|c| c as f64 * dw),
+                });
+        }
+        let mut groups: Vec<BrightGroup> = cells
+            .into_values()
+            .map(|members| {
+                let mut energy = [0.0; 3];
+                let mut weighted = DVec3::ZERO;
+                for b in &members {
+                    for (e, m) in energy.iter_mut().zip(b.energy) {
+                        *e += m;
+                    }
+                    weighted += b.dir * luminance(b.energy.map(|e| e as f32));
+                }
+                let dir = weighted.try_normalize().unwrap_or(members[0].dir);
+                let radius = members
+                    .iter()
+                    .map(|b| b.dir.dot(dir).clamp(-1.0, 1.0).acos())
+                    .fold(0.0, f64::max);
+                BrightGroup {
+                    dir,
+                    energy,
+                    radius,
+                    members,
                 }
             })
             .collect();
-        (bright, dim)
+        let energy = |g: &BrightGroup| luminance(g.energy.map(|e| e as f32));
+        groups.sort_by(|a, b| energy(b).total_cmp(&energy(a)));
+        for dropped in groups.split_off(MAX_BRIGHT_GROUPS.min(groups.len())) {
+            for b in dropped.members {
+                dim.texels[b.index] = self.texels[b.index];
+            }
+        }
+        (groups, dim)
     }
 }
 
@@ -196,7 +283,7 @@ mod tests {
 
     #[test]
     fn a_constant_map_stays_constant() {
-        let chain = EnvMap::constant(64, 32, [2.0; 3]).glossy_chain();
+        let chain = EnvMap::constant(64, 32, [2.0; 3]).glossy_chain(Tails::WholeSphere);
         for level in &chain.levels {
             for t in &level.texels {
                 assert!((t[0] - 2.0).abs() < 1e-3, "{t:?}");
@@ -208,7 +295,7 @@ mod tests {
     fn the_centre_share_is_what_the_box_filter_gives() {
         let mut map = EnvMap::constant(128, 64, [0.01; 3]);
         map.texels[20 * 128 + 40] = [1e4; 3];
-        let chain = map.glossy_chain();
+        let chain = map.glossy_chain(Tails::WholeSphere);
         assert!(chain.centre_share[0].iter().all(|&s| s == 1.0));
         let level = 2;
         let (width, share) = (chain.levels[level].width, &chain.centre_share[level]);
@@ -223,10 +310,47 @@ mod tests {
     }
 
     #[test]
+    fn a_bright_patch_keeps_its_energy_in_groups() {
+        // 40 x 12 texels of 1e3 (several groups of GROUP_CELL^2) over a dim sky.
+        let mut map = EnvMap::constant(256, 128, [0.01; 3]);
+        for y in 30..42 {
+            for x in 100..140 {
+                map.texels[y * 256 + x] = [1e3; 3];
+            }
+        }
+        let chain = map.glossy_chain(Tails::WholeSphere);
+        let integral = |m: &EnvMap| m.integral(crate::env::Hemisphere::Full)[0];
+        let reference = integral(&map);
+        for level in chain.levels.iter().filter(|l| l.height >= 8) {
+            let e = integral(level);
+            assert!(
+                (e - reference).abs() < 0.05 * reference,
+                "level {}x{}: {e} vs {reference}",
+                level.width,
+                level.height
+            );
+        }
+    }
+
+    #[test]
+    fn tails_above_the_horizon_leave_the_band_to_the_box_filter() {
+        let mut map = EnvMap::constant(128, 64, [0.01; 3]);
+        map.texels[40 * 128 + 40] = [1e4; 3]; // under the horizon
+        let whole = map.glossy_chain(Tails::WholeSphere);
+        let above = map.glossy_chain(Tails::AboveHorizon);
+        // On level 3 the texel reaches one far above it only as a GGX tail, which the box
+        // filter does not give.
+        let width = whole.levels[3].width;
+        let far = 2 * width + 40 / 8; // about 57 degrees above it
+        assert!(whole.levels[3].texels[far][0] > above.levels[3].texels[far][0]);
+        assert!(above.centre_share[3][(40 / 8) * width + 40 / 8] > 0.99);
+    }
+
+    #[test]
     fn a_bright_texel_spreads_with_the_lobe_and_keeps_its_energy() {
         let mut map = EnvMap::constant(128, 64, [0.01; 3]);
         map.texels[20 * 128 + 40] = [1e4; 3];
-        let chain = map.glossy_chain();
+        let chain = map.glossy_chain(Tails::WholeSphere);
         let integral = |m: &EnvMap| m.integral(crate::env::Hemisphere::Full)[0];
         let reference = integral(&map);
         for level in chain.levels.iter().filter(|l| l.height >= 8) {

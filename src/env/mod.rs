@@ -32,6 +32,7 @@
 
 mod error;
 mod glossy;
+pub use glossy::Tails;
 mod irradiance;
 mod lights;
 mod load;

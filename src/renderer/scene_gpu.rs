@@ -11,7 +11,7 @@ use super::gpu_lights::{
     gpu_lights, light_spacing, summarize, upward_irradiance, LightCopy, ShadowMapSummary,
 };
 use super::Renderer;
-use crate::env::{EnvMap, Light, PolarCap};
+use crate::env::{EnvMap, Light, PolarCap, Tails};
 use crate::passes::shadow_moments::ShadowFilter;
 use crate::passes::{
     FrameBindings, FrameData, GpuLight, GpuShadowMap, MaterialConstants, MeshDraw,
@@ -103,11 +103,18 @@ impl SceneGpu {
                 None,
             )?,
             reflected_environment: {
+                let started = std::time::Instant::now();
                 let chain = match inputs.ground {
-                    Some(_) => inputs.environment.only_within(inputs.light_cap),
-                    None => inputs.environment.clone(),
-                }
-                .glossy_chain();
+                    Some(_) => inputs
+                        .environment
+                        .only_within(inputs.light_cap)
+                        .glossy_chain(Tails::AboveHorizon),
+                    None => inputs.environment.glossy_chain(Tails::WholeSphere),
+                };
+                log::debug!(
+                    "the glossy chain in {:.0} ms",
+                    started.elapsed().as_secs_f64() * 1e3
+                );
                 upload_environment(
                     ctx,
                     "reflected environment",
