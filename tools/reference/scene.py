@@ -90,6 +90,16 @@ _TABLE_KEYS = {
         "glow_levels",
         "auto_exposure",
         "gbuffer",
+        "merge_dim_lights",
+        "shadow_maps",
+        "shadow_lod",
+        "shadow_culling",
+        "geometry_lod",
+        "ssaa_shading",
+        "shadow_filter",
+        "shadow_bias",
+        "vignette",
+        "reflection",
     },
 }
 

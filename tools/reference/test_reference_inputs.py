@@ -39,6 +39,20 @@ class SceneTest(unittest.TestCase):
             self.assertEqual((scene.width, scene.height), (128, 128), file)
             self.assertTrue(scene.objects, file)
 
+    def test_every_render_key_of_the_renderer_is_accepted(self):
+        # The renderer's [render] table is `RenderDesc` in src/scene/file.rs; a scene file
+        # the renderer reads must not be rejected here.
+        import re
+
+        from scene import _TABLE_KEYS
+
+        source = (REPO / "src" / "scene" / "file.rs").read_text()
+        body = source[source.index("pub struct RenderDesc") :]
+        body = body[: body.index("\n}")]
+        keys = set(re.findall(r"^\s+pub (\w+):", body, re.MULTILINE))
+        self.assertGreater(len(keys), 10)
+        self.assertEqual(keys - _TABLE_KEYS["render"], set())
+
     def test_defaults_follow_the_renderer(self):
         scene = self.scene(self.MINIMAL)
         self.assertIsNone(scene.ground)  # no [ground] table, no ground
