@@ -5,8 +5,10 @@
 //! from 0.628 at roughness 0.025 to 0.390 at 0.8 except across the hand-over (roughness
 //! 0.33-0.47 at 64 lights without a ground), where it rises by 12.5% (0.573 at 0.35 to 0.645 at
 //! 0.475): the environment reflection is darker than the lights there (it loses the GGX
-//! tails, `tools/accuracy_report.md`, "Glossy metals"). That is a seam, which issue 12 asks
-//! to remove; until then this test guards against it growing (at most 20%).
+//! tails, `tools/accuracy_report.md`, "Glossy metals"). On 2026-12-17, after the lights got a
+//! spread and the chain its tails from more texels, the largest rise was 14.3%. That is a
+//! seam, which issue 12 asks to remove; until then this test guards against it growing (at
+//! most 20%).
 //!
 //! And a mirror over the ground: what the ground hides from each point is black.
 
@@ -76,7 +78,7 @@ fn a_roughness_ramp_has_no_seam() {
     eprintln!("largest rise along the ramp: {:.1}%", 100.0 * rise);
     assert!(
         rise < 0.2,
-        "the roughness ramp rises by {:.1}% (measured 12.5%)",
+        "the roughness ramp rises by {:.1}% (measured 14.3%)",
         100.0 * rise
     );
 }
