@@ -98,69 +98,30 @@ impl EnvMap {
         let (bright, dim) = self.split_bright(tails);
         let mut chain = dim.mip_chain();
         chain[0] = self.clone();
-        let centre_share = |level: &EnvMap, dim: Option<&EnvMap>| -> Vec<f32> {
-            match dim {
-                None => vec![1.0; level.texels.len()],
-                Some(dim) => level
+        let box_filtered = chain.clone();
+        if !bright.is_empty() {
+            add_tails(&mut chain[1..], &bright, self.height);
+        }
+        // Level 0, the map itself, is all centre.
+        let centre_share = chain
+            .iter()
+            .zip(&box_filtered)
+            .enumerate()
+            .map(|(k, (level, centre))| {
+                level
                     .texels
                     .iter()
-                    .zip(&dim.texels)
+                    .zip(&centre.texels)
                     .map(|(total, centre)| {
                         let total = luminance(*total);
-                        if total > 0.0 {
+                        if k > 0 && total > 0.0 {
                             (luminance(*centre) / total).clamp(0.0, 1.0) as f32
                         } else {
                             1.0
                         }
                     })
-                    .collect(),
-            }
-        };
-        if bright.is_empty() {
-            let centre_share = chain
-                .iter()
-                .map(|level| centre_share(level, None))
-                .collect();
-            return GlossyChain {
-                levels: chain,
-                centre_share,
-            };
-        }
-        let box_filtered = chain.clone();
-        let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
-        for (k, level) in chain.iter_mut().enumerate().skip(1) {
-            let alpha = std::f64::consts::PI * (1u64 << k) as f64 / (2.0 * self.height as f64);
-            let norm = lobe_integral(alpha);
-            let (width, height) = (level.width, level.height);
-            // Rows in parallel: texels x bright texels per level is most of an upload's time.
-            let rows_per_thread = height.div_ceil(threads).max(1);
-            let bright = &bright;
-            std::thread::scope(|scope| {
-                for (part, rows) in level.texels.chunks_mut(rows_per_thread * width).enumerate() {
-                    scope.spawn(move || {
-                        for (i, texel) in rows.iter_mut().enumerate() {
-                            let (x, y) = (i % width, part * rows_per_thread + i / width);
-                            let r = direction_from_uv(
-                                (x as f64 + 0.5) / width as f64,
-                                (y as f64 + 0.5) / height as f64,
-                            );
-                            let mut sum = [0.0f64; 3];
-                            for group in bright {
-                                group.add_lobe(r, alpha, &mut sum);
-                            }
-                            for (t, s) in texel.iter_mut().zip(sum) {
-                                *t += (s / norm) as f32;
-                            }
-                        }
-                    });
-                }
-            });
-        }
-        let centre_share = chain
-            .iter()
-            .zip(&box_filtered)
-            .enumerate()
-            .map(|(k, (level, dim))| centre_share(level, (k > 0).then_some(dim)))
+                    .collect()
+            })
             .collect();
         GlossyChain {
             levels: chain,
@@ -244,6 +205,39 @@ impl EnvMap {
     }
 }
 
+/// Adds the bright groups' GGX tails to `levels`, levels 1.. of a chain of a map `map_height`
+/// texels high (level k stands for alpha_k = pi 2^k / (2 H)).
+fn add_tails(levels: &mut [EnvMap], bright: &[BrightGroup], map_height: usize) {
+    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+    for (k, level) in (1..).zip(levels.iter_mut()) {
+        let alpha = std::f64::consts::PI * (1u64 << k) as f64 / (2.0 * map_height as f64);
+        let norm = lobe_integral(alpha);
+        let (width, height) = (level.width, level.height);
+        // Rows in parallel: texels x bright groups per level is most of an upload's time.
+        let rows_per_thread = height.div_ceil(threads).max(1);
+        std::thread::scope(|scope| {
+            for (part, rows) in level.texels.chunks_mut(rows_per_thread * width).enumerate() {
+                scope.spawn(move || {
+                    for (i, texel) in rows.iter_mut().enumerate() {
+                        let (x, y) = (i % width, part * rows_per_thread + i / width);
+                        let r = direction_from_uv(
+                            (x as f64 + 0.5) / width as f64,
+                            (y as f64 + 0.5) / height as f64,
+                        );
+                        let mut sum = [0.0f64; 3];
+                        for group in bright {
+                            group.add_lobe(r, alpha, &mut sum);
+                        }
+                        for (t, s) in texel.iter_mut().zip(sum) {
+                            *t += (s / norm) as f32;
+                        }
+                    }
+                });
+            }
+        });
+    }
+}
+
 /// The prefiltering weight of light from `l` for the lobe around `r`: `D(h) max(0, r.l)`,
 /// with `h = normalize(r + l)` (n = v = r).
 fn ggx_lobe(r: DVec3, l: DVec3, alpha: f64) -> f64 {
@@ -280,6 +274,22 @@ fn lobe_integral(alpha: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every level of `map`'s chain (of 8 rows or more) holds the map's energy within 5%.
+    fn assert_each_level_keeps_the_energy(map: &EnvMap) {
+        let chain = map.glossy_chain(Tails::WholeSphere);
+        let integral = |m: &EnvMap| m.integral(crate::env::Hemisphere::Full)[0];
+        let reference = integral(map);
+        for level in chain.levels.iter().filter(|l| l.height >= 8) {
+            let e = integral(level);
+            assert!(
+                (e - reference).abs() < 0.05 * reference,
+                "level {}x{}: {e} vs {reference}",
+                level.width,
+                level.height
+            );
+        }
+    }
 
     #[test]
     fn a_constant_map_stays_constant() {
@@ -318,18 +328,7 @@ mod tests {
                 map.texels[y * 256 + x] = [1e3; 3];
             }
         }
-        let chain = map.glossy_chain(Tails::WholeSphere);
-        let integral = |m: &EnvMap| m.integral(crate::env::Hemisphere::Full)[0];
-        let reference = integral(&map);
-        for level in chain.levels.iter().filter(|l| l.height >= 8) {
-            let e = integral(level);
-            assert!(
-                (e - reference).abs() < 0.05 * reference,
-                "level {}x{}: {e} vs {reference}",
-                level.width,
-                level.height
-            );
-        }
+        assert_each_level_keeps_the_energy(&map);
     }
 
     #[test]
@@ -350,17 +349,6 @@ mod tests {
     fn a_bright_texel_spreads_with_the_lobe_and_keeps_its_energy() {
         let mut map = EnvMap::constant(128, 64, [0.01; 3]);
         map.texels[20 * 128 + 40] = [1e4; 3];
-        let chain = map.glossy_chain(Tails::WholeSphere);
-        let integral = |m: &EnvMap| m.integral(crate::env::Hemisphere::Full)[0];
-        let reference = integral(&map);
-        for level in chain.levels.iter().filter(|l| l.height >= 8) {
-            let e = integral(level);
-            assert!(
-                (e - reference).abs() < 0.05 * reference,
-                "level {}x{}: {e} vs {reference}",
-                level.width,
-                level.height
-            );
-        }
+        assert_each_level_keeps_the_energy(&map);
     }
 }

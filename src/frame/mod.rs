@@ -115,6 +115,8 @@ pub struct FrameGraph {
     pub shadow_import: Option<ResourceId>,
     /// With a running mean: the id to import its image under.
     pub mean_import: Option<ResourceId>,
+    /// The triangles the G-buffer draws (0 when the frame draws none).
+    pub gbuffer_triangles: u64,
 }
 
 /// Declares every pass up to tone mapping; returns the graph, the HDR image as it enters tone
@@ -131,6 +133,7 @@ pub fn declare_shaded(
     let passes = &renderer.passes;
     let mut mean_import = None;
     let mut shadow_import = None;
+    let mut gbuffer_triangles = 0;
     if let Some(view) = settings.debug_view {
         let images = declare_scene(&mut graph, renderer, scene, settings, caches);
         let glow_levels = match view {
@@ -156,6 +159,7 @@ pub fn declare_shaded(
             ldr,
             shadow_import: images.shadow_import,
             mean_import: None,
+            gbuffer_triangles: images.gbuffer_triangles,
         };
     }
     let finished_mean = caches
@@ -173,9 +177,11 @@ pub fn declare_shaded(
             let SceneImages {
                 hdr,
                 shadow_import: shadows,
+                gbuffer_triangles: triangles,
                 ..
             } = declare_scene(&mut graph, renderer, scene, settings, caches);
             shadow_import = shadows;
+            gbuffer_triangles = triangles;
             // A still view: from here on the frame shows the running mean of its frames.
             match caches.mean.as_deref_mut() {
                 Some(mean) => {
@@ -216,6 +222,7 @@ pub fn declare_shaded(
         ldr,
         shadow_import,
         mean_import,
+        gbuffer_triangles,
     }
 }
 
@@ -229,12 +236,8 @@ struct SceneImages {
     shadow_import: Option<ResourceId>,
     /// What the first light batch looks up (the `shadow-lookups` debug view).
     lookups: ShadowLookups,
-}
-
-/// What the G-buffer draws: with geometry level of detail, each mesh's copy for the
-/// supersampled image at the current camera.
-fn gbuffer_draws(scene: &SceneGpu, settings: &FrameSettings) -> Vec<crate::passes::MeshDraw> {
-    scene.gbuffer_draws(settings.height * settings.ssaa, settings.geometry_lod)
+    /// The triangles the G-buffer draws.
+    gbuffer_triangles: u64,
 }
 
 /// The scene's image at output size, before the post-processing: shadow maps (kept in
@@ -252,7 +255,13 @@ fn declare_scene(
     // Shadow maps only when something casts a shadow.
     let shadows =
         settings.shadows && scene.draws.iter().any(|d| d.casts_shadow) && scene.light_count > 0;
-    let gbuffer_draws = gbuffer_draws(scene, settings);
+    // With geometry level of detail, each mesh's copy for the supersampled image at the
+    // current camera.
+    let gbuffer_draws = scene.gbuffer_draws(settings.height * settings.ssaa, settings.geometry_lod);
+    let gbuffer_triangles = gbuffer_draws
+        .iter()
+        .map(|draw| u64::from(draw.index_count / 3))
+        .sum();
     let gbuffer = passes
         .gbuffer
         .add(graph, &bindings, &gbuffer_draws, scale, settings.gbuffer);
@@ -408,6 +417,7 @@ fn declare_scene(
         shadow_maps: cached_maps.and_then(|c| c.depths.or(c.moments)),
         shadow_import,
         lookups,
+        gbuffer_triangles,
     }
 }
 
@@ -422,6 +432,8 @@ pub struct Shaded {
     pub shadow_import: Option<ResourceId>,
     /// With a running mean: the id to import its image under.
     pub mean_import: Option<ResourceId>,
+    /// The triangles the G-buffer draws (0 when the frame draws none).
+    pub gbuffer_triangles: u64,
 }
 
 /// Declares the whole headless frame: [`declare_shaded`], then the readback of `settings.output`.
@@ -437,6 +449,7 @@ pub fn declare(
         ldr,
         shadow_import,
         mean_import,
+        gbuffer_triangles,
     } = declare_shaded(renderer, scene, settings, caches);
     let bindings = scene.bindings(renderer);
     // Resolve, glow, vignette and tone mapping sanitise what they read (NaN -> 0, +Inf ->
@@ -465,6 +478,7 @@ pub fn declare(
         readback_bytes,
         shadow_import,
         mean_import,
+        gbuffer_triangles,
     }
 }
 

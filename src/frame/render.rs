@@ -103,6 +103,7 @@ pub fn render_cached(
         readback_bytes,
         shadow_import,
         mean_import,
+        gbuffer_triangles,
     } = declare(renderer, scene, settings, caches);
     let compiling = Instant::now();
     let mut compiled = compile(
@@ -152,10 +153,7 @@ pub fn render_cached(
             ldr_rgba,
             timings,
             plan: compiled.plan.clone(),
-            gbuffer_triangles: super::gbuffer_draws(scene, settings)
-                .iter()
-                .map(|draw| u64::from(draw.index_count / 3))
-                .sum(),
+            gbuffer_triangles,
         }
     });
     buffer.destroy(ctx);
