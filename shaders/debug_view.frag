@@ -13,6 +13,7 @@ const uint REFLECTION = 4u;
 const uint SHADOW_MAP = 5u;
 const uint GLOW_LEVEL = 6u;
 const uint SHADOW_LOOKUPS = 7u;
+const uint FACET_NORMAL = 8u;
 
 layout(set = 0, binding = 0) uniform Frame { FrameData frame; };
 layout(set = 0, binding = 1) uniform sampler2D depth_texture;
@@ -23,6 +24,8 @@ layout(set = 0, binding = 5) uniform sampler2DArray shadow_depths;
 layout(set = 0, binding = 6) uniform sampler2D glow_level;
 // SHADOW_LOOKUPS: the first light batch's tile masks (`light_tiles.frag`).
 layout(set = 0, binding = 7) uniform usampler2D tile_masks;
+// FACET_NORMAL: the lean layout's octahedral facet normal (the paper layout's positions).
+layout(set = 0, binding = 8) uniform sampler2D position_or_facet_texture;
 
 layout(push_constant) uniform View {
     uint mode;
@@ -62,10 +65,12 @@ void main() {
         float d = distance(world.xyz / world.w, frame.camera_pos.xyz);
         float scale = max(length(frame.camera_pos.xyz), 1e-3);
         c = vec3(1.0 - d / (d + scale));
-    } else if (view.mode == NORMAL) {
+    } else if (view.mode == NORMAL || (view.mode == FACET_NORMAL && view.paper_layout == 1u)) {
         vec3 n = view.paper_layout == 1u ? normalize(normal_roughness.xyz)
                                          : octahedral_decode(normal_roughness.xy);
         c = n * 0.5 + 0.5;
+    } else if (view.mode == FACET_NORMAL) {
+        c = octahedral_decode(textureLod(position_or_facet_texture, in_uv, 0.0).xy) * 0.5 + 0.5;
     } else if (view.mode == BASE_COLOUR) {
         c = albedo_metallic.rgb;
     } else if (view.mode == ROUGHNESS_METALLIC) {

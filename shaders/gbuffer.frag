@@ -1,7 +1,8 @@
 #version 460
 // Fills the G-buffer. Lean layout: base colour + metallic (RGBA8), octahedral normal + roughness
-// + specular (RGBA16F), depth, and the environment's reflection (RGBA16F, the paper's fourth
-// target); the lighting passes reconstruct positions from depth. Paper layout (PAPER_LAYOUT):
+// + specular (RGBA16F), depth, the environment's reflection (RGBA16F, the paper's fourth
+// target) and the octahedral facet normal (RG16F); the lighting passes reconstruct positions
+// from depth. Paper layout (PAPER_LAYOUT):
 // colour + reflectivity, normal + glossiness, environment, position + specular, all RGBA16F.
 // A negative specular (SHADOW_CATCHER = -1) marks the shadow-catcher ground.
 #include "common.glsl"
@@ -30,7 +31,7 @@ layout(location = 3) in vec3 in_color;
 layout(location = 0) out vec4 out_albedo_metallic;
 layout(location = 1) out vec4 out_normal_roughness;
 layout(location = 2) out vec4 out_reflection;
-layout(location = 3) out vec4 out_position;   // paper layout only
+layout(location = 3) out vec4 out_position_or_facet;   // paper: position; lean: facet normal
 
 vec2 octahedral_encode(vec3 n) {
     n /= abs(n.x) + abs(n.y) + abs(n.z);
@@ -39,6 +40,21 @@ vec2 octahedral_encode(vec3 n) {
         e = (1.0 - abs(n.yx)) * vec2(n.x >= 0.0 ? 1.0 : -1.0, n.y >= 0.0 ? 1.0 : -1.0);
     }
     return e;
+}
+
+// The normal of the triangle under the fragment, on the camera's side: the derivatives of the
+// interpolated position lie in its plane (a quad's helper fragments interpolate the same
+// triangle). A smooth normal turns the shading past a coarse mesh's facets; a ray toward a light
+// behind the facet enters the surface at once, which a ray tracer finds and the shadow maps'
+// bias hides (`light_batch.frag`, `shade_run`).
+vec3 facet_normal(vec3 p, vec3 v, vec3 n) {
+    vec3 f = cross(dFdxFine(p), dFdyFine(p));
+    float len = length(f);
+    if (!(len > 0.0)) {
+        return n;
+    }
+    f /= len;
+    return dot(f, v) < 0.0 ? -f : f;
 }
 
 // The environment reflected by the part of the specular lobe the lights cannot carry
@@ -79,9 +95,10 @@ void main() {
     out_albedo_metallic = vec4(base, material.metallic);
     if (PAPER_LAYOUT) {
         out_normal_roughness = vec4(n, 1.0 - material.roughness);
-        out_position = vec4(in_position, material.specular);
+        out_position_or_facet = vec4(in_position, material.specular);
     } else {
         out_normal_roughness = vec4(octahedral_encode(n), material.roughness, material.specular);
+        out_position_or_facet = vec4(octahedral_encode(facet_normal(in_position, v, n)), 0.0, 0.0);
     }
     vec3 reflection = environment_reflection(in_position, n, v, base, material.roughness, material.metallic, material.specular);
     out_reflection = vec4(min(finite_or_zero(reflection), vec3(HDR_MAX)), 0.0);

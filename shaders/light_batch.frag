@@ -35,7 +35,8 @@ layout(set = 0, binding = 3) uniform sampler2D normal_roughness_texture;
 layout(set = 0, binding = 4) uniform sampler2DArrayShadow shadow_maps;
 layout(set = 0, binding = 5) uniform usamplerBuffer lights;   // GpuLight records
 layout(set = 0, binding = 6) uniform sampler2D environment;
-layout(set = 0, binding = 7) uniform sampler2D position_texture;   // paper layout only
+// Paper layout: position + specular; lean layout: the octahedral facet normal.
+layout(set = 0, binding = 7) uniform sampler2D position_or_facet_texture;
 layout(set = 0, binding = 8) uniform usamplerBuffer shadow_data;   // GpuShadowMap records
 // The same shadow maps without comparison: blocker depths for the penumbra estimate.
 layout(set = 0, binding = 9) uniform sampler2DArray shadow_depths;
@@ -272,17 +273,28 @@ uvec2 run_in_batch(uint map, uint end) {
     return uvec2(max(run.x, batch.first), min(run.x + run.y, end));
 }
 
+// Whether the surface hides a light from itself: with shadows (and `render.facet_shadows`), a
+// light behind the plane of the triangle under the sample, whatever the smooth normal says (a ray toward it enters the mesh
+// at once; the shadow maps' bias, a few texels, lets it through). Measured (relMSE on the
+// studio's coarse spot at SSAA 1 / 2 / 4, 64 / 64 / 256 lights): 0.01292 -> 0.01270, 0.00751 ->
+// 0.00706, 0.00438 -> 0.00369; the other references within 1% or better. A cut softened over
+// the light's spread measured the same.
+bool hidden_by_facet(GpuLight light, Surface s) {
+    return SHADOWS && frame.shadow.z > 0.5 && dot(s.facet_normal, light.direction.xyz) <= 0.0;
+}
+
 // Shades the batch's lights [start, stop), which share one shadow map: adds their unshadowed
 // light to `unshadowed` and their weight in the shadowed part of the environment reflection
-// to `lobe` and to `lobe_of_batch`. A light the ground hides adds neither: its light does not
-// reach the surface, and its part of the reflection is not in the G-buffer's (which leaves
-// out what the ground hides, `environment_reflection` in `gbuffer.frag`).
+// to `lobe` and to `lobe_of_batch`. A light the ground or the surface's own facet hides adds
+// neither: its light does not reach the surface, and its part of the reflection is not in the
+// G-buffer's (which leaves out what the ground hides, `environment_reflection` in
+// `gbuffer.frag`).
 void shade_run(uint start, uint stop, Surface s, vec3 v, vec3 r, float width, bool catcher,
                bool shadow_reflection, inout vec3 unshadowed, inout float lobe,
                inout float lobe_of_batch) {
     for (uint i = start; i < stop; ++i) {
         GpuLight light = light_record(lights, i);
-        if (hidden_by_ground(light, s.position)) {
+        if (hidden_by_ground(light, s.position) || hidden_by_facet(light, s)) {
             continue;
         }
         float reflected = light_lobe(light, s, r, width, shadow_reflection);
@@ -298,12 +310,14 @@ Surface surface_at(ivec2 pixel) {
     vec4 normal_roughness = texelFetch(normal_roughness_texture, pixel, 0);
     Surface s;
     s.normal = decode_normal(normal_roughness, PAPER_LAYOUT);
+    vec4 position_or_facet = texelFetch(position_or_facet_texture, pixel, 0);
     if (PAPER_LAYOUT) {
-        vec4 position = texelFetch(position_texture, pixel, 0);
-        s.position = position.xyz;
+        s.position = position_or_facet.xyz;
+        s.facet_normal = s.normal;
         s.roughness = 1.0 - normal_roughness.w;
-        s.specular = position.w;
+        s.specular = position_or_facet.w;
     } else {
+        s.facet_normal = octahedral_decode(position_or_facet.xy);
         float depth = texelFetch(depth_texture, pixel, 0).r;
         vec2 size = vec2(textureSize(depth_texture, 0));
         s.position = world_position(pixel, depth, size, frame.inv_view_proj);
@@ -326,6 +340,7 @@ bool block_is_flat(ivec2 origin, int size, out Surface mean) {
     float tolerance = 0.01 * distance(p0, frame.camera_pos.xyz);
     vec3 position_sum = vec3(0.0);
     vec3 normal_sum = vec3(0.0);
+    vec3 facet_sum = vec3(0.0);
     for (int y = 0; y < size; ++y) {
         for (int x = 0; x < size; ++x) {
             ivec2 sample_pixel = origin + ivec2(x, y);
@@ -341,10 +356,12 @@ bool block_is_flat(ivec2 origin, int size, out Surface mean) {
             }
             position_sum += s.position;
             normal_sum += s.normal;
+            facet_sum += s.facet_normal;
         }
     }
     mean.position = position_sum / float(size * size);
     mean.normal = normalize(normal_sum);
+    mean.facet_normal = normalize(facet_sum);
     return true;
 }
 
@@ -401,7 +418,7 @@ void main() {
     if (shadow_reflection && !whole_set) {
         for (uint j = 0u; j < frame.shadow_filter.z; ++j) {
             GpuLight light = light_record(lights, j);
-            if (!hidden_by_ground(light, s.position)) {
+            if (!hidden_by_ground(light, s.position) && !hidden_by_facet(light, s)) {
                 lobe_total += reflection_lobe(light.direction.xyz, r, s.normal, width)
                     * light_luminance(light);
             }

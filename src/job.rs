@@ -117,6 +117,9 @@ pub struct Overrides {
     /// Draw every triangle into the G-buffer (no geometry level of detail for meshes finer than their pixels)
     #[cfg_attr(feature = "cli", arg(long = "no-geometry-lod"))]
     pub no_geometry_lod: bool,
+    /// Let the smooth normal alone decide which lights a surface faces: no light hidden by the facet under a sample (the shadow maps' bias lets such light through on coarse meshes)
+    #[cfg_attr(feature = "cli", arg(long = "no-facet-shadows"))]
+    pub no_facet_shadows: bool,
     /// Keep every light the method places, also those of black regions (the paper's full grid).
     #[cfg_attr(feature = "cli", arg(long))]
     pub keep_dim_lights: bool,
@@ -218,6 +221,9 @@ impl Overrides {
         }
         if self.no_geometry_lod {
             r.geometry_lod = false;
+        }
+        if self.no_facet_shadows {
+            r.facet_shadows = false;
         }
         if self.keep_dim_lights {
             r.merge_dim_lights = false;
@@ -446,6 +452,7 @@ impl Job {
             ground: scene.ground_plane(),
             shadow_catcher: ground.enabled && ground.shadow_catcher,
             environment_reflection: scene.file.render.reflection,
+            facet_shadows: scene.file.render.facet_shadows,
             light_cap: self.lights.cap,
             shadow_resolution: settings.shadow_resolution,
             shadow_maps: settings.shadow_maps,

@@ -79,7 +79,8 @@ struct RenderArgs {
     #[arg(long, conflicts_with = "accumulate")]
     renderdoc_capture: bool,
     /// Write a G-buffer target or a shadow map instead of the shaded image (a .png): depth,
-    /// normal, base-colour, roughness-metallic, reflection, shadow-map:N or glow-level:N.
+    /// normal, facet-normal, base-colour, roughness-metallic, reflection, shadow-map:N,
+    /// glow-level:N or shadow-lookups.
     #[arg(long, value_name = "NAME", conflicts_with = "accumulate")]
     debug_view: Option<probelight::passes::debug_view::DebugView>,
     /// Write the mean of K still frames, each with a new sub-pixel jitter and light set

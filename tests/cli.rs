@@ -619,6 +619,7 @@ fn debug_views_render_each_target() {
     for view in [
         "depth",
         "normal",
+        "facet-normal",
         "base-colour",
         "roughness-metallic",
         "reflection",

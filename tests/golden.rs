@@ -110,7 +110,8 @@ fn batch_sizes_agree() {
 }
 
 /// The paper's G-buffer (four RGBA16F targets, fp16 positions) and the lean one (depth,
-/// octahedral normals) shade the same scene alike. Measured relMSE 6e-5; the bound keeps an
+/// octahedral normals) shade the same scene alike, the lean one without the facet normals the
+/// paper's has no room for (`--no-facet-shadows`). Measured relMSE 6e-5; the bound keeps an
 /// 8x margin.
 #[test]
 fn gbuffer_layouts_agree() {
@@ -118,6 +119,7 @@ fn gbuffer_layouts_agree() {
     let render = |layout: &str| {
         let overrides = Overrides {
             gbuffer: Some(layout.into()),
+            no_facet_shadows: true,
             ..Default::default()
         };
         render_job(&r, &job("spot_studio.toml", &overrides))

@@ -24,6 +24,18 @@ fn render(scene: &Path, overrides: &Overrides) -> Image {
     common::render_job(&r, &job)
 }
 
+/// The scene rendered with its shadows, and with `--no-shadows`.
+fn with_and_without_shadows(scene: &Path) -> (Image, Image) {
+    let unshadowed = Overrides {
+        no_shadows: true,
+        ..Default::default()
+    };
+    (
+        render(scene, &Overrides::default()),
+        render(scene, &unshadowed),
+    )
+}
+
 /// A flat caster lit by the studio map's 64 lights (many near the horizon) looks exactly the
 /// same with and without shadows: no light shadows the plane it lights. Without the bias
 /// (`--shadow-bias 0`) it does: the acne the bias is there for.
@@ -58,14 +70,7 @@ glow = false
             studio.display()
         ),
     );
-    let shadowed = render(&scene, &Overrides::default());
-    let unshadowed = render(
-        &scene,
-        &Overrides {
-            no_shadows: true,
-            ..Default::default()
-        },
-    );
+    let (shadowed, unshadowed) = with_and_without_shadows(&scene);
     let tol = common::Tolerance {
         abs: 1e-4,
         rel: 2e-3,
@@ -165,17 +170,13 @@ glow = false
 "#
         ),
     );
-    let shadowed = render(&scene, &Overrides::default());
-    let unshadowed = render(
-        &scene,
-        &Overrides {
-            no_shadows: true,
-            ..Default::default()
-        },
-    );
+    let (shadowed, unshadowed) = with_and_without_shadows(&scene);
     let job = Job::prepare(Some(&scene), &Overrides::default()).unwrap();
 
-    // The sphere's own pixels: identical with and without shadows.
+    // The sphere's own pixels: identical with and without shadows, but for the band along the
+    // terminator where a triangle (of 2.8 degrees) faces away from the light that the smooth
+    // normal still faces (`a_coarse_mesh_hides_the_lights_behind_its_facets`).
+    let center = Vec3::new(0.0, radius, 0.0);
     let sphere_pixels: Vec<usize> = (0..shadowed.rgb.len())
         .filter(|&i| {
             let (x, y) = (
@@ -183,9 +184,11 @@ glow = false
                 (i / width as usize) as f32 + 0.5,
             );
             let (origin, ray) = job.scene.camera.pixel_ray(x, y, width, height);
-            let to_center = Vec3::new(0.0, radius, 0.0) - origin;
+            let to_center = center - origin;
             let t = to_center.dot(ray);
-            (to_center - ray * t).length() < radius * 0.97
+            let off_axis = (to_center - ray * t).length();
+            let hit = origin + ray * (t - (radius * radius - off_axis * off_axis).max(0.0).sqrt());
+            off_axis < radius * 0.97 && ((hit - center) / radius).dot(light).abs() > 0.06
         })
         .collect();
     assert!(
@@ -233,6 +236,121 @@ glow = false
         v > 0.9 * lit,
         "ground at z = {:.3} (just outside the shadow) has {v}, open ground {lit}",
         tangent + margin
+    );
+}
+
+/// The nearest triangle of (`positions`, `indices`) that the ray from `origin` along `ray`
+/// meets: its facet normal, its smoothly interpolated normal and the smallest barycentric
+/// coordinate of the hit (how near an edge it is). Moeller and Trumbore's test.
+fn trace_mesh(
+    (positions, normals, indices): &common::SphereMesh,
+    origin: Vec3,
+    ray: Vec3,
+) -> Option<(Vec3, Vec3, f32)> {
+    let mut nearest: Option<(f32, Vec3, Vec3, f32)> = None;
+    for t in indices.chunks(3) {
+        let [a, b, c] = [0, 1, 2].map(|k| Vec3::from(positions[t[k] as usize]));
+        let (e1, e2) = (b - a, c - a);
+        let p = ray.cross(e2);
+        let det = e1.dot(p);
+        if det.abs() < 1e-12 {
+            continue;
+        }
+        let s = origin - a;
+        let u = s.dot(p) / det;
+        let q = s.cross(e1);
+        let v = ray.dot(q) / det;
+        let d = e2.dot(q) / det;
+        if u < 0.0 || v < 0.0 || u + v > 1.0 || d <= 0.0 || nearest.is_some_and(|n| n.0 <= d) {
+            continue;
+        }
+        let [na, nb, nc] = [0, 1, 2].map(|k| Vec3::from(normals[t[k] as usize]));
+        let smooth = (na * (1.0 - u - v) + nb * u + nc * v).normalize();
+        let facet = e1.cross(e2).normalize();
+        let facet = if facet.dot(ray) > 0.0 { -facet } else { facet };
+        nearest = Some((d, facet, smooth, u.min(v).min(1.0 - u - v)));
+    }
+    nearest.map(|(_, facet, smooth, edge)| (facet, smooth, edge))
+}
+
+/// A coarse sphere (6 x 12 quads) with smooth normals under one light: where the smooth normal
+/// faces the light but the triangle under the pixel does not, a ray toward the light enters
+/// the mesh at once (what a ray tracer finds, and the references show on the spot's coarse
+/// mesh), so with shadows the pixel is dark; where the triangle faces the light, shadows
+/// change nothing (the sphere is convex). The shadow maps alone, through their bias, left the
+/// first lit (`light_batch.frag`, `hidden_by_facet`).
+#[test]
+fn a_coarse_mesh_hides_the_lights_behind_its_facets() {
+    let dir = common::temp_dir("shadows-facets");
+    let sphere = common::sphere_mesh(0.5, [0.0; 3], 6, 12);
+    common::write_gltf(&dir.join("sphere.gltf"), &sphere.0, &sphere.1, &sphere.2);
+    // From the right and a little behind: the terminator crosses the sphere's visible half.
+    let light = Vec3::new(1.0, 0.3, -0.4).normalize();
+    write_sun_map(&dir.join("sun.exr"), light);
+    let size = 96u32;
+    let scene = common::write_scene(
+        &dir,
+        &format!(
+            r#"
+[environment]
+path = "sun.exr"
+[camera]
+position = [0.0, 0.0, 2.2]
+target = [0.0, 0.0, 0.0]
+fov_y_deg = 35.0
+[[object]]
+path = "sphere.gltf"
+[object.material]
+specular = 0.0
+[ground]
+enabled = false
+[render]
+width = {size}
+height = {size}
+lights = 16
+glow = false
+"#
+        ),
+    );
+    let (shadowed, unshadowed) = with_and_without_shadows(&scene);
+    let job = Job::prepare(Some(&scene), &Overrides::default()).unwrap();
+    let luminance = |image: &Image, i: usize| probelight::env::luminance(image.rgb[i]);
+    let (mut behind, mut behind_dark, mut facing, mut facing_same) = (0, 0, 0, 0);
+    for i in 0..(size * size) as usize {
+        let (x, y) = (
+            (i % size as usize) as f32 + 0.5,
+            (i / size as usize) as f32 + 0.5,
+        );
+        let (origin, ray) = job.scene.camera.pixel_ray(x, y, size, size);
+        // Pixels near a triangle's edge may see its neighbour in the G-buffer.
+        let Some((facet, smooth, edge)) = trace_mesh(&sphere, origin, ray) else {
+            continue;
+        };
+        if edge < 0.03 || smooth.dot(light) < 0.1 {
+            continue;
+        }
+        let (lit, unlit) = (luminance(&shadowed, i), luminance(&unshadowed, i));
+        if facet.dot(light) < -0.02 {
+            behind += 1;
+            behind_dark += usize::from(lit < 0.02 * unlit);
+        } else if facet.dot(light) > 0.02 {
+            facing += 1;
+            facing_same += usize::from((lit - unlit).abs() <= 0.01 * unlit);
+        }
+    }
+    eprintln!(
+        "light behind the facet: {behind_dark} of {behind} pixels dark; facing it: \
+         {facing_same} of {facing} as without shadows"
+    );
+    // Measured: 67 of 67 and 551 of 551; with the shadow maps alone (the shaders before) 0 of 67.
+    assert!(
+        behind > 50,
+        "only {behind} pixels have their light behind their facet"
+    );
+    assert_eq!(behind_dark, behind, "pixels lit through their own facet");
+    assert!(
+        facing_same * 100 >= facing * 99,
+        "{facing_same} of {facing} facing pixels unchanged"
     );
 }
 

@@ -28,6 +28,9 @@ vec3 fresnel_schlick(vec3 f0, float v_dot_h) {
 struct Surface {
     vec3 position;
     vec3 normal;
+    // The plane of the triangle under the sample (the shading normal where the G-buffer keeps
+    // none): a light behind it is hidden by the surface itself.
+    vec3 facet_normal;
     vec3 base_color;
     float roughness;
     float metallic;

@@ -5,7 +5,8 @@ struct FrameData {
     vec4 camera_pos;      // xyz
     vec4 ground;          // x = height, y = 1 when the ground is enabled, z = half its side
     uvec4 shadow_filter;  // x = PCF radius in texels, y = 1: pre-filtered moments, z = lights in all
-    vec4 shadow;          // x = normal offset in shadow texels, y = shadow map resolution
+    vec4 shadow;          // x = normal offset in shadow texels, y = shadow map resolution,
+                          // z = 1: a light behind the facet under a sample is hidden from it
     vec4 catcher;         // rgb: unshadowed irradiance of an upward surface, sum E_i max(0, l_i.y)
     vec4 reflection;      // x = angular spacing of the lights (rad), y = environment mip levels,
                           // z = environment map height (texels), w = 1 with the environment

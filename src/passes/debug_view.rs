@@ -21,6 +21,9 @@ use crate::vk::RecordCtx;
 pub enum DebugView {
     Depth,
     Normal,
+    /// The plane of the triangle under each sample (the lean layout's fourth target; the
+    /// paper layout shows its shading normal).
+    FacetNormal,
     BaseColour,
     RoughnessMetallic,
     Reflection,
@@ -35,9 +38,10 @@ pub enum DebugView {
 
 impl DebugView {
     /// The G-buffer views (the shadow map's takes an index).
-    pub const GBUFFER: [DebugView; 5] = [
+    pub const GBUFFER: [DebugView; 6] = [
         DebugView::Depth,
         DebugView::Normal,
+        DebugView::FacetNormal,
         DebugView::BaseColour,
         DebugView::RoughnessMetallic,
         DebugView::Reflection,
@@ -54,6 +58,7 @@ impl DebugView {
             DebugView::ShadowMap(_) => 5,
             DebugView::GlowLevel(_) => 6,
             DebugView::ShadowLookups => 7,
+            DebugView::FacetNormal => 8,
         }
     }
 }
@@ -64,6 +69,7 @@ impl fmt::Display for DebugView {
         match self {
             DebugView::Depth => f.write_str("depth"),
             DebugView::Normal => f.write_str("normal"),
+            DebugView::FacetNormal => f.write_str("facet-normal"),
             DebugView::BaseColour => f.write_str("base-colour"),
             DebugView::RoughnessMetallic => f.write_str("roughness-metallic"),
             DebugView::Reflection => f.write_str("reflection"),
@@ -97,7 +103,7 @@ impl FromStr for DebugView {
             .chain([DebugView::ShadowLookups])
             .find(|v| v.to_string() == name)
             .ok_or_else(|| {
-                format!("unknown debug view '{name}' (expected depth, normal, base-colour, roughness-metallic, reflection, shadow-map:N, glow-level:N or shadow-lookups)")
+                format!("unknown debug view '{name}' (expected depth, normal, facet-normal, base-colour, roughness-metallic, reflection, shadow-map:N, glow-level:N or shadow-lookups)")
             })
     }
 }
@@ -166,6 +172,7 @@ impl DebugViewPass {
             Some(tiles) => pass.sample(&tiles.lookups, nearest),
             None => pass.texture(bindings.fallback_tile_masks, nearest),
         };
+        pass.sample(&gbuffer.fourth, nearest);
         let ldr = pass.color(ldr, LoadOp::DontCare);
         let constants = ViewConstants {
             mode: view.mode(),

@@ -2,7 +2,8 @@
 //! of two layouts ([`GBufferLayout`]). Both keep a 32-bit depth buffer (the lighting passes
 //! depth-test against it to skip background pixels) and the paper's fourth "environment"
 //! target: the environment's reflection in glossy surfaces (RGBA16F), added once by the
-//! environment pass.
+//! environment pass. The lean layout also keeps each sample's facet normal, the plane of the
+//! triangle under it (the light batch's self-shadowing of coarse meshes, `light_batch.frag`).
 
 use anyhow::Result;
 use ash::vk;
@@ -20,11 +21,13 @@ use crate::vk::RecordCtx;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum GBufferLayout {
     /// The paper's outlook: depth instead of positions, an octahedral normal, 8 bits where
-    /// they suffice. Base colour + metallic (RGBA8), normal + roughness + specular (RGBA16F).
+    /// they suffice. Base colour + metallic (RGBA8), normal + roughness + specular (RGBA16F),
+    /// and the octahedral facet normal (RG16F).
     #[default]
     Lean,
     /// The paper's four RGBA16F targets: colour + reflectivity, normal + glossiness,
-    /// environment, position (+ specular weight).
+    /// environment, position (+ specular weight). No facet normal: the shading normal stands
+    /// for it.
     Paper,
 }
 
@@ -57,6 +60,7 @@ impl GBufferLayout {
                 formats::ALBEDO_METALLIC,
                 formats::NORMAL_ROUGHNESS,
                 formats::REFLECTION,
+                formats::FACET_NORMAL,
             ],
             GBufferLayout::Paper => &[formats::PAPER; 4],
         }
@@ -72,8 +76,9 @@ pub struct GBuffer {
     /// Lean: octahedral normal, roughness, specular. Paper: normal, glossiness.
     pub normal_roughness: ImageHandle,
     pub reflection: ImageHandle,
-    /// Paper layout only: world position and specular weight.
-    pub position: Option<ImageHandle>,
+    /// Paper: world position and specular weight. Lean: the octahedral normal of the
+    /// triangle under each sample (its facet normal).
+    pub fourth: ImageHandle,
 }
 
 #[derive(Clone, Copy)]
@@ -134,8 +139,11 @@ impl GBufferPass {
         let albedo = image(graph, "albedo_metallic", color_formats[0]);
         let normal = image(graph, "normal_roughness", color_formats[1]);
         let reflection = image(graph, "reflection", color_formats[2]);
-        let position =
-            (layout == GBufferLayout::Paper).then(|| image(graph, "position", color_formats[3]));
+        let fourth_name = match layout {
+            GBufferLayout::Paper => "position",
+            GBufferLayout::Lean => "facet_normal",
+        };
+        let fourth = image(graph, fourth_name, color_formats[3]);
 
         let mut pass = BoundPass::graphics(graph, "gbuffer");
         pass.uniform(bindings.frame);
@@ -145,7 +153,7 @@ impl GBufferPass {
         let albedo_metallic = pass.color(albedo, clear);
         let normal_roughness = pass.color(normal, clear);
         let reflection = pass.color(reflection, clear);
-        let position = position.map(|p| pass.color(p, clear));
+        let fourth = pass.color(fourth, clear);
         let depth = pass.depth(depth, LoadOp::Clear(ClearValue::Depth(1.0)));
         let pipeline = match layout {
             GBufferLayout::Lean => self.lean,
@@ -191,7 +199,7 @@ impl GBufferPass {
             albedo_metallic,
             normal_roughness,
             reflection,
-            position,
+            fourth,
         }
     }
 }

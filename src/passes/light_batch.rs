@@ -196,9 +196,8 @@ impl LightBatchPass {
         bind_shadow_maps(&mut pass, maps, shadow)
             .texel_buffer(bindings.lights)
             .texture(bindings.environment, bindings.samplers.linear)
-            // The lean layout has no position target; binding 7 then gets the depth image,
-            // which the shader (PAPER_LAYOUT = false) never reads.
-            .sample(gbuffer.position.as_ref().unwrap_or(&gbuffer.depth), nearest)
+            // The paper's positions or the lean layout's facet normals.
+            .sample(&gbuffer.fourth, nearest)
             .texel_buffer(bindings.shadow_maps);
         bind_shadow_maps(&mut pass, maps, nearest);
         // Binding 10, read only with --shadow-filter moments; otherwise the depths stand in.

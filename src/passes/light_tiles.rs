@@ -127,9 +127,9 @@ impl LightTilesPass {
         pass.uniform(bindings.frame)
             .sample(&gbuffer.depth, nearest)
             .sample(&gbuffer.normal_roughness, nearest)
-            // The lean layout has no position target; the shader (PAPER_LAYOUT = false) never
-            // reads binding 3 then.
-            .sample(gbuffer.position.as_ref().unwrap_or(&gbuffer.depth), nearest)
+            // The paper's positions; the shader (PAPER_LAYOUT = false) never reads the lean
+            // layout's facet normals there.
+            .sample(&gbuffer.fourth, nearest)
             .texel_buffer(bindings.lights)
             .texel_buffer(bindings.shadow_maps);
         // Every tile is written.

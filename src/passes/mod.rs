@@ -91,6 +91,8 @@ pub mod formats {
     pub const ALBEDO_METALLIC: vk::Format = vk::Format::R8G8B8A8_UNORM;
     pub const NORMAL_ROUGHNESS: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
     pub const REFLECTION: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
+    /// The lean layout's octahedral facet normal (the plane of the triangle under a sample).
+    pub const FACET_NORMAL: vk::Format = vk::Format::R16G16_SFLOAT;
     /// Every target of the paper's G-buffer layout.
     pub const PAPER: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
     pub const LDR: vk::Format = vk::Format::R8G8B8A8_SRGB;

@@ -71,6 +71,8 @@ pub struct SceneInputs<'a> {
     pub shadow_catcher: bool,
     /// Glossy lobes narrower than the lights' spacing reflect the prefiltered environment.
     pub environment_reflection: bool,
+    /// A light behind the facet under a sample is hidden from it (`render.facet_shadows`).
+    pub facet_shadows: bool,
     /// The directions the lights were spread over (`LightSet::cap`): their spacing, and with
     /// a ground what the objects' reflections can see.
     pub light_cap: PolarCap,
@@ -314,7 +316,7 @@ impl SceneGpu {
             shadow: [
                 NORMAL_OFFSET_TEXELS * inputs.shadow_bias,
                 inputs.shadow_resolution as f32,
-                0.0,
+                if inputs.facet_shadows { 1.0 } else { 0.0 },
                 0.0,
             ],
             catcher: upward_irradiance(&self.lights),

@@ -232,6 +232,11 @@ pub struct RenderDesc {
     /// than its pixels as a simplified copy whose surface stays within 0.1 of a sample.
     /// Default true; false draws every triangle, as the paper did.
     pub geometry_lod: bool,
+    /// With shadows, a light behind the plane of the triangle under a sample is hidden from
+    /// it, whatever the smooth normal says (a ray toward it enters the mesh at once).
+    /// Default true; false leaves that to the shadow maps, whose bias lets such light
+    /// through. The paper's G-buffer layout has no facet normals: false there in effect.
+    pub facet_shadows: bool,
     /// Supersampling factor per axis (1 = off). Default 1; in [1, 16], and
     /// `width * ssaa` and `height * ssaa` at most 16384.
     pub ssaa: u32,
@@ -284,6 +289,7 @@ impl Default for RenderDesc {
             shadow_lod: true,
             shadow_culling: true,
             geometry_lod: true,
+            facet_shadows: true,
             ssaa: 1,
             ssaa_shading: "edges".to_owned(),
             shadow_filter: "pcf".to_owned(),

@@ -1,6 +1,6 @@
 //! The overlay's controls applied to the window: each change invalidates only what depends on
-//! it. A new light placement, shadow-map size, count, filter or bias, or the reflection switch
-//! re-uploads the lights (their shadow maps are then re-rendered); anything else the shaded
+//! it. A new light placement, shadow-map size, count, filter or bias, or the reflection or
+//! facet-shadow switch re-uploads the lights (their shadow maps are then re-rendered); anything else the shaded
 //! image depends on restarts the still view's mean; exposure, glow and the vignette only
 //! post-process the kept image.
 
@@ -84,6 +84,7 @@ impl App {
             ssaa_edges_only: s.ssaa_shading == SsaaShading::Edges,
             gbuffer: s.gbuffer,
             reflection: render.reflection,
+            facet_shadows: render.facet_shadows,
             exposure: s.exposure,
             auto_exposure: s.auto_exposure,
             glow: s.glow.is_some(),
@@ -139,6 +140,7 @@ impl App {
         };
         s.gbuffer = new.gbuffer;
         self.job.scene.file.render.reflection = new.reflection;
+        self.job.scene.file.render.facet_shadows = new.facet_shadows;
         self.job.scene.file.render.shadow_lod = new.shadow_lod;
         self.job.scene.file.render.shadow_bias = new.shadow_bias;
         s.exposure = new.exposure;
@@ -184,7 +186,9 @@ impl Invalidated {
                 c.shadow_moments,
                 // The depth bias and the normal offset are part of the maps.
                 c.shadow_bias,
+                // The frame data, uploaded with the lights, carries these two switches.
                 c.reflection,
+                c.facet_shadows,
             )
         };
         // Everything but exposure, glow, the vignette, the debug view (which leaves the mean
@@ -232,6 +236,7 @@ mod tests {
             ssaa_edges_only: true,
             gbuffer: GBufferLayout::Lean,
             reflection: true,
+            facet_shadows: true,
             exposure: 1.0,
             auto_exposure: false,
             glow: true,
@@ -275,6 +280,7 @@ mod tests {
         check(|c| c.shadow_resolution = 512, true, true);
         check(|c| c.shadow_maps = 8, true, true);
         check(|c| c.reflection = false, true, true);
+        check(|c| c.facet_shadows = false, true, true);
         check(|c| c.shadows = false, false, true);
         check(|c| c.ssaa = 2, false, true);
         check(|c| c.gbuffer = GBufferLayout::Paper, false, true);

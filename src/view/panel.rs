@@ -35,6 +35,9 @@ pub struct Controls {
     pub shadow_culling: bool,
     /// Simplified copies of meshes finer than their pixels (`--no-geometry-lod` switches it off).
     pub geometry_lod: bool,
+    /// Lights behind the facet under a sample hidden from it (`--no-facet-shadows` switches
+    /// it off).
+    pub facet_shadows: bool,
     /// Scale of the shadow bias (`--shadow-bias`; 0 shows acne).
     pub shadow_bias: f32,
     pub batch: u32,
@@ -305,10 +308,11 @@ fn debug_view_control(ui: &mut Ui, view: &mut Option<DebugView>, readout: &Reado
 }
 
 /// The views the window offers, in the order V steps through them.
-pub const VIEWS: [Option<DebugView>; 9] = [
+pub const VIEWS: [Option<DebugView>; 10] = [
     None,
     Some(DebugView::Depth),
     Some(DebugView::Normal),
+    Some(DebugView::FacetNormal),
     Some(DebugView::BaseColour),
     Some(DebugView::RoughnessMetallic),
     Some(DebugView::Reflection),
@@ -387,6 +391,7 @@ fn shading_controls(ui: &mut Ui, c: &mut Controls) {
             }
         });
     ui.checkbox(&mut c.reflection, "environment reflection");
+    ui.checkbox(&mut c.facet_shadows, "facets hide the lights behind them");
     ui.add(
         egui::Slider::new(&mut c.accumulate, 1..=1024)
             .logarithmic(true)

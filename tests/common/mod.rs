@@ -220,8 +220,10 @@ pub fn write_sphere_under_white_map(dir: &Path, radius: f32, center_y: f32) {
         .expect("white.exr");
 }
 
-/// Writes a UV sphere of `radius` at `center` as a self-contained `.gltf` (base64 buffer).
-pub fn write_sphere_gltf(path: &Path, radius: f32, center: [f32; 3], rings: u32, segments: u32) {
+/// A UV sphere of `radius` at `center` with `rings` x `segments` quads: positions, smooth
+/// (analytic) normals and triangle indices.
+pub type SphereMesh = (Vec<[f32; 3]>, Vec<[f32; 3]>, Vec<u32>);
+pub fn sphere_mesh(radius: f32, center: [f32; 3], rings: u32, segments: u32) -> SphereMesh {
     let mut positions = Vec::new();
     let mut normals = Vec::new();
     for r in 0..=rings {
@@ -249,6 +251,12 @@ pub fn write_sphere_gltf(path: &Path, radius: f32, center: [f32; 3], rings: u32,
             indices.extend_from_slice(&[a, a + 1, b, b, a + 1, b + 1]);
         }
     }
+    (positions, normals, indices)
+}
+
+/// Writes a UV sphere of `radius` at `center` as a self-contained `.gltf` (base64 buffer).
+pub fn write_sphere_gltf(path: &Path, radius: f32, center: [f32; 3], rings: u32, segments: u32) {
+    let (positions, normals, indices) = sphere_mesh(radius, center, rings, segments);
     write_gltf(path, &positions, &normals, &indices);
 }
 

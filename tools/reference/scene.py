@@ -95,6 +95,7 @@ _TABLE_KEYS = {
         "shadow_lod",
         "shadow_culling",
         "geometry_lod",
+        "facet_shadows",
         "ssaa_shading",
         "shadow_filter",
         "shadow_bias",
