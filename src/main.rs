@@ -167,9 +167,7 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            // One line: the causes joined, the outermost first.
-            let chain: Vec<String> = e.chain().map(|c| c.to_string()).collect();
-            eprintln!("probelight: {}", chain.join(": "));
+            eprintln!("probelight: {}", probelight::error_line(&e));
             ExitCode::FAILURE
         }
     }

@@ -46,6 +46,13 @@ fn fails(args: &[&str], names: &str, out: &Path) -> String {
         lines[0].contains(names),
         "{args:?}: the error does not name '{names}': {stderr}"
     );
+    // A cause printed inside its outer message is not printed again after it.
+    let parts: Vec<_> = lines[0].split(": ").collect();
+    assert!(
+        parts.windows(2).all(|w| w[0] != w[1]),
+        "{args:?}: the error repeats a cause: {}",
+        lines[0]
+    );
     assert!(
         !out.exists(),
         "{args:?} left an output file {}",

@@ -192,7 +192,7 @@ pub fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
         match load_reference(scene) {
             Ok(reference) => references.push(reference),
             // The maps and most models live in ../shared/assets, which may be absent.
-            Err(e) => log::warn!("skipping {}: {e:#}", scene.display()),
+            Err(e) => log::warn!("skipping {}: {}", scene.display(), crate::error_line(&e)),
         }
     }
     if references.is_empty() {
