@@ -46,7 +46,7 @@ vec2 octahedral_encode(vec3 n) {
 // interpolated position lie in its plane (a quad's helper fragments interpolate the same
 // triangle). A smooth normal turns the shading past a coarse mesh's facets; a ray toward a light
 // behind the facet enters the surface at once, which a ray tracer finds and the shadow maps'
-// bias hides (`light_batch.frag`, `shade_run`).
+// bias hides (`light_batch.frag: hidden_by_facet`).
 vec3 facet_normal(vec3 p, vec3 v, vec3 n) {
     vec3 f = cross(dFdxFine(p), dFdyFine(p));
     float len = length(f);

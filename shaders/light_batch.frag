@@ -274,11 +274,11 @@ uvec2 run_in_batch(uint map, uint end) {
 }
 
 // Whether the surface hides a light from itself: with shadows (and `render.facet_shadows`), a
-// light behind the plane of the triangle under the sample, whatever the smooth normal says (a ray toward it enters the mesh
-// at once; the shadow maps' bias, a few texels, lets it through). Measured (relMSE on the
-// studio's coarse spot at SSAA 1 / 2 / 4, 64 / 64 / 256 lights): 0.01292 -> 0.01270, 0.00751 ->
-// 0.00706, 0.00438 -> 0.00369; the other references within 1% or better. A cut softened over
-// the light's spread measured the same.
+// light behind the plane of the triangle under the sample, whatever the smooth normal says (a
+// ray toward it enters the mesh at once; the shadow maps' bias, a few texels, lets it
+// through). Measured (relMSE on the studio's coarse spot, 64 lights at SSAA 1 and 2, 256 at
+// SSAA 2): 0.01292 -> 0.01270, 0.00751 -> 0.00689, 0.00660 -> 0.00591; the other references
+// within 0.6% or better. A cut softened over the light's spread measured the same.
 bool hidden_by_facet(GpuLight light, Surface s) {
     return SHADOWS && frame.shadow.z > 0.5 && dot(s.facet_normal, light.direction.xyz) <= 0.0;
 }

@@ -1,8 +1,8 @@
 //! The overlay's controls applied to the window: each change invalidates only what depends on
 //! it. A new light placement, shadow-map size, count, filter or bias, or the reflection or
-//! facet-shadow switch re-uploads the lights (their shadow maps are then re-rendered); anything else the shaded
-//! image depends on restarts the still view's mean; exposure, glow and the vignette only
-//! post-process the kept image.
+//! facet-shadow switch re-uploads the lights (their shadow maps are then re-rendered); anything
+//! else the shaded image depends on restarts the still view's mean; exposure, glow and the
+//! vignette only post-process the kept image.
 
 use anyhow::Result;
 
