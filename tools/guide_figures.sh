@@ -57,7 +57,7 @@ for map in 0 5; do
 done
 
 step "4 the G-buffer"
-for target in depth normal base-colour roughness-metallic reflection; do
+for target in depth normal facet-normal base-colour roughness-metallic reflection; do
   render --debug-view "$target" --out "$out/04-gbuffer-$target.png"
 done
 
