@@ -219,7 +219,7 @@ pub fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
                     Ok(row) => rows.push(row),
                     Err(e) => {
                         let what = format!("{}: {}, {n} lights", reference.name, setting.label());
-                        bar.suspend(|| log::warn!("left out {what}: {e:#}"));
+                        bar.suspend(|| log::warn!("left out {what}: {}", crate::error_line(&e)));
                         left_out.push(what);
                     }
                 }

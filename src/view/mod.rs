@@ -91,7 +91,7 @@ pub fn run(args: &ViewArgs, mut context: ContextOptions) -> Result<()> {
     app.shader_watcher = match ShaderWatcher::start(event_loop.create_proxy()) {
         Some(Ok(watcher)) => Some(watcher),
         Some(Err(e)) => {
-            log::warn!("{e:#}; shader edits need a restart");
+            log::warn!("{}; shader edits need a restart", crate::error_line(&e));
             None
         }
         None => None,
@@ -434,7 +434,7 @@ impl App {
             unsafe { ctx.device.device_wait_idle()? };
             match capture.write(ctx, Path::new(".")) {
                 Ok(png) => log::info!("screenshot: {} (and .exr)", png.display()),
-                Err(e) => log::error!("screenshot: {e:#}"),
+                Err(e) => log::error!("screenshot: {}", crate::error_line(&e)),
             }
         }
         let ms = started.elapsed().as_secs_f64() * 1e3;

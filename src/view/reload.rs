@@ -65,8 +65,9 @@ impl App {
                 self.load_error = None;
             }
             Err(e) => {
-                log::error!("{e:#} (the view keeps its scene)");
-                self.load_error = Some(format!("{e:#}"));
+                let message = crate::error_line(&e);
+                log::error!("{message} (the view keeps its scene)");
+                self.load_error = Some(message);
             }
         }
         self.request_redraw();

@@ -105,8 +105,9 @@ impl App {
                 }
             }
             Err(e) => {
-                log::error!("shader reload: {e:#} (the last good pipelines keep running)");
-                self.shader_error = Some(format!("{e:#}"));
+                let message = crate::error_line(&e);
+                log::error!("shader reload: {message} (the last good pipelines keep running)");
+                self.shader_error = Some(message);
             }
         }
     }
