@@ -22,7 +22,7 @@ void main() {
     } else {
         vec4 far_point = frame.inv_view_proj * vec4(in_uv * 2.0 - 1.0, 1.0, 1.0);
         vec3 dir = normalize(far_point.xyz / far_point.w - frame.camera_pos.xyz);
-        radiance = textureLod(environment, latlong_uv(dir), 0.0).rgb;
+        radiance = sample_finest(environment, latlong_uv(dir)).rgb;
     }
     out_radiance = vec4(min(finite_or_zero(radiance), vec3(HDR_MAX)), 0.0);
 }

@@ -13,6 +13,6 @@ layout(location = 0) out vec4 out_radiance;
 void main() {
     vec3 f = sanitize_hdr(texelFetch(fine, ivec2(gl_FragCoord.xy), 0).rgb);
     vec2 uv = gl_FragCoord.xy / vec2(textureSize(fine, 0));
-    vec3 c = textureLod(coarse, uv, 0.0).rgb;
+    vec3 c = texture(coarse, uv).rgb;  // the sampler clamps the level to 0
     out_radiance = vec4(mix(f, c, combine.coarse_weight), 0.0);
 }

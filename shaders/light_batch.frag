@@ -84,10 +84,12 @@ float filtered_visibility(GpuShadowMap m, vec2 uv, float layer, float reference)
         float blocker_depth = 0.0;
         // Four taps at the corners of the search square, 0.7 of the way out: against the 3x3
         // grid the light batches took 0.55-0.8x the time on the references at relMSE
-        // +0.2..0.6% (most pixels are lit, and the search is all they pay per map).
+        // +0.2..0.6% (most pixels are lit, and the search is all they pay per map). Plain
+        // texture(): the sampler clamps the level to 0, and textureLod(..., 0.0) instead cost
+        // the light batch 1.15x the time on llvmpipe (`sample_finest` in common.glsl).
         for (int y = -1; y <= 1; y += 2) {
             for (int x = -1; x <= 1; x += 2) {
-                float d = textureLod(shadow_depths, vec3(uv + vec2(x, y) * BLOCKER_SEARCH_REACH * search * texel, layer), 0.0).r;
+                float d = texture(shadow_depths, vec3(uv + vec2(x, y) * BLOCKER_SEARCH_REACH * search * texel, layer)).r;
                 if (d < reference) {
                     blockers += 1.0;
                     blocker_depth += d;
@@ -120,7 +122,7 @@ const float MOMENT_BLEED_CUT = 0.4;
 float moment_visibility(GpuShadowMap m, vec2 uv, float layer, float reference) {
     // Bilinear taps stay within the corner the moments were filtered in.
     uv = min(uv, vec2(m.params.w - 0.5 / frame.shadow.y));
-    vec2 moments = textureLod(shadow_moments, vec3(uv, layer), 0.0).rg;
+    vec2 moments = texture(shadow_moments, vec3(uv, layer)).rg;
     if (reference <= moments.x) {
         return 1.0;
     }
@@ -503,7 +505,7 @@ void main() {
         sum -= reflection_at(pixel, block) * taken;
     }
     if (catcher) {
-        vec3 behind = textureLod(environment, latlong_uv(-v), 0.0).rgb;
+        vec3 behind = sample_finest(environment, latlong_uv(-v)).rgb;
         vec3 unshadowed = frame.catcher.rgb;
         bool first_batch = batch.first == 0u;
         vec3 ratio = mix(sum / max(unshadowed, vec3(1e-30)), vec3(first_batch ? 1.0 : 0.0),

@@ -9,6 +9,18 @@ vec2 latlong_uv(vec3 d) {
     return vec2(u, v);
 }
 
+// The finest level of a mipmapped texture, filtered: textureLod(t, uv, 0.0) by zero
+// gradients. Both pick level 0 with the magnification filter, but llvmpipe (Mesa 22.3) takes an
+// explicit level as a value per pixel and samples each pixel of a SIMD group on its own. (A
+// texture whose sampler clamps the level to 0, every sampler but `linear` in
+// `renderer/mod.rs`, is read with plain texture(), which llvmpipe samples fastest.) Measured
+// (`tools/ab_view.sh 3`, the default scene's window): the light batch took 0.95x the time with
+// the shadow catcher's environment read this way (it runs for every pixel, as a branch does
+// there).
+vec4 sample_finest(sampler2D t, vec2 uv) {
+    return textureGrad(t, uv, vec2(0.0), vec2(0.0));
+}
+
 // Largest finite value the fp16 HDR targets can hold; shading results are clamped to it so an
 // extreme light never writes +Inf (which a later blur would spread).
 const float HDR_MAX = 65000.0;
