@@ -19,6 +19,12 @@ layout(constant_id = 3) const bool MOMENTS = false;
 // false (`--no-shadow-culling`) looks every map up at every pixel.
 layout(constant_id = 4) const bool CULLED = true;
 layout(constant_id = 1) const bool PAPER_LAYOUT = false;
+// With shadows: whether a surface of the scene takes part of its specular lobe from the
+// environment reflection, which the batch then shadows (`FrameBindings::reflection_shadows`).
+// Where none does, the mirror march and the lights' lobes are not in the pipeline at all:
+// llvmpipe runs a branch's code for every pixel of a group whichever way it goes, and on the
+// default scene they cost the light batch a sixth of its time for nothing.
+layout(constant_id = 5) const bool REFLECTION_SHADOWS = true;
 // Which fragments shade. Edge-aware supersampling splits a batch into two passes: EDGE_SAMPLES
 // at the supersampled size shades the samples of pixels that span a silhouette, crease or
 // material edge; FLAT_PIXELS at the output size shades every other pixel once, at the mean of
@@ -409,7 +415,7 @@ void main() {
     // its mirror direction which share of it the scene hides (their shadow maps); each batch
     // takes its lights' part of that share away again. Normalised over all lights, so the
     // batches add up.
-    bool shadow_reflection = SHADOWS && !catcher && s.light_specular < 1.0;
+    bool shadow_reflection = REFLECTION_SHADOWS && SHADOWS && !catcher && s.light_specular < 1.0;
     vec3 r = reflect(-v, s.normal);
     float width = max(2.0 * s.roughness * s.roughness, frame.reflection.x);
     float lobe_total = 0.0;

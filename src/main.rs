@@ -257,11 +257,15 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
             frame
         }
     };
-    // The trace's CPU track starts with loading the scene and extracting its lights.
-    frame
-        .timings
-        .cpu_scopes
-        .insert(0, scope("scene, map and lights", preparing, prepared));
+    // The trace's CPU track starts with loading the scene and extracting its lights, then
+    // opening the device and building every pipeline.
+    frame.timings.cpu_scopes.splice(
+        0..0,
+        [
+            scope("scene, map and lights", preparing, prepared),
+            scope("device and pipelines", prepared, uploading),
+        ],
+    );
     renderer.ctx.check_validation()?;
     match output {
         Output::Hdr => write_hdr_exr(&args.out, frame.width, frame.height, &frame.hdr_rgb)?,

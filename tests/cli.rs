@@ -149,6 +149,7 @@ fn render_writes_its_trace_dot_and_json() {
         .collect();
     for phase in [
         "scene, map and lights",
+        "device and pipelines",
         "upload",
         "declare",
         "compile",

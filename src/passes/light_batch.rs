@@ -94,28 +94,62 @@ impl Lookup {
     }
 }
 
-/// One pipeline per (samples) x (lookup) x (G-buffer layout), from specialization constants.
-#[derive(Clone, Copy)]
-pub struct LightBatchPass {
-    variants: [Pipeline; 30],
+/// What a light-batch pipeline is specialised for (the specialization constants of
+/// `light_batch.frag`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Variant {
+    samples: Samples,
+    lookup: Lookup,
+    layout: GBufferLayout,
+    /// With shadows: whether a surface reflects the environment (`REFLECTION_SHADOWS`).
+    reflection_shadows: bool,
 }
 
-fn variant_index(samples: Samples, lookup: Lookup, layout: GBufferLayout) -> usize {
-    let lookup = Lookup::ALL
-        .iter()
-        .position(|&l| l == lookup)
-        .expect("every lookup has a pipeline");
-    (samples as usize * Lookup::ALL.len() + lookup) * 2 + (layout == GBufferLayout::Paper) as usize
+impl Variant {
+    /// Every variant a frame can use: each (samples) x (lookup) x (G-buffer layout), and with
+    /// shadows once with the reflection's shadowing and once without (54 pipelines).
+    fn all() -> impl Iterator<Item = Variant> {
+        Samples::ALL.into_iter().flat_map(|samples| {
+            Lookup::ALL.into_iter().flat_map(move |lookup| {
+                [GBufferLayout::Lean, GBufferLayout::Paper]
+                    .into_iter()
+                    .flat_map(move |layout| {
+                        let reflection: &[bool] = if lookup.shadows {
+                            &[false, true]
+                        } else {
+                            &[false]
+                        };
+                        reflection.iter().map(move |&reflection_shadows| Variant {
+                            samples,
+                            lookup,
+                            layout,
+                            reflection_shadows,
+                        })
+                    })
+            })
+        })
+    }
+}
+
+/// One pipeline per [`Variant`].
+pub struct LightBatchPass {
+    variants: Vec<(Variant, Pipeline)>,
 }
 
 impl LightBatchPass {
     pub fn new(setup: &mut PassSetup) -> Result<Self> {
         let hdr_format = setup.hdr_format;
-        let mut variant = |samples: Samples, lookup: Lookup, layout: GBufferLayout| {
+        let variants = Variant::all().map(|variant| {
+            let Variant {
+                samples,
+                lookup,
+                layout,
+                reflection_shadows,
+            } = variant;
             // The flat pass runs at the output size, smaller than the G-buffer's depth: it
             // finds the background in the G-buffer instead of by a depth test.
             let depth_test = samples != Samples::FlatPixels;
-            setup.pipeline(&PipelineDesc {
+            let pipeline = setup.pipeline(&PipelineDesc {
                 push_constant_bytes: std::mem::size_of::<BatchConstants>() as u32,
                 depth_format: depth_test.then_some(formats::DEPTH),
                 depth_compare: depth_test.then_some(vk::CompareOp::GREATER),
@@ -126,29 +160,24 @@ impl LightBatchPass {
                     (2, samples as u32),
                     (3, lookup.moments as u32),
                     (4, lookup.culled as u32),
+                    (5, reflection_shadows as u32),
                 ],
                 ..PipelineDesc::fullscreen(
-                    &format!(
-                        "{} ({samples:?}, {lookup:?}, {layout:?} G-buffer)",
-                        samples.name()
-                    ),
+                    &format!("{} ({variant:?})", samples.name()),
                     "light_batch.frag",
                     &[hdr_format],
                 )
-            })
-        };
-        let mut variants = Vec::with_capacity(30);
-        for samples in Samples::ALL {
-            for lookup in Lookup::ALL {
-                for layout in [GBufferLayout::Lean, GBufferLayout::Paper] {
-                    variants.push(variant(samples, lookup, layout)?);
-                }
-            }
-        }
-        let variants: [Pipeline; 30] = variants
-            .try_into()
-            .unwrap_or_else(|_| unreachable!("3 x 5 x 2 variants"));
-        Ok(LightBatchPass { variants })
+            })?;
+            Ok((variant, pipeline))
+        });
+        Ok(LightBatchPass {
+            variants: variants.collect::<Result<_>>()?,
+        })
+    }
+
+    fn pipeline(&self, variant: Variant) -> Pipeline {
+        let found = self.variants.iter().find(|(v, _)| *v == variant);
+        found.expect("every variant has a pipeline").1
     }
 
     /// Declares the light-batch pass of `lights` that shades `samples`, adding into `hdr`
@@ -181,7 +210,12 @@ impl LightBatchPass {
             None => Lookup::NO_SHADOWS,
             Some(maps) => Lookup::new(true, maps.moments.is_some(), tiles.is_some()),
         };
-        let pipeline = self.variants[variant_index(samples, lookup, gbuffer.layout)];
+        let pipeline = self.pipeline(Variant {
+            samples,
+            lookup,
+            layout: gbuffer.layout,
+            reflection_shadows: lookup.shadows && bindings.reflection_shadows,
+        });
         let mut pass = BoundPass::graphics(graph, &format!("{}_{batch_index}", samples.name()));
         if samples != Samples::FlatPixels {
             pass.graph_pass().read_depth(&gbuffer.depth);

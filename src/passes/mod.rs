@@ -144,6 +144,10 @@ pub struct FrameBindings {
     pub shadow_maps: vk::BufferView,
     /// Scale of the shadow maps' depth bias and normal offset (`render.shadow_bias`).
     pub shadow_bias: f32,
+    /// Whether a surface of the scene takes part of its specular lobe from the environment
+    /// reflection, which the light batches then shadow (`REFLECTION_SHADOWS` in
+    /// `light_batch.frag`).
+    pub reflection_shadows: bool,
     /// The map as the background shows it (one mip level).
     pub environment: vk::ImageView,
     /// The map as glossy surfaces reflect it: a mip chain, black where a ground plane hides

@@ -145,6 +145,15 @@ pub(super) fn light_spacing(n: usize, solid_angle: f32) -> f32 {
     (solid_angle / n.max(1) as f32).sqrt()
 }
 
+/// Whether a surface of `roughness` takes part of its specular lobe from the environment
+/// reflection, under lights `spacing` radians apart: `reflection_weight` in `brdf.glsl` is
+/// above 0 below alpha = spacing / 4. With room for the G-buffer's fp16 roughness (within
+/// 1e-3) and the shader's fp32 arithmetic, so that no surface that reflects is missed.
+pub(super) fn reflects_environment(roughness: f32, spacing: f32) -> bool {
+    let alpha = (roughness - 1e-3).max(0.0).powi(2);
+    alpha < 0.25 * spacing * 1.001
+}
+
 /// `sum E_i max(0, l_i.y)`: the irradiance of an upward-facing, unshadowed surface.
 pub(super) fn upward_irradiance(lights: &[GpuLight]) -> [f32; 4] {
     let mut sum = [0.0f64; 3];
@@ -241,6 +250,36 @@ mod tests {
             caster_uv: [0.0, 0.0, 1.0, 1.0],
             lights: [0; 4],
         }
+    }
+
+    /// `reflection_weight` of `brdf.glsl`, in f32 as the shader computes it.
+    fn reflection_weight(roughness: f32, spacing: f32) -> f32 {
+        let (edge0, edge1) = (0.125 * spacing, 0.25 * spacing);
+        let t = ((roughness * roughness - edge0) / (edge1 - edge0)).clamp(0.0, 1.0);
+        1.0 - t * t * (3.0 - 2.0 * t)
+    }
+
+    #[test]
+    fn a_surface_that_takes_any_of_the_reflection_is_found() {
+        for lights in [16, 64, 256, 1024] {
+            let spacing = light_spacing(lights, 2.0 * std::f32::consts::PI);
+            let mut reflecting = 0;
+            for step in 0..=10_000 {
+                let roughness = step as f32 / 10_000.0;
+                // Within the G-buffer's rounding of the roughness.
+                for stored in [roughness - 4e-4, roughness, roughness + 4e-4] {
+                    if reflection_weight(stored.max(0.0), spacing) > 0.0 {
+                        assert!(reflects_environment(roughness, spacing), "{roughness}");
+                        reflecting += 1;
+                    }
+                }
+            }
+            // And the rough surfaces are left out: at 64 lights (spacing 0.31) alpha < 0.078,
+            // roughness < 0.28.
+            assert!(!reflects_environment(0.5, spacing), "{lights} lights");
+            assert!(reflecting > 0, "{lights} lights");
+        }
+        assert!(!reflects_environment(0.29, light_spacing(64, 2.0 * std::f32::consts::PI)));
     }
 
     #[test]

@@ -8,7 +8,8 @@ use ash::vk;
 use glam::{Mat4, Vec3};
 
 use super::gpu_lights::{
-    gpu_lights, light_spacing, summarize, upward_irradiance, LightCopy, ShadowMapSummary,
+    gpu_lights, light_spacing, reflects_environment, summarize, upward_irradiance, LightCopy,
+    ShadowMapSummary,
 };
 use super::Renderer;
 use crate::env::{EnvMap, Light, PolarCap, Tails};
@@ -49,6 +50,8 @@ pub struct SceneGpu {
     map_of_light: Vec<u32>,
     /// `SceneInputs::shadow_bias`, for the shadow pass's raster bias.
     shadow_bias: f32,
+    /// Whether a drawn surface reflects the environment (`FrameBindings::reflection_shadows`).
+    reflection_shadows: bool,
     pub draws: Vec<MeshDraw>,
     /// Per draw, its mesh's bounds and G-buffer copies (`gbuffer_draws`).
     draw_levels: Vec<(Aabb, Vec<LodLevel>)>,
@@ -143,6 +146,7 @@ impl SceneGpu {
             shadow_maps: Vec::new(),
             map_of_light: Vec::new(),
             shadow_bias: inputs.shadow_bias,
+            reflection_shadows: false,
             draws: Vec::new(),
             draw_levels: Vec::new(),
             light_count: inputs.lights.len() as u32,
@@ -299,6 +303,12 @@ impl SceneGpu {
         self.shadow_maps = shadow_maps;
         self.map_of_light = map_of_light;
         self.shadow_bias = inputs.shadow_bias;
+        let spacing = light_spacing(inputs.lights.len(), inputs.light_cap.solid_angle() as f32);
+        self.reflection_shadows = inputs.environment_reflection
+            && self
+                .draws
+                .iter()
+                .any(|draw| reflects_environment(draw.material.roughness, spacing));
         let frame = FrameData {
             view_proj: inputs.view_proj.to_cols_array_2d(),
             inv_view_proj: inputs.view_proj.inverse().to_cols_array_2d(),
@@ -321,7 +331,7 @@ impl SceneGpu {
             ],
             catcher: upward_irradiance(&self.lights),
             reflection: [
-                light_spacing(inputs.lights.len(), inputs.light_cap.solid_angle() as f32),
+                spacing,
                 inputs.environment.mip_chain_len() as f32,
                 inputs.environment.height as f32,
                 if inputs.environment_reflection {
@@ -440,6 +450,7 @@ impl SceneGpu {
             light_count: self.light_count,
             shadow_maps: self.light_copies[self.frame_copy].shadow_maps.view,
             shadow_bias: self.shadow_bias,
+            reflection_shadows: self.reflection_shadows,
             environment: self.environment.view,
             reflected_environment: self.reflected_environment.view,
             samplers: renderer.samplers,
