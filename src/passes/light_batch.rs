@@ -138,40 +138,45 @@ pub struct LightBatchPass {
 
 impl LightBatchPass {
     pub fn new(setup: &mut PassSetup) -> Result<Self> {
-        let hdr_format = setup.hdr_format;
-        let variants = Variant::all().map(|variant| {
-            let Variant {
-                samples,
-                lookup,
-                layout,
-                reflection_shadows,
-            } = variant;
-            // The flat pass runs at the output size, smaller than the G-buffer's depth: it
-            // finds the background in the G-buffer instead of by a depth test.
-            let depth_test = samples != Samples::FlatPixels;
-            let pipeline = setup.pipeline(&PipelineDesc {
-                push_constant_bytes: std::mem::size_of::<BatchConstants>() as u32,
-                depth_format: depth_test.then_some(formats::DEPTH),
-                depth_compare: depth_test.then_some(vk::CompareOp::GREATER),
-                blend: Blend::Additive,
-                specialization: &[
-                    (0, lookup.shadows as u32),
-                    (1, (layout == GBufferLayout::Paper) as u32),
-                    (2, samples as u32),
-                    (3, lookup.moments as u32),
-                    (4, lookup.culled as u32),
-                    (5, reflection_shadows as u32),
-                ],
-                ..PipelineDesc::fullscreen(
-                    &format!("{} ({variant:?})", samples.name()),
-                    "light_batch.frag",
-                    &[hdr_format],
-                )
-            })?;
-            Ok((variant, pipeline))
-        });
+        let variants: Vec<Variant> = Variant::all().collect();
+        let names: Vec<String> = variants
+            .iter()
+            .map(|v| format!("{} ({v:?})", v.samples.name()))
+            .collect();
+        let specializations: Vec<[(u32, u32); 6]> = variants
+            .iter()
+            .map(|v| {
+                [
+                    (0, v.lookup.shadows as u32),
+                    (1, (v.layout == GBufferLayout::Paper) as u32),
+                    (2, v.samples as u32),
+                    (3, v.lookup.moments as u32),
+                    (4, v.lookup.culled as u32),
+                    (5, v.reflection_shadows as u32),
+                ]
+            })
+            .collect();
+        let hdr_format = [setup.hdr_format];
+        let descs: Vec<PipelineDesc> = variants
+            .iter()
+            .zip(names.iter().zip(&specializations))
+            .map(|(v, (name, specialization))| {
+                // The flat pass runs at the output size, smaller than the G-buffer's depth: it
+                // finds the background in the G-buffer instead of by a depth test.
+                let depth_test = v.samples != Samples::FlatPixels;
+                PipelineDesc {
+                    push_constant_bytes: std::mem::size_of::<BatchConstants>() as u32,
+                    depth_format: depth_test.then_some(formats::DEPTH),
+                    depth_compare: depth_test.then_some(vk::CompareOp::GREATER),
+                    blend: Blend::Additive,
+                    specialization,
+                    ..PipelineDesc::fullscreen(name, "light_batch.frag", &hdr_format)
+                }
+            })
+            .collect();
+        let pipelines = setup.pipelines(&descs)?;
         Ok(LightBatchPass {
-            variants: variants.collect::<Result<_>>()?,
+            variants: variants.into_iter().zip(pipelines).collect(),
         })
     }
 

@@ -42,6 +42,11 @@ impl PassSetup<'_> {
     pub fn pipeline(&mut self, desc: &PipelineDesc) -> Result<Pipeline> {
         self.pipelines.get(self.ctx, desc)
     }
+
+    /// The pipelines of `descs`, in order, built on every core at once.
+    pub fn pipelines(&mut self, descs: &[PipelineDesc]) -> Result<Vec<Pipeline>> {
+        self.pipelines.get_all(self.ctx, descs)
+    }
 }
 
 /// Every pass of the frame, with its pipelines: a new pass is a field here and a line in
