@@ -1,5 +1,6 @@
 //! Reloading the shaders (the window's hot reload, `Renderer::reload_shaders`): only the
-//! pipelines whose SPIR-V changed are built again, and a broken shader keeps the old ones.
+//! pipelines whose SPIR-V changed are built again, and a broken shader, or one that no longer
+//! fits its pass's bindings, keeps the old ones.
 
 mod common;
 
@@ -61,6 +62,40 @@ fn a_shader_reload_rebuilds_what_changed_and_an_error_keeps_the_pipelines() {
     let error = format!("{:#}", r.reload_shaders(&copy).unwrap_err());
     assert!(error.contains("tonemap.frag:"), "{error}");
     // The pipelines in use still render, without a validation message.
+    let small = Overrides {
+        width: Some(32),
+        height: Some(32),
+        lights: Some(4),
+        ..Default::default()
+    };
+    let job = common::job("spot_studio.toml", &small);
+    let settings = job.settings(Output::Hdr).unwrap();
+    common::render_with(&r, &job, &settings);
+    common::assert_no_validation_messages(&r);
+}
+
+/// A shader edited to stop reading one of its bindings (the compiler then leaves the binding
+/// out of the SPIR-V) no longer fits what its pass binds: the reload says which file and
+/// binding, and the pipelines in use still render.
+#[test]
+fn a_shader_that_stops_reading_a_binding_is_refused() {
+    let copy = common::temp_dir("pipelines-binding");
+    copy_dir(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders"),
+        &copy,
+    );
+    let file = copy.join("glow_combine.frag");
+    let source = std::fs::read_to_string(&file).unwrap();
+    let edited = source.replace("texture(coarse, uv).rgb", "vec3(0.0)");
+    assert_ne!(edited, source, "the glow's coarse level is read");
+    std::fs::write(&file, edited).unwrap();
+    let mut r = common::renderer();
+    let error = format!("{:#}", r.reload_shaders(&copy).unwrap_err());
+    assert!(
+        error.contains("glow_combine.frag") && error.contains("binding 1 declares nothing"),
+        "{error}"
+    );
+    assert!(!error.contains('\n'), "{error}");
     let small = Overrides {
         width: Some(32),
         height: Some(32),

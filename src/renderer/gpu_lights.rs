@@ -279,7 +279,10 @@ mod tests {
             assert!(!reflects_environment(0.5, spacing), "{lights} lights");
             assert!(reflecting > 0, "{lights} lights");
         }
-        assert!(!reflects_environment(0.29, light_spacing(64, 2.0 * std::f32::consts::PI)));
+        assert!(!reflects_environment(
+            0.29,
+            light_spacing(64, 2.0 * std::f32::consts::PI)
+        ));
     }
 
     #[test]

@@ -122,6 +122,56 @@ impl Stages {
         }
         reflect::merge_stages(desc.name, &stages).map_err(anyhow::Error::msg)
     }
+
+    /// An error unless these stages (compiled from a shader folder) declare the bindings that
+    /// the built-in shaders of `desc` declare: a pass binds what its built-in shaders read, and
+    /// an edit that stops reading a binding (the compiler then leaves it out) or reads another
+    /// type there would not fit the pass.
+    pub(super) fn check_bindings_as_built_in(
+        &self,
+        desc: &PipelineDesc,
+        dir: &std::path::Path,
+    ) -> Result<()> {
+        let built_in = |name: &str| {
+            super::shaders::builtin_spirv(name)
+                .map(<[u32]>::to_vec)
+                .ok_or_else(|| anyhow::anyhow!("no built-in shader named {name}"))
+        };
+        let expected = Stages {
+            vertex: built_in(desc.vertex_shader)?,
+            fragment: desc.fragment_shader.map(built_in).transpose()?,
+        }
+        .layout(desc)?;
+        let found = self.layout(desc)?;
+        let types = |layout: &[(vk::DescriptorType, vk::ShaderStageFlags)], i: usize| {
+            layout.get(i).map(|(ty, _)| *ty)
+        };
+        let differs =
+            (0..expected.len().max(found.len())).find(|&i| types(&expected, i) != types(&found, i));
+        if let Some(i) = differs {
+            let files = match desc.fragment_shader {
+                Some(fragment) => {
+                    format!(
+                        "{} (with {})",
+                        dir.join(fragment).display(),
+                        desc.vertex_shader
+                    )
+                }
+                None => dir.join(desc.vertex_shader).display().to_string(),
+            };
+            let describe = |ty: Option<vk::DescriptorType>| match ty {
+                Some(ty) => format!("{ty:?}"),
+                None => "nothing (no code reads it)".to_owned(),
+            };
+            anyhow::bail!(
+                "{files}: binding {i} declares {} where the built-in shaders declare {}, which \
+                 is what the pass binds (keep every binding read, and its type)",
+                describe(types(&found, i)),
+                describe(types(&expected, i))
+            );
+        }
+        Ok(())
+    }
 }
 
 /// Builds the pipeline of `desc`, its layout reflected from its shaders; on failure, destroys

@@ -93,6 +93,9 @@ impl Pipelines {
                 vertex: self.spirv(desc.vertex_shader)?,
                 fragment: desc.fragment_shader.map(|f| self.spirv(f)).transpose()?,
             };
+            if let Some(dir) = shaders::source_dir(self.shader_dir.as_deref()) {
+                stages.check_bindings_as_built_in(desc, &dir)?;
+            }
             // A pipeline in use with the same description and SPIR-V is taken over: it
             // leaves `in_use`, so what is left there at the end is what the reload replaced.
             let unchanged = self
@@ -107,7 +110,7 @@ impl Pipelines {
                     self.built.push(built);
                 }
                 None if to_build.iter().any(|(_, k, _): &(_, String, _)| *k == key) => {
-                    found.push(None);  // the same description twice: built once, below
+                    found.push(None); // the same description twice: built once, below
                 }
                 None => {
                     to_build.push((desc, key, stages));
@@ -122,7 +125,9 @@ impl Pipelines {
                 .chunks(chunk)
                 .map(|part| {
                     scope.spawn(move || {
-                        let built = part.iter().map(|(desc, _, stages)| build(ctx, desc, stages));
+                        let built = part
+                            .iter()
+                            .map(|(desc, _, stages)| build(ctx, desc, stages));
                         built.collect::<Vec<_>>()
                     })
                 })

@@ -19,11 +19,17 @@ pub fn spirv(name: &str, dir: Option<&Path>) -> Result<Vec<u32>> {
     if let Some(dir) = source_dir(dir) {
         return compile_glsl(&dir.join(name), &dir.join("include")).map_err(|e| anyhow!(e));
     }
+    builtin_spirv(name)
+        .map(<[u32]>::to_vec)
+        .ok_or_else(|| anyhow!("no built-in shader named {name}"))
+}
+
+/// The built-in SPIR-V of shader file `name`, compiled into the binary.
+pub fn builtin_spirv(name: &str) -> Option<&'static [u32]> {
     BUILTIN_SHADERS
         .iter()
         .find(|(n, _)| *n == name)
-        .map(|(_, words)| words.to_vec())
-        .ok_or_else(|| anyhow!("no built-in shader named {name}"))
+        .map(|(_, words)| &words[..])
 }
 
 /// The folder [`spirv`] compiles from: `dir`, else `PROBELIGHT_SHADER_DIR`; None for the
