@@ -131,7 +131,7 @@ impl Variant {
     }
 }
 
-/// One pipeline per [`Variant`].
+/// One pipeline per `Variant` of the shader.
 pub struct LightBatchPass {
     variants: Vec<(Variant, Pipeline)>,
 }
