@@ -92,7 +92,7 @@ float filtered_visibility(GpuShadowMap m, vec2 uv, float layer, float reference)
         // grid the light batches took 0.55-0.8x the time on the references at relMSE
         // +0.2..0.6% (most pixels are lit, and the search is all they pay per map). Plain
         // texture(): the sampler clamps the level to 0, and textureLod(..., 0.0) instead cost
-        // the light batch 1.15x the time on llvmpipe (`sample_finest` in common.glsl).
+        // the light batch 1.10x the time on llvmpipe (`sample_finest` in common.glsl).
         for (int y = -1; y <= 1; y += 2) {
             for (int x = -1; x <= 1; x += 2) {
                 float d = texture(shadow_depths, vec3(uv + vec2(x, y) * BLOCKER_SEARCH_REACH * search * texel, layer)).r;
