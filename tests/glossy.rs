@@ -184,3 +184,43 @@ shadows = false
     );
     assert!(mean(&sky) > 0.9, "the sky's side shows {:.4}", mean(&sky));
 }
+
+/// The window's reflection and facet switches rewrite the frame data alone
+/// (`SceneGpu::set_switches`): the shadow maps' generation stays, and the frame is the one of
+/// a scene uploaded with the switches set that way (on a metal that reflects the environment
+/// at 4 lights, so that the light batch's variant changes too).
+#[test]
+fn the_switches_keep_the_shadow_maps_and_match_a_fresh_upload() {
+    use probelight::frame::{self, Output};
+    let r = common::renderer();
+    let small = Overrides {
+        width: Some(48),
+        height: Some(48),
+        lights: Some(4),
+        ..Default::default()
+    };
+    let mut job = common::job("spot_metal.toml", &small);
+    let settings = job.settings(Output::Hdr).unwrap();
+    let mut scene = job.upload(&r, &settings).unwrap();
+    let generation = scene.shadow_generation;
+    assert!(
+        scene.bindings(&r).reflection_shadows,
+        "the metal reflects at 4 lights"
+    );
+    let before = frame::render(&r, &scene, &settings).unwrap();
+    scene.set_switches(false, false);
+    assert_eq!(scene.shadow_generation, generation, "the maps stay");
+    assert!(!scene.bindings(&r).reflection_shadows);
+    let switched = frame::render(&r, &scene, &settings);
+    scene.destroy(&r.ctx);
+    let switched = switched.unwrap();
+    job.scene.file.render.reflection = false;
+    job.scene.file.render.facet_shadows = false;
+    let fresh = common::render_with(&r, &job, &settings);
+    assert_eq!(switched.hdr_rgb, fresh.rgb);
+    assert_ne!(
+        switched.hdr_rgb, before.hdr_rgb,
+        "the switches change the image"
+    );
+    common::assert_no_validation_messages(&r);
+}

@@ -304,11 +304,6 @@ impl SceneGpu {
         self.map_of_light = map_of_light;
         self.shadow_bias = inputs.shadow_bias;
         let spacing = light_spacing(inputs.lights.len(), inputs.light_cap.solid_angle() as f32);
-        self.reflection_shadows = inputs.environment_reflection
-            && self
-                .draws
-                .iter()
-                .any(|draw| reflects_environment(draw.material.roughness, spacing));
         let frame = FrameData {
             view_proj: inputs.view_proj.to_cols_array_2d(),
             inv_view_proj: inputs.view_proj.inverse().to_cols_array_2d(),
@@ -342,8 +337,30 @@ impl SceneGpu {
             ],
         };
         self.frame_data = frame;
+        self.update_reflection_shadows();
         self.write_frame_data();
         self.write_lights(ctx)
+    }
+
+    /// Switches the environment reflection and the facets' shadows (`SceneInputs`'s
+    /// `environment_reflection` and `facet_shadows`) without touching the lights: their shadow
+    /// maps stay valid (the GPU must not be using the current copy of the frame data).
+    pub fn set_switches(&mut self, environment_reflection: bool, facet_shadows: bool) {
+        self.frame_data.reflection[3] = if environment_reflection { 1.0 } else { 0.0 };
+        self.frame_data.shadow[2] = if facet_shadows { 1.0 } else { 0.0 };
+        self.update_reflection_shadows();
+        self.write_frame_data();
+    }
+
+    /// Whether a drawn surface reflects the environment under the frame data's lights and
+    /// reflection switch (`FrameBindings::reflection_shadows`).
+    fn update_reflection_shadows(&mut self) {
+        let [spacing, _, _, reflection] = self.frame_data.reflection;
+        self.reflection_shadows = reflection > 0.5
+            && self
+                .draws
+                .iter()
+                .any(|draw| reflects_environment(draw.material.roughness, spacing));
     }
 
     /// Brings the current copy of the lights up to date (their generation).

@@ -1,8 +1,8 @@
 //! The overlay's controls applied to the window: each change invalidates only what depends on
-//! it. A new light placement, shadow-map size, count, filter or bias, or the reflection or
-//! facet-shadow switch re-uploads the lights (their shadow maps are then re-rendered); anything
-//! else the shaded image depends on restarts the still view's mean; exposure, glow and the
-//! vignette only post-process the kept image.
+//! it. A new light placement, shadow-map size, count, filter or bias re-uploads the lights
+//! (their shadow maps are then re-rendered); the reflection and facet-shadow switches rewrite
+//! the frame data alone; anything else the shaded image depends on restarts the still view's
+//! mean; exposure, glow and the vignette only post-process the kept image.
 
 use anyhow::Result;
 
@@ -154,6 +154,7 @@ impl App {
 
         let changed = Invalidated::by(old, new);
         self.lights_stale |= changed.lights;
+        self.switches_stale |= changed.switches;
         if let Some(mean) = self.mean.as_mut().filter(|_| changed.shaded_image) {
             // The limit also sets how the light sets are stratified: a new one starts over.
             mean.limit = self.accumulate_limit;
@@ -168,6 +169,8 @@ impl App {
 struct Invalidated {
     /// The lights and their shadow data must be uploaded again (their maps re-rendered).
     lights: bool,
+    /// The frame data's switches (`SceneGpu::set_switches`) must be rewritten.
+    switches: bool,
     /// The shaded image the still view's mean is of: the mean starts over.
     shaded_image: bool,
 }
@@ -186,9 +189,6 @@ impl Invalidated {
                 c.shadow_moments,
                 // The depth bias and the normal offset are part of the maps.
                 c.shadow_bias,
-                // The frame data, uploaded with the lights, carries these two switches.
-                c.reflection,
-                c.facet_shadows,
             )
         };
         // Everything but exposure, glow, the vignette, the debug view (which leaves the mean
@@ -206,6 +206,7 @@ impl Invalidated {
         };
         Invalidated {
             lights: lights(old) != lights(new),
+            switches: (old.reflection, old.facet_shadows) != (new.reflection, new.facet_shadows),
             shaded_image: with_old_post != *old,
         }
     }
@@ -254,10 +255,13 @@ mod tests {
         let check = |change: fn(&mut Controls), lights: bool, shaded_image: bool| {
             let mut new = controls();
             change(&mut new);
+            let switches =
+                (new.reflection, new.facet_shadows) != (old.reflection, old.facet_shadows);
             assert_eq!(
                 Invalidated::by(&old, &new),
                 Invalidated {
                     lights,
+                    switches,
                     shaded_image
                 },
                 "{new:?}"
@@ -279,8 +283,9 @@ mod tests {
         check(|c| c.geometry_lod = false, false, true);
         check(|c| c.shadow_resolution = 512, true, true);
         check(|c| c.shadow_maps = 8, true, true);
-        check(|c| c.reflection = false, true, true);
-        check(|c| c.facet_shadows = false, true, true);
+        // The two switches rewrite the frame data and leave the shadow maps alone.
+        check(|c| c.reflection = false, false, true);
+        check(|c| c.facet_shadows = false, false, true);
         check(|c| c.shadows = false, false, true);
         check(|c| c.ssaa = 2, false, true);
         check(|c| c.gbuffer = GBufferLayout::Paper, false, true);

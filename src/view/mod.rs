@@ -167,6 +167,9 @@ struct App {
     frame_lights: accumulate::FrameLights,
     /// The lights must be uploaded again (the overlay changed their placement or maps).
     lights_stale: bool,
+    /// The frame data's switches must be rewritten (the overlay changed the reflection or
+    /// the facets' shadows; `SceneGpu::set_switches`).
+    switches_stale: bool,
     overlay: Option<Overlay>,
     /// Whether the overlay shows when the window opens (`--no-ui`: not).
     overlay_at_start: bool,
@@ -232,6 +235,7 @@ impl App {
             lights_frame: 0,
             frame_lights: Default::default(),
             lights_stale: false,
+            switches_stale: false,
             overlay: None,
             overlay_at_start: true,
             vsync: true,
@@ -321,6 +325,11 @@ impl App {
         if let Some(scene) = self.scene.as_mut() {
             // This slot's copy of the frame data: the other frame in flight reads its own.
             scene.use_frame_copy(ctx, slot)?;
+            if self.switches_stale {
+                let render = &self.job.scene.file.render;
+                scene.set_switches(render.reflection, render.facet_shadows);
+                self.switches_stale = false;
+            }
         }
         if let Some(scene) = self.scene.as_mut().filter(|_| !finished) {
             let view_proj = self.job.view_projection(&self.settings);
