@@ -28,6 +28,20 @@ fn append(path: &Path, text: &str) {
     std::fs::write(path, source).unwrap();
 }
 
+/// The pipelines in use render a small frame without a validation message.
+fn renders_a_small_frame(r: &probelight::renderer::Renderer) {
+    let small = Overrides {
+        width: Some(32),
+        height: Some(32),
+        lights: Some(4),
+        ..Default::default()
+    };
+    let job = common::job("spot_studio.toml", &small);
+    let settings = job.settings(Output::Hdr).unwrap();
+    common::render_with(r, &job, &settings);
+    common::assert_no_validation_messages(r);
+}
+
 #[test]
 fn a_shader_reload_rebuilds_what_changed_and_an_error_keeps_the_pipelines() {
     let copy = common::temp_dir("pipelines-reload");
@@ -62,16 +76,7 @@ fn a_shader_reload_rebuilds_what_changed_and_an_error_keeps_the_pipelines() {
     let error = format!("{:#}", r.reload_shaders(&copy).unwrap_err());
     assert!(error.contains("tonemap.frag:"), "{error}");
     // The pipelines in use still render, without a validation message.
-    let small = Overrides {
-        width: Some(32),
-        height: Some(32),
-        lights: Some(4),
-        ..Default::default()
-    };
-    let job = common::job("spot_studio.toml", &small);
-    let settings = job.settings(Output::Hdr).unwrap();
-    common::render_with(&r, &job, &settings);
-    common::assert_no_validation_messages(&r);
+    renders_a_small_frame(&r);
 }
 
 /// A shader edited to stop reading one of its bindings (the compiler then leaves the binding
@@ -96,14 +101,5 @@ fn a_shader_that_stops_reading_a_binding_is_refused() {
         "{error}"
     );
     assert!(!error.contains('\n'), "{error}");
-    let small = Overrides {
-        width: Some(32),
-        height: Some(32),
-        lights: Some(4),
-        ..Default::default()
-    };
-    let job = common::job("spot_studio.toml", &small);
-    let settings = job.settings(Output::Hdr).unwrap();
-    common::render_with(&r, &job, &settings);
-    common::assert_no_validation_messages(&r);
+    renders_a_small_frame(&r);
 }

@@ -81,10 +81,11 @@ impl Pipelines {
     /// light batch's 54 variants took 0.5 s of a small render's start-up one after another).
     /// On an error, the pipelines built before it are kept (and destroyed with the others).
     pub fn get_all(&mut self, ctx: &Context, descs: &[PipelineDesc]) -> Result<Vec<Pipeline>> {
+        let keys: Vec<String> = descs.iter().map(|desc| format!("{desc:?}")).collect();
         let mut found = Vec::with_capacity(descs.len());
         let mut to_build = Vec::new();
-        for desc in descs {
-            let key = format!("{desc:?}");
+        for (desc, key) in descs.iter().zip(&keys) {
+            let key = key.clone();
             if let Some(built) = self.built.iter().find(|b| b.key == key) {
                 found.push(Some(built.pipeline));
                 continue;
@@ -154,13 +155,12 @@ impl Pipelines {
         if let Some(e) = first_error {
             return Err(e);
         }
-        Ok(descs
+        Ok(keys
             .iter()
             .zip(found)
-            .map(|(desc, pipeline)| {
+            .map(|(key, pipeline)| {
                 pipeline.unwrap_or_else(|| {
-                    let key = format!("{desc:?}");
-                    let built = self.built.iter().find(|b| b.key == key);
+                    let built = self.built.iter().find(|b| b.key == *key);
                     built.expect("just built").pipeline
                 })
             })
