@@ -43,7 +43,7 @@ impl PassSetup<'_> {
         self.pipelines.get(self.ctx, desc)
     }
 
-    /// The pipelines of `descs`, in order, built on every core at once.
+    /// The pipelines of `descs`, in order, each built once.
     pub fn pipelines(&mut self, descs: &[PipelineDesc]) -> Result<Vec<Pipeline>> {
         self.pipelines.get_all(self.ctx, descs)
     }

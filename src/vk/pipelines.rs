@@ -70,101 +70,45 @@ impl Pipelines {
         }
     }
 
-    /// The pipeline of `desc`, built on first use.
+    /// The pipeline of `desc`, built on first use. Pipelines are built one after another:
+    /// lavapipe builds a pipeline's shaders on its queue's gallium context, which is not
+    /// thread-safe (pipelines built on two threads at once crashed a test run now and then).
     pub fn get(&mut self, ctx: &Context, desc: &PipelineDesc) -> Result<Pipeline> {
-        let pipelines = self.get_all(ctx, std::slice::from_ref(desc))?;
-        Ok(pipelines[0])
+        let key = format!("{desc:?}");
+        if let Some(built) = self.built.iter().find(|b| b.key == key) {
+            return Ok(built.pipeline);
+        }
+        let stages = Stages {
+            vertex: self.spirv(desc.vertex_shader)?,
+            fragment: desc.fragment_shader.map(|f| self.spirv(f)).transpose()?,
+        };
+        if let Some(dir) = shaders::source_dir(self.shader_dir.as_deref()) {
+            stages.check_bindings_as_built_in(desc, &dir)?;
+        }
+        // A pipeline in use with the same description and SPIR-V is taken over: it leaves
+        // `in_use`, so what is left there at the end is what the reload replaced.
+        let unchanged = (self.in_use.iter()).position(|b| b.key == key && b.stages == stages);
+        let built = match unchanged {
+            Some(index) => Built {
+                taken_over: true,
+                ..self.in_use.swap_remove(index)
+            },
+            None => Built {
+                pipeline: build(ctx, desc, &stages)?,
+                key,
+                stages,
+                taken_over: false,
+            },
+        };
+        let pipeline = built.pipeline;
+        self.built.push(built);
+        Ok(pipeline)
     }
 
-    /// The pipelines of `descs`, in order, each built on first use; those to build are built
-    /// on every core at once (lavapipe compiles a pipeline's shaders when it is created: the
-    /// light batch's 54 variants took 0.5 s of a small render's start-up one after another).
-    /// On an error, the pipelines built before it are kept (and destroyed with the others).
+    /// The pipelines of `descs`, in order, each built on first use. On an error, the
+    /// pipelines built before it are kept (and destroyed with the others).
     pub fn get_all(&mut self, ctx: &Context, descs: &[PipelineDesc]) -> Result<Vec<Pipeline>> {
-        let keys: Vec<String> = descs.iter().map(|desc| format!("{desc:?}")).collect();
-        let mut found = Vec::with_capacity(descs.len());
-        let mut to_build = Vec::new();
-        for (desc, key) in descs.iter().zip(&keys) {
-            let key = key.clone();
-            if let Some(built) = self.built.iter().find(|b| b.key == key) {
-                found.push(Some(built.pipeline));
-                continue;
-            }
-            let stages = Stages {
-                vertex: self.spirv(desc.vertex_shader)?,
-                fragment: desc.fragment_shader.map(|f| self.spirv(f)).transpose()?,
-            };
-            if let Some(dir) = shaders::source_dir(self.shader_dir.as_deref()) {
-                stages.check_bindings_as_built_in(desc, &dir)?;
-            }
-            // A pipeline in use with the same description and SPIR-V is taken over: it
-            // leaves `in_use`, so what is left there at the end is what the reload replaced.
-            let unchanged = self
-                .in_use
-                .iter()
-                .position(|b| b.key == key && b.stages == stages);
-            match unchanged {
-                Some(index) => {
-                    let mut built = self.in_use.swap_remove(index);
-                    built.taken_over = true;
-                    found.push(Some(built.pipeline));
-                    self.built.push(built);
-                }
-                None if to_build.iter().any(|(_, k, _): &(_, String, _)| *k == key) => {
-                    found.push(None); // the same description twice: built once, below
-                }
-                None => {
-                    to_build.push((desc, key, stages));
-                    found.push(None);
-                }
-            }
-        }
-        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let chunk = to_build.len().div_ceil(threads).max(1);
-        let results: Vec<Result<Pipeline>> = std::thread::scope(|scope| {
-            let workers: Vec<_> = to_build
-                .chunks(chunk)
-                .map(|part| {
-                    scope.spawn(move || {
-                        let built = part
-                            .iter()
-                            .map(|(desc, _, stages)| build(ctx, desc, stages));
-                        built.collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            workers
-                .into_iter()
-                .flat_map(|w| w.join().expect("a pipeline build panicked"))
-                .collect()
-        });
-        let mut first_error = None;
-        for ((_, key, stages), result) in to_build.into_iter().zip(results) {
-            match result {
-                Ok(pipeline) => self.built.push(Built {
-                    key,
-                    stages,
-                    pipeline,
-                    taken_over: false,
-                }),
-                Err(e) => {
-                    first_error.get_or_insert(e);
-                }
-            }
-        }
-        if let Some(e) = first_error {
-            return Err(e);
-        }
-        Ok(keys
-            .iter()
-            .zip(found)
-            .map(|(key, pipeline)| {
-                pipeline.unwrap_or_else(|| {
-                    let built = self.built.iter().find(|b| b.key == *key);
-                    built.expect("just built").pipeline
-                })
-            })
-            .collect())
+        descs.iter().map(|desc| self.get(ctx, desc)).collect()
     }
 
     /// After a reload that built every pass, which replaces `old` (the set in use until now):
