@@ -402,7 +402,8 @@ fn graph(args: GraphArgs, device: Option<String>) -> Result<()> {
     )?;
     let mut scene = job.upload(&renderer, &settings)?;
     let declared = frame::declare(&renderer, &scene, &settings, &mut Default::default());
-    let compiled = frame::compile(&renderer, declared.graph, &settings, None);
+    let compiled =
+        declared.and_then(|declared| frame::compile(&renderer, declared.graph, &settings, None));
     scene.destroy(&renderer.ctx);
     let compiled = compiled?;
     if let Some(dot) = &args.dot {

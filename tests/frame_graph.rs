@@ -50,7 +50,8 @@ fn aliasing_saves_memory_and_culling_follows_the_output() {
     let plan = |output| {
         let settings = job.settings(output).unwrap();
         let mut scene = job.upload(&r, &settings).unwrap();
-        let declared = probelight::frame::declare(&r, &scene, &settings, &mut Default::default());
+        let declared =
+            probelight::frame::declare(&r, &scene, &settings, &mut Default::default()).unwrap();
         let compiled = probelight::frame::compile(&r, declared.graph, &settings, None);
         scene.destroy(&r.ctx);
         compiled.unwrap().plan

@@ -103,3 +103,22 @@ fn a_shader_that_stops_reading_a_binding_is_refused() {
     assert!(!error.contains('\n'), "{error}");
     renders_a_small_frame(&r);
 }
+
+#[test]
+fn every_light_batch_variant_builds_and_frames_build_only_theirs() {
+    let r = common::renderer();
+    let at_start = r.pipeline_count();
+    renders_a_small_frame(&r);
+    let after_a_frame = r.pipeline_count();
+    assert!(
+        after_a_frame <= at_start + 2,
+        "a frame built {} light-batch variants",
+        after_a_frame - at_start
+    );
+    let setup = r.pass_setup();
+    let variants = r.passes.light_batch.build_every_variant(&setup).unwrap();
+    assert_eq!(variants, 54);
+    // The default variant and the frame's were built already, once.
+    assert!(r.pipeline_count() < at_start + variants);
+    renders_a_small_frame(&r);
+}

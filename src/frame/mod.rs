@@ -11,6 +11,7 @@
 //! Each `light_tiles_i` reads the G-buffer and tells its light batch which shadow maps each
 //! tile needs looked up (`passes::light_tiles`).
 
+use anyhow::Result;
 use ash::vk;
 use probelight_graph::{
     ClearValue, ImageDesc, ImageHandle, Import, LoadOp, PassKind, RenderGraph, ResourceId,
@@ -127,7 +128,7 @@ pub fn declare_shaded(
     scene: &SceneGpu,
     settings: &FrameSettings,
     caches: &mut FrameCaches,
-) -> Shaded {
+) -> Result<Shaded> {
     let mut graph = RenderGraph::new();
     let bindings = scene.bindings(renderer);
     let passes = &renderer.passes;
@@ -135,7 +136,7 @@ pub fn declare_shaded(
     let mut shadow_import = None;
     let mut gbuffer_triangles = 0;
     if let Some(view) = settings.debug_view {
-        let images = declare_scene(&mut graph, renderer, scene, settings, caches);
+        let images = declare_scene(&mut graph, renderer, scene, settings, caches)?;
         let glow_levels = match view {
             DebugView::GlowLevel(_) => {
                 let glow = settings.glow.unwrap_or_default();
@@ -153,14 +154,14 @@ pub fn declare_shaded(
         let images_in = (&images.gbuffer, images.shadow_maps.as_ref(), glow_level);
         let lookups = (&images.lookups, settings.ssaa);
         let ldr = (passes.debug_view).add(&mut graph, &bindings, images_in, lookups, view);
-        return Shaded {
+        return Ok(Shaded {
             graph,
             hdr: images.hdr,
             ldr,
             shadow_import: images.shadow_import,
             mean_import: None,
             gbuffer_triangles: images.gbuffer_triangles,
-        };
+        });
     }
     let finished_mean = caches
         .mean
@@ -179,7 +180,7 @@ pub fn declare_shaded(
                 shadow_import: shadows,
                 gbuffer_triangles: triangles,
                 ..
-            } = declare_scene(&mut graph, renderer, scene, settings, caches);
+            } = declare_scene(&mut graph, renderer, scene, settings, caches)?;
             shadow_import = shadows;
             gbuffer_triangles = triangles;
             // A still view: from here on the frame shows the running mean of its frames.
@@ -216,14 +217,14 @@ pub fn declare_shaded(
         settings.exposure,
         mean_log_luminance.as_ref(),
     );
-    Shaded {
+    Ok(Shaded {
         graph,
         hdr,
         ldr,
         shadow_import,
         mean_import,
         gbuffer_triangles,
-    }
+    })
 }
 
 /// What [`declare_scene`] declared.
@@ -248,9 +249,10 @@ fn declare_scene(
     scene: &SceneGpu,
     settings: &FrameSettings,
     caches: &mut FrameCaches,
-) -> SceneImages {
+) -> Result<SceneImages> {
     let bindings = scene.bindings(renderer);
     let passes = &renderer.passes;
+    let setup = renderer.pass_setup();
     let scale = settings.ssaa as f32;
     // Shadow maps only when something casts a shadow.
     let shadows =
@@ -377,6 +379,7 @@ fn declare_scene(
         }
         let light_batch = |graph: &mut RenderGraph<RecordCtx>, target, load, samples| {
             passes.light_batch.add(
+                &setup,
                 graph,
                 &bindings,
                 &gbuffer,
@@ -394,16 +397,16 @@ fn declare_scene(
         };
         match flat.take() {
             Some(target) => {
-                hdr = light_batch(graph, hdr, LoadOp::Load, Samples::EdgeSamples);
+                hdr = light_batch(graph, hdr, LoadOp::Load, Samples::EdgeSamples)?;
                 // The first batch clears the flat target, the others add to it.
                 let load = if index == 0 {
                     LoadOp::Clear(ClearValue::Color([0.0; 4]))
                 } else {
                     LoadOp::Load
                 };
-                flat = Some(light_batch(graph, target, load, Samples::FlatPixels));
+                flat = Some(light_batch(graph, target, load, Samples::FlatPixels)?);
             }
-            None => hdr = light_batch(graph, hdr, LoadOp::Load, Samples::EverySample),
+            None => hdr = light_batch(graph, hdr, LoadOp::Load, Samples::EverySample)?,
         }
     }
     let hdr = match (settings.ssaa > 1, flat) {
@@ -411,14 +414,14 @@ fn declare_scene(
         (true, None) => passes.resolve.add(graph, &bindings, &hdr),
         (false, _) => hdr,
     };
-    SceneImages {
+    Ok(SceneImages {
         hdr,
         gbuffer,
         shadow_maps: cached_maps.and_then(|c| c.depths.or(c.moments)),
         shadow_import,
         lookups,
         gbuffer_triangles,
-    }
+    })
 }
 
 /// What [`declare_shaded`] declared.
@@ -442,7 +445,7 @@ pub fn declare(
     scene: &SceneGpu,
     settings: &FrameSettings,
     caches: &mut FrameCaches,
-) -> FrameGraph {
+) -> Result<FrameGraph> {
     let Shaded {
         mut graph,
         hdr,
@@ -450,7 +453,7 @@ pub fn declare(
         shadow_import,
         mean_import,
         gbuffer_triangles,
-    } = declare_shaded(renderer, scene, settings, caches);
+    } = declare_shaded(renderer, scene, settings, caches)?;
     let bindings = scene.bindings(renderer);
     // Resolve, glow, vignette and tone mapping sanitise what they read (NaN -> 0, +Inf ->
     // HDR_MAX). When none of them reads the scene's image, a 1:1 box filter guards the EXR:
@@ -472,14 +475,14 @@ pub fn declare(
         Output::Ldr => (&ldr, pixels * 4),
     };
     let readback = readback::add(&mut graph, image, readback_bytes);
-    FrameGraph {
+    Ok(FrameGraph {
         graph,
         readback,
         readback_bytes,
         shadow_import,
         mean_import,
         gbuffer_triangles,
-    }
+    })
 }
 
 /// Ends a window's frame (after [`declare_shaded`] and what the window draws onto its

@@ -104,7 +104,7 @@ pub fn render_cached(
         shadow_import,
         mean_import,
         gbuffer_triangles,
-    } = declare(renderer, scene, settings, caches);
+    } = declare(renderer, scene, settings, caches)?;
     let compiling = Instant::now();
     let mut compiled = compile(
         renderer,

@@ -26,7 +26,7 @@ pub struct AccumulatePass {
 }
 
 impl AccumulatePass {
-    pub fn new(setup: &mut PassSetup) -> Result<Self> {
+    pub fn new(setup: &PassSetup) -> Result<Self> {
         let pipeline = setup.pipeline(&PipelineDesc {
             blend: Blend::RunningMean,
             ..PipelineDesc::fullscreen("accumulate", "accumulate.frag", &[MEAN_FORMAT])

@@ -126,7 +126,7 @@ pub struct DebugViewPass {
 }
 
 impl DebugViewPass {
-    pub fn new(setup: &mut PassSetup) -> Result<Self> {
+    pub fn new(setup: &PassSetup) -> Result<Self> {
         let pipeline = setup.pipeline(&PipelineDesc {
             push_constant_bytes: std::mem::size_of::<ViewConstants>() as u32,
             ..PipelineDesc::fullscreen("debug view", "debug_view.frag", &[formats::LDR])

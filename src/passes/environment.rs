@@ -20,7 +20,7 @@ pub struct EnvironmentPass {
 }
 
 impl EnvironmentPass {
-    pub fn new(setup: &mut PassSetup) -> Result<Self> {
+    pub fn new(setup: &PassSetup) -> Result<Self> {
         let hdr_format = setup.hdr_format;
         let pipeline = setup.pipeline(&PipelineDesc {
             ..PipelineDesc::fullscreen("environment", "environment.frag", &[hdr_format])

@@ -88,8 +88,8 @@ pub struct GBufferPass {
 }
 
 impl GBufferPass {
-    pub fn new(setup: &mut PassSetup) -> Result<Self> {
-        let mut variant = |layout: GBufferLayout| {
+    pub fn new(setup: &PassSetup) -> Result<Self> {
+        let variant = |layout: GBufferLayout| {
             setup.pipeline(&PipelineDesc {
                 name: match layout {
                     GBufferLayout::Lean => "gbuffer (lean)",

@@ -107,9 +107,9 @@ pub struct GlowPass {
 impl GlowPass {
     /// The glow's pipelines, writing `format` (the HDR format); `upsampler` filters the
     /// coarser level linearly when it is added to the finer one.
-    pub fn new(setup: &mut PassSetup) -> Result<Self> {
+    pub fn new(setup: &PassSetup) -> Result<Self> {
         let (format, upsampler) = (setup.hdr_format, setup.samplers.linear_clamp);
-        let mut pipeline = |name, shader, push_constant_bytes| {
+        let pipeline = |name, shader, push_constant_bytes| {
             setup.pipeline(&PipelineDesc {
                 push_constant_bytes,
                 ..PipelineDesc::fullscreen(name, shader, &[format])

@@ -129,60 +129,56 @@ impl Variant {
             })
         })
     }
-}
 
-/// One pipeline per `Variant` of the shader.
-pub struct LightBatchPass {
-    variants: Vec<(Variant, Pipeline)>,
-}
-
-impl LightBatchPass {
-    pub fn new(setup: &mut PassSetup) -> Result<Self> {
-        let variants: Vec<Variant> = Variant::all().collect();
-        let names: Vec<String> = variants
-            .iter()
-            .map(|v| format!("{} ({v:?})", v.samples.name()))
-            .collect();
-        let specializations: Vec<[(u32, u32); 6]> = variants
-            .iter()
-            .map(|v| {
-                [
-                    (0, v.lookup.shadows as u32),
-                    (1, (v.layout == GBufferLayout::Paper) as u32),
-                    (2, v.samples as u32),
-                    (3, v.lookup.moments as u32),
-                    (4, v.lookup.culled as u32),
-                    (5, v.reflection_shadows as u32),
-                ]
-            })
-            .collect();
-        let hdr_format = [setup.hdr_format];
-        let descs: Vec<PipelineDesc> = variants
-            .iter()
-            .zip(names.iter().zip(&specializations))
-            .map(|(v, (name, specialization))| {
-                // The flat pass runs at the output size, smaller than the G-buffer's depth: it
-                // finds the background in the G-buffer instead of by a depth test.
-                let depth_test = v.samples != Samples::FlatPixels;
-                PipelineDesc {
-                    push_constant_bytes: std::mem::size_of::<BatchConstants>() as u32,
-                    depth_format: depth_test.then_some(formats::DEPTH),
-                    depth_compare: depth_test.then_some(vk::CompareOp::GREATER),
-                    blend: Blend::Additive,
-                    specialization,
-                    ..PipelineDesc::fullscreen(name, "light_batch.frag", &hdr_format)
-                }
-            })
-            .collect();
-        let pipelines = setup.pipelines(&descs)?;
-        Ok(LightBatchPass {
-            variants: variants.into_iter().zip(pipelines).collect(),
+    /// The variant's pipeline, built the first time a frame asks for it.
+    fn pipeline(self, setup: &PassSetup) -> Result<Pipeline> {
+        let name = format!("{} ({self:?})", self.samples.name());
+        let specialization = [
+            (0, self.lookup.shadows as u32),
+            (1, (self.layout == GBufferLayout::Paper) as u32),
+            (2, self.samples as u32),
+            (3, self.lookup.moments as u32),
+            (4, self.lookup.culled as u32),
+            (5, self.reflection_shadows as u32),
+        ];
+        // The flat pass runs at the output size, smaller than the G-buffer's depth: it finds
+        // the background in the G-buffer instead of by a depth test.
+        let depth_test = self.samples != Samples::FlatPixels;
+        setup.pipeline(&PipelineDesc {
+            push_constant_bytes: std::mem::size_of::<BatchConstants>() as u32,
+            depth_format: depth_test.then_some(formats::DEPTH),
+            depth_compare: depth_test.then_some(vk::CompareOp::GREATER),
+            blend: Blend::Additive,
+            specialization: &specialization,
+            ..PipelineDesc::fullscreen(&name, "light_batch.frag", &[setup.hdr_format])
         })
     }
+}
 
-    fn pipeline(&self, variant: Variant) -> Pipeline {
-        let found = self.variants.iter().find(|(v, _)| *v == variant);
-        found.expect("every variant has a pipeline").1
+/// The light batch's pipelines: one per `Variant` of its shader, built on first use (a frame
+/// uses one to three of the 54, and lavapipe takes tens of milliseconds to build each).
+pub struct LightBatchPass;
+
+impl LightBatchPass {
+    /// Builds the default frame's variant, so that a shader that does not compile fails here
+    /// (at start-up, or in a shader reload, which then keeps the pipelines in use).
+    pub fn new(setup: &PassSetup) -> Result<Self> {
+        let default = Variant {
+            samples: Samples::EverySample,
+            lookup: Lookup::new(true, false, true),
+            layout: GBufferLayout::Lean,
+            reflection_shadows: false,
+        };
+        default.pipeline(setup)?;
+        Ok(LightBatchPass)
+    }
+
+    /// Builds every variant (what a test checks); returns how many there are.
+    pub fn build_every_variant(&self, setup: &PassSetup) -> Result<usize> {
+        Variant::all()
+            .map(|v| v.pipeline(setup))
+            .collect::<Result<Vec<_>>>()
+            .map(|built| built.len())
     }
 
     /// Declares the light-batch pass of `lights` that shades `samples`, adding into `hdr`
@@ -197,6 +193,7 @@ impl LightBatchPass {
     #[allow(clippy::too_many_arguments)]
     pub fn add(
         &self,
+        setup: &PassSetup,
         graph: &mut RenderGraph<RecordCtx>,
         bindings: &FrameBindings,
         gbuffer: &GBuffer,
@@ -210,17 +207,18 @@ impl LightBatchPass {
         samples: Samples,
         ssaa: u32,
         batch_index: u32,
-    ) -> ImageHandle {
+    ) -> Result<ImageHandle> {
         let lookup = match shadow_maps {
             None => Lookup::NO_SHADOWS,
             Some(maps) => Lookup::new(true, maps.moments.is_some(), tiles.is_some()),
         };
-        let pipeline = self.pipeline(Variant {
+        let variant = Variant {
             samples,
             lookup,
             layout: gbuffer.layout,
             reflection_shadows: lookup.shadows && bindings.reflection_shadows,
-        });
+        };
+        let pipeline = variant.pipeline(setup)?;
         let mut pass = BoundPass::graphics(graph, &format!("{}_{batch_index}", samples.name()));
         if samples != Samples::FlatPixels {
             pass.graph_pass().read_depth(&gbuffer.depth);
@@ -268,7 +266,7 @@ impl LightBatchPass {
                 tile_side: tiles.map_or(0, |t| t.tile_side),
             },
         );
-        hdr
+        Ok(hdr)
     }
 }
 

@@ -69,8 +69,8 @@ fn variant_index(layout: GBufferLayout, moments: bool) -> usize {
 }
 
 impl LightTilesPass {
-    pub fn new(setup: &mut PassSetup) -> Result<Self> {
-        let mut variant = |layout: GBufferLayout, moments: bool| {
+    pub fn new(setup: &PassSetup) -> Result<Self> {
+        let variant = |layout: GBufferLayout, moments: bool| {
             setup.pipeline(&PipelineDesc {
                 push_constant_bytes: std::mem::size_of::<TileConstants>() as u32,
                 specialization: &[

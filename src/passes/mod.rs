@@ -3,7 +3,8 @@
 //! Every pass has a `new` that builds its pipeline once, and an `add` that declares the pass in
 //! a frame's render graph: which images it reads and writes, and a callback that records its
 //! draws. The callbacks capture only plain Vulkan handles (`Copy`), so a compiled graph does not
-//! borrow the renderer.
+//! borrow the renderer. The light batch, whose shader has 54 variants of which a frame uses a
+//! few, builds each variant the first time a frame declares it.
 
 pub mod accumulate;
 pub mod bound;
@@ -21,6 +22,8 @@ pub mod shadow_moments;
 pub mod tonemap;
 pub mod vignette;
 
+use std::cell::RefCell;
+
 use anyhow::Result;
 use ash::vk;
 
@@ -28,24 +31,21 @@ use crate::vk::pipeline::{Pipeline, PipelineDesc};
 use crate::vk::pipelines::Pipelines;
 use crate::vk::Context;
 
-/// What a pass's `new` builds its pipelines with.
+/// What a pass builds its pipelines with: in its `new`, or (the light batch) while a frame
+/// is declared. The pipelines sit behind a `RefCell` because a frame is declared with the
+/// renderer borrowed shared.
 pub struct PassSetup<'a> {
     pub ctx: &'a Context,
-    pub pipelines: &'a mut Pipelines,
+    pub pipelines: &'a RefCell<Pipelines>,
     pub samplers: &'a Samplers,
     /// The HDR target's format.
     pub hdr_format: vk::Format,
 }
 
 impl PassSetup<'_> {
-    /// The pipeline of `desc`, built once (the renderer owns and destroys it).
-    pub fn pipeline(&mut self, desc: &PipelineDesc) -> Result<Pipeline> {
-        self.pipelines.get(self.ctx, desc)
-    }
-
-    /// The pipelines of `descs`, in order, each built once.
-    pub fn pipelines(&mut self, descs: &[PipelineDesc]) -> Result<Vec<Pipeline>> {
-        self.pipelines.get_all(self.ctx, descs)
+    /// The pipeline of `desc`, built on first use (the renderer owns and destroys it).
+    pub fn pipeline(&self, desc: &PipelineDesc) -> Result<Pipeline> {
+        self.pipelines.borrow_mut().get(self.ctx, desc)
     }
 }
 
@@ -67,7 +67,7 @@ pub struct Passes {
 }
 
 impl Passes {
-    pub fn new(setup: &mut PassSetup) -> Result<Passes> {
+    pub fn new(setup: &PassSetup) -> Result<Passes> {
         Ok(Passes {
             shadow: shadow::ShadowPass::new(setup)?,
             shadow_moments: shadow_moments::ShadowMomentsPass::new(setup)?,

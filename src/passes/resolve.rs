@@ -63,9 +63,9 @@ pub struct ResolvePass {
 
 impl ResolvePass {
     /// A box filter writing `format` (the HDR format).
-    pub fn new(setup: &mut PassSetup) -> Result<Self> {
+    pub fn new(setup: &PassSetup) -> Result<Self> {
         let format = setup.hdr_format;
-        let mut variant = |name, log_luminance: bool, blend: Blend| {
+        let variant = |name, log_luminance: bool, blend: Blend| {
             setup.pipeline(&PipelineDesc {
                 push_constant_bytes: std::mem::size_of::<[u32; 2]>() as u32,
                 blend,

@@ -31,7 +31,7 @@ pub struct ShadowPass {
 }
 
 impl ShadowPass {
-    pub fn new(setup: &mut PassSetup) -> Result<Self> {
+    pub fn new(setup: &PassSetup) -> Result<Self> {
         let pipeline = setup.pipeline(&PipelineDesc {
             name: "shadow",
             vertex_shader: "shadow.vert",

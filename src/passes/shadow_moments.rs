@@ -90,8 +90,8 @@ pub struct ShadowMomentsPass {
 }
 
 impl ShadowMomentsPass {
-    pub fn new(setup: &mut PassSetup) -> Result<Self> {
-        let mut pipeline = |name, from_depth: bool| {
+    pub fn new(setup: &PassSetup) -> Result<Self> {
+        let pipeline = |name, from_depth: bool| {
             setup.pipeline(&PipelineDesc {
                 vertex_shader: "shadow_moments.vert",
                 push_constant_bytes: 4,

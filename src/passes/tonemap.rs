@@ -20,8 +20,8 @@ pub struct TonemapPass {
 }
 
 impl TonemapPass {
-    pub fn new(setup: &mut PassSetup) -> Result<Self> {
-        let mut variant = |automatic: bool| {
+    pub fn new(setup: &PassSetup) -> Result<Self> {
+        let variant = |automatic: bool| {
             setup.pipeline(&PipelineDesc {
                 push_constant_bytes: 4,
                 specialization: &[(0, automatic as u32)],

@@ -14,7 +14,7 @@ pub struct VignettePass {
 }
 
 impl VignettePass {
-    pub fn new(setup: &mut PassSetup) -> Result<Self> {
+    pub fn new(setup: &PassSetup) -> Result<Self> {
         let format = setup.hdr_format;
         let pipeline = setup.pipeline(&PipelineDesc {
             push_constant_bytes: 4,

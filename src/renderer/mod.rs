@@ -2,6 +2,7 @@
 //! `render` turns a scene and options into an image by building a frame graph (`frame/`),
 //! compiling it, and executing the plan.
 
+use std::cell::RefCell;
 use std::path::Path;
 
 use anyhow::Result;
@@ -22,8 +23,9 @@ pub const DEFAULT_HDR_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 
 pub struct Renderer {
     pub passes: Passes,
-    /// Owns every pass's pipelines (the passes keep handles).
-    pipelines: Pipelines,
+    /// Owns every pass's pipelines (the passes keep handles); the light batch adds its
+    /// variants while frames are declared ([`Renderer::pass_setup`]).
+    pipelines: RefCell<Pipelines>,
     pub samplers: Samplers,
     /// A 1x1 white texture for meshes without a base-colour texture.
     white_texture: Image,
@@ -42,17 +44,17 @@ impl Renderer {
     pub fn new(options: &ContextOptions, hdr_format: vk::Format) -> Result<Self> {
         let ctx = Context::new(options)?;
         let samplers = create_samplers(&ctx)?;
-        let mut pipelines = Pipelines::default();
-        let mut setup = PassSetup {
+        let pipelines = RefCell::new(Pipelines::default());
+        let setup = PassSetup {
             ctx: &ctx,
-            pipelines: &mut pipelines,
+            pipelines: &pipelines,
             samplers: &samplers,
             hdr_format,
         };
-        let passes = match Passes::new(&mut setup) {
+        let passes = match Passes::new(&setup) {
             Ok(passes) => passes,
             Err(e) => {
-                pipelines.destroy(&ctx);
+                pipelines.borrow_mut().destroy(&ctx);
                 samplers.destroy(&ctx);
                 return Err(e);
             }
@@ -80,14 +82,14 @@ impl Renderer {
             for mut image in images {
                 image.destroy(&ctx);
             }
-            pipelines.destroy(&ctx);
+            pipelines.borrow_mut().destroy(&ctx);
             samplers.destroy(&ctx);
             return Err(e);
         }
         let [white_texture, fallback_shadow_map, fallback_tile_masks]: [Image; 3] = images
             .try_into()
             .unwrap_or_else(|_| unreachable!("three images made"));
-        log::debug!("{} pipelines built", pipelines.len());
+        log::debug!("{} pipelines built", pipelines.borrow().len());
         Ok(Renderer {
             passes,
             pipelines,
@@ -104,19 +106,31 @@ impl Renderer {
         self.white_texture.view
     }
 
+    /// What a frame's declaration builds the pipelines it asks for with.
+    pub fn pass_setup(&self) -> PassSetup<'_> {
+        PassSetup {
+            ctx: &self.ctx,
+            pipelines: &self.pipelines,
+            samplers: &self.samplers,
+            hdr_format: self.hdr_format,
+        }
+    }
+
     /// Rebuilds the passes' pipelines from the shaders in `dir` (the window's shader reload):
     /// those whose SPIR-V changed are built again, the others are kept. On a compile or build
     /// error the old pipelines stay and the error says which file and line; on success the
     /// replaced ones are destroyed once the device is idle. Returns how many were rebuilt.
     pub fn reload_shaders(&mut self, dir: &Path) -> Result<usize> {
-        let mut pipelines = Pipelines::reloading(dir, &self.pipelines);
-        let mut setup = PassSetup {
+        let pipelines = RefCell::new(Pipelines::reloading(dir, self.pipelines.get_mut()));
+        let setup = PassSetup {
             ctx: &self.ctx,
-            pipelines: &mut pipelines,
+            pipelines: &pipelines,
             samplers: &self.samplers,
             hdr_format: self.hdr_format,
         };
-        let passes = match Passes::new(&mut setup) {
+        let passes = Passes::new(&setup);
+        let pipelines = pipelines.into_inner();
+        let passes = match passes {
             Ok(passes) => passes,
             Err(e) => {
                 pipelines.abandon_reload(&self.ctx);
@@ -127,15 +141,15 @@ impl Renderer {
             pipelines.abandon_reload(&self.ctx);
             return Err(e.into());
         }
-        let old = std::mem::replace(&mut self.pipelines, pipelines);
-        let rebuilt = self.pipelines.finish_reload(&self.ctx, old);
+        let old = std::mem::replace(self.pipelines.get_mut(), pipelines);
+        let rebuilt = self.pipelines.get_mut().finish_reload(&self.ctx, old);
         self.passes = passes;
         Ok(rebuilt)
     }
 
     /// How many pipelines the passes use.
     pub fn pipeline_count(&self) -> usize {
-        self.pipelines.len()
+        self.pipelines.borrow().len()
     }
 }
 
@@ -145,7 +159,7 @@ impl Drop for Renderer {
         unsafe {
             let _ = ctx.device.device_wait_idle();
         }
-        self.pipelines.destroy(ctx);
+        self.pipelines.get_mut().destroy(ctx);
         self.white_texture.destroy(ctx);
         self.fallback_shadow_map.destroy(ctx);
         self.fallback_tile_masks.destroy(ctx);

@@ -371,7 +371,7 @@ impl App {
             mean: self.mean.as_mut(),
             executor: None,
         };
-        let mut shaded = frame::declare_shaded(&self.renderer, scene, &self.settings, &mut caches);
+        let mut shaded = frame::declare_shaded(&self.renderer, scene, &self.settings, &mut caches)?;
         let repaint = overlay_frame.as_ref().is_some_and(|f| f.repaint);
         let ldr = match (self.overlay.as_ref(), overlay_frame) {
             (Some(overlay), Some(f)) => overlay.declare(&mut shaded.graph, shaded.ldr.clone(), f),

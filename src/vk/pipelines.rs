@@ -94,7 +94,10 @@ impl Pipelines {
                 ..self.in_use.swap_remove(index)
             },
             None => Built {
-                pipeline: build(ctx, desc, &stages)?,
+                pipeline: {
+                    log::debug!("building the pipeline {}", desc.name);
+                    build(ctx, desc, &stages)?
+                },
                 key,
                 stages,
                 taken_over: false,
@@ -103,12 +106,6 @@ impl Pipelines {
         let pipeline = built.pipeline;
         self.built.push(built);
         Ok(pipeline)
-    }
-
-    /// The pipelines of `descs`, in order, each built on first use. On an error, the
-    /// pipelines built before it are kept (and destroyed with the others).
-    pub fn get_all(&mut self, ctx: &Context, descs: &[PipelineDesc]) -> Result<Vec<Pipeline>> {
-        descs.iter().map(|desc| self.get(ctx, desc)).collect()
     }
 
     /// After a reload that built every pass, which replaces `old` (the set in use until now):
