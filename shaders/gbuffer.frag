@@ -10,6 +10,11 @@
 #include "brdf.glsl"
 
 layout(constant_id = 1) const bool PAPER_LAYOUT = false;
+// Whether the draw's surface takes part of its specular lobe from the environment reflection
+// (`MeshDraw::reflects_environment`); where it does not, the reflection's code is not in the
+// pipeline at all (llvmpipe runs a branch's code for every pixel whichever way it goes: it cost
+// a diffuse draw a fifth of its G-buffer time).
+layout(constant_id = 2) const bool REFLECTS = true;
 
 layout(set = 0, binding = 0) uniform Frame { FrameData frame; };
 layout(set = 0, binding = 1) uniform sampler2D base_color_texture;
@@ -71,7 +76,7 @@ vec3 environment_reflection(vec3 p, vec3 n, vec3 v, vec3 base, float roughness, 
                             float specular) {
     float weight = reflection_weight(roughness, frame.reflection.x) * frame.reflection.w;
     vec3 r = reflect(-v, n);
-    if (weight <= 0.0 || specular < 0.0) {
+    if (!REFLECTS || weight <= 0.0 || specular < 0.0) {
         return vec3(0.0);
     }
     float alpha = roughness * roughness;

@@ -224,3 +224,47 @@ fn the_switches_keep_the_shadow_maps_and_match_a_fresh_upload() {
     );
     common::assert_no_validation_messages(&r);
 }
+
+/// The G-buffer computes the environment reflection only for the draws that take part of it
+/// (`MeshDraw::reflects_environment`, `REFLECTS` in `gbuffer.frag`): at 4 lights the rough
+/// metal does and the diffuse ground under it does not; with the reflection switched off,
+/// neither. The images of both variants are checked against the references by the accuracy
+/// gates (the chrome, silver and metal scenes reflect, the others do not).
+#[test]
+fn only_the_draws_that_reflect_compute_the_reflection() {
+    use probelight::frame::Output;
+    let r = common::renderer();
+    let small = Overrides {
+        width: Some(32),
+        height: Some(32),
+        lights: Some(4),
+        ..Default::default()
+    };
+    // The metal scene with a ground.
+    let metal = std::fs::read_to_string(common::scene_path("spot_metal.toml")).unwrap();
+    let assets = format!("{}/", common::repo().join("assets").display());
+    let grounded = metal
+        .replace("enabled = false", "enabled = true")
+        .replace("../../assets/", &assets);
+    let dir = common::temp_dir("metal-grounded");
+    let job = Job::prepare(Some(&common::write_scene(&dir, &grounded)), &small).unwrap();
+    let settings = job.settings(Output::Hdr).unwrap();
+    let mut scene = job.upload(&r, &settings).unwrap();
+    let reflecting = |scene: &probelight::renderer::SceneGpu| {
+        let flags = scene.draws.iter().map(|d| d.reflects_environment);
+        (flags.clone().filter(|&f| f).count(), flags.count())
+    };
+    assert_eq!(
+        reflecting(&scene),
+        (1, 2),
+        "the metal reflects, the ground does not"
+    );
+    scene.set_switches(false, true);
+    assert_eq!(
+        reflecting(&scene),
+        (0, 2),
+        "nothing reflects with the switch off"
+    );
+    scene.destroy(&r.ctx);
+    common::assert_no_validation_messages(&r);
+}

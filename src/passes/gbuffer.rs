@@ -82,18 +82,22 @@ pub struct GBuffer {
 }
 
 #[derive(Clone, Copy)]
+/// One pipeline per layout, with and without the environment reflection's code.
 pub struct GBufferPass {
-    lean: Pipeline,
-    paper: Pipeline,
+    /// By layout (lean, paper), then by `MeshDraw::reflects_environment` (no, yes).
+    pipelines: [[Pipeline; 2]; 2],
 }
 
 impl GBufferPass {
     pub fn new(setup: &PassSetup) -> Result<Self> {
-        let variant = |layout: GBufferLayout| {
+        let variant = |layout: GBufferLayout, reflects: bool| {
+            let paper = layout == GBufferLayout::Paper;
             setup.pipeline(&PipelineDesc {
-                name: match layout {
-                    GBufferLayout::Lean => "gbuffer (lean)",
-                    GBufferLayout::Paper => "gbuffer (paper)",
+                name: match (layout, reflects) {
+                    (GBufferLayout::Lean, false) => "gbuffer (lean)",
+                    (GBufferLayout::Lean, true) => "gbuffer (lean, reflecting)",
+                    (GBufferLayout::Paper, false) => "gbuffer (paper)",
+                    (GBufferLayout::Paper, true) => "gbuffer (paper, reflecting)",
                 },
                 vertex_shader: "gbuffer.vert",
                 fragment_shader: Some("gbuffer.frag"),
@@ -105,12 +109,13 @@ impl GBufferPass {
                 depth_write: true,
                 blend: Blend::Replace,
                 dynamic_depth_bias: false,
-                specialization: &[(1, (layout == GBufferLayout::Paper) as u32)],
+                specialization: &[(1, paper as u32), (2, reflects as u32)],
             })
         };
+        let layout =
+            |layout| Ok::<_, anyhow::Error>([variant(layout, false)?, variant(layout, true)?]);
         Ok(GBufferPass {
-            lean: variant(GBufferLayout::Lean)?,
-            paper: variant(GBufferLayout::Paper)?,
+            pipelines: [layout(GBufferLayout::Lean)?, layout(GBufferLayout::Paper)?],
         })
     }
 
@@ -155,15 +160,13 @@ impl GBufferPass {
         let reflection = pass.color(reflection, clear);
         let fourth = pass.color(fourth, clear);
         let depth = pass.depth(depth, LoadOp::Clear(ClearValue::Depth(1.0)));
-        let pipeline = match layout {
-            GBufferLayout::Lean => self.lean,
-            GBufferLayout::Paper => self.paper,
-        };
+        let pipelines = self.pipelines[(layout == GBufferLayout::Paper) as usize];
         let meshes = meshes.to_vec();
         pass.record(move |rec, descriptors| {
             rec.set_full_viewport();
             let mut descriptors = descriptors.to_vec();
             for mesh in &meshes {
+                let pipeline = pipelines[mesh.reflects_environment as usize];
                 descriptors[texture] = Descriptor::Sampled(mesh.texture, mesh.texture_sampler);
                 bind(
                     &rec.device,

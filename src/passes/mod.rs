@@ -120,6 +120,10 @@ pub struct MeshDraw {
     pub texture: vk::ImageView,
     pub texture_sampler: vk::Sampler,
     pub casts_shadow: bool,
+    /// Whether the surface takes part of its specular lobe from the environment reflection
+    /// under the scene's lights and reflection switch (`SceneGpu` sets it); the G-buffer
+    /// draws it with the variant that computes the reflection (`REFLECTS` in `gbuffer.frag`).
+    pub reflects_environment: bool,
 }
 
 /// Push constants of the G-buffer fragment shader (`gbuffer.frag`, `Material`).

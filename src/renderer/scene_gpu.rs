@@ -284,6 +284,7 @@ impl SceneGpu {
                 texture,
                 texture_sampler,
                 casts_shadow: mesh.casts_shadow,
+                reflects_environment: false, // set with the lights (`update_reflection_shadows`)
             });
         }
 
@@ -352,15 +353,18 @@ impl SceneGpu {
         self.write_frame_data();
     }
 
-    /// Whether a drawn surface reflects the environment under the frame data's lights and
-    /// reflection switch (`FrameBindings::reflection_shadows`).
+    /// Which drawn surfaces reflect the environment under the frame data's lights and
+    /// reflection switch (`MeshDraw::reflects_environment`), and whether any does
+    /// (`FrameBindings::reflection_shadows`). A shadow catcher reflects nothing.
     fn update_reflection_shadows(&mut self) {
         let [spacing, _, _, reflection] = self.frame_data.reflection;
-        self.reflection_shadows = reflection > 0.5
-            && self
-                .draws
-                .iter()
-                .any(|draw| reflects_environment(draw.material.roughness, spacing));
+        for draw in &mut self.draws {
+            let material = &draw.material;
+            draw.reflects_environment = reflection > 0.5
+                && material.specular != crate::passes::SHADOW_CATCHER
+                && reflects_environment(material.roughness, spacing);
+        }
+        self.reflection_shadows = self.draws.iter().any(|draw| draw.reflects_environment);
     }
 
     /// Brings the current copy of the lights up to date (their generation).
