@@ -126,7 +126,8 @@ pub fn render_accumulated(
     let base_view_proj = job.view_projection(settings);
     let ctx = &renderer.ctx;
     let mut scene = job.upload(renderer, settings)?;
-    let mut mean = match RunningMean::new(ctx, settings.width, settings.height, frames) {
+    let (width, height) = (settings.width, settings.height);
+    let mut mean = match RunningMean::new(ctx, width, height, frames, renderer.hdr_format) {
         Ok(mean) => mean,
         Err(e) => {
             scene.destroy(ctx);

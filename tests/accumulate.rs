@@ -144,3 +144,69 @@ ssaa = 2
         .flatten()
         .all(|c| c.is_finite() && *c >= 0.0));
 }
+
+/// A finished mean is kept post-processed too (`RunningMean::import_shown`): a frame that
+/// changes only the exposure runs tone mapping alone and shows what a frame from scratch at
+/// that exposure shows; a glow change post-processes the kept mean again.
+#[test]
+fn an_exposure_change_tone_maps_the_kept_post_processed_mean() {
+    use probelight::frame::{self, ensure_running_mean, FrameCaches, Output};
+    use probelight::passes::glow::GlowSettings;
+    let r = common::renderer();
+    let small = Overrides {
+        width: Some(40),
+        height: Some(32),
+        lights: Some(4),
+        ..Default::default()
+    };
+    let job = common::job("spot_studio.toml", &small);
+    let mut settings = job.settings(Output::Ldr).unwrap();
+    settings.glow = Some(GlowSettings::default());
+    settings.vignette = Some(0.5);
+    let mut scene = job.upload(&r, &settings).unwrap();
+    let mut mean = None;
+    let size = (settings.width, settings.height);
+    ensure_running_mean(&r.ctx, &mut mean, 1, size, r.hdr_format).unwrap();
+    let mut frames = Vec::new();
+    let mut fresh = Vec::new();
+    for change in 0..3 {
+        match change {
+            1 => settings.exposure *= 2.0,
+            2 => {
+                settings.glow = Some(GlowSettings {
+                    strength: 0.3,
+                    ..GlowSettings::default()
+                })
+            }
+            _ => {}
+        }
+        let mut caches = FrameCaches {
+            shadows: None,
+            mean: mean.as_mut(),
+            executor: None,
+        };
+        frames.push(frame::render_cached(&r, &scene, &settings, &mut caches).unwrap());
+        fresh.push(frame::render(&r, &scene, &settings).unwrap());
+    }
+    scene.destroy(&r.ctx);
+    mean.unwrap().destroy(&r.ctx);
+    let ran = |f: &frame::RenderedFrame, prefix: &str| {
+        (f.timings.passes.iter()).any(|(name, _)| name.starts_with(prefix))
+    };
+    assert!(ran(&frames[0], "gbuffer") && ran(&frames[0], "glow_composite"));
+    for prefix in ["gbuffer", "accumulate", "glow", "vignette"] {
+        assert!(
+            !ran(&frames[1], prefix),
+            "an exposure change ran '{prefix}'"
+        );
+    }
+    assert!(ran(&frames[1], "tonemap"));
+    assert!(!ran(&frames[2], "gbuffer") && ran(&frames[2], "glow_composite"));
+    for (k, (kept, fresh)) in frames.iter().zip(&fresh).enumerate() {
+        let largest = (kept.ldr_rgba.iter().zip(&fresh.ldr_rgba))
+            .map(|(a, b)| a.abs_diff(*b))
+            .max();
+        assert_eq!(largest, Some(0), "frame {k} differs from a fresh one");
+    }
+    common::assert_no_validation_messages(&r);
+}

@@ -420,7 +420,7 @@ fn scripted_orbit_reports_every_frame_as_json() {
 
 /// A still view refines itself: every frame blends into the running mean (`accumulate`), each
 /// frame after the first brings a new light set (its shadow maps are rendered again), and once
-/// the mean is finished a frame only post-processes it; a view that turns every frame starts
+/// the mean is finished a frame only tone-maps it; a view that turns every frame starts
 /// the mean over and keeps its shadow maps.
 #[test]
 fn a_still_view_refines_and_a_moving_one_keeps_its_shadow_maps() {
@@ -474,17 +474,23 @@ fn a_still_view_refines_and_a_moving_one_keeps_its_shadow_maps() {
         "new light sets: {still:?}"
     );
     assert!(
-        !has(&still[2], "gbuffer") && !has(&still[2], "accumulate") && has(&still[2], "tonemap"),
+        !has(&still[2], "gbuffer")
+            && !has(&still[2], "accumulate")
+            && !has(&still[2], "glow_composite")
+            && has(&still[2], "tonemap"),
         "a finished mean is only tone-mapped: {still:?}"
     );
-    // Without refinement the frame's HDR image is still kept: the next frames only post-process
-    // it (an exposure or glow change costs no more).
+    // Without refinement the frame's HDR image is still kept, post-processed: the next frames
+    // only tone-map it (an exposure change costs no more).
     let kept = run(&["--accumulate", "1"]);
-    assert!(has(&kept[0], "gbuffer"), "{kept:?}");
+    assert!(
+        has(&kept[0], "gbuffer") && has(&kept[0], "glow_composite"),
+        "{kept:?}"
+    );
     assert!(
         kept[1..]
             .iter()
-            .all(|f| !has(f, "gbuffer") && has(f, "tonemap")),
+            .all(|f| !has(f, "gbuffer") && !has(f, "glow_composite") && has(f, "tonemap")),
         "a still view without refinement is only tone-mapped again: {kept:?}"
     );
     let moving = run(&["--orbit", "5"]);

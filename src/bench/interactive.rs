@@ -3,8 +3,8 @@
 //!
 //! - **full**: nothing kept (the shadow maps invalidated, a new running mean), the camera moved;
 //! - **camera**: the camera moved, the shadow maps kept;
-//! - **exposure**: nothing moved, the exposure changed: only the post-processing of the kept
-//!   HDR image runs.
+//! - **exposure**: nothing moved, the exposure changed: only tone mapping of the kept,
+//!   post-processed HDR image runs.
 //!
 //! Each kind is timed `--frames` times (default 5), interleaved, and reported as medians with
 //! its ratio to the full frame. Every frame's passes are checked against what its kind must
@@ -48,7 +48,9 @@ impl Change {
             (Change::Full, "shadow_maps" | "gbuffer" | "tonemap") => Some(true),
             (Change::Camera, "shadow_maps") => Some(false),
             (Change::Camera, "gbuffer" | "tonemap") => Some(true),
-            (Change::Exposure, "shadow_maps" | "gbuffer" | "light_batch") => Some(false),
+            (Change::Exposure, "shadow_maps" | "gbuffer" | "light_batch" | "glow" | "vignette") => {
+                Some(false)
+            }
             (Change::Exposure, "tonemap") => Some(true),
             _ => None,
         }
@@ -100,7 +102,7 @@ fn measure(
 ) -> Result<Vec<String>> {
     let ctx = &renderer.ctx;
     let (w, h) = (settings.width, settings.height);
-    ensure_running_mean(ctx, mean, 1, w, h)?;
+    ensure_running_mean(ctx, mean, 1, (w, h), renderer.hdr_format)?;
     ensure_shadow_cache(ctx, shadows, &settings, scene.shadow_map_count)?;
     if shadows.is_none() {
         bail!("the scene's shadow maps do not fit one kept image (too many or too large): nothing to keep across frames");
@@ -167,7 +169,14 @@ fn measure(
 
 /// Fails where a frame ran a pass its kind must not run, or missed one it must.
 fn check_passes(change: Change, timings: &FrameTimings) -> Result<()> {
-    for prefix in ["shadow_maps", "gbuffer", "light_batch", "tonemap"] {
+    for prefix in [
+        "shadow_maps",
+        "gbuffer",
+        "light_batch",
+        "glow",
+        "vignette",
+        "tonemap",
+    ] {
         let ran = timings
             .passes
             .iter()

@@ -3,6 +3,7 @@
 //! --interactive` share them).
 
 use anyhow::Result;
+use ash::vk;
 use probelight_graph::{CompiledGraph, ResourceId};
 
 use super::FrameSettings;
@@ -28,6 +29,7 @@ impl FrameCaches<'_> {
         mut imports: Imports,
         shadow: Option<ResourceId>,
         mean: Option<ResourceId>,
+        shown: Option<ResourceId>,
     ) -> Imports {
         if let (Some(id), Some(cache)) = (shadow, self.shadows.as_deref()) {
             let (image, view) = cache.image();
@@ -35,6 +37,10 @@ impl FrameCaches<'_> {
         }
         if let (Some(id), Some(mean)) = (mean, self.mean.as_deref()) {
             let (image, view) = mean.image();
+            imports.images.push((id, image, view));
+        }
+        if let (Some(id), Some(mean)) = (shown, self.mean.as_deref()) {
+            let (image, view) = mean.shown_image();
             imports.images.push((id, image, view));
         }
         imports
@@ -73,15 +79,16 @@ impl FrameCaches<'_> {
     }
 }
 
-/// Makes `mean` a running mean of up to `limit` frames of `width` x `height`. With `limit` 1
-/// (no refinement) it still keeps the frame's HDR image: an exposure or glow change then
-/// re-runs the post-processing alone.
+/// Makes `mean` a running mean of up to `limit` frames of `width` x `height`, post-processed
+/// in `hdr_format`. With `limit` 1 (no refinement) it still keeps the frame's HDR image and its
+/// post-processed copy: an exposure change then re-runs tone mapping alone, a glow change the
+/// post-processing.
 pub fn ensure_running_mean(
     ctx: &Context,
     mean: &mut Option<RunningMean>,
     limit: u32,
-    width: u32,
-    height: u32,
+    (width, height): (u32, u32),
+    hdr_format: vk::Format,
 ) -> Result<()> {
     if mean.as_ref().is_some_and(|m| m.fits(width, height)) {
         return Ok(());
@@ -91,7 +98,7 @@ pub fn ensure_running_mean(
         unsafe { ctx.device.device_wait_idle()? };
         old.destroy(ctx);
     }
-    *mean = Some(RunningMean::new(ctx, width, height, limit)?);
+    *mean = Some(RunningMean::new(ctx, width, height, limit, hdr_format)?);
     Ok(())
 }
 

@@ -17,6 +17,7 @@ use probelight_graph::{
     ClearValue, ImageDesc, ImageHandle, Import, LoadOp, PassKind, RenderGraph, ResourceId,
 };
 
+use crate::passes::accumulate::PostProcessing;
 use crate::passes::debug_view::DebugView;
 use crate::passes::debug_view::ShadowLookups;
 use crate::passes::gbuffer::{GBuffer, GBufferLayout};
@@ -116,6 +117,8 @@ pub struct FrameGraph {
     pub shadow_import: Option<ResourceId>,
     /// With a running mean: the id to import its image under.
     pub mean_import: Option<ResourceId>,
+    /// With a running mean: the id to import its post-processed image under.
+    pub shown_import: Option<ResourceId>,
     /// The triangles the G-buffer draws (0 when the frame draws none).
     pub gbuffer_triangles: u64,
 }
@@ -160,50 +163,86 @@ pub fn declare_shaded(
             ldr,
             shadow_import: images.shadow_import,
             mean_import: None,
+            shown_import: None,
             gbuffer_triangles: images.gbuffer_triangles,
         });
     }
-    let finished_mean = caches
-        .mean
-        .as_deref_mut()
-        .and_then(|mean| mean.import_finished(&mut graph));
-    let hdr = match finished_mean {
-        // A still view whose mean is complete: only the post-processing runs (an exposure or
-        // glow change re-runs tone mapping and glow alone).
-        Some((mean, id)) => {
-            mean_import = Some(id);
-            mean
-        }
+    let post = PostProcessing {
+        glow: settings.glow,
+        vignette: settings.vignette,
+    };
+    // A still view whose mean is complete and kept post-processed: an exposure change
+    // re-runs tone mapping alone.
+    let kept_shown = match caches.mean.as_deref_mut() {
+        Some(mean) if mean.is_finished() && post.any() => mean.import_shown(&mut graph, &post),
+        _ => None,
+    };
+    let (hdr, shown_import) = match kept_shown {
+        Some((shown, id)) => (shown, Some(id)),
         None => {
-            let SceneImages {
-                hdr,
-                shadow_import: shadows,
-                gbuffer_triangles: triangles,
-                ..
-            } = declare_scene(&mut graph, renderer, scene, settings, caches)?;
-            shadow_import = shadows;
-            gbuffer_triangles = triangles;
-            // A still view: from here on the frame shows the running mean of its frames.
-            match caches.mean.as_deref_mut() {
-                Some(mean) => {
-                    let (accumulated, id) =
-                        passes.accumulate.add(&mut graph, &bindings, &hdr, mean);
+            let finished_mean = caches
+                .mean
+                .as_deref_mut()
+                .and_then(|mean| mean.import_finished(&mut graph));
+            let (hdr, accumulates) = match finished_mean {
+                // A still view whose mean is complete: only the post-processing runs (a glow
+                // change re-runs it from the mean).
+                Some((mean, id)) => {
                     mean_import = Some(id);
-                    accumulated
+                    (mean, false)
+                }
+                None => {
+                    let SceneImages {
+                        hdr,
+                        shadow_import: shadows,
+                        gbuffer_triangles: triangles,
+                        ..
+                    } = declare_scene(&mut graph, renderer, scene, settings, caches)?;
+                    shadow_import = shadows;
+                    gbuffer_triangles = triangles;
+                    // A still view: from here on the frame shows the running mean of its frames.
+                    match caches.mean.as_deref_mut() {
+                        Some(mean) => {
+                            let (accumulated, id) =
+                                passes.accumulate.add(&mut graph, &bindings, &hdr, mean);
+                            mean_import = Some(id);
+                            (accumulated, true)
+                        }
+                        None => (hdr, false),
+                    }
+                }
+            };
+            // Where the mean is complete once this frame has run, its last post-processing
+            // pass renders into the kept image.
+            let shown = match caches.mean.as_deref_mut() {
+                Some(mean) if post.any() => mean.shown_target(&mut graph, &post, accumulates),
+                _ => None,
+            };
+            let shown_import = shown.as_ref().map(|(_, id)| *id);
+            let shown = shown.map(|(image, _)| image);
+            let (glow_into, vignette_into) = match settings.vignette {
+                Some(_) => (None, shown),
+                None => (shown, None),
+            };
+            let hdr = match &settings.glow {
+                Some(glow) => (passes.glow).add(
+                    &mut graph,
+                    &bindings,
+                    &passes.resolve,
+                    &hdr,
+                    glow,
+                    glow_into,
+                ),
+                None => hdr,
+            };
+            let hdr = match settings.vignette {
+                Some(strength) => {
+                    (passes.vignette).add(&mut graph, &bindings, &hdr, strength, vignette_into)
                 }
                 None => hdr,
-            }
+            };
+            (hdr, shown_import)
         }
-    };
-    let hdr = match &settings.glow {
-        Some(glow) => passes
-            .glow
-            .add(&mut graph, &bindings, &passes.resolve, &hdr, glow),
-        None => hdr,
-    };
-    let hdr = match settings.vignette {
-        Some(strength) => passes.vignette.add(&mut graph, &bindings, &hdr, strength),
-        None => hdr,
     };
     let mean_log_luminance = settings.auto_exposure.then(|| {
         passes
@@ -223,6 +262,7 @@ pub fn declare_shaded(
         ldr,
         shadow_import,
         mean_import,
+        shown_import,
         gbuffer_triangles,
     })
 }
@@ -435,6 +475,8 @@ pub struct Shaded {
     pub shadow_import: Option<ResourceId>,
     /// With a running mean: the id to import its image under.
     pub mean_import: Option<ResourceId>,
+    /// With a running mean: the id to import its post-processed image under.
+    pub shown_import: Option<ResourceId>,
     /// The triangles the G-buffer draws (0 when the frame draws none).
     pub gbuffer_triangles: u64,
 }
@@ -452,6 +494,7 @@ pub fn declare(
         ldr,
         shadow_import,
         mean_import,
+        shown_import,
         gbuffer_triangles,
     } = declare_shaded(renderer, scene, settings, caches)?;
     let bindings = scene.bindings(renderer);
@@ -481,6 +524,7 @@ pub fn declare(
         readback_bytes,
         shadow_import,
         mean_import,
+        shown_import,
         gbuffer_triangles,
     })
 }

@@ -103,6 +103,7 @@ pub fn render_cached(
         readback_bytes,
         shadow_import,
         mean_import,
+        shown_import,
         gbuffer_triangles,
     } = declare(renderer, scene, settings, caches)?;
     let compiling = Instant::now();
@@ -121,6 +122,7 @@ pub fn render_cached(
         },
         shadow_import,
         mean_import,
+        shown_import,
     );
     let options = ExecuteOptions {
         poison_transients: settings.poison_transients,

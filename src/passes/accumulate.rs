@@ -12,6 +12,7 @@ use probelight_graph::{
 };
 
 use super::bound::BoundPass;
+use super::glow::GlowSettings;
 use super::FrameBindings;
 use super::PassSetup;
 use crate::vk::pipeline::{draw_fullscreen, Blend, Pipeline, PipelineDesc};
@@ -72,12 +73,33 @@ impl AccumulatePass {
     }
 }
 
+/// The post-processing a finished mean is shown with before tone mapping: what the kept
+/// post-processed image ([`RunningMean::import_shown`]) was made under, besides the mean.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PostProcessing {
+    pub glow: Option<GlowSettings>,
+    pub vignette: Option<f32>,
+}
+
+impl PostProcessing {
+    /// Whether any pass runs between the mean and tone mapping.
+    pub fn any(&self) -> bool {
+        self.glow.is_some() || self.vignette.is_some()
+    }
+}
+
 /// The running mean of a still view's frames, across frames.
 pub struct RunningMean {
     /// Keyed by (epoch, frames in it): each frame's pass turns the mean of k frames into the
     /// mean of k + 1.
     history: Persistent<(u64, u32)>,
     image: Image,
+    /// The finished mean after its post-processing (glow, vignette), as tone mapping reads
+    /// it, keyed by (epoch, frames, post-processing): a frame that changes only the exposure
+    /// then runs tone mapping alone. The frame that finishes the mean (or the first to show it
+    /// under new post-processing) renders its last post-processing pass into it.
+    shown_history: Persistent<(u64, u32, PostProcessing)>,
+    shown: Image,
     /// Changes whenever the mean starts over.
     pub epoch: u64,
     /// How many frames the mean holds.
@@ -89,9 +111,27 @@ pub struct RunningMean {
 }
 
 impl RunningMean {
-    /// An empty mean of at most `limit` frames for images of `width` x `height`.
-    pub fn new(ctx: &Context, width: u32, height: u32, limit: u32) -> Result<Self> {
+    /// An empty mean of at most `limit` frames for images of `width` x `height`, shown
+    /// post-processed in `hdr_format` (the renderer's).
+    pub fn new(
+        ctx: &Context,
+        width: u32,
+        height: u32,
+        limit: u32,
+        hdr_format: vk::Format,
+    ) -> Result<Self> {
         let extent = vk::Extent2D { width, height };
+        let mut shown = Image::new(
+            ctx,
+            "shown",
+            hdr_format,
+            extent,
+            1,
+            // Read back as `render --accumulate`'s EXR.
+            vk::ImageUsageFlags::COLOR_ATTACHMENT
+                | vk::ImageUsageFlags::SAMPLED
+                | vk::ImageUsageFlags::TRANSFER_SRC,
+        )?;
         let image = Image::new(
             ctx,
             "accumulated",
@@ -102,7 +142,14 @@ impl RunningMean {
             vk::ImageUsageFlags::COLOR_ATTACHMENT
                 | vk::ImageUsageFlags::SAMPLED
                 | vk::ImageUsageFlags::TRANSFER_SRC,
-        )?;
+        );
+        let image = match image {
+            Ok(image) => image,
+            Err(e) => {
+                shown.destroy(ctx);
+                return Err(e);
+            }
+        };
         let sampled = ImageState {
             layout: vk::ImageLayout::READ_ONLY_OPTIMAL,
             stage: vk::PipelineStageFlags2::FRAGMENT_SHADER,
@@ -115,6 +162,12 @@ impl RunningMean {
                 sampled,
             ),
             image,
+            shown_history: Persistent::new(
+                "shown",
+                ImageDesc::absolute(hdr_format, width, height),
+                sampled,
+            ),
+            shown,
             epoch: 0,
             frames: 0,
             limit,
@@ -133,6 +186,7 @@ impl RunningMean {
         self.epoch += 1;
         self.frames = 0;
         self.history.invalidate();
+        self.shown_history.invalidate();
     }
 
     /// Whether the mean holds all the frames it will take.
@@ -156,13 +210,49 @@ impl RunningMean {
         Some((mean, id))
     }
 
+    /// The finished mean as `post` made it, imported for a frame that changes only what
+    /// comes after the post-processing (tone mapping); `None` where the kept image is of
+    /// another mean or other post-processing.
+    pub fn import_shown<C>(
+        &mut self,
+        graph: &mut RenderGraph<C>,
+        post: &PostProcessing,
+    ) -> Option<(ImageHandle, probelight_graph::ResourceId)> {
+        let key = (self.epoch, self.frames, post.clone());
+        let shown = self.shown_history.import_kept(graph, &key)?;
+        let id = shown.id();
+        Some((shown, id))
+    }
+
+    /// The image that this frame's last post-processing pass renders into, where the mean
+    /// is finished once the frame has run (`accumulates`: whether the frame adds an image to
+    /// it); `None` while it is still refining.
+    pub fn shown_target<C>(
+        &mut self,
+        graph: &mut RenderGraph<C>,
+        post: &PostProcessing,
+        accumulates: bool,
+    ) -> Option<(ImageHandle, probelight_graph::ResourceId)> {
+        let frames = self.frames + accumulates as u32;
+        if frames < self.limit {
+            return None;
+        }
+        let import = self
+            .shown_history
+            .import(graph, &(self.epoch, frames, post.clone()));
+        let shown = import.handle().clone();
+        let id = shown.id();
+        Some((shown, id))
+    }
+
     /// The frame declared last ran: its image is in the mean (a frame that only showed a
-    /// finished mean changed nothing).
+    /// finished mean changed nothing), and a post-processed mean it rendered is kept.
     pub fn frame_done(&mut self) {
         if !self.is_finished() {
             self.frames += 1;
             self.history.made_from((self.epoch, self.frames));
         }
+        self.shown_history.filled();
     }
 
     /// The frame declared last failed: the mean starts over.
@@ -175,7 +265,13 @@ impl RunningMean {
         (self.image.image, self.image.view)
     }
 
+    /// The post-processed mean's image and view, for `Imports`.
+    pub fn shown_image(&self) -> (vk::Image, vk::ImageView) {
+        (self.shown.image, self.shown.view)
+    }
+
     pub fn destroy(&mut self, ctx: &Context) {
         self.image.destroy(ctx);
+        self.shown.destroy(ctx);
     }
 }

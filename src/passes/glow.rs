@@ -129,7 +129,8 @@ impl GlowPass {
         })
     }
 
-    /// Declares the glow of `hdr` (output size): returns a new image, `hdr` with its glow.
+    /// Declares the glow of `hdr` (output size): returns a new image (or `into`, an
+    /// output-sized image), `hdr` with its glow.
     pub fn add(
         &self,
         graph: &mut RenderGraph<RecordCtx>,
@@ -137,6 +138,7 @@ impl GlowPass {
         downsampler: &ResolvePass,
         hdr: &ImageHandle,
         settings: &GlowSettings,
+        into: Option<ImageHandle>,
     ) -> ImageHandle {
         let settings = settings.clamped();
         let nearest = bindings.samplers.nearest;
@@ -158,24 +160,23 @@ impl GlowPass {
                         &inputs,
                         level_scale(level),
                         weight,
+                        None,
                     )
                 }
             });
         }
-        match glow {
-            Some(glow) => {
-                let inputs = [(hdr, nearest), (&glow, self.upsampler)];
-                self.fullscreen(
-                    graph,
-                    "glow_composite",
-                    &self.combine,
-                    &inputs,
-                    1.0,
-                    settings.strength,
-                )
-            }
-            None => hdr.clone(),
-        }
+        let glow = glow.expect("at least one level (clamped)");
+        let inputs = [(hdr, nearest), (&glow, self.upsampler)];
+        let strength = settings.strength;
+        self.fullscreen(
+            graph,
+            "glow_composite",
+            &self.combine,
+            &inputs,
+            1.0,
+            strength,
+            into,
+        )
     }
 
     /// The glow's levels 1..=L of `hdr`: each the previous one box-filtered to half its size,
@@ -216,6 +217,7 @@ impl GlowPass {
                 &inputs,
                 scale,
                 blur_constants([0, 1]),
+                None,
             );
             let inputs = [(&vertical, nearest)];
             blurred.push(self.fullscreen(
@@ -225,6 +227,7 @@ impl GlowPass {
                 &inputs,
                 scale,
                 blur_constants([1, 0]),
+                None,
             ));
             down = Some(next);
         }
@@ -232,7 +235,9 @@ impl GlowPass {
     }
 
     /// Declares pass `name`: `pipeline` draws a fullscreen triangle into a new image of `scale`
-    /// times the output size, sampling `inputs` (binding i = inputs[i]) with `constants`.
+    /// times the output size (or into `into`, of that size), sampling `inputs` (binding i =
+    /// inputs[i]) with `constants`.
+    #[allow(clippy::too_many_arguments)]
     fn fullscreen<T: bytemuck::Pod>(
         &self,
         graph: &mut RenderGraph<RecordCtx>,
@@ -241,16 +246,19 @@ impl GlowPass {
         inputs: &[(&ImageHandle, vk::Sampler)],
         scale: f32,
         constants: T,
+        into: Option<ImageHandle>,
     ) -> ImageHandle {
-        let target = graph.create_image(
-            name,
-            ImageDesc {
-                format: self.format,
-                extent: ImageExtent::OutputRelative { scale },
-                layers: 1,
-                mip_levels: 1,
-            },
-        );
+        let target = into.unwrap_or_else(|| {
+            graph.create_image(
+                name,
+                ImageDesc {
+                    format: self.format,
+                    extent: ImageExtent::OutputRelative { scale },
+                    layers: 1,
+                    mip_levels: 1,
+                },
+            )
+        });
         let mut pass = BoundPass::graphics(graph, name);
         for &(image, sampler) in inputs {
             pass.sample(image, sampler);

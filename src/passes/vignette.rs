@@ -23,23 +23,27 @@ impl VignettePass {
         Ok(VignettePass { pipeline, format })
     }
 
-    /// `hdr` (output size) darkened toward the corners by `strength`, as a new image.
+    /// `hdr` (output size) darkened toward the corners by `strength`, as a new image (or into
+    /// `into`, an output-sized image).
     pub fn add(
         &self,
         graph: &mut RenderGraph<RecordCtx>,
         bindings: &FrameBindings,
         hdr: &ImageHandle,
         strength: f32,
+        into: Option<ImageHandle>,
     ) -> ImageHandle {
-        let target = graph.create_image(
-            "vignetted",
-            ImageDesc {
-                format: self.format,
-                extent: ImageExtent::OutputRelative { scale: 1.0 },
-                layers: 1,
-                mip_levels: 1,
-            },
-        );
+        let target = into.unwrap_or_else(|| {
+            graph.create_image(
+                "vignetted",
+                ImageDesc {
+                    format: self.format,
+                    extent: ImageExtent::OutputRelative { scale: 1.0 },
+                    layers: 1,
+                    mip_levels: 1,
+                },
+            )
+        });
         let mut pass = BoundPass::graphics(graph, "vignette");
         pass.sample(hdr, bindings.samplers.nearest); // binding 0: the read and its descriptor
         let target = pass.color(target, LoadOp::DontCare);

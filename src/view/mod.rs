@@ -4,7 +4,8 @@
 //! frames are in flight, each in its own slot (`slots.rs`: command buffer, fence, semaphores,
 //! and an executor that keeps its transient images and query pool). The shadow maps live in a
 //! [`ShadowCache`] across frames: a redraw after a camera move renders none; the HDR image
-//! lives in a [`RunningMean`]: a redraw after an exposure or glow change only post-processes it.
+//! lives in a [`RunningMean`], with its post-processed copy: a redraw after a glow change only
+//! post-processes it, one after an exposure change only tone-maps it.
 //!
 //! Input (`input.rs`): drag with the left mouse button to orbit around the camera target, the
 //! wheel to zoom, `S` and `G` to toggle shadows and glow, `+`/`-` to change the exposure, F1
@@ -307,8 +308,8 @@ impl App {
             ctx,
             &mut self.mean,
             self.accumulate_limit,
-            self.settings.width,
-            self.settings.height,
+            (self.settings.width, self.settings.height),
+            self.renderer.hdr_format,
         )?;
         if self.camera_stale {
             self.job.scene.camera.position = self.orbit.position();
@@ -410,6 +411,7 @@ impl App {
             },
             shaded.shadow_import,
             shaded.mean_import,
+            shaded.shown_import,
         );
         let options = ExecuteOptions {
             poison_transients: self.settings.poison_transients,
