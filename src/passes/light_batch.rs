@@ -189,7 +189,8 @@ impl LightBatchPass {
     /// the lights and looks the maps up where its `tiles` say, or without masks (the fallback
     /// tile masks bound for both) everywhere. `ssaa` is the G-buffer's samples per output
     /// pixel and axis; `upward_irradiance` is what the lights give an upward-facing surface
-    /// unshadowed.
+    /// unshadowed. The variant of the shader these call for is built with `setup` the first
+    /// time a frame asks for it.
     #[allow(clippy::too_many_arguments)]
     pub fn add(
         &self,
