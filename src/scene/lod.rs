@@ -42,7 +42,10 @@ pub struct LodLevel {
 /// copies, finest (the mesh itself) first. Open borders stay in place, so that no background
 /// shows through a crack.
 pub fn lod_chain(mesh: &Mesh) -> (Vec<u32>, Vec<LodLevel>) {
-    let mut indices = mesh.indices.clone();
+    let vertex_count = mesh.positions.len();
+    let mut indices = reuse_order(&mesh.indices, vertex_count);
+    // What the next copy is simplified from: the last copy kept, in its own triangle order.
+    let mut last_kept = mesh.indices.clone();
     let mut levels = vec![LodLevel {
         first_index: 0,
         index_count: indices.len() as u32,
@@ -71,7 +74,7 @@ pub fn lod_chain(mesh: &Mesh) -> (Vec<u32>, Vec<LodLevel>) {
         let kept = *levels.last().expect("level 0");
         let mut grown = 0.0;
         let simplified = meshopt::simplify_with_attributes_and_locks(
-            &indices[kept.first_index as usize..(kept.first_index + kept.index_count) as usize],
+            &last_kept,
             &adapter,
             &normals,
             &[0.5; 3],
@@ -90,11 +93,21 @@ pub fn lod_chain(mesh: &Mesh) -> (Vec<u32>, Vec<LodLevel>) {
                 index_count: simplified.len() as u32,
                 error: kept.error + grown.max(0.0),
             });
-            indices.extend_from_slice(&simplified);
+            indices.extend(reuse_order(&simplified, vertex_count));
+            last_kept = simplified;
         }
         error *= std::f32::consts::SQRT_2;
     }
     (indices, levels)
+}
+
+/// `indices` (a triangle list of `vertex_count` vertices) with the triangles reordered so that
+/// consecutive ones share vertices (meshopt's vertex-cache optimisation). lavapipe transforms a
+/// vertex again unless it is among those it transformed lately: the bunny's 29.6k-triangle
+/// copy ran the vertex shader 51.7k times in its own order and 19.1k times in this one, and
+/// the G-buffer pass took 0.79x the time (`render --stats`, `view --orbit` per pass).
+pub fn reuse_order(indices: &[u32], vertex_count: usize) -> Vec<u32> {
+    meshopt::optimize_vertex_cache(indices, vertex_count)
 }
 
 /// How many pixels one metre spans at the nearest point of `bounds` under `view_proj`, for

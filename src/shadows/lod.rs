@@ -63,8 +63,15 @@ pub struct CasterGeometry {
 /// `mesh` for the shadow maps: vertices that share a position are merged (seams in normals or
 /// texture coordinates do not matter to depth, and would stop the simplifier), then the surface
 /// is simplified with at most `max_error` metres of deviation, its open borders kept in place so
-/// that no light leaks through a crack. A `max_error` that is not positive only merges.
+/// that no light leaks through a crack. A `max_error` that is not positive only merges. The
+/// triangles come in the order that reuses the most transformed vertices (`reuse_order`).
 pub fn caster_geometry(mesh: &Mesh, max_error: f32) -> CasterGeometry {
+    let mut caster = simplified(mesh, max_error);
+    caster.indices = crate::scene::lod::reuse_order(&caster.indices, caster.positions.len());
+    caster
+}
+
+fn simplified(mesh: &Mesh, max_error: f32) -> CasterGeometry {
     let merged = merge_positions(mesh);
     if max_error.is_nan() || max_error <= 0.0 || merged.indices.is_empty() {
         return merged;
