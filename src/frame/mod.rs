@@ -25,7 +25,7 @@ use crate::passes::glow::GlowSettings;
 use crate::passes::light_batch::{Samples, ShadowArrays};
 use crate::passes::shadow::ShadowKey;
 pub use crate::passes::shadow_moments::ShadowFilter;
-use crate::passes::{present, readback};
+use crate::passes::{present, readback, FrameBindings};
 use crate::renderer::{Renderer, SceneGpu};
 use crate::vk::RecordCtx;
 
@@ -219,28 +219,8 @@ pub fn declare_shaded(
                 _ => None,
             };
             let shown_import = shown.as_ref().map(|(_, id)| *id);
-            let shown = shown.map(|(image, _)| image);
-            let (glow_into, vignette_into) = match settings.vignette {
-                Some(_) => (None, shown),
-                None => (shown, None),
-            };
-            let hdr = match &settings.glow {
-                Some(glow) => (passes.glow).add(
-                    &mut graph,
-                    &bindings,
-                    &passes.resolve,
-                    &hdr,
-                    glow,
-                    glow_into,
-                ),
-                None => hdr,
-            };
-            let hdr = match settings.vignette {
-                Some(strength) => {
-                    (passes.vignette).add(&mut graph, &bindings, &hdr, strength, vignette_into)
-                }
-                None => hdr,
-            };
+            let into = shown.map(|(image, _)| image);
+            let hdr = declare_post_processing(&mut graph, renderer, &bindings, settings, hdr, into);
             (hdr, shown_import)
         }
     };
@@ -265,6 +245,31 @@ pub fn declare_shaded(
         shown_import,
         gbuffer_triangles,
     })
+}
+
+/// The glow and the vignette of `hdr`, as `settings` ask; the last of them renders into `into`
+/// where given (a still view's kept post-processed mean), else into a new image.
+fn declare_post_processing(
+    graph: &mut RenderGraph<RecordCtx>,
+    renderer: &Renderer,
+    bindings: &FrameBindings,
+    settings: &FrameSettings,
+    hdr: ImageHandle,
+    into: Option<ImageHandle>,
+) -> ImageHandle {
+    let passes = &renderer.passes;
+    let (glow_into, vignette_into) = match settings.vignette {
+        Some(_) => (None, into),
+        None => (into, None),
+    };
+    let hdr = match &settings.glow {
+        Some(glow) => (passes.glow).add(graph, bindings, &passes.resolve, &hdr, glow, glow_into),
+        None => hdr,
+    };
+    match settings.vignette {
+        Some(strength) => (passes.vignette).add(graph, bindings, &hdr, strength, vignette_into),
+        None => hdr,
+    }
 }
 
 /// What [`declare_scene`] declared.
