@@ -178,7 +178,10 @@ pub fn declare_shaded(
         _ => None,
     };
     let (hdr, shown_import) = match kept_shown {
-        Some((shown, id)) => (shown, Some(id)),
+        Some(shown) => {
+            let id = shown.id();
+            (shown, Some(id))
+        }
         None => {
             let finished_mean = caches
                 .mean
@@ -218,9 +221,9 @@ pub fn declare_shaded(
                 Some(mean) if post.any() => mean.shown_target(&mut graph, &post, accumulates),
                 _ => None,
             };
-            let shown_import = shown.as_ref().map(|(_, id)| *id);
-            let into = shown.map(|(image, _)| image);
-            let hdr = declare_post_processing(&mut graph, renderer, &bindings, settings, hdr, into);
+            let shown_import = shown.as_ref().map(ImageHandle::id);
+            let hdr =
+                declare_post_processing(&mut graph, renderer, &bindings, settings, hdr, shown);
             (hdr, shown_import)
         }
     };

@@ -217,11 +217,9 @@ impl RunningMean {
         &mut self,
         graph: &mut RenderGraph<C>,
         post: &PostProcessing,
-    ) -> Option<(ImageHandle, probelight_graph::ResourceId)> {
+    ) -> Option<ImageHandle> {
         let key = (self.epoch, self.frames, post.clone());
-        let shown = self.shown_history.import_kept(graph, &key)?;
-        let id = shown.id();
-        Some((shown, id))
+        self.shown_history.import_kept(graph, &key)
     }
 
     /// The image that this frame's last post-processing pass renders into, where the mean
@@ -232,17 +230,13 @@ impl RunningMean {
         graph: &mut RenderGraph<C>,
         post: &PostProcessing,
         accumulates: bool,
-    ) -> Option<(ImageHandle, probelight_graph::ResourceId)> {
+    ) -> Option<ImageHandle> {
         let frames = self.frames + accumulates as u32;
         if frames < self.limit {
             return None;
         }
-        let import = self
-            .shown_history
-            .import(graph, &(self.epoch, frames, post.clone()));
-        let shown = import.handle().clone();
-        let id = shown.id();
-        Some((shown, id))
+        let key = (self.epoch, frames, post.clone());
+        Some(self.shown_history.import(graph, &key).handle().clone())
     }
 
     /// The frame declared last ran: its image is in the mean (a frame that only showed a

@@ -72,7 +72,7 @@ impl Pipelines {
 
     /// The pipeline of `desc`, built on first use. Pipelines are built one after another:
     /// lavapipe builds a pipeline's shaders on its queue's gallium context, which is not
-    /// thread-safe (pipelines built on two threads at once crashed a test run now and then).
+    /// thread-safe (building them on two threads at once most likely crashed a CI run once).
     pub fn get(&mut self, ctx: &Context, desc: &PipelineDesc) -> Result<Pipeline> {
         let key = format!("{desc:?}");
         if let Some(built) = self.built.iter().find(|b| b.key == key) {
