@@ -117,6 +117,9 @@ pub struct Overrides {
     /// Draw every triangle into the G-buffer (no geometry level of detail for meshes finer than their pixels)
     #[cfg_attr(feature = "cli", arg(long = "no-geometry-lod"))]
     pub no_geometry_lod: bool,
+    /// Draw both sides of every triangle (no culling of the back faces of closed, outward-wound meshes seen from outside; the image is the same)
+    #[cfg_attr(feature = "cli", arg(long = "no-back-face-culling"))]
+    pub no_back_face_culling: bool,
     /// Let the smooth normal alone decide which lights a surface faces: no light hidden by the facet under a sample (the shadow maps' bias lets such light through on coarse meshes)
     #[cfg_attr(feature = "cli", arg(long = "no-facet-shadows"))]
     pub no_facet_shadows: bool,
@@ -221,6 +224,9 @@ impl Overrides {
         }
         if self.no_geometry_lod {
             r.geometry_lod = false;
+        }
+        if self.no_back_face_culling {
+            r.back_face_culling = false;
         }
         if self.no_facet_shadows {
             r.facet_shadows = false;
@@ -398,6 +404,7 @@ impl Job {
             shadows: r.shadows,
             shadow_culling: r.shadow_culling,
             geometry_lod: r.geometry_lod,
+            back_face_culling: r.back_face_culling,
             shadow_resolution: r.shadow_res,
             shadow_maps,
             exposure: r.exposure,

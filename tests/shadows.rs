@@ -702,3 +702,91 @@ fn the_tiles_look_up_fewer_maps_than_the_batch_has() {
     assert!(share < 0.75 && share > 0.05, "{share}");
     assert!((all - geometry as f64).abs() < 1e-6, "{all} on {geometry}");
 }
+
+/// Back faces of solids culled (the default) and both sides of every triangle drawn
+/// (`--no-back-face-culling`) give the same image up to the shadow maps' depth bias: seen from
+/// outside, a closed mesh wound outward shows only front faces, in the G-buffer and in every
+/// shadow map. Not vacuous: the spot is a solid, culled in both passes; the ground and the
+/// bunny are not.
+#[test]
+fn culling_the_back_faces_of_solids_changes_no_pixel() {
+    let r = common::renderer();
+    let bunny =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/reference/spot_bunny_warehouse.toml");
+    let small = Overrides {
+        width: Some(96),
+        height: Some(96),
+        ..Overrides::default()
+    };
+    let configs: Vec<(&str, Option<&Path>, Overrides)> = vec![
+        ("default scene", None, small.clone()),
+        ("bunny and spot", Some(&bunny), small.clone()),
+        (
+            "SSAA 2, no shadow bias",
+            None,
+            Overrides {
+                ssaa: Some(2),
+                shadow_bias: Some(0.0),
+                ..small.clone()
+            },
+        ),
+        (
+            "moments, paper G-buffer",
+            Some(&bunny),
+            Overrides {
+                shadow_filter: Some("moments".into()),
+                gbuffer: Some("paper".into()),
+                ..small.clone()
+            },
+        ),
+    ];
+    for (name, scene, overrides) in configs {
+        let job = |no_back_face_culling: bool| {
+            let overrides = Overrides {
+                no_back_face_culling,
+                ..overrides.clone()
+            };
+            Job::prepare(scene, &overrides).unwrap()
+        };
+        let culled_job = job(false);
+        let settings = culled_job.settings(probelight::frame::Output::Hdr).unwrap();
+        let mut uploaded = culled_job.upload(&r, &settings).unwrap();
+        let gbuffer = uploaded.gbuffer_draws(settings.height * settings.ssaa, true, true);
+        let shadows = uploaded.shadow_draws(true);
+        uploaded.destroy(&r.ctx);
+        let solids = |culled: Vec<bool>| culled.iter().filter(|&&c| c).count();
+        let culled_in_gbuffer = solids(gbuffer.iter().map(|d| d.cull_back_faces).collect());
+        let culled_in_maps = solids(shadows.iter().map(|d| d.cull_shadow_back_faces).collect());
+        assert_eq!(
+            (culled_in_gbuffer, culled_in_maps),
+            (1, 1),
+            "{name}: the spot is a solid, culled in both passes; the ground and the bunny \
+             (open at its base) are not"
+        );
+
+        let culled = common::render_job(&r, &culled_job);
+        let both_sides = common::render_job(&r, &job(true));
+        let largest = culled
+            .rgb
+            .iter()
+            .zip(&both_sides.rgb)
+            .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
+            .fold(0.0f32, f32::max);
+        let differing = culled
+            .rgb
+            .iter()
+            .zip(&both_sides.rgb)
+            .filter(|(a, b)| a != b)
+            .count();
+        let error = probelight::metrics::rel_mse(&culled, &both_sides).unwrap();
+        println!("{name}: largest difference {largest:.2e}, {differing} pixels differ, relMSE {error:.2e}");
+        // The depth bias grows with a face's slope, so at a caster's outline (as the light
+        // sees it) a steep back face could end up nearer than the front face before it; with
+        // no bias the two images are one.
+        if overrides.shadow_bias == Some(0.0) {
+            assert_eq!(largest, 0.0, "{name}");
+        } else {
+            assert!(error < 5e-5, "{name}: relMSE {error}");
+        }
+    }
+}

@@ -90,6 +90,10 @@ pub struct FrameSettings {
     /// The G-buffer draws each mesh as its coarsest copy that stays within a share of a
     /// sample (`crate::scene::lod`); false: every mesh in full.
     pub geometry_lod: bool,
+    /// The G-buffer and the shadow maps cull the back faces of solids seen from outside
+    /// (`crate::scene::solid`: the same image up to the shadow maps' depth bias); false:
+    /// every triangle both sides.
+    pub back_face_culling: bool,
     /// `None`: no glow passes in the graph.
     pub glow: Option<GlowSettings>,
     /// Strength S of the vignette, `C (1 - S r^2)` (`passes::vignette`); `None`: no vignette
@@ -307,7 +311,12 @@ fn declare_scene(
         settings.shadows && scene.draws.iter().any(|d| d.casts_shadow) && scene.light_count > 0;
     // With geometry level of detail, each mesh's copy for the supersampled image at the
     // current camera.
-    let gbuffer_draws = scene.gbuffer_draws(settings.height * settings.ssaa, settings.geometry_lod);
+    let gbuffer_draws = scene.gbuffer_draws(
+        settings.height * settings.ssaa,
+        settings.geometry_lod,
+        settings.back_face_culling,
+    );
+    let shadow_draws = scene.shadow_draws(settings.back_face_culling);
     let gbuffer_triangles = gbuffer_draws
         .iter()
         .map(|draw| u64::from(draw.index_count / 3))
@@ -330,7 +339,7 @@ fn declare_scene(
                        index: u32,
                        kept: Option<ImageHandle>| {
         let resolution = settings.shadow_resolution;
-        let (draws, maps) = (&scene.draws, range.clone());
+        let (draws, maps) = (&shadow_draws, range.clone());
         let depths = (passes.shadow).add(graph, &bindings, draws, resolution, maps, index);
         let moments = moments.then(|| {
             let filter = &passes.shadow_moments;
@@ -363,7 +372,7 @@ fn declare_scene(
                 (Import::Stale(maps), false) => ShadowArrays::depths(passes.shadow.add_into(
                     graph,
                     &bindings,
-                    &scene.draws,
+                    &shadow_draws,
                     "shadow_maps",
                     all_maps.clone(),
                     maps,

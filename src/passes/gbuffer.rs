@@ -11,7 +11,7 @@ use probelight_graph::{ClearValue, ImageDesc, ImageExtent, ImageHandle, LoadOp, 
 
 use super::bound::BoundPass;
 use super::PassSetup;
-use super::{formats, FrameBindings, MeshDraw};
+use super::{cull_mode, formats, FrameBindings, MeshDraw};
 use crate::vk::pipeline::{
     bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
 };
@@ -109,6 +109,8 @@ impl GBufferPass {
                 depth_write: true,
                 blend: Blend::Replace,
                 dynamic_depth_bias: false,
+                dynamic_cull_mode: true,
+                front_face: vk::FrontFace::COUNTER_CLOCKWISE,
                 specialization: &[(1, paper as u32), (2, reflects as u32)],
             })
         };
@@ -177,6 +179,7 @@ impl GBufferPass {
                 );
                 push_constants(&rec.device, rec.cmd, &pipeline, &mesh.material);
                 unsafe {
+                    (rec.device).cmd_set_cull_mode(rec.cmd, cull_mode(mesh.cull_back_faces));
                     rec.device
                         .cmd_bind_vertex_buffers(rec.cmd, 0, &[mesh.vertices], &[0]);
                     rec.device.cmd_bind_index_buffer(

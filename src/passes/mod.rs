@@ -120,10 +120,26 @@ pub struct MeshDraw {
     pub texture: vk::ImageView,
     pub texture_sampler: vk::Sampler,
     pub casts_shadow: bool,
+    /// Whether the G-buffer culls this draw's back faces: its copy is a solid seen from
+    /// outside (`crate::scene::solid`), which changes no pixel.
+    pub cull_back_faces: bool,
+    /// Whether the shadow maps cull the back faces of `shadow_vertices`: a solid, which the
+    /// maps see from outside.
+    pub cull_shadow_back_faces: bool,
     /// Whether the surface takes part of its specular lobe from the environment reflection
     /// under the scene's lights and reflection switch (`SceneGpu` sets it); the G-buffer
     /// draws it with the variant that computes the reflection (`REFLECTS` in `gbuffer.frag`).
     pub reflects_environment: bool,
+}
+
+/// The cull mode of a mesh draw: back faces culled for a solid seen from outside
+/// ([`MeshDraw::cull_back_faces`]), else both sides drawn.
+pub fn cull_mode(cull_back_faces: bool) -> vk::CullModeFlags {
+    if cull_back_faces {
+        vk::CullModeFlags::BACK
+    } else {
+        vk::CullModeFlags::NONE
+    }
 }
 
 /// Push constants of the G-buffer fragment shader (`gbuffer.frag`, `Material`).

@@ -15,7 +15,7 @@ use probelight_graph::{
 use super::bound::BoundPass;
 use super::shadow_moments::{self, ShadowFilter};
 use super::PassSetup;
-use super::{formats, FrameBindings, MeshDraw};
+use super::{cull_mode, formats, FrameBindings, MeshDraw};
 use crate::vk::pipeline::{bind, push_constants, Blend, Pipeline, PipelineDesc, VertexInput};
 use crate::vk::{Context, Image, RecordCtx};
 
@@ -44,6 +44,10 @@ impl ShadowPass {
             depth_write: true,
             blend: Blend::Replace,
             dynamic_depth_bias: true,
+            dynamic_cull_mode: true,
+            // The maps' orthographic projection keeps y up (`shadows::fit_projection`), so a
+            // face turned toward the light winds clockwise in the framebuffer.
+            front_face: vk::FrontFace::CLOCKWISE,
             specialization: &[],
         })?;
         Ok(ShadowPass { pipeline })
@@ -103,6 +107,8 @@ impl ShadowPass {
             }
             for mesh in &casters {
                 unsafe {
+                    rec.device
+                        .cmd_set_cull_mode(rec.cmd, cull_mode(mesh.cull_shadow_back_faces));
                     rec.device
                         .cmd_bind_vertex_buffers(rec.cmd, 0, &[mesh.shadow_vertices], &[0]);
                     rec.device.cmd_bind_index_buffer(

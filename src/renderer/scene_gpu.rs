@@ -18,6 +18,7 @@ use crate::passes::{
     FrameBindings, FrameData, GpuLight, GpuShadowMap, MaterialConstants, MeshDraw,
 };
 use crate::scene::lod::{self as mesh_lod, LodLevel};
+use crate::scene::solid::{is_outward_solid, seen_from_outside};
 use crate::scene::{Aabb, GroundPlane, Mesh, Texture, WrapMode};
 use crate::shadows::lod;
 use crate::vk::{Buffer, Context, Image, FRAMES_IN_FLIGHT};
@@ -210,14 +211,16 @@ impl SceneGpu {
                 vk::BufferUsageFlags::INDEX_BUFFER,
             )?;
             // Shadow maps draw a simplified copy (`shadows::lod`); meshes that cast none, none.
-            let (shadow_vertices, shadow_indices, shadow_index_count) =
+            let (shadow_vertices, shadow_indices, shadow_index_count, caster_solid) =
                 if mesh.casts_shadow && !mesh.indices.is_empty() {
                     let caster = lod::caster_geometry(mesh, caster_error);
+                    let solid = is_outward_solid(&caster.positions, &caster.indices);
                     log::debug!(
-                        "{}: {} of {} triangles drawn into the shadow maps",
+                        "{}: {} of {} triangles drawn into the shadow maps{}",
                         mesh.name,
                         caster.indices.len() / 3,
-                        mesh.triangle_count()
+                        mesh.triangle_count(),
+                        if solid { ", a solid" } else { "" }
                     );
                     let positions = self.own_buffer(
                         ctx,
@@ -231,9 +234,9 @@ impl SceneGpu {
                         bytemuck::cast_slice(&caster.indices),
                         vk::BufferUsageFlags::INDEX_BUFFER,
                     )?;
-                    (positions, indices, caster.indices.len() as u32)
+                    (positions, indices, caster.indices.len() as u32, solid)
                 } else {
-                    (vertex_buffer, index_buffer, 0)
+                    (vertex_buffer, index_buffer, 0, false)
                 };
             let (texture, texture_sampler) = match &mesh.material.base_color_texture {
                 Some(t) => {
@@ -284,6 +287,10 @@ impl SceneGpu {
                 texture,
                 texture_sampler,
                 casts_shadow: mesh.casts_shadow,
+                // Set per frame, by the camera (`gbuffer_draws`).
+                cull_back_faces: false,
+                // Whether the casters could be culled; the frame's `shadow_draws` decide.
+                cull_shadow_back_faces: caster_solid,
                 reflects_environment: false, // set with the lights (`update_reflection_shadows`)
             });
         }
@@ -444,8 +451,14 @@ impl SceneGpu {
 
     /// The draws of the G-buffer for an image `height` samples high: with `level_of_detail`
     /// each mesh's coarsest copy whose error stays under a share of a sample at the current
-    /// camera (`crate::scene::lod`), else every mesh itself.
-    pub fn gbuffer_draws(&self, height: u32, level_of_detail: bool) -> Vec<MeshDraw> {
+    /// camera (`crate::scene::lod`), else every mesh itself; with `back_face_culling` the back
+    /// faces of a copy that is a solid seen from outside culled (`crate::scene::solid`).
+    pub fn gbuffer_draws(
+        &self,
+        height: u32,
+        level_of_detail: bool,
+        back_face_culling: bool,
+    ) -> Vec<MeshDraw> {
         let view_proj = Mat4::from_cols_array_2d(&self.frame_data.view_proj);
         self.draws
             .iter()
@@ -458,8 +471,23 @@ impl SceneGpu {
                 MeshDraw {
                     first_index: level.first_index,
                     index_count: level.index_count,
+                    cull_back_faces: back_face_culling
+                        && level.solid
+                        && seen_from_outside(&view_proj, bounds),
                     ..*draw
                 }
+            })
+            .collect()
+    }
+
+    /// The draws of the shadow maps: with `back_face_culling` the back faces of solid casters
+    /// culled (the maps' projections reach past every caster, so they see each from outside).
+    pub fn shadow_draws(&self, back_face_culling: bool) -> Vec<MeshDraw> {
+        self.draws
+            .iter()
+            .map(|draw| MeshDraw {
+                cull_shadow_back_faces: back_face_culling && draw.cull_shadow_back_faces,
+                ..*draw
             })
             .collect()
     }

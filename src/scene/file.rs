@@ -232,6 +232,11 @@ pub struct RenderDesc {
     /// than its pixels as a simplified copy whose surface stays within 0.1 of a sample.
     /// Default true; false draws every triangle, as the paper did.
     pub geometry_lod: bool,
+    /// Back-face culling (`probelight::scene::solid`): the G-buffer and the shadow maps draw
+    /// only the front faces of a mesh that is closed and wound outward, where they see it from
+    /// outside (the same image up to the shadow maps' depth bias, about half the triangles
+    /// rasterised). Default true; false draws both sides of every triangle, as the paper did.
+    pub back_face_culling: bool,
     /// With shadows, a light behind the plane of the triangle under a sample is hidden from
     /// it, whatever the smooth normal says (a ray toward it enters the mesh at once).
     /// Default true; false leaves that to the shadow maps, whose bias lets such light
@@ -289,6 +294,7 @@ impl Default for RenderDesc {
             shadow_lod: true,
             shadow_culling: true,
             geometry_lod: true,
+            back_face_culling: true,
             facet_shadows: true,
             ssaa: 1,
             ssaa_shading: "edges".to_owned(),

@@ -12,6 +12,7 @@
 
 use glam::{Mat4, Vec3, Vec4Swizzles};
 
+use super::solid::is_outward_solid;
 use super::{Aabb, Mesh};
 
 /// Surface error allowed, in pixels of the G-buffer (a sample with SSAA). Measured on the
@@ -36,6 +37,9 @@ pub struct LodLevel {
     pub first_index: u32,
     pub index_count: u32,
     pub error: f32,
+    /// Whether the copy bounds solids turned outward, so that its back faces may be culled
+    /// (`crate::scene::solid`).
+    pub solid: bool,
 }
 
 /// The index buffer of `mesh` with its simplified copies after its own indices, and the
@@ -50,6 +54,7 @@ pub fn lod_chain(mesh: &Mesh) -> (Vec<u32>, Vec<LodLevel>) {
         first_index: 0,
         index_count: indices.len() as u32,
         error: 0.0,
+        solid: is_outward_solid(&mesh.positions, &mesh.indices),
     }];
     let diagonal = (mesh.bounds.max - mesh.bounds.min).length();
     let positions: &[u8] = bytemuck::cast_slice(&mesh.positions);
@@ -92,6 +97,9 @@ pub fn lod_chain(mesh: &Mesh) -> (Vec<u32>, Vec<LodLevel>) {
                 first_index: indices.len() as u32,
                 index_count: simplified.len() as u32,
                 error: kept.error + grown.max(0.0),
+                // Each copy is checked: simplification can pinch a solid, or collapse the
+                // few faulty faces that kept the mesh from being one.
+                solid: is_outward_solid(&mesh.positions, &simplified),
             });
             indices.extend(reuse_order(&simplified, vertex_count));
             last_kept = simplified;

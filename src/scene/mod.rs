@@ -20,6 +20,7 @@ mod gltf_json;
 pub mod lod;
 mod mesh;
 mod model;
+pub mod solid;
 mod topology;
 mod validate;
 

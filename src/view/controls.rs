@@ -76,6 +76,7 @@ impl App {
             shadow_moments: s.shadow_filter == ShadowFilter::Moments,
             shadow_culling: s.shadow_culling,
             geometry_lod: s.geometry_lod,
+            back_face_culling: s.back_face_culling,
             shadow_bias: render.shadow_bias,
             shadow_resolution: s.shadow_resolution,
             shadow_maps: s.shadow_maps,
@@ -131,6 +132,7 @@ impl App {
         };
         s.shadow_culling = new.shadow_culling;
         s.geometry_lod = new.geometry_lod;
+        s.back_face_culling = new.back_face_culling;
         s.shadow_resolution = new.shadow_resolution;
         s.ssaa = new.ssaa;
         s.ssaa_shading = if new.ssaa_edges_only {
@@ -189,6 +191,8 @@ impl Invalidated {
                 c.shadow_moments,
                 // The depth bias and the normal offset are part of the maps.
                 c.shadow_bias,
+                // So is which faces they draw (the bias at a caster's outline).
+                c.back_face_culling,
             )
         };
         // Everything but exposure, glow, the vignette, the debug view (which leaves the mean
@@ -229,6 +233,7 @@ mod tests {
             shadow_moments: false,
             shadow_culling: true,
             geometry_lod: true,
+            back_face_culling: true,
             shadow_bias: 1.0,
             shadow_resolution: 1024,
             shadow_maps: 32,
@@ -281,6 +286,7 @@ mod tests {
         check(|c| c.shadow_moments = true, true, true);
         check(|c| c.shadow_culling = false, false, false);
         check(|c| c.geometry_lod = false, false, true);
+        check(|c| c.back_face_culling = false, true, true);
         check(|c| c.shadow_resolution = 512, true, true);
         check(|c| c.shadow_maps = 8, true, true);
         // The two switches rewrite the frame data and leave the shadow maps alone.

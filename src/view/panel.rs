@@ -35,6 +35,9 @@ pub struct Controls {
     pub shadow_culling: bool,
     /// Simplified copies of meshes finer than their pixels (`--no-geometry-lod` switches it off).
     pub geometry_lod: bool,
+    /// Back faces of solids seen from outside culled (`--no-back-face-culling` switches it
+    /// off).
+    pub back_face_culling: bool,
     /// Lights behind the facet under a sample hidden from it (`--no-facet-shadows` switches
     /// it off).
     pub facet_shadows: bool,
@@ -383,6 +386,7 @@ fn shading_controls(ui: &mut Ui, c: &mut Controls) {
     ui.add(egui::Slider::new(&mut c.ssaa, 1..=4).text("SSAA"));
     ui.checkbox(&mut c.ssaa_edges_only, "supersample edges only");
     ui.checkbox(&mut c.geometry_lod, "geometry level of detail");
+    ui.checkbox(&mut c.back_face_culling, "back faces of solids culled");
     egui::ComboBox::from_label("G-buffer")
         .selected_text(c.gbuffer.name())
         .show_ui(ui, |ui| {

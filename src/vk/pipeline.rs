@@ -56,6 +56,13 @@ pub struct PipelineDesc<'a> {
     /// Slope-scaled raster depth bias on, its factors set while recording
     /// (`cmd_set_depth_bias`): shadow maps, whose bias a scene scales.
     pub dynamic_depth_bias: bool,
+    /// Cull mode set per draw (`cmd_set_cull_mode`; none until set): mesh passes, which cull
+    /// the back faces of solids (`crate::scene::solid`).
+    pub dynamic_cull_mode: bool,
+    /// The winding of a front face in framebuffer space (+y down). Meshes wind front faces
+    /// counter-clockwise seen from outside; a projection that flips y (the camera's) keeps
+    /// that winding on screen, one that does not (the shadow maps') reverses it.
+    pub front_face: vk::FrontFace,
     /// Specialization constants (bool constants as 0 or 1), by constant_id.
     pub specialization: &'a [(u32, u32)],
 }
@@ -81,6 +88,8 @@ impl<'a> PipelineDesc<'a> {
             depth_write: false,
             blend: Blend::Replace,
             dynamic_depth_bias: false,
+            dynamic_cull_mode: false,
+            front_face: vk::FrontFace::COUNTER_CLOCKWISE,
             specialization: &[],
         }
     }
@@ -356,7 +365,7 @@ fn build_pipeline(
     let mut raster = vk::PipelineRasterizationStateCreateInfo::default()
         .polygon_mode(vk::PolygonMode::FILL)
         .cull_mode(vk::CullModeFlags::NONE)
-        .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
+        .front_face(desc.front_face)
         .line_width(1.0);
     if desc.dynamic_depth_bias {
         raster = raster.depth_bias_enable(true);
@@ -397,6 +406,9 @@ fn build_pipeline(
     }
     if desc.dynamic_depth_bias {
         dynamic_states.push(vk::DynamicState::DEPTH_BIAS);
+    }
+    if desc.dynamic_cull_mode {
+        dynamic_states.push(vk::DynamicState::CULL_MODE);
     }
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
     let mut rendering = vk::PipelineRenderingCreateInfo::default()

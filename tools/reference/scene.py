@@ -95,6 +95,7 @@ _TABLE_KEYS = {
         "shadow_lod",
         "shadow_culling",
         "geometry_lod",
+        "back_face_culling",
         "facet_shadows",
         "ssaa_shading",
         "shadow_filter",
