@@ -790,3 +790,84 @@ fn culling_the_back_faces_of_solids_changes_no_pixel() {
         }
     }
 }
+
+/// A cube of side 4 about the origin, wound outward, each face its own four vertices.
+fn write_room(path: &Path) {
+    let corner = |i: u32| [i & 1, (i >> 1) & 1, (i >> 2) & 1].map(|b| b as f32 * 4.0 - 2.0);
+    // Corner bits x = 1, y = 2, z = 4; each face counter-clockwise seen from outside.
+    let faces: [([u32; 4], [f32; 3]); 6] = [
+        ([0, 2, 3, 1], [0.0, 0.0, -1.0]),
+        ([4, 5, 7, 6], [0.0, 0.0, 1.0]),
+        ([0, 1, 5, 4], [0.0, -1.0, 0.0]),
+        ([2, 6, 7, 3], [0.0, 1.0, 0.0]),
+        ([0, 4, 6, 2], [-1.0, 0.0, 0.0]),
+        ([1, 3, 7, 5], [1.0, 0.0, 0.0]),
+    ];
+    let (mut positions, mut normals, mut indices) = (Vec::new(), Vec::new(), Vec::new());
+    for (face, normal) in faces {
+        let base = positions.len() as u32;
+        positions.extend(face.map(corner));
+        normals.extend([normal; 4]);
+        indices.extend([base, base + 1, base + 2, base, base + 2, base + 3]);
+    }
+    common::write_gltf(path, &positions, &normals, &indices);
+}
+
+/// From inside a solid the camera sees its back faces: the G-buffer draws them (culled, the
+/// background would show through the walls), while the shadow maps, which see the solid from
+/// outside, still cull. The image is the one with both sides drawn.
+#[test]
+fn a_camera_inside_a_solid_sees_its_walls() {
+    let r = common::renderer();
+    let dir = common::temp_dir("shadows-room");
+    write_room(&dir.join("room.gltf"));
+    let studio = common::repo().join("assets/studio.exr");
+    let scene = common::write_scene(
+        &dir,
+        &format!(
+            r#"
+[environment]
+path = "{}"
+[camera]
+position = [0.5, 0.3, 1.0]
+target = [-1.0, -0.5, -1.5]
+[[object]]
+path = "room.gltf"
+[ground]
+enabled = false
+[render]
+width = 48
+height = 48
+lights = 16
+glow = false
+"#,
+            studio.display()
+        ),
+    );
+    let job = |no_back_face_culling: bool| {
+        let overrides = Overrides {
+            no_back_face_culling,
+            ..Overrides::default()
+        };
+        Job::prepare(Some(&scene), &overrides).unwrap()
+    };
+    let culled_job = job(false);
+    let settings = culled_job.settings(probelight::frame::Output::Hdr).unwrap();
+    let mut uploaded = culled_job.upload(&r, &settings).unwrap();
+    let gbuffer = uploaded.gbuffer_draws(settings.height, true, true);
+    let shadows = uploaded.shadow_draws(true);
+    uploaded.destroy(&r.ctx);
+    assert!(
+        gbuffer.iter().all(|d| !d.cull_back_faces),
+        "seen from inside"
+    );
+    assert!(
+        shadows.iter().all(|d| d.cull_shadow_back_faces),
+        "a solid to the maps"
+    );
+
+    let culled = common::render_job(&r, &culled_job);
+    let both_sides = common::render_job(&r, &job(true));
+    let error = probelight::metrics::rel_mse(&culled, &both_sides).unwrap();
+    assert!(error < 5e-5, "relMSE {error}");
+}
