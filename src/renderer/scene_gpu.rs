@@ -196,11 +196,11 @@ impl SceneGpu {
             let started = std::time::Instant::now();
             let (indices, levels) = mesh_lod::lod_chain(mesh);
             log::debug!(
-                "{}: G-buffer copies (triangles, error in mm) {:?} in {:.0} ms",
+                "{}: G-buffer copies (triangles, error in mm, a solid) {:?} in {:.0} ms",
                 mesh.name,
                 levels
                     .iter()
-                    .map(|l| (l.index_count / 3, (l.error * 1e4).round() / 10.0))
+                    .map(|l| (l.index_count / 3, (l.error * 1e4).round() / 10.0, l.solid))
                     .collect::<Vec<_>>(),
                 started.elapsed().as_secs_f64() * 1e3
             );

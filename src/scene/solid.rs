@@ -31,7 +31,8 @@ pub fn seen_from_outside(view_proj: &Mat4, bounds: &Aabb) -> bool {
 /// Whether triangles `indices` over `positions` (vertices at the same position, bit for bit,
 /// are one point: seams in normals or texture coordinates do not open a surface) form closed
 /// surfaces, each edge shared by exactly two triangles that run it in opposite directions, and
-/// every connected part encloses a positive volume (outward, counter-clockwise winding).
+/// every part (triangles joined across their edges) encloses a positive volume (outward,
+/// counter-clockwise winding).
 /// Triangles with two corners at one point cover nothing and are left out.
 pub fn is_outward_solid(positions: &[[f32; 3]], indices: &[u32]) -> bool {
     if indices.is_empty() || !indices.len().is_multiple_of(3) {
@@ -49,12 +50,13 @@ pub fn is_outward_solid(positions: &[[f32; 3]], indices: &[u32]) -> bool {
         })
         .filter(|[a, b, c]| a != b && b != c && a != c)
         .collect();
-    if triangles.is_empty() || !edges_pair_up(&triangles) {
+    if triangles.is_empty() {
         return false;
     }
-    part_volumes(positions, &triangles)
-        .into_iter()
-        .all(|volume| volume > 0.0)
+    match part_volumes(positions, &triangles) {
+        Some(volumes) => volumes.into_iter().all(|volume| volume > 0.0),
+        None => false,
+    }
 }
 
 /// For each vertex, the first vertex of `indices` at its position (vertices no triangle uses
@@ -70,51 +72,56 @@ fn point_ids(positions: &[[f32; 3]], indices: &[u32]) -> Vec<u32> {
     point
 }
 
-/// Whether every directed edge occurs once and its reverse once: sorted, the edges have no
-/// repeats and equal the sorted reversed edges.
-fn edges_pair_up(triangles: &[[u32; 3]]) -> bool {
-    let mut edges: Vec<u64> = triangles
-        .iter()
-        .flat_map(|&[a, b, c]| [(a, b), (b, c), (c, a)])
-        .map(|(from, to)| (u64::from(from) << 32) | u64::from(to))
-        .collect();
-    let mut reversed: Vec<u64> = edges.iter().map(|e| e.rotate_left(32)).collect();
-    edges.sort_unstable();
-    reversed.sort_unstable();
-    edges.windows(2).all(|w| w[0] != w[1]) && edges == reversed
-}
-
-/// The signed volume of each connected part (triangles joined by their corners), positive
-/// where the part's triangles wind counter-clockwise seen from outside.
-fn part_volumes(positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<f64> {
-    // Union-find over the points: each part ends up under one root.
-    let mut parent: Vec<u32> = (0..positions.len() as u32).collect();
-    fn root(parent: &mut [u32], mut v: u32) -> u32 {
-        while parent[v as usize] != v {
-            // Path halving: each step points the vertex at its grandparent.
-            let grandparent = parent[parent[v as usize] as usize];
-            parent[v as usize] = grandparent;
-            v = grandparent;
-        }
-        v
-    }
-    for &[a, b, c] in triangles {
-        let ra = root(&mut parent, a);
-        for v in [b, c] {
-            let rv = root(&mut parent, v);
-            parent[rv as usize] = ra;
+/// The signed volume of each part (triangles joined across their edges), positive where the
+/// part's triangles wind counter-clockwise seen from outside; `None` unless every directed
+/// edge occurs once and its reverse once (closed, manifold, consistently wound). Parts are
+/// joined by edges, not by corners: a solid touching an inside-out one at a corner must not
+/// pass on their summed volume.
+fn part_volumes(positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> Option<Vec<f64>> {
+    let key = |from: u32, to: u32| (u64::from(from) << 32) | u64::from(to);
+    // Each directed edge with its triangle, and each reversed: sorted, entry i of the one is
+    // the edge that entry i of the other runs the other way, if the surface is closed.
+    let mut edges: Vec<(u64, u32)> = Vec::with_capacity(3 * triangles.len());
+    let mut reversed: Vec<(u64, u32)> = Vec::with_capacity(3 * triangles.len());
+    for (t, &[a, b, c]) in triangles.iter().enumerate() {
+        for (from, to) in [(a, b), (b, c), (c, a)] {
+            edges.push((key(from, to), t as u32));
+            reversed.push((key(to, from), t as u32));
         }
     }
-    // Each part's volume about its root, one of its own points, which keeps the terms small.
+    edges.sort_unstable_by_key(|&(edge, _)| edge);
+    reversed.sort_unstable_by_key(|&(edge, _)| edge);
+    if edges.windows(2).any(|w| w[0].0 == w[1].0) {
+        return None;
+    }
+    // Union-find over the triangles, each joined to the one across each of its edges.
+    let mut parent: Vec<u32> = (0..triangles.len() as u32).collect();
+    fn root(parent: &mut [u32], mut t: u32) -> u32 {
+        while parent[t as usize] != t {
+            // Path halving: each step points the triangle at its grandparent.
+            let grandparent = parent[parent[t as usize] as usize];
+            parent[t as usize] = grandparent;
+            t = grandparent;
+        }
+        t
+    }
+    for (&(edge, t), &(reverse, across)) in edges.iter().zip(&reversed) {
+        if edge != reverse {
+            return None;
+        }
+        let (rt, ra) = (root(&mut parent, t), root(&mut parent, across));
+        parent[rt as usize] = ra;
+    }
+    // Each part's volume about a corner of its root triangle, which keeps the terms small.
     let at = |v: u32| glam::DVec3::from(positions[v as usize].map(f64::from));
-    let mut volume: Vec<Option<f64>> = vec![None; positions.len()];
-    for &[a, b, c] in triangles {
-        let part = root(&mut parent, a);
-        let origin = at(part);
+    let mut volume: Vec<Option<f64>> = vec![None; triangles.len()];
+    for (t, &[a, b, c]) in triangles.iter().enumerate() {
+        let part = root(&mut parent, t as u32);
+        let origin = at(triangles[part as usize][0]);
         let (pa, pb, pc) = (at(a) - origin, at(b) - origin, at(c) - origin);
         *volume[part as usize].get_or_insert(0.0) += pa.dot(pb.cross(pc)) / 6.0;
     }
-    volume.into_iter().flatten().collect()
+    Some(volume.into_iter().flatten().collect())
 }
 
 #[cfg(test)]
@@ -195,6 +202,25 @@ mod tests {
             !is_outward_solid(&positions, &indices),
             "one cube inside out"
         );
+    }
+
+    #[test]
+    fn a_solid_touching_an_inside_out_one_at_a_corner_is_not_one() {
+        // The big cube's corner (2, 2, 2) is the small cube's corner (0, 0, 0): joined by
+        // corners they would make one part of positive volume.
+        let (big_positions, big) = cube([0.0; 3]);
+        let big_positions: Vec<[f32; 3]> =
+            big_positions.iter().map(|p| p.map(|c| 2.0 * c)).collect();
+        let (small_positions, small) = cube([2.0; 3]);
+        let mut positions = big_positions;
+        let base = positions.len() as u32;
+        positions.extend(small_positions);
+        let mut indices = big.clone();
+        indices.extend(flipped(&small).iter().map(|i| i + base));
+        assert!(!is_outward_solid(&positions, &indices));
+        let mut both_outward = big;
+        both_outward.extend(small.iter().map(|i| i + base));
+        assert!(is_outward_solid(&positions, &both_outward));
     }
 
     #[test]
