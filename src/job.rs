@@ -117,7 +117,7 @@ pub struct Overrides {
     /// Draw every triangle into the G-buffer (no geometry level of detail for meshes finer than their pixels)
     #[cfg_attr(feature = "cli", arg(long = "no-geometry-lod"))]
     pub no_geometry_lod: bool,
-    /// Draw both sides of every triangle (no culling of the back faces of closed, outward-wound meshes seen from outside; the image is the same)
+    /// Draw both sides of every triangle (no culling of the back faces of closed, outward-wound meshes seen from outside; the same image up to the shadow maps' depth bias at a caster's outline)
     #[cfg_attr(feature = "cli", arg(long = "no-back-face-culling"))]
     pub no_back_face_culling: bool,
     /// Let the smooth normal alone decide which lights a surface faces: no light hidden by the facet under a sample (the shadow maps' bias lets such light through on coarse meshes)

@@ -123,8 +123,9 @@ pub struct MeshDraw {
     /// Whether the G-buffer culls this draw's back faces: its copy is a solid seen from
     /// outside (`crate::scene::solid`), which changes no pixel.
     pub cull_back_faces: bool,
-    /// Whether the shadow maps cull the back faces of `shadow_vertices`: a solid, which the
-    /// maps see from outside.
+    /// Whether the shadow maps cull the back faces of `shadow_vertices`. In `SceneGpu::draws`
+    /// whether the casters are a solid (the maps see every caster from outside); in a
+    /// frame's copies (`SceneGpu::shadow_draws`) whether that frame culls them.
     pub cull_shadow_back_faces: bool,
     /// Whether the surface takes part of its specular lobe from the environment reflection
     /// under the scene's lights and reflection switch (`SceneGpu` sets it); the G-buffer

@@ -158,6 +158,13 @@ mod tests {
         indices.chunks(3).flat_map(|t| [t[0], t[2], t[1]]).collect()
     }
 
+    /// `other`'s vertices appended to `positions`; returns its indices into them.
+    fn append(positions: &mut Vec<[f32; 3]>, other: (Vec<[f32; 3]>, Vec<u32>)) -> Vec<u32> {
+        let base = positions.len() as u32;
+        positions.extend(other.0);
+        other.1.iter().map(|i| i + base).collect()
+    }
+
     #[test]
     fn a_cube_with_split_corners_is_an_outward_solid() {
         let (positions, indices) = cube([0.0; 3]);
@@ -189,10 +196,7 @@ mod tests {
     #[test]
     fn every_part_must_be_outward() {
         let (mut positions, mut indices) = cube([0.0; 3]);
-        let (far_positions, far_indices) = cube([3.0, 0.0, 0.0]);
-        let base = positions.len() as u32;
-        positions.extend(far_positions);
-        let far: Vec<u32> = far_indices.iter().map(|i| i + base).collect();
+        let far = append(&mut positions, cube([3.0, 0.0, 0.0]));
         let mut two = indices.clone();
         two.extend(&far);
         assert!(is_outward_solid(&positions, &two), "two cubes");
@@ -211,15 +215,13 @@ mod tests {
         let (big_positions, big) = cube([0.0; 3]);
         let big_positions: Vec<[f32; 3]> =
             big_positions.iter().map(|p| p.map(|c| 2.0 * c)).collect();
-        let (small_positions, small) = cube([2.0; 3]);
         let mut positions = big_positions;
-        let base = positions.len() as u32;
-        positions.extend(small_positions);
+        let small = append(&mut positions, cube([2.0; 3]));
         let mut indices = big.clone();
-        indices.extend(flipped(&small).iter().map(|i| i + base));
+        indices.extend(flipped(&small));
         assert!(!is_outward_solid(&positions, &indices));
         let mut both_outward = big;
-        both_outward.extend(small.iter().map(|i| i + base));
+        both_outward.extend(small);
         assert!(is_outward_solid(&positions, &both_outward));
     }
 
@@ -227,10 +229,8 @@ mod tests {
     fn two_solids_sharing_an_edge_are_not_manifold() {
         let (mut positions, mut indices) = cube([0.0; 3]);
         // A second cube touching the first along its edge x = 1, y = 1.
-        let (other_positions, other_indices) = cube([1.0, 1.0, 0.0]);
-        let base = positions.len() as u32;
-        positions.extend(other_positions);
-        indices.extend(other_indices.iter().map(|i| i + base));
+        let other = append(&mut positions, cube([1.0, 1.0, 0.0]));
+        indices.extend(other);
         assert!(!is_outward_solid(&positions, &indices));
     }
 
