@@ -13,7 +13,7 @@
 //! (`passes::accumulate`), as in the window, so that the PNG is the tone-mapped mean.
 
 use anyhow::{bail, Result};
-use glam::{Mat4, Vec3};
+use glam::{Mat4, Vec2};
 
 use crate::env::{Light, LightPosition, Method, Partition};
 use crate::frame::{self, FrameCaches, RenderedFrame};
@@ -52,23 +52,26 @@ pub fn jitter(k: u32) -> (f32, f32) {
 /// widen the filter to (2S - 1) / S pixels and blur every edge (measured on the studio
 /// reference, SSAA 2, 64 lights: relMSE 0.0075 after one frame, 0.0146 after 16).
 pub fn frame_view_projection(view_proj: Mat4, k: u32, settings: &frame::FrameSettings) -> Mat4 {
+    Mat4::from_translation(jitter_ndc(k, settings).extend(0.0)) * view_proj
+}
+
+/// Frame k's [`jitter`] in normalised device coordinates: the translation
+/// [`frame_view_projection`] puts in front of the camera's projection.
+pub fn jitter_ndc(k: u32, settings: &frame::FrameSettings) -> Vec2 {
     let samples = settings.ssaa.max(1);
-    jittered(
-        view_proj,
+    pixels_to_ndc(
         jitter(k),
         settings.width * samples,
         settings.height * samples,
     )
 }
 
-/// `view_proj` moved by `offset` pixels on an image of `width` x `height`.
-pub fn jittered(view_proj: Mat4, offset: (f32, f32), width: u32, height: u32) -> Mat4 {
-    let ndc = Vec3::new(
+/// `offset` pixels on an image of `width` x `height`, in normalised device coordinates.
+pub fn pixels_to_ndc(offset: (f32, f32), width: u32, height: u32) -> Vec2 {
+    Vec2::new(
         2.0 * offset.0 / width as f32,
         2.0 * offset.1 / height as f32,
-        0.0,
-    );
-    Mat4::from_translation(ndc) * view_proj
+    )
 }
 
 /// The light sets of one job's still-view frames, drawn from the job's partition of its map
@@ -147,7 +150,8 @@ pub fn render_accumulated(
         } else {
             let lights = frame_lights.light_set(job, k, frames);
             let view_proj = frame_view_projection(base_view_proj, k, settings);
-            scene.set_lights(ctx, &job.scene_inputs(settings, &lights, view_proj))
+            let set = scene.set_lights(ctx, &job.scene_inputs(settings, &lights, view_proj));
+            set.map(|()| scene.set_jitter(k, jitter_ndc(k, settings)))
         };
         let rendered = updated.and_then(|()| {
             let mut caches = FrameCaches {
@@ -217,8 +221,9 @@ mod tests {
 
     #[test]
     fn jittering_moves_the_image_by_the_offset() {
-        let m = jittered(Mat4::IDENTITY, (0.5, -0.25), 100, 50);
-        let p = m.project_point3(Vec3::ZERO);
+        let ndc = pixels_to_ndc((0.5, -0.25), 100, 50);
+        let m = Mat4::from_translation(ndc.extend(0.0));
+        let p = m.project_point3(glam::Vec3::ZERO);
         assert!(
             (p.x - 0.01).abs() < 1e-6 && (p.y + 0.01).abs() < 1e-6,
             "{p:?}"

@@ -120,6 +120,9 @@ pub struct Overrides {
     /// Draw both sides of every triangle (no culling of the back faces of closed, outward-wound meshes seen from outside; the same image up to the shadow maps' depth bias at a caster's outline)
     #[cfg_attr(feature = "cli", arg(long = "no-back-face-culling"))]
     pub no_back_face_culling: bool,
+    /// Weigh a pixel on the scene's outline against the background by the share of its samples that hit geometry (no coverage pass counting that share on a 4 x 4 grid per pixel)
+    #[cfg_attr(feature = "cli", arg(long = "no-coverage"))]
+    pub no_coverage: bool,
     /// Let the smooth normal alone decide which lights a surface faces: no light hidden by the facet under a sample (the shadow maps' bias lets such light through on coarse meshes)
     #[cfg_attr(feature = "cli", arg(long = "no-facet-shadows"))]
     pub no_facet_shadows: bool,
@@ -227,6 +230,9 @@ impl Overrides {
         }
         if self.no_back_face_culling {
             r.back_face_culling = false;
+        }
+        if self.no_coverage {
+            r.coverage = false;
         }
         if self.no_facet_shadows {
             r.facet_shadows = false;
@@ -405,6 +411,7 @@ impl Job {
             shadow_culling: r.shadow_culling,
             geometry_lod: r.geometry_lod,
             back_face_culling: r.back_face_culling,
+            coverage: r.coverage,
             shadow_resolution: r.shadow_res,
             shadow_maps,
             exposure: r.exposure,

@@ -53,17 +53,21 @@ const METHOD: &str = "median-cut";
 /// 0.025027 -> 0.025042, the others unchanged. Then the G-buffer's geometry level of detail
 /// (`probelight::scene::lod`): bunny 0.003602 -> 0.003593; and the glossy chain's tails from
 /// 1024 texels above 4x the mean in groups (`src/env/glossy.rs`): chrome 0.025042 ->
-/// 0.025080, silver 0.010270 -> 0.010280.
+/// 0.025080, silver 0.010270 -> 0.010280. On 2026-12-22 the outline's pixels against the
+/// background got their covered share from the coverage pass (`probelight::passes::coverage`):
+/// bunny 0.003593 -> 0.002901, chrome 0.025080 -> 0.020952, copper 0.004212 -> 0.002200,
+/// forest 0.002470 -> 0.000907, metal 0.007353 -> 0.005046, lobby 0.002254 -> 0.001793,
+/// silver 0.010280 -> 0.009325, studio 0.012107 -> 0.006859, sunrise 0.001807 -> 0.001256.
 const MEASURED: &[(&str, f64)] = &[
-    ("spot_bunny_warehouse", 0.003593),
-    ("spot_chrome_studio", 0.025080),
-    ("spot_copper_dawn", 0.004212),
-    ("spot_forest_noground", 0.002470),
-    ("spot_metal_bridge", 0.007353),
-    ("spot_mixed_lobby", 0.002254),
-    ("spot_silver_sunset", 0.010280),
-    ("spot_studio", 0.012107),
-    ("spot_sunrise", 0.001807),
+    ("spot_bunny_warehouse", 0.002901),
+    ("spot_chrome_studio", 0.020952),
+    ("spot_copper_dawn", 0.002200),
+    ("spot_forest_noground", 0.000907),
+    ("spot_metal_bridge", 0.005046),
+    ("spot_mixed_lobby", 0.001793),
+    ("spot_silver_sunset", 0.009325),
+    ("spot_studio", 0.006859),
+    ("spot_sunrise", 0.001256),
 ];
 
 /// Threshold = measured x 1.2: room for other drivers' rasterisation and shadow-map rounding
@@ -264,7 +268,7 @@ fn geometry_level_of_detail_keeps_the_error() {
 /// 2 the mean of 4 frames is closer to the reference than one frame. Measured on the studio
 /// (64 lights): 0.0075 after one frame, 0.0040 after 4; with a jitter of a whole output pixel
 /// (the filter widened to 1.5 pixels) 0.018 after 4, the ground's far edge smeared into the
-/// black curtains above it.
+/// black curtains above it. With the coverage pass (2026-12-22): 0.00526 and 0.00346.
 #[test]
 fn supersampled_frames_accumulate_to_the_box_filter() {
     let renderer = common::renderer();
@@ -298,7 +302,9 @@ fn supersampled_frames_accumulate_to_the_box_filter() {
 /// 0.00097, bunny 0.00035 against 0.00115. The studio's silhouettes against the black curtains
 /// want more than 16 samples (0.0037 against 0.0066 with frames of SSAA 1); with SSAA 2 in
 /// each accumulated frame (supersampling its edge pixels only) it gets there: 0.002925 against
-/// 0.006604 (2026-12-17).
+/// 0.006604 (2026-12-17). With the coverage pass in the first four frames and in the single
+/// frame (2026-12-22): sunrise 0.000179 against 0.000496, lobby 0.000257 against 0.000850,
+/// bunny 0.000339 against 0.000947, studio 0.002052 against 0.004235.
 #[test]
 fn sixteen_accumulated_frames_beat_one_frame_of_four_times_the_lights() {
     let renderer = common::renderer();
@@ -333,4 +339,53 @@ fn sixteen_accumulated_frames_beat_one_frame_of_four_times_the_lights() {
             "{name}: 16 frames of 64 lights {accumulated}, one of 256 lights with SSAA 2 {brute}"
         );
     }
+}
+
+/// The coverage pass (`passes::coverage`) weighs each pixel on the scene's outline against the
+/// background by the share of it the geometry covers, counted on a 4 x 4 grid: at SSAA 1 and 2
+/// the default scene comes much closer to the same scene supersampled 8 x 8 (whose 64 samples
+/// make that share nearly exact), and only pixels on the outline change.
+#[test]
+fn coverage_brings_the_outline_toward_a_finely_supersampled_image() {
+    let renderer = common::renderer();
+    let render = |ssaa: u32, no_coverage: bool| {
+        let overrides = Overrides {
+            width: Some(96),
+            height: Some(96),
+            ssaa: Some(ssaa),
+            no_coverage,
+            no_glow: true,
+            ..Default::default()
+        };
+        common::render_job(&renderer, &Job::prepare(None, &overrides).unwrap())
+    };
+    let fine = render(8, true);
+    for ssaa in [1, 2] {
+        let covered = render(ssaa, false);
+        let sampled = render(ssaa, true);
+        let (with, without) = (
+            rel_mse(&covered, &fine).unwrap(),
+            rel_mse(&sampled, &fine).unwrap(),
+        );
+        let changed = covered
+            .rgb
+            .iter()
+            .zip(&sampled.rgb)
+            .filter(|(a, b)| a.iter().zip(b.iter()).any(|(x, y)| (x - y).abs() > 1e-6))
+            .count();
+        let pixels = covered.width * covered.height;
+        eprintln!(
+            "SSAA {ssaa}: relMSE against SSAA 8 {with:.5} with coverage, {without:.5} without; \
+             {changed} of {pixels} pixels changed"
+        );
+        assert!(
+            with < 0.6 * without,
+            "SSAA {ssaa}: coverage took the outline's error from {without:.5} only to {with:.5}"
+        );
+        assert!(
+            changed > 0 && changed * 20 < pixels,
+            "SSAA {ssaa}: {changed} of {pixels} pixels changed; only the outline's should"
+        );
+    }
+    common::assert_no_validation_messages(&renderer);
 }

@@ -110,15 +110,17 @@ fn every_light_batch_variant_builds_and_frames_build_only_theirs() {
     let at_start = r.pipeline_count();
     renders_a_small_frame(&r);
     let after_a_frame = r.pipeline_count();
+    // At most its light-batch variant and its coverage resolve (specialised to the frame's
+    // sample counts).
     assert!(
-        after_a_frame <= at_start + 2,
-        "a frame built {} light-batch variants",
+        after_a_frame <= at_start + 3,
+        "a frame built {} pipelines",
         after_a_frame - at_start
     );
     let setup = r.pass_setup();
     let variants = r.passes.light_batch.build_every_variant(&setup).unwrap();
     assert_eq!(variants, 54);
     // The default variant and the frame's were built already, once.
-    assert!(r.pipeline_count() < at_start + variants);
+    assert!(r.pipeline_count() < after_a_frame + variants);
     renders_a_small_frame(&r);
 }

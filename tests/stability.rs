@@ -257,10 +257,11 @@ fn accumulating_1024_lights_in_fp16_against_fp32() {
         let worst = max_relative_error(&half, &full, 1e-3);
         let passes = 1024 / batch;
         eprintln!("1024 lights in {passes} passes of {batch}: fp16 vs fp32 relMSE {error:.3e}, max relative error {worst:.3e}");
-        // Each blend rounds by at most half an ulp of the sum, 2^-11 relative (measured 0.65,
-        // 0.83 and 0.68 of this bound).
+        // Each blend rounds by at most half an ulp of the sum, 2^-11 relative, and the
+        // coverage resolve once more on the outline (measured 0.65, 0.83 and 0.68 of the
+        // blends' bound before that resolve was there; 1024 in one pass 0.0015237 since).
         assert!(
-            worst <= passes as f32 * 2f32.powi(-11) + 1e-3,
+            worst <= (passes + 1) as f32 * 2f32.powi(-11) + 1e-3,
             "batch {batch}: max relative error {worst}"
         );
         assert!(error < rel_mse_bound, "batch {batch}: relMSE {error}");

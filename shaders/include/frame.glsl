@@ -11,6 +11,8 @@ struct FrameData {
     vec4 reflection;      // x = angular spacing of the lights (rad), y = environment mip levels,
                           // z = environment map height (texels), w = 1 with the environment
                           // reflection on, 0 when the lights carry every specular lobe
+    vec4 jitter;          // xy: the translation in NDC that view_proj carries (an accumulated
+                          // frame's sub-pixel jitter)
 };
 
 // The ground's square (`ground`: FrameData.ground) under the azimuth of direction `d` from

@@ -48,9 +48,10 @@ impl Change {
             (Change::Full, "shadow_maps" | "gbuffer" | "tonemap") => Some(true),
             (Change::Camera, "shadow_maps") => Some(false),
             (Change::Camera, "gbuffer" | "tonemap") => Some(true),
-            (Change::Exposure, "shadow_maps" | "gbuffer" | "light_batch" | "glow" | "vignette") => {
-                Some(false)
-            }
+            (
+                Change::Exposure,
+                "shadow_maps" | "gbuffer" | "light_batch" | "coverage" | "glow" | "vignette",
+            ) => Some(false),
             (Change::Exposure, "tonemap") => Some(true),
             _ => None,
         }
@@ -173,6 +174,7 @@ fn check_passes(change: Change, timings: &FrameTimings) -> Result<()> {
         "shadow_maps",
         "gbuffer",
         "light_batch",
+        "coverage",
         "glow",
         "vignette",
         "tonemap",

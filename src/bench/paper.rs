@@ -85,6 +85,7 @@ impl Config {
             o.no_shadow_culling = true;
             o.no_geometry_lod = true;
             o.no_back_face_culling = true;
+            o.no_coverage = true;
             o.ssaa_shading = Some("all".into());
         }
         o

@@ -5,11 +5,15 @@
 //! ```text
 //!                   shadow_maps_0, light_tiles_0   shadow_maps_k, light_tiles_k
 //!                                    │               │
-//! gbuffer ─> environment ─> light_batch_0 ─> ... ─> light_batch_k ─> [resolve] ─> [glow] ─> tonemap ─> readback
+//! gbuffer ─> environment ─> light_batch_0 ─> ... ─> light_batch_k ─> [resolve] ─> [coverage_resolve] ─> [glow] ─> tonemap ─> readback
+//!                                                                                       │
+//!                                                                                   [coverage]
 //! ```
 //!
 //! Each `light_tiles_i` reads the G-buffer and tells its light batch which shadow maps each
-//! tile needs looked up (`passes::light_tiles`).
+//! tile needs looked up (`passes::light_tiles`); `coverage` draws the G-buffer's meshes on a
+//! finer grid, so that `coverage_resolve` weighs each pixel on the outline against the
+//! background by the share the geometry covers (`passes::coverage`).
 
 use anyhow::Result;
 use ash::vk;
@@ -94,6 +98,10 @@ pub struct FrameSettings {
     /// (`crate::scene::solid`: the same image up to the shadow maps' depth bias); false:
     /// every triangle both sides.
     pub back_face_culling: bool,
+    /// Pixels on the scene's outline against the background are weighed by the share of them
+    /// the geometry covers, counted on a finer grid (`passes::coverage`); false: by the
+    /// share of their samples.
+    pub coverage: bool,
     /// `None`: no glow passes in the graph.
     pub glow: Option<GlowSettings>,
     /// Strength S of the vignette, `C (1 - S r^2)` (`passes::vignette`); `None`: no vignette
@@ -466,10 +474,32 @@ fn declare_scene(
             None => hdr = light_batch(graph, hdr, LoadOp::Load, Samples::EverySample)?,
         }
     }
-    let hdr = match (settings.ssaa > 1, flat) {
+    let resolved = match (settings.ssaa > 1, flat) {
         (true, Some(flat)) => passes.resolve.add_onto(graph, &bindings, &hdr, flat),
         (true, None) => passes.resolve.add(graph, &bindings, &hdr),
-        (false, _) => hdr,
+        (false, _) => hdr.clone(),
+    };
+    let max_dimension = renderer.ctx.properties.limits.max_image_dimension2_d;
+    // Coverage only where something is drawn (without geometry every pixel is background),
+    // and in the first frames of an accumulated mean.
+    let covered = scene.accumulated_frame() < crate::passes::coverage::COVERED_FRAMES;
+    let rate = (settings.coverage && covered && !gbuffer_draws.is_empty()).then(|| {
+        let (w, h) = (settings.width, settings.height);
+        crate::passes::coverage::coverage_rate(w, h, settings.ssaa, max_dimension)
+    });
+    let hdr = match rate.flatten() {
+        Some(rate) => passes.coverage.add(
+            &setup,
+            graph,
+            &bindings,
+            &gbuffer_draws,
+            rate,
+            &resolved,
+            &hdr,
+            &gbuffer,
+            settings.ssaa.max(1),
+        )?,
+        None => resolved,
     };
     Ok(SceneImages {
         hdr,

@@ -11,7 +11,7 @@ use probelight_graph::{ClearValue, ImageDesc, ImageExtent, ImageHandle, LoadOp, 
 
 use super::bound::BoundPass;
 use super::PassSetup;
-use super::{cull_mode, formats, FrameBindings, MeshDraw};
+use super::{draw_gbuffer_copy, formats, FrameBindings, MeshDraw};
 use crate::vk::pipeline::{
     bind, push_constants, Blend, Descriptor, Pipeline, PipelineDesc, VertexInput,
 };
@@ -178,25 +178,7 @@ impl GBufferPass {
                     &descriptors,
                 );
                 push_constants(&rec.device, rec.cmd, &pipeline, &mesh.material);
-                unsafe {
-                    (rec.device).cmd_set_cull_mode(rec.cmd, cull_mode(mesh.cull_back_faces));
-                    rec.device
-                        .cmd_bind_vertex_buffers(rec.cmd, 0, &[mesh.vertices], &[0]);
-                    rec.device.cmd_bind_index_buffer(
-                        rec.cmd,
-                        mesh.indices,
-                        0,
-                        vk::IndexType::UINT32,
-                    );
-                    rec.device.cmd_draw_indexed(
-                        rec.cmd,
-                        mesh.index_count,
-                        1,
-                        mesh.first_index,
-                        0,
-                        0,
-                    );
-                }
+                draw_gbuffer_copy(rec, mesh);
             }
         });
         GBuffer {

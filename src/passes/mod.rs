@@ -8,6 +8,7 @@
 
 pub mod accumulate;
 pub mod bound;
+pub mod coverage;
 pub mod debug_view;
 pub mod environment;
 pub mod gbuffer;
@@ -60,6 +61,7 @@ pub struct Passes {
     pub light_tiles: light_tiles::LightTilesPass,
     pub light_batch: light_batch::LightBatchPass,
     pub resolve: resolve::ResolvePass,
+    pub coverage: coverage::CoveragePass,
     pub glow: glow::GlowPass,
     pub vignette: vignette::VignettePass,
     pub tonemap: tonemap::TonemapPass,
@@ -77,6 +79,7 @@ impl Passes {
             light_tiles: light_tiles::LightTilesPass::new(setup)?,
             light_batch: light_batch::LightBatchPass::new(setup)?,
             resolve: resolve::ResolvePass::new(setup)?,
+            coverage: coverage::CoveragePass::new(setup)?,
             glow: glow::GlowPass::new(setup)?,
             vignette: vignette::VignettePass::new(setup)?,
             tonemap: tonemap::TonemapPass::new(setup)?,
@@ -140,6 +143,18 @@ pub fn cull_mode(cull_back_faces: bool) -> vk::CullModeFlags {
         vk::CullModeFlags::BACK
     } else {
         vk::CullModeFlags::NONE
+    }
+}
+
+/// Records the draw of `mesh`'s G-buffer copy (its cull mode, vertex and index buffers), in a
+/// pass whose pipeline and descriptors are bound: the G-buffer's and the coverage's.
+pub fn draw_gbuffer_copy(rec: &crate::vk::RecordCtx, mesh: &MeshDraw) {
+    let (device, cmd) = (&rec.device, rec.cmd);
+    unsafe {
+        device.cmd_set_cull_mode(cmd, cull_mode(mesh.cull_back_faces));
+        device.cmd_bind_vertex_buffers(cmd, 0, &[mesh.vertices], &[0]);
+        device.cmd_bind_index_buffer(cmd, mesh.indices, 0, vk::IndexType::UINT32);
+        device.cmd_draw_indexed(cmd, mesh.index_count, 1, mesh.first_index, 0, 0);
     }
 }
 
@@ -235,6 +250,10 @@ pub struct FrameData {
     /// of the environment texture, z = its height in texels, w = 1 with the environment
     /// reflection on (0: the lights carry every specular lobe).
     pub reflection: [f32; 4],
+    /// xy: the translation in normalised device coordinates that `view_proj` carries (an
+    /// accumulated frame's sub-pixel jitter, `accumulate::jitter`), zw unused: the coverage
+    /// pass takes it away again, to count over the pixels themselves.
+    pub jitter: [f32; 4],
 }
 
 /// `GpuLight` of `shaders/include/lights.glsl` (std430).

@@ -5,7 +5,7 @@ use std::ops::Range;
 
 use anyhow::{Context as _, Result};
 use ash::vk;
-use glam::{Mat4, Vec3};
+use glam::{Mat4, Vec2, Vec3};
 
 use super::gpu_lights::{
     gpu_lights, light_spacing, reflects_environment, summarize, upward_irradiance, LightCopy,
@@ -42,6 +42,8 @@ pub struct SceneGpu {
     light_copies: Vec<LightCopy>,
     /// The copy this frame writes and binds.
     frame_copy: usize,
+    /// Which frame of an accumulated mean the frame data is for (`set_jitter`).
+    accumulated_frame: u32,
     frame_data: FrameData,
     /// The lights sorted by map, and the maps, as the GPU reads them (each copy is written
     /// from these when it is next used).
@@ -142,6 +144,7 @@ impl SceneGpu {
                 .map(|_| LightCopy::new(ctx))
                 .collect::<Result<_>>()?,
             frame_copy: 0,
+            accumulated_frame: 0,
             frame_data: bytemuck::Zeroable::zeroed(),
             lights: Vec::new(),
             shadow_maps: Vec::new(),
@@ -343,8 +346,10 @@ impl SceneGpu {
                     0.0
                 },
             ],
+            jitter: [0.0; 4],
         };
         self.frame_data = frame;
+        self.accumulated_frame = 0;
         self.update_reflection_shadows();
         self.write_frame_data();
         self.write_lights(ctx)
@@ -412,7 +417,23 @@ impl SceneGpu {
         self.frame_data.view_proj = view_proj.to_cols_array_2d();
         self.frame_data.inv_view_proj = view_proj.inverse().to_cols_array_2d();
         self.frame_data.camera_pos = camera_position.extend(1.0).to_array();
+        self.frame_data.jitter = [0.0; 4];
+        self.accumulated_frame = 0;
         self.write_frame_data();
+    }
+
+    /// Records that the next frame is frame `k` of an accumulated mean, its `view_proj` moved
+    /// by `ndc` (normalised device coordinates, [`crate::accumulate::jitter_ndc`]); the
+    /// lights and the camera reset it to frame 0, unmoved.
+    pub fn set_jitter(&mut self, k: u32, ndc: Vec2) {
+        self.accumulated_frame = k;
+        self.frame_data.jitter = [ndc.x, ndc.y, 0.0, 0.0];
+        self.write_frame_data();
+    }
+
+    /// Which frame of an accumulated mean the next frame is (0: the first, or none).
+    pub fn accumulated_frame(&self) -> u32 {
+        self.accumulated_frame
     }
 
     /// What shadow map `map` serves (`None` past the last one).

@@ -237,6 +237,12 @@ pub struct RenderDesc {
     /// outside (the same image up to the shadow maps' depth bias, about half the triangles
     /// rasterised). Default true; false draws both sides of every triangle, as the paper did.
     pub back_face_culling: bool,
+    /// Coverage (`probelight::passes::coverage`): a pixel on the scene's outline against the
+    /// background is weighed by the share of it the geometry covers, counted on a grid of 4 x
+    /// 4 per pixel, instead of by the share of its samples (which misses slivers thinner than
+    /// a sample spacing: at a horizon or a silhouette against a dark background, the image's
+    /// largest errors). Default true.
+    pub coverage: bool,
     /// With shadows, a light behind the plane of the triangle under a sample is hidden from
     /// it, whatever the smooth normal says (a ray toward it enters the mesh at once).
     /// Default true; false leaves that to the shadow maps, whose bias lets such light
@@ -295,6 +301,7 @@ impl Default for RenderDesc {
             shadow_culling: true,
             geometry_lod: true,
             back_face_culling: true,
+            coverage: true,
             facet_shadows: true,
             ssaa: 1,
             ssaa_shading: "edges".to_owned(),

@@ -77,6 +77,7 @@ impl App {
             shadow_culling: s.shadow_culling,
             geometry_lod: s.geometry_lod,
             back_face_culling: s.back_face_culling,
+            coverage: s.coverage,
             shadow_bias: render.shadow_bias,
             shadow_resolution: s.shadow_resolution,
             shadow_maps: s.shadow_maps,
@@ -133,6 +134,7 @@ impl App {
         s.shadow_culling = new.shadow_culling;
         s.geometry_lod = new.geometry_lod;
         s.back_face_culling = new.back_face_culling;
+        s.coverage = new.coverage;
         s.shadow_resolution = new.shadow_resolution;
         s.ssaa = new.ssaa;
         s.ssaa_shading = if new.ssaa_edges_only {
@@ -234,6 +236,7 @@ mod tests {
             shadow_culling: true,
             geometry_lod: true,
             back_face_culling: true,
+            coverage: true,
             shadow_bias: 1.0,
             shadow_resolution: 1024,
             shadow_maps: 32,
@@ -287,6 +290,7 @@ mod tests {
         check(|c| c.shadow_culling = false, false, false);
         check(|c| c.geometry_lod = false, false, true);
         check(|c| c.back_face_culling = false, true, true);
+        check(|c| c.coverage = false, false, true);
         check(|c| c.shadow_resolution = 512, true, true);
         check(|c| c.shadow_maps = 8, true, true);
         // The two switches rewrite the frame data and leave the shadow maps alone.

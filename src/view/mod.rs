@@ -351,6 +351,7 @@ impl App {
                 self.lights_frame = k;
                 self.lights_stale = false;
             }
+            scene.set_jitter(k, accumulate::jitter_ndc(k, &self.settings));
         }
         let Some(scene) = self.scene.as_ref() else {
             return Ok(Drawn::Hidden);

@@ -38,6 +38,8 @@ pub struct Controls {
     /// Back faces of solids seen from outside culled (`--no-back-face-culling` switches it
     /// off).
     pub back_face_culling: bool,
+    /// Outline pixels weighed by their coverage (`--no-coverage` switches it off).
+    pub coverage: bool,
     /// Lights behind the facet under a sample hidden from it (`--no-facet-shadows` switches
     /// it off).
     pub facet_shadows: bool,
@@ -387,6 +389,7 @@ fn shading_controls(ui: &mut Ui, c: &mut Controls) {
     ui.checkbox(&mut c.ssaa_edges_only, "supersample edges only");
     ui.checkbox(&mut c.geometry_lod, "geometry level of detail");
     ui.checkbox(&mut c.back_face_culling, "back faces of solids culled");
+    ui.checkbox(&mut c.coverage, "outline coverage");
     egui::ComboBox::from_label("G-buffer")
         .selected_text(c.gbuffer.name())
         .show_ui(ui, |ui| {

@@ -25,6 +25,9 @@ pub enum VertexInput {
     Mesh,
     /// Positions alone, tightly packed (12-byte stride), at location 0: shadow casters.
     Positions,
+    /// The position alone of the interleaved mesh vertex (44-byte stride), at location 0: the
+    /// coverage pass, which draws the G-buffer's vertex buffers.
+    MeshPositions,
 }
 
 /// Byte stride of the interleaved mesh vertex: position (3), normal (3), texcoord (2) and
@@ -353,9 +356,11 @@ fn build_pipeline(
         VertexInput::Mesh => vk::PipelineVertexInputStateCreateInfo::default()
             .vertex_binding_descriptions(&vertex_bindings)
             .vertex_attribute_descriptions(&all_attributes),
-        VertexInput::Positions => vk::PipelineVertexInputStateCreateInfo::default()
-            .vertex_binding_descriptions(&vertex_bindings)
-            .vertex_attribute_descriptions(&all_attributes[..1]),
+        VertexInput::Positions | VertexInput::MeshPositions => {
+            vk::PipelineVertexInputStateCreateInfo::default()
+                .vertex_binding_descriptions(&vertex_bindings)
+                .vertex_attribute_descriptions(&all_attributes[..1])
+        }
     };
     let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
         .topology(vk::PrimitiveTopology::TRIANGLE_LIST);

@@ -96,6 +96,7 @@ _TABLE_KEYS = {
         "shadow_culling",
         "geometry_lod",
         "back_face_culling",
+        "coverage",
         "facet_shadows",
         "ssaa_shading",
         "shadow_filter",
