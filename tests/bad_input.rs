@@ -282,6 +282,28 @@ fn bad_values_of_the_speed_options() {
             &out,
         );
     }
+    // The accuracy bench compares with the references at their own size.
+    let csv = dir.join("sweep.csv");
+    fails(
+        &[
+            "bench",
+            "--accuracy",
+            "--quick",
+            "--width",
+            "64",
+            "--csv",
+            csv.to_str().unwrap(),
+        ],
+        "--width",
+        &csv,
+    );
+    let scene = write(&dir, "coverage.toml", b"[render]\ncoverage = \"yes\"\n");
+    let err = fails(
+        &["render", scene.to_str().unwrap(), "--out", out_arg],
+        "coverage.toml",
+        &out,
+    );
+    assert!(err.contains("coverage"), "the error names the key: {err}");
     let scene = write(&dir, "bias.toml", b"[render]\nshadow_bias = -0.5\n");
     let err = fails(
         &["render", scene.to_str().unwrap(), "--out", out_arg],

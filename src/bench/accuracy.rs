@@ -168,17 +168,28 @@ pub(super) struct Reference {
     pub(super) image: Image,
 }
 
-pub(super) fn load_reference(scene: &Path) -> Result<Reference> {
+/// Loads reference `scene` with the command line's `overrides` (its switches, such as
+/// `--no-reflection` or `--no-coverage`; the sweep sets the lights and the configuration).
+pub(super) fn load_reference(scene: &Path, overrides: &Overrides) -> Result<Reference> {
     let name = scene
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .ok_or_else(|| anyhow!("{}: not a scene file", scene.display()))?;
-    let job = Job::prepare(Some(scene), &Overrides::default())?;
+    let job = Job::prepare(Some(scene), overrides)?;
     let image = read_exr(scene.with_extension("exr"))?;
     Ok(Reference { name, job, image })
 }
 
+/// Refuses the overrides a comparison with the references cannot take: their size.
+pub(super) fn check_reference_overrides(overrides: &Overrides) -> Result<()> {
+    if overrides.width.is_some() || overrides.height.is_some() {
+        bail!("--width/--height: the references are compared at their own size; leave them out");
+    }
+    Ok(())
+}
+
 pub fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
+    check_reference_overrides(&args.overrides)?;
     let plan = Plan::from_args(args)?;
     // Read first, so that a bad file stops the run before the sweep.
     let mitsuba = args
@@ -189,7 +200,7 @@ pub fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
         .transpose()?;
     let mut references = Vec::new();
     for scene in &plan.scenes {
-        match load_reference(scene) {
+        match load_reference(scene, &args.overrides) {
             Ok(reference) => references.push(reference),
             // The maps and most models live in ../shared/assets, which may be absent.
             Err(e) => log::warn!("skipping {}: {}", scene.display(), crate::error_line(&e)),

@@ -7,7 +7,9 @@ use std::path::Path;
 
 use anyhow::{bail, Result};
 
-use super::accuracy::{load_reference, reference_scenes, render_one, Setting, REFERENCE_DIR};
+use super::accuracy::{
+    check_reference_overrides, load_reference, reference_scenes, render_one, Setting, REFERENCE_DIR,
+};
 use super::BenchArgs;
 use crate::budget::{features, fit_time_model, Calibration, Config, ConfigError, Load, TIME_MODEL};
 use crate::env::Method;
@@ -39,9 +41,10 @@ fn grid(quick: bool) -> Vec<Config> {
 }
 
 pub fn run(args: &BenchArgs, renderer: &Renderer, out: &Path) -> Result<()> {
+    check_reference_overrides(&args.overrides)?;
     let mut references = Vec::new();
     for scene in reference_scenes(Path::new(REFERENCE_DIR))? {
-        references.push(load_reference(&scene)?);
+        references.push(load_reference(&scene, &args.overrides)?);
     }
     if references.is_empty() {
         bail!("{REFERENCE_DIR}: no reference scenes to calibrate on");
