@@ -3,7 +3,7 @@
 // accumulated frame's sub-pixel jitter. The jitter moves the samples within their pixels, so
 // that their mean converges to the pixel's box filter; the coverage is the share of the pixel
 // itself (counted over a footprint moved with the samples, the accumulated mean would be a
-// filter twice as wide).
+// box filter (1 + 1/S) pixels wide at SSAA S).
 #include "frame.glsl"
 
 layout(set = 0, binding = 0) uniform Frame { FrameData frame; };

@@ -36,8 +36,8 @@ layout(location = 0) out vec4 out_radiance;
 // 6.3 to a sliver whose reference is 0.03). Measured (relMSE of the chrome spot against its
 // reference, 64 lights): 0.0267 without coverage, 0.0378 with every lender, 0.0238 without
 // sharp metals'. Of the lenders, the darkest: where they disagree the sliver is more often
-// like the darker (with their mean, the chrome spot's error was 3.6 and the bridge's metal
-// spot 0.0066 against 0.0057).
+// like the darker (with their mean, the chrome spot's relMSE was 3.6 and the bridge's metal
+// spot's 0.0066 against 0.0057).
 const float SHARPEST_LENDING_ROUGHNESS = 0.3;
 
 // Whether a sample of pixel `pixel` is such a metal.

@@ -138,7 +138,8 @@ pub fn render_accumulated(
         }
     };
     let mut timings = FrameTimings::default();
-    // One executor for all frames: one plan, one set of transient images.
+    // One executor for all frames: one plan and one set of transient images for the first
+    // frames, another once the coverage pass leaves the frames (`COVERED_FRAMES`).
     let mut executor = Executor::new();
     let mut last = None;
     let mut result = Ok(());

@@ -297,6 +297,19 @@ fn bad_values_of_the_speed_options() {
         "--width",
         &csv,
     );
+    fails(
+        &[
+            "bench",
+            "--accuracy",
+            "--quick",
+            "--env",
+            "map.hdr",
+            "--csv",
+            csv.to_str().unwrap(),
+        ],
+        "--env",
+        &csv,
+    );
     let scene = write(&dir, "coverage.toml", b"[render]\ncoverage = \"yes\"\n");
     let err = fails(
         &["render", scene.to_str().unwrap(), "--out", out_arg],

@@ -120,7 +120,8 @@ fn every_light_batch_variant_builds_and_frames_build_only_theirs() {
     let setup = r.pass_setup();
     let variants = r.passes.light_batch.build_every_variant(&setup).unwrap();
     assert_eq!(variants, 54);
-    // The default variant and the frame's were built already, once.
-    assert!(r.pipeline_count() < after_a_frame + variants);
+    // The default variant and the frame's were built already, once (+1: the frame's coverage
+    // resolve).
+    assert!(r.pipeline_count() < at_start + variants + 1);
     renders_a_small_frame(&r);
 }

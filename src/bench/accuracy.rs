@@ -180,10 +180,14 @@ pub(super) fn load_reference(scene: &Path, overrides: &Overrides) -> Result<Refe
     Ok(Reference { name, job, image })
 }
 
-/// Refuses the overrides a comparison with the references cannot take: their size.
+/// Refuses the overrides a comparison with the references cannot take: their size, their
+/// map and their models.
 pub(super) fn check_reference_overrides(overrides: &Overrides) -> Result<()> {
     if overrides.width.is_some() || overrides.height.is_some() {
         bail!("--width/--height: the references are compared at their own size; leave them out");
+    }
+    if overrides.env.is_some() || !overrides.models.is_empty() {
+        bail!("--env/--model: the references are compared with their own scenes; leave them out");
     }
     Ok(())
 }

@@ -9,10 +9,11 @@
 //! - **paper**: what the paper did: the uniform grid of 64 lights (all of them, also where the
 //!   map is black), 4 lights per light-batch pass,
 //!   the paper's four RGBA16F G-buffer targets, a full-resolution shadow map per light with every
-//!   caster triangle, every supersample shaded, every map looked up at every pixel;
+//!   caster triangle, every supersample shaded, every map looked up at every pixel, both sides
+//!   of every triangle drawn, no coverage pass;
 //! - **default**: the renderer's defaults (median cut, shared shadow maps with level of detail,
 //!   all lights in one pass, the lean G-buffer, edge-aware supersampling, the shadow lookups
-//!   culled per tile).
+//!   culled per tile, back faces of solids culled, the outline's coverage).
 //!
 //! Each configuration renders warm-up frames first, then `--frames` timed ones: the median, the
 //! fastest and the slowest frame, and each pass's median. The Markdown table sets the paper's

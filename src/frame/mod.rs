@@ -302,7 +302,8 @@ struct SceneImages {
 }
 
 /// The scene's image at output size, before the post-processing: shadow maps (kept in
-/// `caches.shadows` when given), G-buffer, environment, light batches, resolve.
+/// `caches.shadows` when given), G-buffer, environment, light batches, resolve, the outline's
+/// coverage.
 fn declare_scene(
     graph: &mut RenderGraph<RecordCtx>,
     renderer: &Renderer,
@@ -483,11 +484,13 @@ fn declare_scene(
     // Coverage only where something is drawn (without geometry every pixel is background),
     // and in the first frames of an accumulated mean.
     let covered = scene.accumulated_frame() < crate::passes::coverage::COVERED_FRAMES;
-    let rate = (settings.coverage && covered && !gbuffer_draws.is_empty()).then(|| {
+    let rate = if settings.coverage && covered && !gbuffer_draws.is_empty() {
         let (w, h) = (settings.width, settings.height);
         crate::passes::coverage::coverage_rate(w, h, settings.ssaa, max_dimension)
-    });
-    let hdr = match rate.flatten() {
+    } else {
+        None
+    };
+    let hdr = match rate {
         Some(rate) => passes.coverage.add(
             &setup,
             graph,

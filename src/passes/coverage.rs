@@ -6,8 +6,9 @@
 //! same projection less an accumulated frame's jitter, `coverage.vert`, so their outlines
 //! agree) into an R8 image at [`COVERAGE_RATE`] times the
 //! output size, with no depth test and no shading: lavapipe's cost of it is rasterisation
-//! alone. With supersampling of [`COVERAGE_RATE`] or more, or where the device cannot make
-//! the image that large, the G-buffer's samples are as fine and neither pass runs.
+//! alone. Where the device's images cannot be [`COVERAGE_RATE`] times the output size, the
+//! rate drops to what fits; where that is no finer than the G-buffer's samples (supersampling
+//! of [`COVERAGE_RATE`] or more), neither pass runs.
 
 use anyhow::Result;
 use ash::vk;
@@ -19,8 +20,8 @@ use super::{draw_gbuffer_copy, FrameBindings, MeshDraw, PassSetup};
 use crate::vk::pipeline::{bind, Blend, Pipeline, PipelineDesc, VertexInput};
 use crate::vk::RecordCtx;
 
-/// Coverage samples per output pixel and axis: 16 per pixel, the outline's coverage in steps
-/// of 1/16.
+/// Coverage samples per output pixel and axis, where the device's images are that large: 16
+/// per pixel, the outline's coverage in steps of 1/16.
 pub const COVERAGE_RATE: u32 = 4;
 
 /// The frames of an accumulated mean that get the coverage pass. Its image is biased where a

@@ -4,7 +4,8 @@
 //! a frame's render graph: which images it reads and writes, and a callback that records its
 //! draws. The callbacks capture only plain Vulkan handles (`Copy`), so a compiled graph does not
 //! borrow the renderer. The light batch, whose shader has 54 variants of which a frame uses a
-//! few, builds each variant the first time a frame declares it.
+//! few, builds each variant the first time a frame declares it, and so does the coverage
+//! resolve, specialised to the frame's sample counts.
 
 pub mod accumulate;
 pub mod bound;

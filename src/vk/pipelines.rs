@@ -18,8 +18,8 @@ pub struct Pipelines {
     /// Compile the shaders from this folder instead of using the built-in SPIR-V
     /// (`shaders::spirv`).
     shader_dir: Option<PathBuf>,
-    /// Each shader file's SPIR-V, compiled once for all the pipelines that use it (28
-    /// pipelines share 15 files: a reload from source compiles each once).
+    /// Each shader file's SPIR-V, compiled once for all the pipelines that use it (the
+    /// pipelines outnumber the files: a reload from source compiles each once).
     spirv: HashMap<String, Compiled>,
     /// During a shader reload: the SPIR-V in use, taken over for files whose source is
     /// unchanged (compiling every file costs 1.5 s here; one file a tenth of that).
