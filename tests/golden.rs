@@ -1,5 +1,13 @@
 //! Golden-image tests on lavapipe with the validation layer on: small scenes rendered to linear
 //! HDR and compared per pixel with `tests/golden/*.exr` (re-bless with `PROBELIGHT_BLESS=1`).
+//!
+//! Re-blessed on 2026-12-22 (25e71cd) for the coverage pass (`probelight::passes::coverage`):
+//! default_scene, spot_catcher, spot_metal, spot_studio, spot_studio_no_shadows and
+//! spot_sunrise differed beyond the tolerance in 1.0-2.1% of their pixels (157-345 of 16384),
+//! on the outline against the background and the ground's far edge, where each pixel now
+//! holds its covered share of geometry instead of its one sample's all-or-nothing; against the
+//! path-traced references the same pass lowered relMSE 0.37-0.91x (`tests/accuracy.rs`), and
+//! against SSAA 8 of the default scene 0.01374 -> 0.00696.
 
 mod common;
 
