@@ -4,6 +4,7 @@
 // Background pixels (no geometry) are black.
 #include "common.glsl"
 #include "frame.glsl"
+#include "lights.glsl"
 
 const uint DEPTH = 0u;
 const uint NORMAL = 1u;
@@ -26,6 +27,8 @@ layout(set = 0, binding = 6) uniform sampler2D glow_level;
 layout(set = 0, binding = 7) uniform usampler2D tile_masks;
 // FACET_NORMAL: the lean layout's octahedral facet normal (the paper layout's positions).
 layout(set = 0, binding = 8) uniform sampler2D position_or_facet_texture;
+// SHADOW_MAP: the maps' records, for the corner of its layer a map renders into.
+layout(set = 0, binding = 9) uniform usamplerBuffer shadow_data;
 
 layout(push_constant) uniform View {
     uint mode;
@@ -41,7 +44,14 @@ layout(location = 0) out vec4 out_color;
 
 void main() {
     if (view.mode == SHADOW_MAP) {
-        // The raw depths of the whole layer (a dim light's map fills only a corner of it).
+        // The raw depths of the whole layer. A dim light's map fills only a corner of it; the
+        // rest holds nothing the lookups read (the shadow pass leaves it undefined) and is
+        // drawn in blue.
+        float share = shadow_map_record(shadow_data, view.layer).params.w;
+        if (any(greaterThanEqual(in_uv, vec2(share)))) {
+            out_color = vec4(0.1, 0.15, 0.35, 1.0);
+            return;
+        }
         out_color = vec4(vec3(textureLod(shadow_depths, vec3(in_uv, float(view.layer)), 0.0).r), 1.0);
         return;
     }

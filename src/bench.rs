@@ -176,7 +176,7 @@ struct Measured {
     gpu_ms: f64,
     wall_ms: f64,
     /// GPU time of each [`Stage`], in [`Stage::ALL`] order.
-    stage_ms: [f64; 3],
+    stage_ms: [f64; 4],
 }
 
 /// Groups of passes whose GPU times the performance sweep reports apart (on lavapipe the passes
@@ -186,18 +186,26 @@ enum Stage {
     ShadowMaps,
     GBuffer,
     LightBatches,
+    Coverage,
 }
 
 impl Stage {
-    const ALL: [Stage; 3] = [Stage::ShadowMaps, Stage::GBuffer, Stage::LightBatches];
+    const ALL: [Stage; 4] = [
+        Stage::ShadowMaps,
+        Stage::GBuffer,
+        Stage::LightBatches,
+        Stage::Coverage,
+    ];
 
     /// The names of its passes start with this (see `src/passes/`; the shadow stage includes
-    /// the filtering of pre-filtered maps, `shadow_moments_*`).
+    /// the filtering of pre-filtered maps, `shadow_moments_*`, the coverage stage the
+    /// coverage pass and its resolve).
     fn pass_prefix(self) -> &'static str {
         match self {
             Stage::ShadowMaps => "shadow_",
             Stage::GBuffer => "gbuffer",
             Stage::LightBatches => "light_batch",
+            Stage::Coverage => "coverage",
         }
     }
 

@@ -471,6 +471,8 @@ impl Job {
             shadow_resolution: settings.shadow_resolution,
             shadow_maps: settings.shadow_maps,
             shadow_lod: scene.file.render.shadow_lod,
+            // At most 2: the shadow pass clears the margin a lookup of that radius reads
+            // (`passes::shadow::LOOKUP_REACH_TEXELS`).
             pcf_radius: 1,
             shadow_filter: settings.shadow_filter,
             shadow_bias: scene.file.render.shadow_bias,

@@ -529,6 +529,45 @@ fn shadow_moments_shadow_like_pcf() {
     );
 }
 
+/// The shadow pass sets only what the light batches read to the far plane, each map's corner
+/// of its layer and `LOOKUP_REACH_TEXELS` around it (`passes::shadow`), and leaves the rest of
+/// the array undefined. The image is the same whether that rest holds the nearest depth (which
+/// shadows whatever reads it) or the farthest, for PCF and for moments, on the default scene's
+/// 32 maps of 256^2 to 1024^2 texels. (With a margin of 0 instead the PCF image differs:
+/// checked by hand.)
+#[test]
+fn the_light_batches_read_only_what_the_shadow_pass_clears() {
+    let clean = common::poisoned_renderer(1.0);
+    let poisoned = common::poisoned_renderer(0.0);
+    for filter in ["pcf", "moments"] {
+        let overrides = Overrides {
+            width: Some(64),
+            height: Some(64),
+            shadow_filter: Some(filter.to_owned()),
+            ..Default::default()
+        };
+        let job = Job::prepare(None, &overrides).unwrap();
+        let shares = {
+            let settings = job.settings(probelight::frame::Output::Hdr).unwrap();
+            let mut scene = job.upload(&clean, &settings).unwrap();
+            let shares = scene.shadow_map_shares(0..scene.shadow_map_count);
+            scene.destroy(&clean.ctx);
+            shares
+        };
+        assert!(
+            shares.iter().any(|&s| s < 0.5) && shares.contains(&1.0),
+            "{shares:?}: maps of every size"
+        );
+        assert_eq!(
+            common::render_job(&clean, &job).rgb,
+            common::render_job(&poisoned, &job).rgb,
+            "{filter}: a lookup read what the shadow pass left undefined"
+        );
+    }
+    common::assert_no_validation_messages(&clean);
+    common::assert_no_validation_messages(&poisoned);
+}
+
 /// Shadow level of detail changes what the shadow maps cost, not the picture: the studio
 /// rendered with it (the default) and without it (`--no-shadow-lod`: every map at full
 /// resolution with every caster triangle, as the paper did) differ, but by little.

@@ -14,7 +14,7 @@ use crate::renderer::Renderer;
 use plotters::prelude::SeriesLabelPosition;
 
 const CSV_HEADER: &str =
-    "sweep,gbuffer,lights,width,height,triangles,gpu_ms,wall_ms,shadow_ms,gbuffer_ms,lighting_ms";
+    "sweep,gbuffer,lights,width,height,triangles,gpu_ms,wall_ms,shadow_ms,gbuffer_ms,lighting_ms,coverage_ms";
 
 /// The triangle-count sweep: spot from the repository, the larger models from the shared
 /// assets beside it (5.9k, 65k, 124k and 1.03M triangles).
@@ -53,7 +53,7 @@ struct Row {
     gpu_ms: f64,
     wall_ms: f64,
     /// Shadow maps, G-buffer, light batches: see [`super::Stage`].
-    stage_ms: [f64; 3],
+    stage_ms: [f64; 4],
 }
 
 pub fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
@@ -158,9 +158,9 @@ pub fn run(args: &BenchArgs, renderer: &Renderer) -> Result<()> {
 
     let mut csv = vec![CSV_HEADER.to_owned()];
     csv.extend(rows.iter().map(|r| {
-        let [shadow, gbuffer, lighting] = r.stage_ms;
+        let [shadow, gbuffer, lighting, coverage] = r.stage_ms;
         format!(
-            "{},{},{},{},{},{},{:.3},{:.3},{shadow:.3},{gbuffer:.3},{lighting:.3}",
+            "{},{},{},{},{},{},{:.3},{:.3},{shadow:.3},{gbuffer:.3},{lighting:.3},{coverage:.3}",
             r.sweep.name(),
             r.gbuffer,
             r.lights,
@@ -197,10 +197,11 @@ fn describe(sweep: Sweep, o: &Overrides) -> String {
 fn plot_rows(path: &Path, rows: &[Row], layouts: &[String]) -> Result<()> {
     type Y = fn(&Row) -> f64;
     let frame: Y = |r| r.gpu_ms;
-    let stages: [(&str, Y); 3] = [
+    let stages: [(&str, Y); 4] = [
         ("shadow maps", |r| r.stage_ms[0]),
         ("G-buffer pass", |r| r.stage_ms[1]),
         ("light batches", |r| r.stage_ms[2]),
+        ("outline coverage", |r| r.stage_ms[3]),
     ];
     let curve = |sweep: Sweep, x: Y, y: Y, layout: &str, label: String| Series {
         label,

@@ -349,7 +349,8 @@ fn declare_scene(
                        kept: Option<ImageHandle>| {
         let resolution = settings.shadow_resolution;
         let (draws, maps) = (&shadow_draws, range.clone());
-        let depths = (passes.shadow).add(graph, &bindings, draws, resolution, maps, index);
+        let shares = scene.shadow_map_shares(maps.clone());
+        let depths = (passes.shadow).add(graph, &bindings, draws, resolution, maps, &shares, index);
         let moments = moments.then(|| {
             let filter = &passes.shadow_moments;
             match kept {
@@ -383,7 +384,7 @@ fn declare_scene(
                     &bindings,
                     &shadow_draws,
                     "shadow_maps",
-                    all_maps.clone(),
+                    (all_maps.clone(), &scene.shadow_map_shares(all_maps.clone())),
                     maps,
                 )),
                 (Import::Stale(kept), true) => render_maps(graph, all_maps.clone(), 0, Some(kept)),

@@ -173,6 +173,7 @@ impl DebugViewPass {
             None => pass.texture(bindings.fallback_tile_masks, nearest),
         };
         pass.sample(&gbuffer.fourth, nearest);
+        pass.texel_buffer(bindings.shadow_maps);
         let ldr = pass.color(ldr, LoadOp::DontCare);
         let constants = ViewConstants {
             mode: view.mode(),

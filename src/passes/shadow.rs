@@ -9,7 +9,7 @@ use std::ops::Range;
 use anyhow::Result;
 use ash::vk;
 use probelight_graph::{
-    ClearValue, ImageDesc, ImageExtent, ImageHandle, ImageState, LoadOp, Persistent, RenderGraph,
+    ImageDesc, ImageExtent, ImageHandle, ImageState, LoadOp, Persistent, RenderGraph,
 };
 
 use super::bound::BoundPass;
@@ -18,6 +18,12 @@ use super::PassSetup;
 use super::{cull_mode, formats, FrameBindings, MeshDraw};
 use crate::vk::pipeline::{bind, push_constants, Blend, Pipeline, PipelineDesc, VertexInput};
 use crate::vk::{Context, Image, RecordCtx};
+
+/// How far past the corner a map renders into (`shadow.vert`) a lookup of it may read, in
+/// texels: the light batch's PCF taps lie up to `MAX_PENUMBRA_TEXELS` (`lights.glsl`) times its
+/// radius (1; here up to 2) from the point's texel, plus the texel a tap falls into. The pass
+/// clears this margin with the corner.
+pub const LOOKUP_REACH_TEXELS: u32 = 2 * 16 + 2;
 
 /// Raster depth bias at `render.shadow_bias = 1`: constant (in the depth format's smallest
 /// steps) and slope factor. With the light batch's normal offset these keep a plane lit
@@ -56,6 +62,9 @@ impl ShadowPass {
     /// Declares the shadow maps `maps` (those of one light batch): an array with one layer per
     /// map, layer 0 for `maps.start`. Each batch has its own array, alive only until its
     /// light-batch pass has read it, so the graph can give every batch the same memory.
+    /// `shares`: the side of the corner each map renders into, as a share of its layer's
+    /// (`SceneGpu::shadow_map_shares`).
+    #[allow(clippy::too_many_arguments)]
     pub fn add(
         &self,
         graph: &mut RenderGraph<RecordCtx>,
@@ -63,31 +72,57 @@ impl ShadowPass {
         meshes: &[MeshDraw],
         resolution: u32,
         maps: Range<u32>,
+        shares: &[f32],
         batch_index: u32,
     ) -> ImageHandle {
         let name = format!("shadow_maps_{batch_index}");
         let array = graph.create_image(&name, array_desc(resolution, maps.len() as u32));
-        self.add_into(graph, bindings, meshes, &name, maps, array)
+        self.add_into(graph, bindings, meshes, &name, (maps, shares), array)
     }
 
-    /// Declares pass `name` rendering shadow maps `maps` into `array` (layer 0 for
-    /// `maps.start`), e.g. a [`ShadowCache`]'s image.
+    /// Declares pass `name` rendering shadow maps `maps` (their corners' `shares`) into
+    /// `array` (layer 0 for `maps.start`), e.g. a [`ShadowCache`]'s image.
     pub fn add_into(
         &self,
         graph: &mut RenderGraph<RecordCtx>,
         bindings: &FrameBindings,
         meshes: &[MeshDraw],
         name: &str,
-        maps: Range<u32>,
+        (maps, shares): (Range<u32>, &[f32]),
         array: ImageHandle,
     ) -> ImageHandle {
+        let ImageExtent::Absolute {
+            width: resolution, ..
+        } = graph.image_desc(&array).extent
+        else {
+            unreachable!("shadow maps have an absolute size")
+        };
         let mut pass = BoundPass::graphics(graph, name);
         pass.texel_buffer(bindings.shadow_maps);
-        let array = pass.depth(array, LoadOp::Clear(ClearValue::Depth(1.0)));
+        // Not a clear of the whole array: only what the lookups read, each map's corner and
+        // LOOKUP_REACH_TEXELS around it, is set to the far plane. Lavapipe clears texel by
+        // texel on one thread, and a dim light's map covers a small corner of its layer: on
+        // the default scene the clear was two thirds of the pass.
+        let array = pass.depth(array, LoadOp::DontCare);
+        let far_rects = far_rects(shares, resolution);
         let pipeline = self.pipeline;
         let casters: Vec<MeshDraw> = meshes.iter().copied().filter(|m| m.casts_shadow).collect();
         let bias = bindings.shadow_bias;
         pass.record(move |rec, descriptors| {
+            let far = vk::ClearAttachment {
+                aspect_mask: vk::ImageAspectFlags::DEPTH,
+                color_attachment: 0,
+                clear_value: vk::ClearValue {
+                    depth_stencil: vk::ClearDepthStencilValue {
+                        depth: 1.0,
+                        stencil: 0,
+                    },
+                },
+            };
+            unsafe {
+                rec.device
+                    .cmd_clear_attachments(rec.cmd, &[far], &far_rects)
+            };
             rec.set_full_viewport();
             bind(
                 &rec.device,
@@ -130,6 +165,30 @@ impl ShadowPass {
         });
         array
     }
+}
+
+/// Per layer, the part a lookup of its map reads: the corner of `share` of the layer's side
+/// and `LOOKUP_REACH_TEXELS` around it.
+fn far_rects(shares: &[f32], resolution: u32) -> Vec<vk::ClearRect> {
+    shares
+        .iter()
+        .zip(0..)
+        .map(|(&share, layer)| {
+            let corner = (share * resolution as f32).ceil() as u32;
+            let side = (corner + LOOKUP_REACH_TEXELS).min(resolution);
+            vk::ClearRect {
+                rect: vk::Rect2D {
+                    offset: vk::Offset2D { x: 0, y: 0 },
+                    extent: vk::Extent2D {
+                        width: side,
+                        height: side,
+                    },
+                },
+                base_array_layer: layer,
+                layer_count: 1,
+            }
+        })
+        .collect()
 }
 
 fn array_desc(resolution: u32, layers: u32) -> ImageDesc {
@@ -217,5 +276,50 @@ impl ShadowCache {
 
     pub fn destroy(&mut self, ctx: &Context) {
         self.image.destroy(ctx);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{far_rects, LOOKUP_REACH_TEXELS};
+
+    #[test]
+    fn far_rects_cover_each_corner_and_the_lookups_reach_within_the_layer() {
+        let rects = far_rects(&[1.0, 0.5, 0.25, 0.0005], 1024);
+        let sides: Vec<(u32, u32, u32)> = rects
+            .iter()
+            .map(|r| {
+                (
+                    r.rect.extent.width,
+                    r.rect.extent.height,
+                    r.base_array_layer,
+                )
+            })
+            .collect();
+        let reach = LOOKUP_REACH_TEXELS;
+        assert_eq!(
+            sides,
+            [
+                (1024, 1024, 0),
+                (512 + reach, 512 + reach, 1),
+                (256 + reach, 256 + reach, 2),
+                (1 + reach, 1 + reach, 3)
+            ]
+        );
+        assert!(rects
+            .iter()
+            .all(|r| r.layer_count == 1 && r.rect.offset.x == 0 && r.rect.offset.y == 0));
+    }
+
+    /// The margin follows the widest penumbra the light batch filters (`lights.glsl`).
+    #[test]
+    fn the_margin_follows_the_shaders_widest_penumbra() {
+        let lights = include_str!("../../shaders/include/lights.glsl");
+        let widest: f32 = lights
+            .lines()
+            .find_map(|l| l.strip_prefix("const float MAX_PENUMBRA_TEXELS = "))
+            .and_then(|v| v.trim_end_matches(';').parse().ok())
+            .expect("lights.glsl declares MAX_PENUMBRA_TEXELS");
+        assert_eq!(LOOKUP_REACH_TEXELS, 2 * widest as u32 + 2);
     }
 }

@@ -442,6 +442,17 @@ impl SceneGpu {
         summarize(&self.lights, &self.shadow_maps, map, resolution)
     }
 
+    /// The side of the corner of its layer that each of shadow maps `maps` renders into, as a
+    /// share of the layer's side (`GpuShadowMap::params[3]`).
+    pub fn shadow_map_shares(&self, maps: Range<u32>) -> Vec<f32> {
+        let records = self.shadow_maps.get(maps.start as usize..maps.end as usize);
+        records
+            .unwrap_or_default()
+            .iter()
+            .map(|m| m.params[3])
+            .collect()
+    }
+
     /// The lights in batches of at most `max_lights`; with `culled` lookups cut also where a
     /// batch would need more shadow maps than a tile mask has bits
     /// (`passes::light_tiles::MAX_MAPS`).

@@ -469,7 +469,17 @@ fn begin_rendering(
     depth: Option<&Attachment>,
 ) {
     let color_infos: Vec<_> = colors.iter().map(|a| attachment_info(rec, a)).collect();
-    let depth_info = depth.map(|a| attachment_info(rec, a));
+    let depth_info = depth.map(|a| {
+        let info = attachment_info(rec, a);
+        match ctx.poison_undefined {
+            Some(depth) if a.load == LoadOp::DontCare => info
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .clear_value(vk::ClearValue {
+                    depth_stencil: vk::ClearDepthStencilValue { depth, stencil: 0 },
+                }),
+            _ => info,
+        }
+    });
     let layers = colors
         .iter()
         .chain(depth)
