@@ -117,12 +117,14 @@ pub fn check_frames(frames: u32) -> Result<()> {
 
 /// The mean of `frames` frames of `job` (see the module docs), accumulated on the GPU as the
 /// window does it (`passes::accumulate`). The returned frame's timings are the sums over all
-/// frames; its image and plan are the last frame's, which reads the mean back.
+/// frames; its image and plan are the last frame's, which reads the mean back. With
+/// `warm_up`, one untimed frame first (its mean thrown away), so that every timed frame finds
+/// the plan and the transient memory made (`bench --accuracy`).
 pub fn render_accumulated(
     renderer: &Renderer,
     job: &Job,
     settings: &frame::FrameSettings,
-    frames: u32,
+    (frames, warm_up): (u32, bool),
     mut progress: impl FnMut(u32),
 ) -> Result<RenderedFrame> {
     check_frames(frames)?;
@@ -144,7 +146,16 @@ pub fn render_accumulated(
     let mut last = None;
     let mut result = Ok(());
     let frame_lights = FrameLights::default();
-    for k in 0..frames {
+    if warm_up {
+        let mut caches = FrameCaches {
+            shadows: None,
+            mean: Some(&mut mean),
+            executor: Some(&mut executor),
+        };
+        result = frame::render_cached(renderer, &scene, settings, &mut caches).map(|_| ());
+        mean.restart();
+    }
+    for k in (0..frames).take_while(|_| result.is_ok()) {
         // Frame 0 is the plain frame the upload already holds.
         let updated = if k == 0 {
             Ok(())

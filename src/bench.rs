@@ -31,10 +31,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 
-use crate::frame::{self, FrameSettings, RenderedFrame};
+use crate::frame::{self, FrameCaches, FrameSettings, RenderedFrame};
 use crate::job::{Job, Overrides};
 use crate::renderer::{Renderer, DEFAULT_HDR_FORMAT};
-use crate::vk::{ContextOptions, FrameTimings};
+use crate::vk::{ContextOptions, Executor, FrameTimings};
 
 #[cfg_attr(feature = "cli", derive(clap::Args))]
 pub struct BenchArgs {
@@ -75,8 +75,9 @@ pub struct BenchArgs {
     /// A small sweep (well under a minute on 2 CPU cores with lavapipe) instead of the full one.
     #[cfg_attr(feature = "cli", arg(long))]
     quick: bool,
-    /// Timed frames per configuration; the median is reported (default: 3; --accuracy: 1, as
-    /// the error is deterministic and its large configurations take seconds each).
+    /// Timed frames per configuration, after one untimed frame that makes its plan and
+    /// memory; the median is reported (default: 3; --accuracy: 1, as the error is
+    /// deterministic and its large configurations take seconds each).
     #[cfg_attr(feature = "cli", arg(long))]
     frames: Option<usize>,
     /// Write the results as CSV here.
@@ -220,14 +221,23 @@ impl Stage {
     }
 }
 
-/// Uploads `job` and renders it `frames` times (at least once).
+/// Untimed frames before the timed ones: the first frame of a configuration makes its plan
+/// and its transient memory (on lavapipe its first use of freshly mapped memory cost the
+/// default scene's frame about 1.7x a warm one), which every later frame of a window, and
+/// every timed render of Mitsuba's (`tools/mitsuba_time_to_error.py`), finds made.
+pub(crate) const WARM_UP_FRAMES: usize = 1;
+
+/// Uploads `job` and renders it `frames` times (at least once) after [`WARM_UP_FRAMES`]
+/// untimed ones: the median times of the warm frames, each of which still runs every pass.
 fn measure(
     renderer: &Renderer,
     job: &Job,
     settings: &FrameSettings,
     frames: usize,
 ) -> Result<Measured> {
-    let (frame, timings) = render_frames(renderer, job, settings, frames)?;
+    let (frame, mut timings) =
+        render_frames(renderer, job, settings, WARM_UP_FRAMES + frames.max(1))?;
+    timings.drain(..WARM_UP_FRAMES);
     let median_of = |time: &dyn Fn(&FrameTimings) -> f64| {
         median(&mut timings.iter().map(time).collect::<Vec<_>>())
     };
@@ -239,8 +249,8 @@ fn measure(
     })
 }
 
-/// Uploads `job`, renders it `frames` times (at least once) and frees it again: the first
-/// frame and every frame's timings.
+/// Uploads `job`, renders it `frames` times (at least once) on one executor and frees it
+/// again: the first frame and every frame's timings.
 fn render_frames(
     renderer: &Renderer,
     job: &Job,
@@ -251,8 +261,16 @@ fn render_frames(
     let mut timings = Vec::new();
     let mut first = None;
     let mut result = Ok(());
+    // One executor for every frame: the first makes the plan and the transient images, the
+    // others reuse them (and still run every pass: nothing else is kept).
+    let mut executor = Executor::new();
     for _ in 0..frames.max(1) {
-        match frame::render(renderer, &scene, settings) {
+        let mut caches = FrameCaches {
+            shadows: None,
+            mean: None,
+            executor: Some(&mut executor),
+        };
+        match frame::render_cached(renderer, &scene, settings, &mut caches) {
             Ok(frame) => {
                 timings.push(frame.timings.clone());
                 first.get_or_insert(frame);
@@ -263,6 +281,7 @@ fn render_frames(
             }
         }
     }
+    executor.destroy(&renderer.ctx);
     scene.destroy(&renderer.ctx);
     result?;
     Ok((first.expect("at least one frame rendered"), timings))

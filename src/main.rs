@@ -231,9 +231,10 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
     let mut frame = match args.accumulate {
         Some(frames) => {
             let bar = probelight::progress::bar(u64::from(frames), "accumulating");
-            let frame = accumulate::render_accumulated(&renderer, &job, &settings, frames, |k| {
-                bar.set_position(u64::from(k))
-            });
+            let frame =
+                accumulate::render_accumulated(&renderer, &job, &settings, (frames, false), |k| {
+                    bar.set_position(u64::from(k))
+                });
             bar.finish_and_clear();
             frame?
         }

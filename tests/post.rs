@@ -268,7 +268,7 @@ fn ssaa_2_is_closer_to_ssaa_4_than_ssaa_1() {
 fn supersampling_beyond_the_device_limit_is_refused_by_name() {
     let r = renderer();
     let limits = r.ctx.properties.limits;
-    let side = limits.max_image_dimension2_d;
+    let side = probelight::passes::largest_attachment_side(&limits);
     assert!(check_supersampled_size(&limits, side, side / 2, 1).is_ok());
     assert!(check_supersampled_size(&limits, side / 4, side / 4, 4).is_ok());
     let error = check_supersampled_size(&limits, side / 2 + 1, 16, 2)

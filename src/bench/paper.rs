@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, bail, Result};
 use serde::Serialize;
 
-use super::{emit_csv, median, render_frames, BenchArgs};
+use super::{emit_csv, median, render_frames, BenchArgs, WARM_UP_FRAMES};
 use crate::frame::Output;
 use crate::job::{Job, Overrides};
 use crate::renderer::Renderer;
@@ -41,8 +41,6 @@ const MODELS: [&str; 4] = [
     "../shared/assets/models/beast-x16.glb",
 ];
 const SIZES: [(u32, u32); 2] = [(800, 600), (1280, 1024)];
-/// Frames rendered and not timed before each configuration's timed frames.
-const WARM_UP_FRAMES: usize = 1;
 
 /// The paper's frames per second (its table, 8800 GTS), by polygons, width and SSAA on; rows
 /// of models the assets have a stand-in for (65k: beast, 1.1M: beast-x16).

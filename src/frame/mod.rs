@@ -481,7 +481,7 @@ fn declare_scene(
         (true, None) => passes.resolve.add(graph, &bindings, &hdr),
         (false, _) => hdr.clone(),
     };
-    let max_dimension = renderer.ctx.properties.limits.max_image_dimension2_d;
+    let max_dimension = crate::passes::largest_attachment_side(&renderer.ctx.properties.limits);
     // Coverage only where something is drawn (without geometry every pixel is background),
     // and in the first frames of an accumulated mean.
     let covered = scene.accumulated_frame() < crate::passes::coverage::COVERED_FRAMES;

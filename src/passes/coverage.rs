@@ -37,8 +37,8 @@ pub const COVERED_FRAMES: u32 = 4;
 const COVERAGE_FORMAT: vk::Format = vk::Format::R8_UNORM;
 
 /// The coverage rate a frame of `width` x `height` at supersampling `ssaa` gets on a device
-/// whose images may be `max_dimension` texels wide, or `None` where its G-buffer samples are
-/// as fine (or finer) than what fits.
+/// whose render targets may be `max_dimension` texels wide (`largest_attachment_side`), or
+/// `None` where its G-buffer samples are as fine (or finer) than what fits.
 pub fn coverage_rate(width: u32, height: u32, ssaa: u32, max_dimension: u32) -> Option<u32> {
     let fits = max_dimension / width.max(height).max(1);
     let rate = COVERAGE_RATE.min(fits);

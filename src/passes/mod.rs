@@ -137,6 +137,15 @@ pub struct MeshDraw {
     pub reflects_environment: bool,
 }
 
+/// The widest side an image the passes render into may have on the device: the least of its
+/// image and framebuffer limits (on lavapipe all 16384).
+pub fn largest_attachment_side(limits: &vk::PhysicalDeviceLimits) -> u32 {
+    limits
+        .max_image_dimension2_d
+        .min(limits.max_framebuffer_width)
+        .min(limits.max_framebuffer_height)
+}
+
 /// The cull mode of a mesh draw: back faces culled for a solid seen from outside
 /// ([`MeshDraw::cull_back_faces`]), else both sides drawn.
 pub fn cull_mode(cull_back_faces: bool) -> vk::CullModeFlags {

@@ -18,7 +18,8 @@ use crate::vk::RecordCtx;
 pub enum ResolveError {
     #[error(
         "--ssaa {ssaa} at {width}x{height} needs a {}x{} image, beyond this device's \
-         maxImageDimension2D of {limit}; lower --ssaa or the output size",
+         largest render target side of {limit} (the least of maxImageDimension2D, \
+         maxFramebufferWidth and maxFramebufferHeight); lower --ssaa or the output size",
         .width * .ssaa, .height * .ssaa
     )]
     ImageTooLarge {
@@ -37,7 +38,7 @@ pub fn check_supersampled_size(
     height: u32,
     ssaa: u32,
 ) -> Result<(), ResolveError> {
-    let limit = limits.max_image_dimension2_d;
+    let limit = super::largest_attachment_side(limits);
     let largest = u64::from(width.max(height)) * u64::from(ssaa);
     if largest > u64::from(limit) {
         return Err(ResolveError::ImageTooLarge {

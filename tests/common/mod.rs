@@ -81,9 +81,14 @@ pub fn render_job(renderer: &Renderer, job: &Job) -> Image {
 /// the validation layer must stay silent.
 pub fn accumulated(renderer: &Renderer, job: &Job, frames: u32) -> Image {
     let settings = job.settings(Output::Hdr).expect("settings");
-    let frame =
-        probelight::accumulate::render_accumulated(renderer, job, &settings, frames, |_| {})
-            .expect("accumulated render");
+    let frame = probelight::accumulate::render_accumulated(
+        renderer,
+        job,
+        &settings,
+        (frames, false),
+        |_| {},
+    )
+    .expect("accumulated render");
     assert_no_validation_messages(renderer);
     Image {
         width: frame.width as usize,
