@@ -425,7 +425,7 @@ impl Job {
             auto_exposure: r.auto_exposure,
             output,
             alias_transients: true,
-            poison_transients: false,
+            poison_transients: None,
             pipeline_statistics: false,
             debug_view: None,
         })

@@ -25,7 +25,7 @@ fn poisoned_transients_change_nothing() {
     let mut settings = job.settings(Output::Hdr).unwrap();
     settings.glow = Some(Default::default());
     let clean = render_with(&r, &job, &settings);
-    settings.poison_transients = true;
+    settings.poison_transients = Some(probelight::vk::Poison::default());
     let poisoned = render_with(&r, &job, &settings);
     assert!(
         poisoned.rgb.iter().flatten().all(|v| v.is_finite()),

@@ -532,13 +532,13 @@ fn shadow_moments_shadow_like_pcf() {
 /// The shadow pass sets only what the light batches read to the far plane, each map's corner
 /// of its layer and `LOOKUP_REACH_TEXELS` around it (`passes::shadow`), and leaves the rest of
 /// the array undefined. The image is the same whether that rest holds the nearest depth (which
-/// shadows whatever reads it) or the farthest, for PCF and for moments, on the default scene's
-/// 32 maps of 256^2 to 1024^2 texels. (With a margin of 0 instead the PCF image differs:
-/// checked by hand.)
+/// shadows whatever reads it) or the farthest (`FrameSettings::poison_transients`), for PCF
+/// and for moments, on the default scene's 32 maps of 256^2 to 1024^2 texels. (With a margin
+/// of 0 instead the PCF image differs: checked by hand.)
 #[test]
 fn the_light_batches_read_only_what_the_shadow_pass_clears() {
-    let clean = common::poisoned_renderer(1.0);
-    let poisoned = common::poisoned_renderer(0.0);
+    use probelight::vk::Poison;
+    let r = common::renderer();
     for filter in ["pcf", "moments"] {
         let overrides = Overrides {
             width: Some(64),
@@ -547,25 +547,28 @@ fn the_light_batches_read_only_what_the_shadow_pass_clears() {
             ..Default::default()
         };
         let job = Job::prepare(None, &overrides).unwrap();
+        let mut settings = job.settings(probelight::frame::Output::Hdr).unwrap();
         let shares = {
-            let settings = job.settings(probelight::frame::Output::Hdr).unwrap();
-            let mut scene = job.upload(&clean, &settings).unwrap();
+            let mut scene = job.upload(&r, &settings).unwrap();
             let shares = scene.shadow_map_shares(0..scene.shadow_map_count);
-            scene.destroy(&clean.ctx);
+            scene.destroy(&r.ctx);
             shares
         };
         assert!(
             shares.iter().any(|&s| s < 0.5) && shares.contains(&1.0),
             "{shares:?}: maps of every size"
         );
+        let mut poisoned = |depth| {
+            settings.poison_transients = Some(Poison { depth });
+            common::render_with(&r, &job, &settings).rgb
+        };
         assert_eq!(
-            common::render_job(&clean, &job).rgb,
-            common::render_job(&poisoned, &job).rgb,
+            poisoned(0.0),
+            poisoned(1.0),
             "{filter}: a lookup read what the shadow pass left undefined"
         );
     }
-    common::assert_no_validation_messages(&clean);
-    common::assert_no_validation_messages(&poisoned);
+    common::assert_no_validation_messages(&r);
 }
 
 /// Shadow level of detail changes what the shadow maps cost, not the picture: the studio

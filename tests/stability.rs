@@ -214,7 +214,6 @@ fn fp32_renderer() -> Renderer {
         sync_validation: true,
         device: std::env::var("PROBELIGHT_DEVICE").ok(),
         surface_extensions: Vec::new(),
-        poison_undefined: None,
     };
     Renderer::new(&options, vk::Format::R32G32B32A32_SFLOAT).expect("an RGBA32F HDR target")
 }

@@ -112,7 +112,8 @@ pub struct FrameSettings {
     pub auto_exposure: bool,
     pub output: Output,
     pub alias_transients: bool,
-    pub poison_transients: bool,
+    /// `ExecuteOptions::poison_transients` (tests).
+    pub poison_transients: Option<crate::vk::Poison>,
     /// Count each pass's primitives and shader invocations (`render --stats`).
     pub pipeline_statistics: bool,
     /// Show a G-buffer target or a shadow map instead of the shaded image (no light batches,

@@ -1,8 +1,10 @@
 //! Shadow maps: the depth maps of one light batch rendered in one pass into one depth 2D-array
-//! image, layer i for the batch's map i (instanced draws, `gl_Layer` from the vertex shader).
-//! Which lights share a map, and each map's projection: `crate::shadows`. Depth bias is
-//! slope-scaled here and completed by a normal offset in the light-batch shader; a scene's
-//! `render.shadow_bias` scales both (0 shows the acne they prevent).
+//! image, layer i for the batch's map i (instanced draws, `gl_Layer` from the vertex shader),
+//! each into the corner of its layer that its resolution takes; only that corner and the
+//! margin a lookup reaches around it are cleared first. Which lights share a map, and each
+//! map's projection: `crate::shadows`. Depth bias is slope-scaled here and completed by a
+//! normal offset in the light-batch shader; a scene's `render.shadow_bias` scales both (0
+//! shows the acne they prevent).
 
 use std::ops::Range;
 
@@ -19,11 +21,15 @@ use super::{cull_mode, formats, FrameBindings, MeshDraw};
 use crate::vk::pipeline::{bind, push_constants, Blend, Pipeline, PipelineDesc, VertexInput};
 use crate::vk::{Context, Image, RecordCtx};
 
+/// The widest penumbra the light batch filters, in texels (`MAX_PENUMBRA_TEXELS` of
+/// `lights.glsl`: a test keeps the two equal).
+const MAX_PENUMBRA_TEXELS: u32 = 16;
+
 /// How far past the corner a map renders into (`shadow.vert`) a lookup of it may read, in
-/// texels: the light batch's PCF taps lie up to `MAX_PENUMBRA_TEXELS` (`lights.glsl`) times its
-/// radius (1; here up to 2) from the point's texel, plus the texel a tap falls into. The pass
-/// clears this margin with the corner.
-pub const LOOKUP_REACH_TEXELS: u32 = 2 * 16 + 2;
+/// texels: the light batch's PCF taps lie up to `MAX_PENUMBRA_TEXELS` times its radius (1;
+/// here up to 2) from the point's texel, plus the texel a tap falls into. The pass clears this
+/// margin with the corner.
+pub const LOOKUP_REACH_TEXELS: u32 = 2 * MAX_PENUMBRA_TEXELS + 2;
 
 /// Raster depth bias at `render.shadow_bias = 1`: constant (in the depth format's smallest
 /// steps) and slope factor. With the light batch's normal offset these keep a plane lit
@@ -168,7 +174,7 @@ impl ShadowPass {
 }
 
 /// Per layer, the part a lookup of its map reads: the corner of `share` of the layer's side
-/// and `LOOKUP_REACH_TEXELS` around it.
+/// (`shares[layer]`) and `LOOKUP_REACH_TEXELS` around it.
 fn far_rects(shares: &[f32], resolution: u32) -> Vec<vk::ClearRect> {
     shares
         .iter()
@@ -281,7 +287,7 @@ impl ShadowCache {
 
 #[cfg(test)]
 mod tests {
-    use super::{far_rects, LOOKUP_REACH_TEXELS};
+    use super::{far_rects, LOOKUP_REACH_TEXELS, MAX_PENUMBRA_TEXELS};
 
     #[test]
     fn far_rects_cover_each_corner_and_the_lookups_reach_within_the_layer() {
@@ -320,6 +326,6 @@ mod tests {
             .find_map(|l| l.strip_prefix("const float MAX_PENUMBRA_TEXELS = "))
             .and_then(|v| v.trim_end_matches(';').parse().ok())
             .expect("lights.glsl declares MAX_PENUMBRA_TEXELS");
-        assert_eq!(LOOKUP_REACH_TEXELS, 2 * widest as u32 + 2);
+        assert_eq!(MAX_PENUMBRA_TEXELS, widest as u32);
     }
 }

@@ -443,14 +443,15 @@ impl SceneGpu {
     }
 
     /// The side of the corner of its layer that each of shadow maps `maps` renders into, as a
-    /// share of the layer's side (`GpuShadowMap::params[3]`).
+    /// share of the layer's side (`GpuShadowMap::params[3]`; the whole layer for an index past
+    /// the scene's maps, so that a layer is never left uncleared).
     pub fn shadow_map_shares(&self, maps: Range<u32>) -> Vec<f32> {
-        let records = self.shadow_maps.get(maps.start as usize..maps.end as usize);
-        records
-            .unwrap_or_default()
-            .iter()
-            .map(|m| m.params[3])
-            .collect()
+        let share = |map: u32| {
+            self.shadow_maps
+                .get(map as usize)
+                .map_or(1.0, |m| m.params[3])
+        };
+        maps.map(share).collect()
     }
 
     /// The lights in batches of at most `max_lights`; with `culled` lookups cut also where a

@@ -23,10 +23,6 @@ pub struct ContextOptions {
     pub device: Option<String>,
     /// Instance extensions a window surface needs (empty when headless).
     pub surface_extensions: Vec<*const std::ffi::c_char>,
-    /// Clear every depth attachment a pass does not load to this depth instead of leaving it
-    /// undefined (`PROBELIGHT_POISON_UNDEFINED=0` or `=1`): a frame that reads only what its
-    /// passes wrote is the same with either value (tests of the shadow pass's partial clears).
-    pub poison_undefined: Option<f32>,
 }
 
 impl ContextOptions {
@@ -45,10 +41,6 @@ impl ContextOptions {
             sync_validation,
             device: std::env::var("PROBELIGHT_DEVICE").ok(),
             surface_extensions: Vec::new(),
-            poison_undefined: std::env::var("PROBELIGHT_POISON_UNDEFINED")
-                .ok()
-                .and_then(|depth| depth.parse::<f32>().ok())
-                .filter(|depth| (0.0..=1.0).contains(depth)),
         }
     }
 }
@@ -79,8 +71,6 @@ pub struct Context {
     pub properties: vk::PhysicalDeviceProperties,
     pub device_name: String,
     pub command_pool: vk::CommandPool,
-    /// `ContextOptions::poison_undefined`.
-    pub poison_undefined: Option<f32>,
     validation_errors: Arc<AtomicU32>,
     messenger: Option<DebugMessenger>,
 }
@@ -281,7 +271,6 @@ impl Context {
             properties,
             device_name,
             command_pool,
-            poison_undefined: options.poison_undefined,
             validation_errors,
             messenger,
         })

@@ -46,7 +46,7 @@ pub use context::{Context, ContextOptions};
 pub use device_info::DeviceInfo;
 pub use executor::{
     execute, CpuScope, ExecuteOptions, Executor, FrameTimings, GpuClock, Imports,
-    PipelineStatistics, RecordCtx, Submission,
+    PipelineStatistics, Poison, RecordCtx, Submission,
 };
 pub use memory::{Buffer, Image, TexelBuffer};
 

@@ -39,24 +39,12 @@ fn fix_llvmpipe() {
 
 /// A renderer with the validation layer (and synchronization validation) on.
 pub fn renderer() -> Renderer {
-    renderer_with(None)
-}
-
-/// The same, with every depth attachment a pass leaves undefined cleared to `depth` instead
-/// (`ContextOptions::poison_undefined`).
-#[allow(dead_code)]
-pub fn poisoned_renderer(depth: f32) -> Renderer {
-    renderer_with(Some(depth))
-}
-
-fn renderer_with(poison_undefined: Option<f32>) -> Renderer {
     fix_llvmpipe();
     let options = ContextOptions {
         validation: true,
         sync_validation: true,
         device: std::env::var("PROBELIGHT_DEVICE").ok(),
         surface_extensions: Vec::new(),
-        poison_undefined,
     };
     Renderer::new(&options, DEFAULT_HDR_FORMAT)
         .expect("a Vulkan 1.3 device with the validation layer (run tools/setup.sh)")

@@ -12,7 +12,7 @@ use probelight_graph::{
 use super::record_ctx::{BoundImage, Declared, RecordCtx};
 use super::transients::Transients;
 use super::{
-    CpuScope, ExecuteOptions, FrameTimings, GpuClock, Imports, PipelineStatistics, Queries,
+    CpuScope, ExecuteOptions, FrameTimings, GpuClock, Imports, PipelineStatistics, Poison, Queries,
 };
 use crate::vk::context::Context;
 use crate::vk::memory::is_depth_format;
@@ -312,8 +312,8 @@ fn issue_barriers(
         let image = rec.image(b.image);
         let range = full_range(plan, b.image, b.aspect);
         let first_use = b.old_layout == vk::ImageLayout::UNDEFINED && !planned.imported;
-        if options.poison_transients && first_use {
-            poison(ctx, rec.cmd, image, planned.format, range, b);
+        if let (Some(poisoned), true) = (options.poison_transients, first_use) {
+            poison(ctx, rec.cmd, image, (planned.format, poisoned), range, b);
             vk_barriers.push(
                 vk::ImageMemoryBarrier2::default()
                     .src_stage_mask(vk::PipelineStageFlags2::CLEAR)
@@ -354,7 +354,7 @@ fn poison(
     ctx: &Context,
     cmd: vk::CommandBuffer,
     image: vk::Image,
-    format: vk::Format,
+    (format, poisoned): (vk::Format, Poison),
     range: vk::ImageSubresourceRange,
     barrier: &ImageBarrier,
 ) {
@@ -378,7 +378,7 @@ fn poison(
                 image,
                 vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                 &vk::ClearDepthStencilValue {
-                    depth: 0.5,
+                    depth: poisoned.depth,
                     stencil: 0,
                 },
                 &[range],
@@ -469,17 +469,7 @@ fn begin_rendering(
     depth: Option<&Attachment>,
 ) {
     let color_infos: Vec<_> = colors.iter().map(|a| attachment_info(rec, a)).collect();
-    let depth_info = depth.map(|a| {
-        let info = attachment_info(rec, a);
-        match ctx.poison_undefined {
-            Some(depth) if a.load == LoadOp::DontCare => info
-                .load_op(vk::AttachmentLoadOp::CLEAR)
-                .clear_value(vk::ClearValue {
-                    depth_stencil: vk::ClearDepthStencilValue { depth, stencil: 0 },
-                }),
-            _ => info,
-        }
-    });
+    let depth_info = depth.map(|a| attachment_info(rec, a));
     let layers = colors
         .iter()
         .chain(depth)

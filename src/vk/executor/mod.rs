@@ -33,12 +33,27 @@ pub struct Imports {
     pub buffers: Vec<(ResourceId, vk::Buffer)>,
 }
 
+/// What [`ExecuteOptions::poison_transients`] fills a transient image with before its first
+/// use: NaN in colour images, and `depth` in depth images. Frames poisoned with two depths
+/// differ where a pass reads depth that no pass wrote, also where that depth is a plausible
+/// value (the part of a shadow map's layer the shadow pass leaves undefined).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Poison {
+    pub depth: f32,
+}
+
+impl Default for Poison {
+    fn default() -> Self {
+        Poison { depth: 0.5 }
+    }
+}
+
 /// How to execute a plan.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ExecuteOptions {
-    /// Fill every transient image with NaN (colour) or 0.5 (depth) before its first use, so a
-    /// pass that reads what nobody wrote (or what an aliased predecessor left) shows it.
-    pub poison_transients: bool,
+    /// Fill every transient image with the poison before its first use, so a pass that reads
+    /// what nobody wrote (or what an aliased predecessor left) shows it.
+    pub poison_transients: Option<Poison>,
     /// Count each pass's primitives and shader invocations (pipeline-statistics queries),
     /// where the device has them (`FrameTimings::statistics`).
     pub pipeline_statistics: bool,

@@ -66,7 +66,7 @@ impl Transients {
                 .as_ref()
                 .with_context(|| format!("plan has no memory slot for '{}'", image.name))?;
             let mut usage = image.usage;
-            if options.poison_transients {
+            if options.poison_transients.is_some() {
                 usage |= vk::ImageUsageFlags::TRANSFER_DST;
             }
             let extent = vk::Extent2D {
@@ -181,7 +181,7 @@ pub(super) struct TransientKey {
 impl TransientKey {
     pub(super) fn of(plan: &Plan, options: &ExecuteOptions) -> Self {
         TransientKey {
-            poisoned: options.poison_transients,
+            poisoned: options.poison_transients.is_some(),
             images: plan
                 .images
                 .iter()
