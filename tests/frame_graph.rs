@@ -84,6 +84,59 @@ fn aliasing_saves_memory_and_culling_follows_the_output() {
     );
 }
 
+/// An executor keeps the transient images of the frame shapes it switches between (a window
+/// goes from a moving camera to still frames to an exposure change and back), all in one
+/// allocation: switching back makes nothing, a larger shape replaces the allocation, and the
+/// images stay those of frames rendered from scratch.
+#[test]
+fn an_executor_keeps_the_transients_of_the_shapes_it_switches_between() {
+    use probelight::frame::{self, FrameCaches};
+    use probelight::vk::Executor;
+    let r = renderer();
+    let small = Overrides {
+        width: Some(48),
+        height: Some(40),
+        lights: Some(8),
+        ..Default::default()
+    };
+    let job = job("spot_studio.toml", &small);
+    let plain = job.settings(Output::Hdr).unwrap();
+    let mut glow = plain.clone();
+    glow.glow = Some(Default::default());
+    let mut supersampled = glow.clone();
+    supersampled.ssaa = 2;
+    let mut scene = job.upload(&r, &supersampled).unwrap();
+    let mut executor = Executor::new();
+    let mut counts = Vec::new();
+    // glow, plain (fewer images: fits), glow, plain (both kept), SSAA 2 (larger: a new
+    // allocation, the kept sets gone), glow (made again, into the larger allocation).
+    for settings in [&glow, &plain, &glow, &plain, &supersampled, &glow] {
+        let mut caches = FrameCaches {
+            shadows: None,
+            mean: None,
+            executor: Some(&mut executor),
+        };
+        let kept = frame::render_cached(&r, &scene, settings, &mut caches).unwrap();
+        let fresh = frame::render(&r, &scene, settings).unwrap();
+        assert_eq!(
+            kept.hdr_rgb, fresh.hdr_rgb,
+            "kept transients change the image"
+        );
+        counts.push((
+            executor.transient_sets_created(),
+            executor.transient_allocations(),
+        ));
+    }
+    executor.destroy(&r.ctx);
+    scene.destroy(&r.ctx);
+    assert_eq!(
+        counts,
+        [(1, 1), (2, 1), (2, 1), (2, 1), (3, 2), (4, 2)],
+        "(sets of transient images created, allocations) after each frame"
+    );
+    common::assert_no_validation_messages(&r);
+}
+
 #[test]
 fn every_object_is_destroyed_at_exit() {
     let r = renderer();

@@ -447,10 +447,11 @@ fn kept_maps_equal_fresh_ones(filter: &str) {
     assert!(has_shadow_pass(&relit), "new lights render the maps again");
     // first (compiled), moved (compiled), moved again (reused), relit (first's shape: reused).
     assert_eq!((executor.plans.misses(), executor.plans.hits()), (2, 2));
+    // Each shape's transients made once (two shapes, at most two sets).
     assert!(
-        executor.transient_builds <= 3,
+        executor.transient_sets_created() <= 2,
         "{}",
-        executor.transient_builds
+        executor.transient_sets_created()
     );
     executor.destroy(&r.ctx);
     scene.destroy(&r.ctx);

@@ -143,10 +143,11 @@ fn measure(
     }
     bar.finish_and_clear();
     eprintln!(
-        "bench --interactive: {} plans compiled, {} reused; {} sets of transient images created",
+        "bench --interactive: {} plans compiled, {} reused; {} sets of transient images created, in {} allocations",
         executor.plans.misses(),
         executor.plans.hits(),
-        executor.transient_builds
+        executor.transient_sets_created(),
+        executor.transient_allocations()
     );
     // The warm-up frame is the first of "full".
     times[0].remove(0);

@@ -6,8 +6,8 @@
 //!
 //! - `record_ctx.rs`: what a pass callback records with, and the check that it only looks up
 //!   what it declared;
-//! - `transients.rs`: the plan's transient images in one allocation, and the key two plans can
-//!   share them under;
+//! - `transients.rs`: the transient images of the last few plans in one allocation, and the
+//!   key two plans can share one set of them under;
 //! - `commands.rs`: recording a plan into a command buffer, and reading its timestamps back.
 
 mod commands;
@@ -24,7 +24,7 @@ use super::context::Context;
 use commands::{bind_resources, finished_frame_timings, record, record_and_submit};
 pub use record_ctx::RecordCtx;
 pub use transients::image_memory_requirements;
-use transients::{TransientKey, Transients};
+use transients::TransientCache;
 
 /// Resources the frame owns outside the graph and hands to it by id.
 #[derive(Default)]
@@ -144,17 +144,16 @@ pub struct GpuClock {
 
 /// Executes plans frame after frame and keeps what they can share: the recent plans
 /// ([`PlanCache`]: a frame of a kept shape is not compiled again), the transient images with
-/// their memory (kept while the plan's transients are the same) and the timestamp query pool.
+/// their memory (the sets of the last few plan shapes, all in one allocation:
+/// `transients.rs`) and the timestamp query pool.
 /// [`Executor::execute`] waits for its frame; [`Executor::submit`] does not (frames in flight:
 /// one executor per frame slot, reused once the slot's fence signalled).
 #[derive(Default)]
 pub struct Executor {
     pub plans: PlanCache,
-    transients: Option<(TransientKey, Transients)>,
+    transients: TransientCache,
     query_pool: Option<(vk::QueryPool, u32)>,
     statistics_pool: Option<(vk::QueryPool, u32)>,
-    /// Frames that created their transients (the first, and every change of them).
-    pub transient_builds: u64,
     /// The frame [`Executor::submit`] queued, until [`Executor::completed`] reads its times.
     pending: Option<Pending>,
 }
@@ -192,9 +191,8 @@ impl Executor {
         options: &ExecuteOptions,
     ) -> Result<FrameTimings> {
         let wall = Instant::now();
-        self.ensure_transients(ctx, &graph.plan, options)?;
         let queries = self.queries(ctx, &graph.plan, options)?;
-        let (_, transients) = self.transients.as_ref().expect("made above");
+        let transients = self.transients.images_for(ctx, &graph.plan, options)?;
         let result = record_and_submit(ctx, graph, imports, transients, queries, options);
         if result.is_err() {
             // The device may still hold them (a lost device); nothing reuses them.
@@ -217,9 +215,8 @@ impl Executor {
         options: &ExecuteOptions,
         submission: &Submission,
     ) -> Result<()> {
-        self.ensure_transients(ctx, &graph.plan, options)?;
         let queries = self.queries(ctx, &graph.plan, options)?;
-        let (_, transients) = self.transients.as_ref().expect("made above");
+        let transients = self.transients.images_for(ctx, &graph.plan, options)?;
         let (images, buffers) = bind_resources(&graph.plan, imports, transients)?;
         let cmd = submission.cmd;
         let cpu = Instant::now();
@@ -296,23 +293,16 @@ impl Executor {
         Some(timings)
     }
 
-    /// Makes the kept transients those of `plan` (the GPU must be done with the old ones).
-    fn ensure_transients(
-        &mut self,
-        ctx: &Context,
-        plan: &Plan,
-        options: &ExecuteOptions,
-    ) -> Result<()> {
-        let key = TransientKey::of(plan, options);
-        if self.transients.as_ref().map(|(k, _)| k) != Some(&key) {
-            if let Some((_, mut old)) = self.transients.take() {
-                old.destroy(ctx);
-            }
-            let created = Transients::create(ctx, plan, options)?;
-            self.transients = Some((key, created));
-            self.transient_builds += 1;
-        }
-        Ok(())
+    /// Sets of transient images created (the first frame's, and each new shape's that no kept
+    /// set fits).
+    pub fn transient_sets_created(&self) -> u64 {
+        self.transients.sets_created
+    }
+
+    /// Allocations the transient images were bound into (the first, and each set that did not
+    /// fit the kept one).
+    pub fn transient_allocations(&self) -> u64 {
+        self.transients.allocations
     }
 
     /// The frame's query pools for `plan`, reset.
@@ -344,9 +334,7 @@ impl Executor {
 
     /// Destroys the kept images, memory and query pool (the GPU must be done with them).
     pub fn destroy(&mut self, ctx: &Context) {
-        if let Some((_, mut transients)) = self.transients.take() {
-            transients.destroy(ctx);
-        }
+        self.transients.free(ctx);
         for (pool, _) in [self.query_pool.take(), self.statistics_pool.take()]
             .into_iter()
             .flatten()

@@ -1,5 +1,5 @@
-//! The transient images of one plan, bound into one shared allocation at the plan's alias
-//! offsets, and the key under which two plans can share them.
+//! The transient images of the recent plans, bound into one shared allocation at each plan's
+//! alias offsets, and the key under which two plans can share one set of them.
 
 use anyhow::{bail, Context as _, Result};
 use ash::vk;
@@ -32,30 +32,149 @@ pub fn image_memory_requirements(ctx: &Context, image: &PlannedImage) -> vk::Mem
     out.memory_requirements
 }
 
-/// The transient images of one plan, bound into one shared allocation.
+/// How many plans' transient images an executor keeps: a window's frames go through a few
+/// shapes (a moving camera, the first still frames with the coverage pass and the later ones
+/// without, an exposure change that runs tone mapping alone), and each switch between two
+/// kept shapes costs no allocation and no first touch of fresh memory.
+pub(super) const KEPT_TRANSIENT_SETS: usize = 4;
+
+/// The transient images of the recent plans, every set bound into one allocation: only one
+/// frame at a time runs on an executor (the GPU is done with the last one before the next is
+/// recorded), and each frame's first use of a transient image leaves its contents undefined,
+/// so the sets of different plans may overlap in memory as the images of one plan already do.
+/// The allocation is as large as the largest set it held since it was last made.
+#[derive(Default)]
+pub(super) struct TransientCache {
+    /// Most recently used first.
+    sets: Vec<(TransientKey, Transients)>,
+    memory: Option<TransientMemory>,
+    /// Sets of images created, and allocations made, since the executor was made.
+    pub(super) sets_created: u64,
+    pub(super) allocations: u64,
+}
+
+/// The allocation the kept sets are bound into, and the memory types it may have been given.
+struct TransientMemory {
+    allocation: Allocation,
+    type_bits: u32,
+}
+
+/// The transient images of one plan (each with its default and its array view), bound into
+/// a [`TransientCache`]'s allocation at the plan's alias offsets.
 pub(super) struct Transients {
-    /// Image, default view, array view.
     pub(super) images: Vec<(ResourceId, vk::Image, vk::ImageView, vk::ImageView)>,
-    pub(super) allocation: Option<Allocation>,
+}
+
+/// What the images of one plan need of the memory they are bound into.
+struct MemoryNeeds {
+    size: u64,
+    alignment: u64,
+    type_bits: u32,
+}
+
+impl TransientCache {
+    /// The transient images of `plan`, from a kept set or made now (the GPU must be done with
+    /// every kept set).
+    pub(super) fn images_for(
+        &mut self,
+        ctx: &Context,
+        plan: &Plan,
+        options: &ExecuteOptions,
+    ) -> Result<&Transients> {
+        let key = TransientKey::of(plan, options);
+        if let Some(i) = self.sets.iter().position(|(k, _)| *k == key) {
+            self.sets[..=i].rotate_right(1);
+        } else {
+            let mut set = Transients { images: Vec::new() };
+            if let Err(e) = self.make(ctx, plan, options, &mut set) {
+                set.destroy(ctx);
+                return Err(e);
+            }
+            self.sets_created += 1;
+            self.sets.insert(0, (key, set));
+            for (_, mut evicted) in self.sets.drain(KEPT_TRANSIENT_SETS.min(self.sets.len())..) {
+                evicted.destroy(ctx);
+            }
+        }
+        Ok(&self.sets[0].1)
+    }
+
+    /// Creates `plan`'s images into `set` and binds them, into the kept allocation where they
+    /// fit it and otherwise into a new one (the kept sets are then destroyed with the old).
+    fn make(
+        &mut self,
+        ctx: &Context,
+        plan: &Plan,
+        options: &ExecuteOptions,
+        set: &mut Transients,
+    ) -> Result<()> {
+        let (needs, offsets) = set.create_images(ctx, plan, options)?;
+        if offsets.is_empty() {
+            return Ok(());
+        }
+        let fits = self.memory.as_ref().is_some_and(|m| {
+            m.allocation.size() >= needs.size
+                && m.allocation.offset() % needs.alignment == 0
+                && m.type_bits & needs.type_bits == m.type_bits
+        });
+        if !fits {
+            self.free(ctx);
+            let allocation = ctx
+                .allocator
+                .lock()
+                .expect("allocator lock")
+                .allocate(&AllocationCreateDesc {
+                    name: "render-graph transients",
+                    requirements: vk::MemoryRequirements {
+                        size: needs.size,
+                        alignment: needs.alignment,
+                        memory_type_bits: needs.type_bits,
+                    },
+                    location: MemoryLocation::GpuOnly,
+                    linear: false,
+                    allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+                })
+                .map_err(|e| out_of_memory(plan, needs.size, e))?;
+            self.allocations += 1;
+            self.memory = Some(TransientMemory {
+                allocation,
+                type_bits: needs.type_bits,
+            });
+        }
+        let allocation = &self.memory.as_ref().expect("made above").allocation;
+        set.bind(ctx, plan, allocation, &offsets)
+    }
+
+    /// Destroys every kept set and frees the allocation (the GPU must be done with them).
+    pub(super) fn free(&mut self, ctx: &Context) {
+        for (_, mut set) in self.sets.drain(..) {
+            set.destroy(ctx);
+        }
+        if let Some(memory) = self.memory.take() {
+            let _ = ctx
+                .allocator
+                .lock()
+                .expect("allocator lock")
+                .free(memory.allocation);
+        }
+    }
 }
 
 impl Transients {
-    pub(super) fn create(ctx: &Context, plan: &Plan, options: &ExecuteOptions) -> Result<Self> {
-        let mut transients = Transients {
-            images: Vec::new(),
-            allocation: None,
+    /// Creates the plan's transient images, not yet bound: what memory they need, and each
+    /// one's offset in it.
+    fn create_images(
+        &mut self,
+        ctx: &Context,
+        plan: &Plan,
+        options: &ExecuteOptions,
+    ) -> Result<(MemoryNeeds, Vec<u64>)> {
+        let mut needs = MemoryNeeds {
+            size: 0,
+            alignment: 1,
+            type_bits: u32::MAX,
         };
-        if let Err(e) = transients.create_inner(ctx, plan, options) {
-            transients.destroy(ctx);
-            return Err(e);
-        }
-        Ok(transients)
-    }
-
-    fn create_inner(&mut self, ctx: &Context, plan: &Plan, options: &ExecuteOptions) -> Result<()> {
-        let mut type_bits = u32::MAX;
-        let mut alignment = 1;
-        let mut placed = Vec::new();
+        let mut offsets = Vec::new();
         for image in plan
             .images
             .iter()
@@ -76,9 +195,14 @@ impl Transients {
             let info = image_create_info(image.format, extent, image.layers, usage);
             let handle = unsafe { ctx.device.create_image(&info, None)? };
             ctx.set_name(handle, &image.name);
+            self.images.push((
+                image.id,
+                handle,
+                vk::ImageView::null(),
+                vk::ImageView::null(),
+            ));
             let req = unsafe { ctx.device.get_image_memory_requirements(handle) };
             if req.size > slot.size {
-                unsafe { ctx.device.destroy_image(handle, None) };
                 bail!(
                     "image '{}' needs {} bytes, its slot has {}",
                     image.name,
@@ -86,42 +210,24 @@ impl Transients {
                     slot.size
                 );
             }
-            type_bits &= req.memory_type_bits;
-            alignment = alignment.max(req.alignment);
-            placed.push((image.id, handle, slot.offset));
-            self.images.push((
-                image.id,
-                handle,
-                vk::ImageView::null(),
-                vk::ImageView::null(),
-            ));
+            needs.type_bits &= req.memory_type_bits;
+            needs.alignment = needs.alignment.max(req.alignment);
+            needs.size = needs.size.max(slot.offset + slot.size);
+            offsets.push(slot.offset);
         }
-        if placed.is_empty() {
-            return Ok(());
-        }
-        let heap_size = plan
-            .images
-            .iter()
-            .filter_map(|i| i.alias.as_ref().map(|s| s.offset + s.size))
-            .max()
-            .unwrap_or(0);
-        let allocation = ctx
-            .allocator
-            .lock()
-            .expect("allocator lock")
-            .allocate(&AllocationCreateDesc {
-                name: "render-graph transients",
-                requirements: vk::MemoryRequirements {
-                    size: heap_size,
-                    alignment,
-                    memory_type_bits: type_bits,
-                },
-                location: MemoryLocation::GpuOnly,
-                linear: false,
-                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-            })
-            .map_err(|e| out_of_memory(plan, heap_size, e))?;
-        for (i, (id, handle, offset)) in placed.into_iter().enumerate() {
+        Ok((needs, offsets))
+    }
+
+    /// Binds the images at `offsets` of `allocation` and makes their views.
+    fn bind(
+        &mut self,
+        ctx: &Context,
+        plan: &Plan,
+        allocation: &Allocation,
+        offsets: &[u64],
+    ) -> Result<()> {
+        for (entry, &offset) in self.images.iter_mut().zip(offsets) {
+            let (id, handle, ..) = *entry;
             unsafe {
                 ctx.device.bind_image_memory(
                     handle,
@@ -132,16 +238,13 @@ impl Transients {
             let image = &plan.images[id.0 as usize];
             let view = create_view(ctx, handle, image.format, image.layers, image.mip_levels)?;
             ctx.set_name(view, &image.name);
-            self.images[i].2 = view;
-            let array_view =
-                create_array_view(ctx, handle, image.format, image.layers, image.mip_levels)?;
-            self.images[i].3 = array_view;
+            entry.2 = view;
+            entry.3 = create_array_view(ctx, handle, image.format, image.layers, image.mip_levels)?;
         }
-        self.allocation = Some(allocation);
         Ok(())
     }
 
-    pub(super) fn destroy(&mut self, ctx: &Context) {
+    fn destroy(&mut self, ctx: &Context) {
         unsafe {
             for (_, image, view, array_view) in self.images.drain(..) {
                 for v in [view, array_view] {
@@ -151,9 +254,6 @@ impl Transients {
                 }
                 ctx.device.destroy_image(image, None);
             }
-        }
-        if let Some(a) = self.allocation.take() {
-            let _ = ctx.allocator.lock().expect("allocator lock").free(a);
         }
     }
 }
