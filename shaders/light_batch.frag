@@ -60,7 +60,7 @@ layout(set = 0, binding = 13) uniform usampler2D tile_facing;
 // upward_irradiance.rgb: sum E_i max(l_i.y, 0) over those lights (`upward_light`).
 // shading_block: the supersampling factor S (S x S G-buffer samples per output pixel).
 // CULLED: the tile masks' bit 0 is map mask_first_map; tile_side: G-buffer samples per tile
-// side.
+// side; mask_words: the masks' words that hold the batch's maps.
 layout(push_constant) uniform Batch {
     vec4 upward_irradiance;
     uint first;
@@ -69,6 +69,7 @@ layout(push_constant) uniform Batch {
     uint shading_block;
     uint mask_first_map;
     uint tile_side;
+    uint mask_words;
 } batch;
 
 layout(location = 0) out vec4 out_radiance;
@@ -449,7 +450,10 @@ void main() {
         ivec2 tile = (SAMPLES == FLAT_PIXELS ? pixel * block : pixel) / int(batch.tile_side);
         uvec4 lookups = texelFetch(tile_lookups, tile, 0);
         uvec4 facing = texelFetch(tile_facing, tile, 0);
-        for (uint word = 0u; word < 4u; ++word) {
+        // Only the words that hold a map: a loop over a word's bits costs one pass of its body
+        // even where no bit is set (llvmpipe runs it with every pixel masked off), and on the
+        // default scene (32 maps) the three empty words cost the light batch 1/7 of its time.
+        for (uint word = 0u; word < batch.mask_words; ++word) {
             // The facing maps that cannot find the tile in shadow: their lights unshadowed
             // (already in an upward-lit surface's sum).
             uint bits = upward ? 0u : facing[word] & ~lookups[word];

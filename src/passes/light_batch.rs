@@ -59,9 +59,11 @@ struct BatchConstants {
     first_map: u32,
     /// The supersampling factor S: S x S G-buffer samples per output pixel.
     shading_block: u32,
-    /// The map of the tile masks' bit 0, and G-buffer samples per tile side.
+    /// The map of the tile masks' bit 0, G-buffer samples per tile side, and the masks'
+    /// words that hold the batch's maps.
     mask_first_map: u32,
     tile_side: u32,
+    mask_words: u32,
 }
 
 /// How a light batch looks its shadow maps up (`SHADOWS`, `MOMENTS` and `CULLED` in
@@ -265,6 +267,7 @@ impl LightBatchPass {
                 shading_block: ssaa.max(1),
                 mask_first_map: tiles.map_or(0, |t| t.first_map),
                 tile_side: tiles.map_or(0, |t| t.tile_side),
+                mask_words: tiles.map_or(0, |t| t.words),
             },
         );
         Ok(hdr)

@@ -55,6 +55,8 @@ pub struct TileMasks {
     pub facing: ImageHandle,
     /// The map of the masks' bit 0.
     pub first_map: u32,
+    /// The masks' 32-bit words that hold a map of the batch (bits past them are 0).
+    pub words: u32,
     pub tile_side: u32,
 }
 
@@ -149,6 +151,7 @@ impl LightTilesPass {
             lookups,
             facing,
             first_map: maps.start,
+            words: (maps.len() as u32).div_ceil(32),
             tile_side,
         }
     }
