@@ -5,7 +5,8 @@
 //!
 //! The calibration holds, for a grid of configurations, the median relMSE over the reference
 //! scenes (the error a typical scene gets; a scene's own error is not known without its ground
-//! truth), and a frame-time model fitted by least squares to every calibration render:
+//! truth), and a frame-time model fitted to every calibration render by least squares of the
+//! relative error ([`fit_time_model`]):
 //!
 //! `t = c0 + c1 * P s^2 + c2 * P N + c3 * P M + c4 * M T(R) + c5 * M R^2`
 //!
@@ -131,13 +132,24 @@ pub fn features(config: &Config, load: &Load) -> [f64; FEATURES] {
     ]
 }
 
-/// Least-squares coefficients of `ms ~ features . c` (normal equations, Gaussian elimination
-/// with partial pivoting; features scaled to unit size first so that the system stays well
-/// conditioned). `None` without enough independent rows.
+/// Least-squares coefficients of `ms ~ features . c` in relative terms: the sum of
+/// ((features . c - ms) / ms)^2 is least, as the calibration judges its model by the relative
+/// error (a plain fit lets the renders of a second or more decide, and missed the 15 ms ones
+/// by up to 97%). Normal equations, Gaussian elimination with partial pivoting; features
+/// scaled to unit size first so that the system stays well conditioned. `None` without
+/// enough independent rows, or with a time that is not positive.
 pub fn fit_time_model(rows: &[([f64; FEATURES], f64)]) -> Option<[f64; FEATURES]> {
     const K: usize = FEATURES;
+    if rows.iter().any(|(_, ms)| !ms.is_finite() || *ms <= 0.0) {
+        return None;
+    }
+    // Each row divided by its time: the residuals are relative ones.
+    let rows: Vec<([f64; K], f64)> = rows
+        .iter()
+        .map(|(x, ms)| (x.map(|v| v / ms), 1.0))
+        .collect();
     let mut scale = [0.0f64; K];
-    for (x, _) in rows {
+    for (x, _) in &rows {
         for (s, v) in scale.iter_mut().zip(x) {
             *s = s.max(v.abs());
         }
@@ -146,7 +158,7 @@ pub fn fit_time_model(rows: &[([f64; FEATURES], f64)]) -> Option<[f64; FEATURES]
         return None;
     }
     let mut a = [[0.0f64; K + 1]; K];
-    for (x, y) in rows {
+    for (x, y) in &rows {
         let x: Vec<f64> = x.iter().zip(&scale).map(|(v, s)| v / s).collect();
         for i in 0..K {
             for j in 0..K {
@@ -354,6 +366,9 @@ mod tests {
             assert!((got - want).abs() <= 1e-6 * want.abs().max(1e-9), "{c:?}");
         }
         assert_eq!(fit_time_model(&rows[..2]), None);
+        // The residuals are divided by the times: a time that is not positive has no fit.
+        rows[0].1 = 0.0;
+        assert_eq!(fit_time_model(&rows), None);
     }
 
     #[test]
