@@ -4,8 +4,8 @@
 // batch. A map's bit is set in the facing mask where one of its lights faces one of the
 // tile's normals (the others add exactly nothing there), and in the lookup mask where, in
 // addition, the map can say "shadowed": not where the tile's receivers, grown by the lookup's
-// normal offset and seen within its widest filter, lie beside the casters' box in the map or
-// in front of it (every texel the lookup reads is then farther than the receiver). Both tests
+// normal offset and seen within its reach, lie in front of every caster of the map's grid
+// there (every texel the lookup reads is then farther than the receiver). Both tests
 // are conservative, so the light batch's image is the one it makes shading every light and
 // looking every map up everywhere (up to the rounding of a sum in another order). On lavapipe,
 // which runs a branch's code for every pixel of a group, only a loop over fewer maps saves
@@ -32,27 +32,56 @@ layout(push_constant) uniform Tiles {
     uint first_map;   // the map of bit 0: the batch's maps [first_map, first_map + map_count)
     uint map_count;   // at most 128, the mask's bits
     uint tile_side;   // G-buffer samples along a tile's side
+    uint caster_cells_first;   // the texel of shadow_data where map 0's caster cells start
 } tiles;
+
+// Each map's grid of CASTER_CELLS^2 cells over its uv square, the nearest depth of any caster
+// whose box touches the cell (2 where none does), then its coarser levels down to one cell,
+// each cell the nearest of the four below (`src/shadows/cells.rs`): CASTER_MAP_FLOATS floats,
+// four a texel of shadow_data after the records.
+const int CASTER_CELLS = 32;
+const int CASTER_LEVELS = 6;   // 32, 16, 8, 4, 2, 1 cells a side
+const uint CASTER_MAP_FLOATS = 1365u;
+
+float caster_cell(uint map, uint index) {
+    uint at = tiles.caster_cells_first + (map * CASTER_MAP_FLOATS + index) / 4u;
+    return uintBitsToFloat(texelFetch(shadow_data, int(at))[(map * CASTER_MAP_FLOATS + index) % 4u]);
+}
+
+// The nearest caster of map `map` whose box can touch the uv rectangle [lo, hi] (within the
+// map's square): four cells of the level whose cells are as large as the rectangle.
+float nearest_caster(uint map, vec2 lo, vec2 hi) {
+    float extent = max(hi.x - lo.x, hi.y - lo.y) * float(CASTER_CELLS);
+    int level = clamp(int(ceil(log2(max(extent, 1.0)))), 0, CASTER_LEVELS - 1);
+    int side = CASTER_CELLS >> level;
+    // Where level `level` starts: the sum of (CASTER_CELLS >> i)^2 for i < level.
+    uint start = uint(CASTER_CELLS * CASTER_CELLS * 4 - side * side * 4) / 3u;
+    ivec2 first = min(ivec2(lo * float(side)), ivec2(side - 1));
+    ivec2 last = min(ivec2(hi * float(side)), ivec2(side - 1));
+    float nearest = 2.0;
+    for (int c = 0; c < 4; ++c) {
+        ivec2 cell = mix(first, last, bvec2((c & 1) != 0, (c & 2) != 0));
+        nearest = min(nearest, caster_cell(map, start + uint(cell.y * side + cell.x)));
+    }
+    return nearest;
+}
 
 layout(location = 0) out uvec4 out_lookups;
 layout(location = 1) out uvec4 out_facing;
 
-// How far from the point's own texel a lookup of map m reads (`light_batch.frag`), in texels,
-// for receivers no deeper than `deepest`: a map of one light filters one texel apart; a
-// cluster's map searches for blockers up to BLOCKER_SEARCH_REACH of a radius that grows with
-// the depth and spaces its PCF taps by the depth between blocker (no nearer than the casters'
-// nearest point) and receiver; moments are a box of their filter's radius. Plus the texel a
-// tap falls into.
+// How far from the point's own texel a lookup of map m must find no caster nearer than the
+// receiver to say "lit", in texels, for receivers no deeper than `deepest`
+// (`light_batch.frag`): a map of one light filters `pcf_radius` texels apart; a cluster's map
+// returns "lit" as soon as its blocker search, BLOCKER_SEARCH_REACH of a radius that grows
+// with the depth, finds no blocker (its PCF taps, spread wider, are not read then); moments
+// are a box of their filter's radius. Plus the texel a tap falls into.
 float lookup_reach_texels(GpuShadowMap m, float deepest, float pcf_radius) {
     float reach = pcf_radius;
     if (SHADOW_MOMENTS) {
         reach = moment_filter_radius(m) + 1.0;
     } else if (m.params.y > 0.0) {
-        float texels_per_depth = penumbra_texels_per_depth(m);
-        float search = clamp(texels_per_depth * deepest, 1.0, MAX_PENUMBRA_TEXELS);
-        float spacing = clamp(texels_per_depth * (deepest - m.direction.w), 1.0,
-                              MAX_PENUMBRA_TEXELS);
-        reach = max(BLOCKER_SEARCH_REACH * search, pcf_radius * spacing);
+        float search = clamp(penumbra_texels_per_depth(m) * deepest, 1.0, MAX_PENUMBRA_TEXELS);
+        reach = BLOCKER_SEARCH_REACH * search;
     }
     return reach + 2.0;
 }
@@ -134,12 +163,17 @@ void main() {
         }
         float reach = lookup_reach_texels(m, min(deepest, 1.0), pcf_radius)
             / (frame.shadow.y * m.params.w);
-        bool beside = any(lessThan(uv_hi + reach, m.caster_uv.xy))
-            || any(greaterThan(uv_lo - reach, m.caster_uv.zw));
+        // The nearest caster where the lookups can read (none off the map's square: there the
+        // layer is cleared to the far plane).
+        vec2 read_lo = finite_box ? uv_lo - reach : vec2(0.0);
+        vec2 read_hi = finite_box ? uv_hi + reach : vec2(0.0);
+        bool off_map = any(greaterThan(read_lo, vec2(1.0))) || any(lessThan(read_hi, vec2(0.0)));
+        float nearest = off_map ? 2.0 : nearest_caster(tiles.first_map + k, clamp(read_lo, 0.0, 1.0),
+                                                       clamp(read_hi, 0.0, 1.0));
         // With a margin of two steps of the maps' 16-bit depth: a stored depth may round half
         // a step nearer than the caster's (and the bias can be 0).
-        bool in_front = min(deepest, 1.0) < m.direction.w - 2.0 / 65535.0;
-        if (finite_box && (beside || in_front)) {
+        bool in_front = min(deepest, 1.0) < nearest - 2.0 / 65535.0;
+        if (finite_box && in_front) {
             mask[k >> 5] &= ~bit;
         }
     }

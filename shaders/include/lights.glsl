@@ -10,13 +10,10 @@ struct GpuLight {
 // One shadow map, shared by a cluster of nearby lights (`src/shadows/`).
 struct GpuShadowMap {
     mat4 view_proj;   // world -> the map's orthographic clip space, depth in [0,1]
-    vec4 direction;   // xyz: the cluster's mean direction toward its lights; w: the depth of
-                      // the casters' nearest point (of their bounding box)
+    vec4 direction;   // xyz: the cluster's mean direction toward its lights; w: 0 (unused)
     vec4 params;      // x: texel size (m); y: tan of the cluster's RMS angular spread (0: one
                       // light); z: metres between depth 0 and depth 1; w: the share of its
                       // layer's side the map renders into, [0, w)^2 (`src/shadows/lod.rs`)
-    vec4 caster_uv;   // the casters' bounding box in the map's uv (before the w scaling):
-                      // u_min, v_min, u_max, v_max; nothing is drawn into the map outside it
     uvec4 lights;     // x: the map's first light, y: its number of lights
 };
 
@@ -45,16 +42,15 @@ float light_spread(GpuLight light) {
     return light_below_horizon(light) ? -1.0 - light.direction.w : light.direction.w;
 }
 
-// Shadow map `map` of `records` (eight texels each).
+// Shadow map `map` of `records` (seven texels each).
 GpuShadowMap shadow_map_record(usamplerBuffer records, uint map) {
-    uint at = 8u * map;
+    uint at = 7u * map;
     GpuShadowMap m;
     m.view_proj = mat4(record_texel(records, at), record_texel(records, at + 1u),
                        record_texel(records, at + 2u), record_texel(records, at + 3u));
     m.direction = record_texel(records, at + 4u);
     m.params = record_texel(records, at + 5u);
-    m.caster_uv = record_texel(records, at + 6u);
-    m.lights = texelFetch(records, int(at + 7u));
+    m.lights = texelFetch(records, int(at + 6u));
     return m;
 }
 

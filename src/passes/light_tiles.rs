@@ -44,6 +44,8 @@ struct TileConstants {
     first_map: u32,
     map_count: u32,
     tile_side: u32,
+    /// Where the maps' grids of their casters' nearest depths start in the records' buffer.
+    caster_cells_first: u32,
 }
 
 /// A batch's tile masks and how the light batch reads them.
@@ -145,6 +147,7 @@ impl LightTilesPass {
                 first_map: maps.start,
                 map_count: maps.len() as u32,
                 tile_side,
+                caster_cells_first: bindings.caster_cells_first,
             },
         );
         TileMasks {

@@ -191,8 +191,11 @@ pub struct FrameBindings {
     /// `GpuLight` records, read as a texel buffer (`shaders/include/lights.glsl`).
     pub lights: vk::BufferView,
     pub light_count: u32,
-    /// `GpuShadowMap` records, one per shadow map, read as a texel buffer.
+    /// `GpuShadowMap` records, one per shadow map, read as a texel buffer; after them, from
+    /// texel `caster_cells_first` on, each map's grid of its casters' nearest depths
+    /// (`crate::shadows::cells`, four cells a texel).
     pub shadow_maps: vk::BufferView,
+    pub caster_cells_first: u32,
     /// Scale of the shadow maps' depth bias and normal offset (`render.shadow_bias`).
     pub shadow_bias: f32,
     /// Whether a surface of the scene takes part of its specular lobe from the environment
@@ -283,15 +286,11 @@ pub struct GpuLight {
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuShadowMap {
     pub view_proj: [[f32; 4]; 4],
-    /// xyz: the cluster's mean direction toward its lights; w: the map depth of the casters'
-    /// bounding box's nearest corner (nothing in the map is nearer).
+    /// xyz: the cluster's mean direction toward its lights; w: 0 (unused).
     pub direction: [f32; 4],
     /// x: texel size (m); y: tan of the cluster's RMS angular spread; z: metres from depth 0
     /// to 1; w: the share of its layer's side the map renders into.
     pub params: [f32; 4],
-    /// The casters' bounding box in the map's uv, [0, 1] over what the map covers: u_min,
-    /// v_min, u_max, v_max (nothing is drawn into the map outside it).
-    pub caster_uv: [f32; 4],
     /// x: the map's first light, y: its number of lights (the lights are sorted by map).
     pub lights: [u32; 4],
 }

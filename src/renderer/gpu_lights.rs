@@ -5,10 +5,8 @@ use anyhow::Result;
 
 use super::scene_gpu::SceneInputs;
 use crate::passes::{GpuLight, GpuShadowMap};
-use crate::scene::Aabb;
 use crate::shadows::{cluster_lights, cluster_lights_above_ground, fit_projection, lod};
 use crate::vk::{Context, TexelBuffer};
-use glam::Mat4;
 
 /// One frame in flight's copy of the lights and their shadow maps.
 pub(super) struct LightCopy {
@@ -85,18 +83,15 @@ pub(super) fn gpu_lights(inputs: &SceneInputs) -> (Vec<GpuLight>, Vec<GpuShadowM
                 inputs.shadow_resolution,
             );
             let d = cluster.direction;
-            let (caster_uv, caster_depth) =
-                caster_footprint(projection.view_proj, &inputs.caster_bounds);
             GpuShadowMap {
                 view_proj: projection.view_proj.to_cols_array_2d(),
-                direction: [d.x, d.y, d.z, caster_depth],
+                direction: [d.x, d.y, d.z, 0.0],
                 params: [
                     projection.texel / scale,
                     cluster.spread.min(1.0).tan(),
                     projection.depth_range,
                     scale,
                 ],
-                caster_uv,
                 lights,
             }
         })
@@ -114,29 +109,6 @@ fn light_runs(map_of_light: &[u32], maps: usize) -> Vec<[u32; 4]> {
         run[1] += 1;
     }
     runs
-}
-
-/// Where the casters can be in a map of projection `view_proj`: their bounding box's uv
-/// rectangle (u_min, v_min, u_max, v_max) and its nearest depth. The light batch's tiles
-/// (`passes::light_tiles`) skip a map where their receivers lie outside both.
-fn caster_footprint(view_proj: Mat4, casters: &Aabb) -> ([f32; 4], f32) {
-    if casters.is_empty() {
-        return ([1.0, 1.0, 0.0, 0.0], 1.0); // no casters: an empty rectangle
-    }
-    let mut uv = [
-        f32::INFINITY,
-        f32::INFINITY,
-        f32::NEG_INFINITY,
-        f32::NEG_INFINITY,
-    ];
-    let mut depth = f32::INFINITY;
-    for corner in casters.corners() {
-        let ndc = view_proj.project_point3(corner);
-        let (u, v) = (ndc.x * 0.5 + 0.5, ndc.y * 0.5 + 0.5);
-        uv = [uv[0].min(u), uv[1].min(v), uv[2].max(u), uv[3].max(v)];
-        depth = depth.min(ndc.z);
-    }
-    (uv, depth)
 }
 
 /// Angular spacing of `n` lights spread over `solid_angle`: the side of the patch each stands
@@ -247,7 +219,6 @@ mod tests {
             view_proj: [[0.0; 4]; 4],
             direction: [dir[0], dir[1], dir[2], 0.0],
             params: [0.01, tan_spread, 10.0, scale],
-            caster_uv: [0.0, 0.0, 1.0, 1.0],
             lights: [0; 4],
         }
     }
@@ -289,20 +260,6 @@ mod tests {
     fn each_map_knows_its_run_of_lights() {
         let runs = light_runs(&[0, 0, 1, 2, 2, 2], 3);
         assert_eq!(runs, [[0, 2, 0, 0], [2, 1, 0, 0], [3, 3, 0, 0]]);
-    }
-
-    #[test]
-    fn the_casters_footprint_is_their_box_in_the_maps_uv() {
-        let casters = Aabb {
-            min: glam::Vec3::new(-0.5, -1.0, 0.25),
-            max: glam::Vec3::new(1.0, 0.5, 0.75),
-        };
-        // Clip space = world space: u = x / 2 + 1/2, v = y / 2 + 1/2, depth = z.
-        let (uv, depth) = caster_footprint(Mat4::IDENTITY, &casters);
-        assert_eq!(uv, [0.25, 0.0, 1.0, 0.75]);
-        assert_eq!(depth, 0.25);
-        let (uv, depth) = caster_footprint(Mat4::IDENTITY, &Aabb::EMPTY);
-        assert!(uv[0] > uv[2] && uv[1] > uv[3] && depth == 1.0, "{uv:?}");
     }
 
     #[test]

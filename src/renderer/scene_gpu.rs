@@ -20,12 +20,16 @@ use crate::passes::{
 use crate::scene::lod::{self as mesh_lod, LodLevel};
 use crate::scene::solid::{is_outward_solid, seen_from_outside};
 use crate::scene::{Aabb, GroundPlane, Mesh, Texture, WrapMode};
+use crate::shadows::cells::{nearest_caster_depths, CasterBoxes};
 use crate::shadows::lod;
 use crate::vk::{Buffer, Context, Image, FRAMES_IN_FLIGHT};
 
 /// The light batch's normal offset at `render.shadow_bias = 1`, in shadow texels (scaled in
 /// the shader by the surface's slope to the light, 0.5-1.5x).
 const NORMAL_OFFSET_TEXELS: f32 = 1.5;
+
+/// Texels (16 bytes each) of one `GpuShadowMap` record in the shadow-map texel buffer.
+const SHADOW_MAP_TEXELS: u32 = (std::mem::size_of::<GpuShadowMap>() / 16) as u32;
 
 /// A scene's meshes, lights, environment and per-frame constants on the GPU.
 pub struct SceneGpu {
@@ -51,6 +55,10 @@ pub struct SceneGpu {
     shadow_maps: Vec<GpuShadowMap>,
     /// For each light (in the order of the lights buffer), the index of its shadow map.
     map_of_light: Vec<u32>,
+    /// Boxes around the casters as the shadow pass draws them, and from them each map's grid
+    /// of its casters' nearest depths (`crate::shadows::cells`), written after the maps.
+    caster_boxes: CasterBoxes,
+    caster_cells: Vec<f32>,
     /// `SceneInputs::shadow_bias`, for the shadow pass's raster bias.
     shadow_bias: f32,
     /// Whether a drawn surface reflects the environment (`FrameBindings::reflection_shadows`).
@@ -149,6 +157,8 @@ impl SceneGpu {
             lights: Vec::new(),
             shadow_maps: Vec::new(),
             map_of_light: Vec::new(),
+            caster_boxes: CasterBoxes::default(),
+            caster_cells: Vec::new(),
             shadow_bias: inputs.shadow_bias,
             reflection_shadows: false,
             draws: Vec::new(),
@@ -187,6 +197,7 @@ impl SceneGpu {
             inputs.shadow_resolution,
             inputs.shadow_lod,
         );
+        let mut casters = Vec::new();
         for mesh in inputs.meshes {
             let vertices = interleave(mesh);
             let vertex_buffer = self.own_buffer(
@@ -237,7 +248,9 @@ impl SceneGpu {
                         bytemuck::cast_slice(&caster.indices),
                         vk::BufferUsageFlags::INDEX_BUFFER,
                     )?;
-                    (positions, indices, caster.indices.len() as u32, solid)
+                    let drawn = (positions, indices, caster.indices.len() as u32, solid);
+                    casters.push(caster);
+                    drawn
                 } else {
                     (vertex_buffer, index_buffer, 0, false)
                 };
@@ -297,7 +310,11 @@ impl SceneGpu {
                 reflects_environment: false, // set with the lights (`update_reflection_shadows`)
             });
         }
-
+        let drawn: Vec<_> = casters
+            .iter()
+            .map(|c| (c.positions.as_slice(), c.indices.as_slice()))
+            .collect();
+        self.caster_boxes = CasterBoxes::of(&drawn);
         self.set_lights(ctx, inputs)
     }
 
@@ -311,6 +328,11 @@ impl SceneGpu {
         let (lights, shadow_maps, map_of_light) = gpu_lights(inputs);
         self.shadow_map_count = shadow_maps.len() as u32;
         self.lights = lights;
+        let boxes = self.caster_boxes.for_maps(shadow_maps.len());
+        self.caster_cells = shadow_maps
+            .iter()
+            .flat_map(|m| nearest_caster_depths(Mat4::from_cols_array_2d(&m.view_proj), boxes))
+            .collect();
         self.shadow_maps = shadow_maps;
         self.map_of_light = map_of_light;
         self.shadow_bias = inputs.shadow_bias;
@@ -390,8 +412,11 @@ impl SceneGpu {
             copy.lights.overwrite(ctx, "lights", lights)?;
         }
         if !self.shadow_maps.is_empty() {
-            let maps = bytemuck::cast_slice(&self.shadow_maps);
-            copy.shadow_maps.overwrite(ctx, "shadow maps", maps)?;
+            let mut maps: Vec<u8> = bytemuck::cast_slice(&self.shadow_maps).to_vec();
+            maps.extend_from_slice(bytemuck::cast_slice(&self.caster_cells));
+            // A map's grid is not a whole number of texels: the last texel is padded.
+            maps.resize(maps.len().next_multiple_of(16), 0);
+            copy.shadow_maps.overwrite(ctx, "shadow maps", &maps)?;
         }
         copy.generation = self.shadow_generation;
         Ok(())
@@ -531,6 +556,7 @@ impl SceneGpu {
             lights: self.light_copies[self.frame_copy].lights.view,
             light_count: self.light_count,
             shadow_maps: self.light_copies[self.frame_copy].shadow_maps.view,
+            caster_cells_first: self.shadow_maps.len() as u32 * SHADOW_MAP_TEXELS,
             shadow_bias: self.shadow_bias,
             reflection_shadows: self.reflection_shadows,
             environment: self.environment.view,

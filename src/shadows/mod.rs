@@ -11,6 +11,7 @@
 //! (a percentage-closer soft shadow: the group's soft shadow, not the hard shadow of its mean).
 //! With `maps >= lights` every light has its own map and nothing changes.
 
+pub mod cells;
 pub mod lod;
 
 use std::ops::Range;
