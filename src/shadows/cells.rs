@@ -226,8 +226,8 @@ mod tests {
     #[test]
     fn cells_hold_the_nearest_caster_where_casters_are_and_none_elsewhere() {
         let (positions, indices) = two_triangles();
-        // One triangle per box: boxes of a level hold up to 64, so build the finest by hand
-        // from two separate casters.
+        // Two casters of one triangle each: the finest level groups up to
+        // `TRIANGLES_PER_BOX` triangles, so both share one box.
         let boxes = CasterBoxes::of(&[
             (&positions[..3], &indices[..3]),
             (&positions, &indices[3..]),
