@@ -40,17 +40,17 @@ impl CasterBoxes {
     /// maps): triangles sorted along a Morton curve of their centres within the casters'
     /// bounds, then grouped `TRIANGLES_PER_BOX` at a time.
     pub fn of(casters: &[(&[[f32; 3]], &[u32])]) -> CasterBoxes {
-        let triangles: Vec<[Vec3; 3]> = casters
+        let triangles: Vec<[[f32; 3]; 3]> = casters
             .iter()
             .flat_map(|&(positions, indices)| {
                 indices.chunks_exact(3).filter_map(move |t| {
-                    let corner = |i: u32| positions.get(i as usize).copied().map(Vec3::from);
+                    let corner = |i: u32| positions.get(i as usize).copied();
                     Some([corner(t[0])?, corner(t[1])?, corner(t[2])?])
                 })
             })
             .collect();
         let drawn: usize = casters.iter().map(|(_, indices)| indices.len() / 3).sum();
-        if triangles.len() < drawn || triangles.iter().flatten().any(|p| !p.is_finite()) {
+        if triangles.len() < drawn || triangles.iter().flatten().flatten().any(|v| !v.is_finite()) {
             // A triangle the boxes cannot hold: it may cover any cell.
             let everywhere = Aabb {
                 min: Vec3::NEG_INFINITY,
@@ -63,16 +63,14 @@ impl CasterBoxes {
         if triangles.is_empty() {
             return CasterBoxes::default();
         }
-        let bounds = triangles
-            .iter()
-            .flatten()
-            .fold(Aabb::EMPTY, |b, &p| b.union(&Aabb { min: p, max: p }));
+        let triangle_boxes: Vec<Aabb> = triangles.iter().map(|t| Aabb::from_points(t)).collect();
+        let bounds = union_of(&triangle_boxes);
         let extent = bounds.size().max(Vec3::splat(f32::MIN_POSITIVE));
         let mut order: Vec<(u32, usize)> = triangles
             .iter()
             .enumerate()
             .map(|(i, t)| {
-                let centre = (t[0] + t[1] + t[2]) / 3.0;
+                let centre = t.iter().map(|&p| Vec3::from(p)).sum::<Vec3>() / 3.0;
                 let q = ((centre - bounds.min) / extent * 1023.0)
                     .clamp(Vec3::ZERO, Vec3::splat(1023.0));
                 (morton3(q.x as u32, q.y as u32, q.z as u32), i)
@@ -82,21 +80,14 @@ impl CasterBoxes {
         let finest: Vec<Aabb> = order
             .chunks(TRIANGLES_PER_BOX)
             .map(|group| {
-                group.iter().fold(Aabb::EMPTY, |b, &(_, i)| {
-                    triangles[i]
-                        .iter()
-                        .fold(b, |b, &p| b.union(&Aabb { min: p, max: p }))
-                })
+                group
+                    .iter()
+                    .fold(Aabb::EMPTY, |b, &(_, i)| b.union(&triangle_boxes[i]))
             })
             .collect();
         let mut levels = vec![finest];
-        while levels.last().is_some_and(|l| l.len() > 1) {
-            let coarser = levels
-                .last()
-                .expect("checked")
-                .chunks(2)
-                .map(|pair| pair.iter().fold(Aabb::EMPTY, |b, x| b.union(x)))
-                .collect();
+        while let Some(last) = levels.last().filter(|l| l.len() > 1) {
+            let coarser = last.chunks(2).map(union_of).collect();
             levels.push(coarser);
         }
         CasterBoxes { levels }
@@ -181,6 +172,11 @@ fn finest_cells(view_proj: Mat4, boxes: &[Aabb]) -> Vec<f32> {
         }
     }
     cells
+}
+
+/// The smallest box holding all of `boxes`.
+fn union_of(boxes: &[Aabb]) -> Aabb {
+    boxes.iter().fold(Aabb::EMPTY, |b, x| b.union(x))
 }
 
 /// `x`, `y`, `z` (10 bits each) interleaved.
