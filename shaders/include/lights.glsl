@@ -7,7 +7,9 @@ struct GpuLight {
     vec4 irradiance;  // rgb: E_i, the light's integral of radiance; w: index of its shadow map
 };
 
-// One shadow map, shared by a cluster of nearby lights (`src/shadows/`).
+// One shadow map, shared by a cluster of nearby lights (`src/shadows/`). Its record in the
+// texel buffer has one texel more, which only the light batch reads
+// (`map_upward_irradiance`).
 struct GpuShadowMap {
     mat4 view_proj;   // world -> the map's orthographic clip space, depth in [0,1]
     vec4 direction;   // xyz: the cluster's mean direction toward its lights; w: 0 (unused)
@@ -42,9 +44,12 @@ float light_spread(GpuLight light) {
     return light_below_horizon(light) ? -1.0 - light.direction.w : light.direction.w;
 }
 
-// Shadow map `map` of `records` (seven texels each).
+// Texels of a map's record (`GpuShadowMap` in `src/passes/mod.rs`).
+const uint SHADOW_MAP_TEXELS = 8u;
+
+// Shadow map `map` of `records`.
 GpuShadowMap shadow_map_record(usamplerBuffer records, uint map) {
-    uint at = 7u * map;
+    uint at = SHADOW_MAP_TEXELS * map;
     GpuShadowMap m;
     m.view_proj = mat4(record_texel(records, at), record_texel(records, at + 1u),
                        record_texel(records, at + 2u), record_texel(records, at + 3u));
@@ -52,6 +57,12 @@ GpuShadowMap shadow_map_record(usamplerBuffer records, uint map) {
     m.params = record_texel(records, at + 5u);
     m.lights = texelFetch(records, int(at + 6u));
     return m;
+}
+
+// rgb: what map `map`'s lights give an upward-facing surface unshadowed, sum E_i max(l_i.y, 0)
+// over its whole run of lights (the record's last texel).
+vec3 map_upward_irradiance(usamplerBuffer records, uint map) {
+    return record_texel(records, SHADOW_MAP_TEXELS * map + 7u).rgb;
 }
 
 // Widest penumbra filtered, in texels (a bound on the taps' spacing, not on their count).

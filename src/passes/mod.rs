@@ -293,4 +293,7 @@ pub struct GpuShadowMap {
     pub params: [f32; 4],
     /// x: the map's first light, y: its number of lights (the lights are sorted by map).
     pub lights: [u32; 4],
+    /// rgb: what the map's lights give an upward-facing surface unshadowed,
+    /// `sum E_i max(0, l_i.y)` (`upward_irradiance`); w: 0.
+    pub upward_irradiance: [f32; 4],
 }

@@ -37,7 +37,7 @@ pub(super) fn gpu_lights(inputs: &SceneInputs) -> (Vec<GpuLight>, Vec<GpuShadowM
     } else {
         cluster_lights(inputs.lights, inputs.shadow_maps as usize)
     };
-    let lights = clusters
+    let gpu_lights: Vec<GpuLight> = clusters
         .lights
         .iter()
         .zip(&clusters.cluster_of)
@@ -66,7 +66,7 @@ pub(super) fn gpu_lights(inputs: &SceneInputs) -> (Vec<GpuLight>, Vec<GpuShadowM
         .map(|c| c.energy)
         .fold(0.0, f64::max);
     let runs = light_runs(&clusters.cluster_of, clusters.clusters.len());
-    let maps = clusters
+    let maps: Vec<GpuShadowMap> = clusters
         .clusters
         .iter()
         .zip(runs)
@@ -93,10 +93,13 @@ pub(super) fn gpu_lights(inputs: &SceneInputs) -> (Vec<GpuLight>, Vec<GpuShadowM
                     scale,
                 ],
                 lights,
+                upward_irradiance: upward_irradiance(
+                    &gpu_lights[lights[0] as usize..(lights[0] + lights[1]) as usize],
+                ),
             }
         })
         .collect();
-    (lights, maps, clusters.cluster_of)
+    (gpu_lights, maps, clusters.cluster_of)
 }
 
 /// Each map's lights, a run of the lights sorted by map: its first light and its length
@@ -220,6 +223,7 @@ mod tests {
             direction: [dir[0], dir[1], dir[2], 0.0],
             params: [0.01, tan_spread, 10.0, scale],
             lights: [0; 4],
+            upward_irradiance: [0.0; 4],
         }
     }
 

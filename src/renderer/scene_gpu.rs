@@ -679,7 +679,23 @@ fn split_batches(
 
 #[cfg(test)]
 mod tests {
-    use super::split_batches;
+    use super::{split_batches, SHADOW_MAP_TEXELS};
+
+    /// The shaders read the records with the length they are written with (`lights.glsl`).
+    #[test]
+    fn the_shaders_read_map_records_as_they_are_written() {
+        let shader = include_str!("../../shaders/include/lights.glsl");
+        let declared = shader
+            .lines()
+            .find_map(|l| l.strip_prefix("const uint SHADOW_MAP_TEXELS = "))
+            .and_then(|rest| {
+                rest.trim_end_matches(';')
+                    .trim_end_matches('u')
+                    .parse()
+                    .ok()
+            });
+        assert_eq!(declared, Some(SHADOW_MAP_TEXELS));
+    }
 
     #[test]
     fn batches_hold_at_most_so_many_lights_and_maps() {
