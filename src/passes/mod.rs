@@ -285,7 +285,9 @@ pub struct GpuLight {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuShadowMap {
-    pub view_proj: [[f32; 4]; 4],
+    /// The first three rows of the orthographic world -> clip projection; its last row is
+    /// (0, 0, 0, 1) (`GpuShadowMap::view_proj`).
+    pub view_proj_rows: [[f32; 4]; 3],
     /// xyz: the cluster's mean direction toward its lights; w: 0 (unused).
     pub direction: [f32; 4],
     /// x: texel size (m); y: tan of the cluster's RMS angular spread; z: metres from depth 0
@@ -296,4 +298,22 @@ pub struct GpuShadowMap {
     /// rgb: what the map's lights give an upward-facing surface unshadowed,
     /// `sum E_i max(0, l_i.y)` (`upward_irradiance`); w: 0.
     pub upward_irradiance: [f32; 4],
+}
+
+impl GpuShadowMap {
+    /// A record of the orthographic projection `view_proj`.
+    pub fn view_proj_rows(view_proj: &glam::Mat4) -> [[f32; 4]; 3] {
+        debug_assert_eq!(
+            view_proj.row(3),
+            glam::Vec4::W,
+            "an orthographic projection"
+        );
+        [0, 1, 2].map(|i| view_proj.row(i).to_array())
+    }
+
+    /// The world -> clip projection the record holds.
+    pub fn view_proj(&self) -> glam::Mat4 {
+        let [x, y, z] = self.view_proj_rows.map(glam::Vec4::from_array);
+        glam::Mat4::from_cols(x, y, z, glam::Vec4::W).transpose()
+    }
 }

@@ -84,7 +84,7 @@ pub(super) fn gpu_lights(inputs: &SceneInputs) -> (Vec<GpuLight>, Vec<GpuShadowM
             );
             let d = cluster.direction;
             GpuShadowMap {
-                view_proj: projection.view_proj.to_cols_array_2d(),
+                view_proj_rows: GpuShadowMap::view_proj_rows(&projection.view_proj),
                 direction: [d.x, d.y, d.z, 0.0],
                 params: [
                     projection.texel / scale,
@@ -219,7 +219,7 @@ mod tests {
 
     fn map(dir: [f32; 3], tan_spread: f32, scale: f32) -> GpuShadowMap {
         GpuShadowMap {
-            view_proj: [[0.0; 4]; 4],
+            view_proj_rows: [[0.0; 4]; 3],
             direction: [dir[0], dir[1], dir[2], 0.0],
             params: [0.01, tan_spread, 10.0, scale],
             lights: [0; 4],
@@ -232,6 +232,21 @@ mod tests {
         let (edge0, edge1) = (0.125 * spacing, 0.25 * spacing);
         let t = ((roughness * roughness - edge0) / (edge1 - edge0)).clamp(0.0, 1.0);
         1.0 - t * t * (3.0 - 2.0 * t)
+    }
+
+    /// A record keeps the projection whole: its dropped last row is the orthographic one's.
+    #[test]
+    fn a_map_record_holds_its_projection() {
+        let bounds = crate::scene::Aabb {
+            min: glam::Vec3::new(-1.0, 0.0, -2.0),
+            max: glam::Vec3::new(1.5, 2.0, 1.0),
+        };
+        let projection = fit_projection(glam::Vec3::new(0.3, 0.8, -0.2), &bounds, &bounds, 512);
+        let record = GpuShadowMap {
+            view_proj_rows: GpuShadowMap::view_proj_rows(&projection.view_proj),
+            ..map([0.0, 1.0, 0.0], 0.0, 1.0)
+        };
+        assert_eq!(record.view_proj(), projection.view_proj);
     }
 
     #[test]

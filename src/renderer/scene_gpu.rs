@@ -331,7 +331,7 @@ impl SceneGpu {
         let boxes = self.caster_boxes.for_maps(shadow_maps.len());
         self.caster_cells = shadow_maps
             .iter()
-            .flat_map(|m| nearest_caster_depths(Mat4::from_cols_array_2d(&m.view_proj), boxes))
+            .flat_map(|m| nearest_caster_depths(m.view_proj(), boxes))
             .collect();
         self.shadow_maps = shadow_maps;
         self.map_of_light = map_of_light;
