@@ -476,7 +476,7 @@ void main() {
             }
             // The maps the tile needs, each looked up once for its run of lights. An upward-lit
             // surface takes a whole run's light from the map's record instead of shading it:
-            // its shade_run trips no times (on the default scene the light batch took 0.9x the
+            // its shade_run trips no times (on the default scene the light batch took 0.93x the
             // time; llvmpipe still runs the loop's body once, masked, where no pixel enters).
             bits = lookups[word];
             while (bits != 0u) {

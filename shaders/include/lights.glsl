@@ -49,7 +49,7 @@ const uint SHADOW_MAP_TEXELS = 7u;
 
 // Shadow map `map` of `records`. The record holds the first three rows of the projection:
 // an orthographic one's last row is (0, 0, 0, 1), so clip.w is 1 and the compiler folds it
-// away (one texel fewer per lookup: the light batch took 0.94x the time).
+// away (one texel fewer per lookup: the light batch took 0.97x the time).
 GpuShadowMap shadow_map_record(usamplerBuffer records, uint map) {
     uint at = SHADOW_MAP_TEXELS * map;
     GpuShadowMap m;

@@ -301,12 +301,12 @@ pub struct GpuShadowMap {
 }
 
 impl GpuShadowMap {
-    /// A record of the orthographic projection `view_proj`.
+    /// A record of the orthographic projection `view_proj` (a scene without bounds to fit
+    /// gets a NaN one, which stays NaN).
     pub fn view_proj_rows(view_proj: &glam::Mat4) -> [[f32; 4]; 3] {
-        debug_assert_eq!(
-            view_proj.row(3),
-            glam::Vec4::W,
-            "an orthographic projection"
+        debug_assert!(
+            !view_proj.is_finite() || view_proj.row(3) == glam::Vec4::W,
+            "not an orthographic projection: {view_proj}"
         );
         [0, 1, 2].map(|i| view_proj.row(i).to_array())
     }
