@@ -276,19 +276,13 @@ bool upward_light(Surface s, bool catcher, bool shadow_reflection, out vec3 scal
                        s.normal == vec3(0.0, 1.0, 0.0));
 }
 
-// Map `map`'s lights within this batch, [x, y) (a map's run may straddle two batches).
-uvec2 run_in_batch(uint map, uint end) {
+// Map `map`'s lights within this batch, [x, y) (a map's run may straddle two batches), and
+// whether that is the map's whole run.
+uvec2 run_in_batch(uint map, uint end, out bool whole) {
     uvec2 run = shadow_map_record(shadow_data, map).lights.xy;
-    return uvec2(max(run.x, batch.first), min(run.x + run.y, end));
-}
-
-// What the batch's lights of map `map`, [run.x, run.y), give an upward-lit surface
-// unshadowed, and whether that is all of them: the map's own sum, where the batch holds its
-// whole run (`upward_light`'s `scale` times it).
-bool upward_run(uint map, uvec2 run, out vec3 irradiance) {
-    uvec2 whole = shadow_map_record(shadow_data, map).lights.xy;
-    irradiance = map_upward_irradiance(shadow_data, map);
-    return run.x == whole.x && run.y == whole.x + whole.y;
+    uvec2 in_batch = uvec2(max(run.x, batch.first), min(run.x + run.y, end));
+    whole = in_batch == uvec2(run.x, run.x + run.y);
+    return in_batch;
 }
 
 // Whether the surface hides a light from itself: with shadows (and `render.facet_shadows`), a
@@ -469,7 +463,8 @@ void main() {
             while (bits != 0u) {
                 uint map = batch.mask_first_map + 32u * word + uint(findLSB(bits));
                 bits &= bits - 1u;
-                uvec2 run = run_in_batch(map, end);
+                bool whole;
+                uvec2 run = run_in_batch(map, end, whole);
                 float lobe = 0.0;
                 shade_run(run.x, run.y, s, v, r, width, catcher, shadow_reflection, sum, lobe,
                           lobe_of_batch);
@@ -482,10 +477,12 @@ void main() {
             while (bits != 0u) {
                 uint map = batch.mask_first_map + 32u * word + uint(findLSB(bits));
                 bits &= bits - 1u;
-                uvec2 run = run_in_batch(map, end);
-                vec3 run_upward;
-                bool from_record = upward && upward_run(map, run, run_upward);
-                vec3 unshadowed = from_record ? upward_scale * run_upward : vec3(0.0);
+                bool whole;
+                uvec2 run = run_in_batch(map, end, whole);
+                // The map's own sum (`upward_light`'s scale times it) where it is all of the run.
+                bool from_record = upward && whole;
+                vec3 unshadowed = from_record
+                    ? upward_scale * map_upward_irradiance(shadow_data, map) : vec3(0.0);
                 float lobe = 0.0;
                 shade_run(run.x, from_record ? run.x : run.y, s, v, r, width, catcher,
                           shadow_reflection, unshadowed, lobe, lobe_of_batch);

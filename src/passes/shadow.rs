@@ -321,10 +321,7 @@ mod tests {
     #[test]
     fn the_margin_follows_the_shaders_widest_penumbra() {
         let lights = include_str!("../../shaders/include/lights.glsl");
-        let widest: f32 = lights
-            .lines()
-            .find_map(|l| l.strip_prefix("const float MAX_PENUMBRA_TEXELS = "))
-            .and_then(|v| v.trim_end_matches(';').parse().ok())
+        let widest: f32 = crate::vk::shaders::declared_constant(lights, "MAX_PENUMBRA_TEXELS")
             .expect("lights.glsl declares MAX_PENUMBRA_TEXELS");
         assert_eq!(MAX_PENUMBRA_TEXELS, widest as u32);
     }

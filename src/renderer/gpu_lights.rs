@@ -37,7 +37,7 @@ pub(super) fn gpu_lights(inputs: &SceneInputs) -> (Vec<GpuLight>, Vec<GpuShadowM
     } else {
         cluster_lights(inputs.lights, inputs.shadow_maps as usize)
     };
-    let gpu_lights: Vec<GpuLight> = clusters
+    let lights: Vec<GpuLight> = clusters
         .lights
         .iter()
         .zip(&clusters.cluster_of)
@@ -70,7 +70,7 @@ pub(super) fn gpu_lights(inputs: &SceneInputs) -> (Vec<GpuLight>, Vec<GpuShadowM
         .clusters
         .iter()
         .zip(runs)
-        .map(|(cluster, lights)| {
+        .map(|(cluster, run)| {
             let scale = if inputs.shadow_lod {
                 lod::map_scale(cluster.energy, max_energy, inputs.shadow_resolution)
             } else {
@@ -92,14 +92,14 @@ pub(super) fn gpu_lights(inputs: &SceneInputs) -> (Vec<GpuLight>, Vec<GpuShadowM
                     projection.depth_range,
                     scale,
                 ],
-                lights,
+                lights: run,
                 upward_irradiance: upward_irradiance(
-                    &gpu_lights[lights[0] as usize..(lights[0] + lights[1]) as usize],
+                    &lights[run[0] as usize..(run[0] + run[1]) as usize],
                 ),
             }
         })
         .collect();
-    (gpu_lights, maps, clusters.cluster_of)
+    (lights, maps, clusters.cluster_of)
 }
 
 /// Each map's lights, a run of the lights sorted by map: its first light and its length

@@ -685,15 +685,7 @@ mod tests {
     #[test]
     fn the_shaders_read_map_records_as_they_are_written() {
         let shader = include_str!("../../shaders/include/lights.glsl");
-        let declared = shader
-            .lines()
-            .find_map(|l| l.strip_prefix("const uint SHADOW_MAP_TEXELS = "))
-            .and_then(|rest| {
-                rest.trim_end_matches(';')
-                    .trim_end_matches('u')
-                    .parse()
-                    .ok()
-            });
+        let declared = crate::vk::shaders::declared_constant(shader, "SHADOW_MAP_TEXELS");
         assert_eq!(declared, Some(SHADOW_MAP_TEXELS));
     }
 

@@ -324,22 +324,13 @@ mod tests {
     #[test]
     fn the_shader_reads_the_grids_as_they_are_written() {
         let shader = include_str!("../../shaders/light_tiles.frag");
-        let constant = |prefix: &str| {
-            shader
-                .lines()
-                .find_map(|l| l.strip_prefix(prefix))
-                .and_then(|rest| {
-                    rest.split(';')
-                        .next()?
-                        .trim_end_matches('u')
-                        .parse::<usize>()
-                        .ok()
-                })
-                .unwrap_or_else(|| panic!("light_tiles.frag declares {prefix}"))
+        let constant = |name: &str| {
+            crate::vk::shaders::declared_constant::<usize>(shader, name)
+                .unwrap_or_else(|| panic!("light_tiles.frag declares {name}"))
         };
-        assert_eq!(constant("const int CASTER_CELLS = "), CELLS);
-        assert_eq!(constant("const uint CASTER_MAP_FLOATS = "), MAP_FLOATS);
-        assert_eq!(1 << (constant("const int CASTER_LEVELS = ") - 1), CELLS);
+        assert_eq!(constant("CASTER_CELLS"), CELLS);
+        assert_eq!(constant("CASTER_MAP_FLOATS"), MAP_FLOATS);
+        assert_eq!(1 << (constant("CASTER_LEVELS") - 1), CELLS);
     }
 
     #[test]

@@ -81,3 +81,21 @@ pub fn create_module(ctx: &Context, name: &str, words: &[u32]) -> Result<vk::Sha
     ctx.set_name(module, name);
     Ok(module)
 }
+
+/// The value of `const TYPE name = VALUE;` in GLSL `source` (a `u` suffix and a trailing
+/// comment allowed): what tests compare the Rust side's constants with.
+#[cfg(test)]
+pub fn declared_constant<T: std::str::FromStr>(source: &str, name: &str) -> Option<T> {
+    source.lines().find_map(|line| {
+        let rest = line.trim().strip_prefix("const ")?;
+        let (_, rest) = rest.split_once(' ')?;
+        let value = rest.strip_prefix(name)?.trim_start().strip_prefix('=')?;
+        value
+            .split(';')
+            .next()?
+            .trim()
+            .trim_end_matches('u')
+            .parse()
+            .ok()
+    })
+}
