@@ -25,6 +25,13 @@ use crate::vk::{Executor, FrameTimings};
 /// The most frames `--accumulate` takes.
 pub const MAX_FRAMES: u32 = 65536;
 
+/// Frames a `render` accumulates unless `--accumulate` says otherwise: a still image is the
+/// mean of this many frames, as a still window refines itself. With the default 64 lights
+/// and SSAA 1, 16 frames bring every diffuse scene of `tests/reference` under relMSE 0.003
+/// (the studio, the hardest, 0.0078 after one frame, 0.0035 after 8, 0.0026 after 16) for
+/// about 3x the wall time of one frame (the time goes to the first frame's pipelines).
+pub const RENDER_FRAMES: u32 = 16;
+
 /// The i-th element (from 1) of the van der Corput sequence in `base`: in [0, 1).
 fn radical_inverse(mut i: u32, base: u32) -> f32 {
     let mut result = 0.0f64;
@@ -115,18 +122,26 @@ pub fn check_frames(frames: u32) -> Result<()> {
     Ok(())
 }
 
+/// An accumulated still image ([`render_accumulated`]).
+pub struct Accumulated {
+    /// The last frame, which read the mean back: its image and plan; its timings are the sums
+    /// over all frames.
+    pub mean: RenderedFrame,
+    /// Each frame's own timings, in order (a trace draws them one after another).
+    pub frames: Vec<FrameTimings>,
+}
+
 /// The mean of `frames` frames of `job` (see the module docs), accumulated on the GPU as the
-/// window does it (`passes::accumulate`). The returned frame's timings are the sums over all
-/// frames; its image and plan are the last frame's, which reads the mean back. With
-/// `warm_up`, one untimed frame first (its mean thrown away), so that every timed frame finds
-/// the plan and the transient memory made (`bench --accuracy`).
+/// window does it (`passes::accumulate`). With `warm_up`, one untimed frame first (its mean
+/// thrown away), so that every timed frame finds the plan and the transient memory made
+/// (`bench --accuracy`).
 pub fn render_accumulated(
     renderer: &Renderer,
     job: &Job,
     settings: &frame::FrameSettings,
     (frames, warm_up): (u32, bool),
     mut progress: impl FnMut(u32),
-) -> Result<RenderedFrame> {
+) -> Result<Accumulated> {
     check_frames(frames)?;
     let base_view_proj = job.view_projection(settings);
     let ctx = &renderer.ctx;
@@ -140,6 +155,7 @@ pub fn render_accumulated(
         }
     };
     let mut timings = FrameTimings::default();
+    let mut each_frame = Vec::with_capacity(frames as usize);
     // One executor for all frames: one plan and one set of transient images for the first
     // frames, another once the coverage pass leaves the frames (`COVERED_FRAMES`).
     let mut executor = Executor::new();
@@ -179,6 +195,7 @@ pub fn render_accumulated(
                 timings.wall_ms += frame.timings.wall_ms;
                 timings.cpu_record_ms += frame.timings.cpu_record_ms;
                 add_pass_times(&mut timings.passes, &frame.timings.passes);
+                each_frame.push(frame.timings.clone());
                 last = Some(frame);
             }
             Err(e) => {
@@ -192,9 +209,12 @@ pub fn render_accumulated(
     mean.destroy(ctx);
     scene.destroy(ctx);
     result?;
-    let mut frame = last.expect("at least one frame");
-    frame.timings = timings;
-    Ok(frame)
+    let mut last = last.expect("at least one frame");
+    last.timings = timings;
+    Ok(Accumulated {
+        mean: last,
+        frames: each_frame,
+    })
 }
 
 /// Adds each pass's time to the pass of the same name (appending passes not seen before).

@@ -72,8 +72,9 @@ struct RenderArgs {
     #[arg(long)]
     json: bool,
     /// Count each pass's primitives, vertex and fragment shader invocations (pipeline
-    /// statistics) into --json, --trace and --dot, where the device has the queries.
-    #[arg(long)]
+    /// statistics) into --json, --trace and --dot, where the device has the queries (of one
+    /// frame).
+    #[arg(long, conflicts_with = "accumulate")]
     stats: bool,
     /// Capture the rendered frame when running under RenderDoc (an in-application capture).
     #[arg(long, conflicts_with = "accumulate")]
@@ -84,7 +85,8 @@ struct RenderArgs {
     #[arg(long, value_name = "NAME", conflicts_with = "accumulate")]
     debug_view: Option<probelight::passes::debug_view::DebugView>,
     /// Write the mean of K still frames, each with a new sub-pixel jitter and light set
-    /// (progressive refinement; 1 = a plain frame).
+    /// (progressive refinement; 1 = a plain frame; default 16, or 1 with --debug-view,
+    /// --renderdoc-capture, --stats, --budget-ms or --target-error).
     #[arg(long, value_name = "K")]
     accumulate: Option<u32>,
     /// Choose lights, shadow maps, shadow resolution and SSAA for the least error within T ms
@@ -214,9 +216,8 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
             args.out.display()
         );
     }
-    if let Some(frames) = args.accumulate {
-        accumulate::check_frames(frames)?;
-    }
+    let frames = still_frames(&args);
+    accumulate::check_frames(frames)?;
     let preparing = Instant::now();
     let (job, chosen) = prepare_with_target(&args)?;
     let mut settings = job.settings(output)?;
@@ -228,39 +229,38 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
         probelight::renderer::DEFAULT_HDR_FORMAT,
     )?;
     let uploading = Instant::now();
-    let mut frame = match args.accumulate {
-        Some(frames) => {
-            let bar = probelight::progress::bar(u64::from(frames), "accumulating");
-            let frame =
-                accumulate::render_accumulated(&renderer, &job, &settings, (frames, false), |k| {
-                    bar.set_position(u64::from(k))
-                });
-            bar.finish_and_clear();
-            frame?
+    let (frame, mut each_frame) = if frames > 1 {
+        let bar = probelight::progress::bar(u64::from(frames), "accumulating");
+        let accumulated =
+            accumulate::render_accumulated(&renderer, &job, &settings, (frames, false), |k| {
+                bar.set_position(u64::from(k))
+            });
+        bar.finish_and_clear();
+        let accumulated = accumulated?;
+        (accumulated.mean, accumulated.frames)
+    } else {
+        let mut scene = job.upload(&renderer, &settings)?;
+        let uploaded = Instant::now();
+        let capture = args
+            .renderdoc_capture
+            .then(renderdoc_capture::Capture::begin)
+            .flatten();
+        let result = frame::render(&renderer, &scene, &settings);
+        if let Some(capture) = capture {
+            capture.end();
         }
-        None => {
-            let mut scene = job.upload(&renderer, &settings)?;
-            let uploaded = Instant::now();
-            let capture = args
-                .renderdoc_capture
-                .then(renderdoc_capture::Capture::begin)
-                .flatten();
-            let result = frame::render(&renderer, &scene, &settings);
-            if let Some(capture) = capture {
-                capture.end();
-            }
-            scene.destroy(&renderer.ctx);
-            let mut frame = result?;
-            frame
-                .timings
-                .cpu_scopes
-                .insert(0, scope("upload", uploading, uploaded));
-            frame
-        }
+        scene.destroy(&renderer.ctx);
+        let mut frame = result?;
+        frame
+            .timings
+            .cpu_scopes
+            .insert(0, scope("upload", uploading, uploaded));
+        let timings = vec![frame.timings.clone()];
+        (frame, timings)
     };
     // The trace's CPU track starts with loading the scene and extracting its lights, then
     // opening the device and building every pipeline.
-    frame.timings.cpu_scopes.splice(
+    each_frame[0].cpu_scopes.splice(
         0..0,
         [
             scope("scene, map and lights", preparing, prepared),
@@ -274,7 +274,7 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
     }
     let device = DeviceInfo::of(&renderer.ctx);
     if let Some(trace) = &args.trace {
-        profile::write_trace(trace, std::slice::from_ref(&frame.timings), &device)?;
+        profile::write_trace(trace, &each_frame, &device)?;
     }
     if let Some(dot) = &args.dot {
         let text = frame.plan.to_dot(Some(&profile::dot_notes(&frame.timings)));
@@ -288,7 +288,7 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
             "lights": job.lights.lights.len(),
             "shadow_maps": settings.shadow_maps.min(job.lights.lights.len() as u32),
             "ssaa": settings.ssaa,
-            "accumulate": args.accumulate.unwrap_or(1),
+            "accumulate": frames,
             "chosen": chosen,
             "method": job.method.name(),
             "triangles": job.scene.triangle_count(),
@@ -303,15 +303,33 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
         println!("{summary}");
     } else {
         eprintln!(
-            "wrote {} ({}x{}, {} lights, {:.1} ms GPU)",
+            "wrote {} ({}x{}, {} lights, {} {}, {:.1} ms GPU)",
             args.out.display(),
             frame.width,
             frame.height,
             job.lights.lights.len(),
+            frames,
+            if frames == 1 { "frame" } else { "frames" },
             frame.timings.gpu_total_ms
         );
     }
     Ok(())
+}
+
+/// How many frames `render` accumulates: `--accumulate`, else one where a single frame is
+/// what is asked for (a debug view, a RenderDoc capture, pipeline statistics, a configuration
+/// chosen for one frame's time or error), else [`accumulate::RENDER_FRAMES`].
+fn still_frames(args: &RenderArgs) -> u32 {
+    let one_frame = args.debug_view.is_some()
+        || args.renderdoc_capture
+        || args.stats
+        || args.budget_ms.is_some()
+        || args.target_error.is_some();
+    match args.accumulate {
+        Some(frames) => frames,
+        None if one_frame => 1,
+        None => accumulate::RENDER_FRAMES,
+    }
 }
 
 /// The job, with the configuration `--budget-ms` or `--target-error` chose applied to it.

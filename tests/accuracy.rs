@@ -341,6 +341,42 @@ fn sixteen_accumulated_frames_beat_one_frame_of_four_times_the_lights() {
     }
 }
 
+/// Defaults a user can trust (issue 10): a plain `render` of a reference (no option: 64
+/// lights, SSAA 1, the mean of `accumulate::RENDER_FRAMES` frames) reaches relMSE 0.003 on
+/// every reference but the chrome, whose error is the glossy reflection's (issue 12) and is
+/// gated at its measured value. Measured (2026-12-22, fourteenth session; after one frame in
+/// brackets): studio 0.002581 (0.007776), sunrise 0.000179, lobby 0.000257, forest 0.000411,
+/// bunny 0.000339 (0.003391), metal 0.001312, silver 0.002315, copper 0.000288, chrome
+/// 0.010584.
+#[test]
+fn a_plain_render_reaches_relmse_0_003() {
+    const TARGET: f64 = 0.003;
+    const CHROME: (&str, f64) = ("spot_chrome_studio", 0.010584);
+    let renderer = common::renderer();
+    let mut failures = Vec::new();
+    for &(name, _) in MEASURED {
+        let Some(scene) = reference_scene(name) else {
+            continue;
+        };
+        let job = Job::prepare(Some(&scene), &Overrides::default()).expect("reference scene loads");
+        let frames = probelight::accumulate::RENDER_FRAMES;
+        let image = common::accumulated(&renderer, &job, frames);
+        let reference =
+            read_exr(reference_dir().join(format!("{name}.exr"))).expect("reference EXR");
+        let error = rel_mse(&image, &reference).expect("comparable images");
+        let threshold = if name == CHROME.0 {
+            CHROME.1 * MARGIN
+        } else {
+            TARGET
+        };
+        eprintln!("{name}: relMSE {error:.6} after {frames} frames (threshold {threshold:.6})");
+        if error >= threshold {
+            failures.push(format!("{name}: relMSE {error:.6} >= {threshold:.6}"));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("; "));
+}
+
 /// The coverage pass (`passes::coverage`) weighs each pixel on the scene's outline against the
 /// background by the share of it the geometry covers, counted on a 4 x 4 grid: at SSAA 1 and 2
 /// the default scene comes much closer to the same scene supersampled 8 x 8 (whose 64 samples

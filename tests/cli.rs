@@ -79,6 +79,8 @@ fn render_writes_its_trace_dot_and_json() {
         &[
             &[
                 "render",
+                "--accumulate",
+                "1",
                 "--out",
                 path(&out),
                 "--trace",
@@ -174,6 +176,63 @@ fn render_writes_its_trace_dot_and_json() {
         dot.starts_with("digraph") && dot.contains("gbuffer"),
         "{dot}"
     );
+    assert!(out.is_file());
+}
+
+/// A plain `render` is the mean of `accumulate::RENDER_FRAMES` frames: its trace shows every
+/// frame, each with every pass once (for as long as the frame's timestamps say), and the
+/// JSON's pass times are the sums over the frames.
+#[test]
+fn an_accumulated_render_traces_every_frame() {
+    let dir = temp_dir("render-accumulated");
+    let (out, trace) = (dir.join("x.exr"), dir.join("t.json"));
+    let stdout = succeeds(
+        &[
+            &["render", "--out", path(&out), "--trace", path(&trace)][..],
+            &SMALL,
+            &["--json"],
+        ]
+        .concat(),
+    );
+    let json: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    let frames = probelight::accumulate::RENDER_FRAMES;
+    assert_eq!(json["accumulate"], frames, "{json}");
+    let trace: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&trace).unwrap()).expect("trace JSON");
+    let events = trace["traceEvents"].as_array().expect("traceEvents");
+    let markers = events.iter().filter(|e| e["ph"] == "i").count();
+    assert_eq!(markers, frames as usize, "one marker per frame: {trace}");
+    let mut gpu: Vec<(f64, f64)> = Vec::new();
+    for pass in json["passes"].as_array().unwrap() {
+        let name = pass["name"].as_str().unwrap();
+        let on_track: Vec<_> = events
+            .iter()
+            .filter(|e| e["cat"] == "gpu" && e["name"] == name)
+            .map(|e| (e["ts"].as_f64().unwrap(), e["dur"].as_f64().unwrap()))
+            .collect();
+        // Once per frame, the outline's coverage in the first frames only (`COVERED_FRAMES`).
+        assert!(
+            (1..=frames as usize).contains(&on_track.len()),
+            "{name}: {} times",
+            on_track.len()
+        );
+        let traced_ms: f64 = on_track.iter().map(|e| e.1 * 1e-3).sum();
+        let ms = pass["gpu_ms"].as_f64().unwrap();
+        assert!(
+            (traced_ms - ms).abs() <= 1e-6 * ms + 1e-9,
+            "{name}: {traced_ms} against {ms}"
+        );
+        gpu.extend(on_track);
+    }
+    let gbuffer = events.iter().filter(|e| e["name"] == "gbuffer").count();
+    assert_eq!(gbuffer, frames as usize, "{trace}");
+    gpu.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for pair in gpu.windows(2) {
+        assert!(
+            pair[0].0 + pair[0].1 <= pair[1].0 + 1e-3,
+            "{pair:?} overlap"
+        );
+    }
     assert!(out.is_file());
 }
 

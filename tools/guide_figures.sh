@@ -50,7 +50,7 @@ step "3 shadow maps"
 render --no-shadows --out "$out/03-no-shadows.png"
 render --out "$out/03-shadows.png"
 for bias in 0 1; do
-  render --lights 4 --no-glow --shadow-bias "$bias" --out "$out/03-bias-$bias.png"
+  render --lights 4 --no-glow --shadow-bias "$bias" --accumulate 1 --out "$out/03-bias-$bias.png"
 done
 for map in 0 5; do
   render --debug-view "shadow-map:$map" --out "$out/03-shadow-map-$map.png"
@@ -69,8 +69,8 @@ step "6 glow, supersampling, tone mapping"
 render --no-glow --out "$out/06-no-glow.png"
 render --glow-strength 0.3 --out "$out/06-glow.png"
 render --debug-view glow-level:2 --out "$out/06-glow-level-2.png"
-render_at $((size / 2)) --ssaa 1 --out "$out/06-ssaa-1.png"
-render_at $((size / 2)) --ssaa 2 --out "$out/06-ssaa-2.png"
+render_at $((size / 2)) --ssaa 1 --accumulate 1 --out "$out/06-ssaa-1.png"
+render_at $((size / 2)) --ssaa 2 --accumulate 1 --out "$out/06-ssaa-2.png"
 for e in 0.5 2; do
   render --exposure "$e" --out "$out/06-exposure-$e.png"
 done
@@ -87,8 +87,9 @@ scene=tests/reference/spot_studio.toml
 rm "$out/08-studio.exr"
 "$probelight" render "$scene" --no-glow --lights 64 --trace "$out/08-trace.json" \
   --out "$out/08-studio.png" >/dev/null
-"$probelight" render "$scene" --no-glow --lights 64 --trace "$out/08-trace.png" \
-  --out "$out/08-studio.png" >/dev/null
+"$probelight" render "$scene" --no-glow --lights 64 --accumulate 1 --trace "$out/08-trace.png" \
+  --out "$out/08-trace-frame.png" >/dev/null
+rm "$out/08-trace-frame.png"
 
 # Every picture the guide shows was made (a renamed figure fails here, not on the forge).
 missing=0

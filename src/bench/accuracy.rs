@@ -321,7 +321,7 @@ pub(super) fn render_one(
     let accumulate = setting.accumulate.unwrap_or(1);
     let (frame, gpu_ms, wall_ms) = if accumulate > 1 {
         // The time to the image: every accumulated frame counts, each warm (`measure`).
-        let frame = render_accumulated(renderer, job, &settings, (accumulate, true), |_| {})?;
+        let frame = render_accumulated(renderer, job, &settings, (accumulate, true), |_| {})?.mean;
         let (gpu, wall) = (frame.timings.gpu_total_ms, frame.timings.wall_ms);
         (frame, gpu, wall)
     } else {

@@ -76,7 +76,8 @@ pub fn accumulated(renderer: &Renderer, job: &Job, frames: u32) -> Image {
         (frames, false),
         |_| {},
     )
-    .expect("accumulated render");
+    .expect("accumulated render")
+    .mean;
     assert_no_validation_messages(renderer);
     Image {
         width: frame.width as usize,
