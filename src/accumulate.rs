@@ -18,6 +18,7 @@ use glam::{Mat4, Vec2};
 use crate::env::{Light, LightPosition, Method, Partition};
 use crate::frame::{self, FrameCaches, RenderedFrame};
 use crate::job::Job;
+use crate::metrics::{rel_mse, Image};
 use crate::passes::accumulate::RunningMean;
 use crate::renderer::Renderer;
 use crate::vk::{Executor, FrameTimings};
@@ -25,12 +26,105 @@ use crate::vk::{Executor, FrameTimings};
 /// The most frames `--accumulate` takes.
 pub const MAX_FRAMES: u32 = 65536;
 
-/// Frames a `render` accumulates unless `--accumulate` says otherwise: a still image is the
-/// mean of this many frames, as a still window refines itself. With the default 64 lights
-/// and SSAA 1, 16 frames bring every diffuse scene of `tests/reference` under relMSE 0.003
-/// (the studio, the hardest, 0.0078 after one frame, 0.0035 after 8, 0.0026 after 16) for
-/// about 3x the wall time of one frame (the time goes to the first frame's pipelines).
-pub const RENDER_FRAMES: u32 = 16;
+/// How many frames a mean takes ([`render_accumulated`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Frames {
+    /// Exactly this many (`--accumulate K`).
+    Exactly(u32),
+    /// Until the mean has converged ([`Convergence`]), at most this many.
+    UntilConverged(u32),
+}
+
+impl Frames {
+    /// The most frames the mean may take.
+    pub fn at_most(self) -> u32 {
+        match self {
+            Frames::Exactly(k) | Frames::UntilConverged(k) => k,
+        }
+    }
+}
+
+/// What a `render` accumulates unless `--accumulate` says otherwise: a still image is a mean
+/// that runs until it has converged, as a still window refines itself, within the window's
+/// 64 frames. See [`Convergence`] for what that gives on the references.
+pub const RENDER_FRAMES: Frames = Frames::UntilConverged(64);
+
+/// A mean counts as converged once its estimated error ([`Convergence`]) is below this.
+pub const CONVERGED_RELMSE: f64 = 1e-3;
+
+/// Whether a running mean has converged, told from the mean alone: at each power of two k >= 4
+/// of frames, the relMSE of the mean of all k frames against the mean of the first k / 2.
+///
+/// Any prefix of the frames is stratified (the jitter's Halton points and the lights' van der
+/// Corput draws), so the mean's error falls at least as fast as 1 / k, and the change over the
+/// second half is about the error left in the first half's mean: an estimate, on the high
+/// side, of what sampling still adds to the mean's error. The method's own error (lights at
+/// regions, shadow maps, the glossy reflection) is not in it, as more frames cannot lower it.
+/// Measured on `tests/reference` (64 lights, SSAA 1, 2026-12-22, fourteenth session): the
+/// mean stops at 4 frames on the forest (relMSE 0.0007), 8 on the sunrise, lobby, bunny and
+/// copper (0.0003-0.0007), 16 on the silver (0.0022), 32 on the studio, metal and chrome
+/// (0.0023, 0.0009, 0.0100), where one frame had 0.0009-0.0238 and 16 frames each
+/// 0.0002-0.0107.
+#[derive(Default)]
+pub struct Convergence {
+    /// The mean at the last power of two of frames.
+    half: Option<Image>,
+    /// The last estimate: after how many frames, and the relMSE of the mean against its half.
+    pub estimate: Option<(u32, f64)>,
+}
+
+impl Convergence {
+    /// The first power of two of frames checked: the plain frame and three drawn.
+    const FIRST_CHECK: u32 = 4;
+
+    /// Whether the mean after `frames` frames is wanted ([`Convergence::converged`] takes
+    /// it): at the powers of two from 2.
+    pub fn wants(frames: u32) -> bool {
+        frames >= Self::FIRST_CHECK / 2 && frames.is_power_of_two()
+    }
+
+    /// Takes the mean after `frames` frames (linear RGB); true where it counts as converged.
+    /// Only the means that [`Convergence::wants`] count.
+    pub fn converged(&mut self, frames: u32, image: Image) -> bool {
+        if !Self::wants(frames) {
+            return false;
+        }
+        let change = self
+            .half
+            .as_ref()
+            .filter(|_| frames >= Self::FIRST_CHECK)
+            .and_then(|half| rel_mse(&image, half).ok());
+        self.half = Some(image);
+        if let Some(change) = change {
+            self.estimate = Some((frames, change));
+        }
+        change.is_some_and(|change| change < CONVERGED_RELMSE)
+    }
+}
+
+/// A read-back frame as linear RGB: its HDR image, or its tone-mapped sRGB one decoded.
+fn linear_image(frame: &RenderedFrame) -> Image {
+    let rgb = if frame.hdr_rgb.is_empty() {
+        let decode = |c: u8| {
+            let c = f32::from(c) / 255.0;
+            if c <= 0.04045 {
+                c / 12.92
+            } else {
+                ((c + 0.055) / 1.055).powf(2.4)
+            }
+        };
+        (frame.ldr_rgba.chunks_exact(4))
+            .map(|p| [decode(p[0]), decode(p[1]), decode(p[2])])
+            .collect()
+    } else {
+        frame.hdr_rgb.clone()
+    };
+    Image {
+        width: frame.width as usize,
+        height: frame.height as usize,
+        rgb,
+    }
+}
 
 /// The i-th element (from 1) of the van der Corput sequence in `base`: in [0, 1).
 fn radical_inverse(mut i: u32, base: u32) -> f32 {
@@ -90,11 +184,11 @@ pub struct FrameLights {
 }
 
 impl FrameLights {
-    /// The lights of frame k of `frames`: the job's own for k = 0 (the best single frame);
-    /// then frames 1..K-1 each put every region's light at a texel drawn from the region's
-    /// energy, stratified over those K - 1 frames ([`LightPosition::Stratified`]), so that
-    /// their mean converges to the map's exact integral against each pixel's response.
-    pub fn light_set(&self, job: &Job, k: u32, frames: u32) -> Vec<Light> {
+    /// The lights of frame k: the job's own for k = 0 (the best single frame); then every
+    /// later frame puts each region's light at a texel drawn from the region's energy,
+    /// stratified over the frames however many there are ([`LightPosition::Stratified`]), so
+    /// that their mean converges to the map's exact integral against each pixel's response.
+    pub fn light_set(&self, job: &Job, k: u32) -> Vec<Light> {
         if k == 0 {
             return job.lights.lights.clone();
         }
@@ -103,10 +197,7 @@ impl FrameLights {
             .get_or_init(|| (job.method != Method::Uniform).then(|| job.partition()));
         match partition {
             Some(partition) => {
-                let position = LightPosition::Stratified {
-                    frame: k - 1,
-                    of: frames.saturating_sub(1).max(1),
-                };
+                let position = LightPosition::Stratified { frame: k - 1 };
                 partition.lights(&job.environment, position).lights
             }
             None => job.lights.lights.clone(),
@@ -129,20 +220,24 @@ pub struct Accumulated {
     pub mean: RenderedFrame,
     /// Each frame's own timings, in order (a trace draws them one after another).
     pub frames: Vec<FrameTimings>,
+    /// For [`Frames::UntilConverged`], the last [`Convergence`] estimate.
+    pub convergence: Option<(u32, f64)>,
 }
 
-/// The mean of `frames` frames of `job` (see the module docs), accumulated on the GPU as the
-/// window does it (`passes::accumulate`). With `warm_up`, one untimed frame first (its mean
+/// The mean of the `frames_asked` frames of `job` (see the module docs), accumulated on the GPU
+/// as the window does it (`passes::accumulate`). With `warm_up`, one untimed frame first (its mean
 /// thrown away), so that every timed frame finds the plan and the transient memory made
 /// (`bench --accuracy`).
 pub fn render_accumulated(
     renderer: &Renderer,
     job: &Job,
     settings: &frame::FrameSettings,
-    (frames, warm_up): (u32, bool),
+    (frames_asked, warm_up): (Frames, bool),
     mut progress: impl FnMut(u32),
 ) -> Result<Accumulated> {
+    let frames = frames_asked.at_most();
     check_frames(frames)?;
+    let mut convergence = Convergence::default();
     let base_view_proj = job.view_projection(settings);
     let ctx = &renderer.ctx;
     let mut scene = job.upload(renderer, settings)?;
@@ -176,7 +271,7 @@ pub fn render_accumulated(
         let updated = if k == 0 {
             Ok(())
         } else {
-            let lights = frame_lights.light_set(job, k, frames);
+            let lights = frame_lights.light_set(job, k);
             let view_proj = frame_view_projection(base_view_proj, k, settings);
             let set = scene.set_lights(ctx, &job.scene_inputs(settings, &lights, view_proj));
             set.map(|()| scene.set_jitter(k, jitter_ndc(k, settings)))
@@ -189,21 +284,26 @@ pub fn render_accumulated(
             };
             frame::render_cached(renderer, &scene, settings, &mut caches)
         });
-        match rendered {
-            Ok(frame) => {
-                timings.gpu_total_ms += frame.timings.gpu_total_ms;
-                timings.wall_ms += frame.timings.wall_ms;
-                timings.cpu_record_ms += frame.timings.cpu_record_ms;
-                add_pass_times(&mut timings.passes, &frame.timings.passes);
-                each_frame.push(frame.timings.clone());
-                last = Some(frame);
-            }
+        let frame = match rendered {
+            Ok(frame) => frame,
             Err(e) => {
                 result = Err(e);
                 break;
             }
-        }
+        };
+        timings.gpu_total_ms += frame.timings.gpu_total_ms;
+        timings.wall_ms += frame.timings.wall_ms;
+        timings.cpu_record_ms += frame.timings.cpu_record_ms;
+        add_pass_times(&mut timings.passes, &frame.timings.passes);
+        each_frame.push(frame.timings.clone());
+        let converged = matches!(frames_asked, Frames::UntilConverged(_))
+            && Convergence::wants(k + 1)
+            && convergence.converged(k + 1, linear_image(&frame));
+        last = Some(frame);
         progress(k + 1);
+        if converged {
+            break;
+        }
     }
     executor.destroy(ctx);
     mean.destroy(ctx);
@@ -214,6 +314,7 @@ pub fn render_accumulated(
     Ok(Accumulated {
         mean: last,
         frames: each_frame,
+        convergence: convergence.estimate,
     })
 }
 
@@ -248,6 +349,31 @@ mod tests {
         assert!(
             quadrants.iter().all(|&q| (12..=20).contains(&q)),
             "{quadrants:?}"
+        );
+    }
+
+    /// A mean whose error halves with each doubling of its frames (an image off by 0.4 / k)
+    /// counts as converged at the first power of two whose change against its half is under
+    /// [`CONVERGED_RELMSE`], and only the powers of two from 2 are looked at.
+    #[test]
+    fn a_mean_converges_where_its_second_half_changes_it_little() {
+        let mean = |k: u32| Image::filled(4, 4, [1.0 + 0.4 / k as f32; 3]);
+        let mut convergence = Convergence::default();
+        let stopped = (1..=64)
+            .find(|&k| {
+                assert_eq!(Convergence::wants(k), k >= 2 && k.is_power_of_two(), "{k}");
+                Convergence::wants(k) && convergence.converged(k, mean(k))
+            })
+            .expect("converged");
+        // The change over the second half is 0.4 / k, against the half's 1 + 0.8 / k: relMSE
+        // 0.0020 at k = 8, 0.00056 at k = 16.
+        assert_eq!(stopped, 16);
+        let (after, change) = convergence.estimate.unwrap();
+        assert_eq!(after, 16);
+        let expected = 0.025f64.powi(2) / (1.05f64.powi(2) + 0.01);
+        assert!(
+            (change - expected).abs() < 1e-6,
+            "{change} against {expected}"
         );
     }
 

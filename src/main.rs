@@ -85,8 +85,9 @@ struct RenderArgs {
     #[arg(long, value_name = "NAME", conflicts_with = "accumulate")]
     debug_view: Option<probelight::passes::debug_view::DebugView>,
     /// Write the mean of K still frames, each with a new sub-pixel jitter and light set
-    /// (progressive refinement; 1 = a plain frame; default 16, or 1 with --debug-view,
-    /// --renderdoc-capture, --stats, --budget-ms or --target-error).
+    /// (progressive refinement; 1 = a plain frame; default: until the mean has converged, at
+    /// most 64 frames, or 1 with --debug-view, --renderdoc-capture, --stats, --budget-ms or
+    /// --target-error).
     #[arg(long, value_name = "K")]
     accumulate: Option<u32>,
     /// Choose lights, shadow maps, shadow resolution and SSAA for the least error within T ms
@@ -216,8 +217,8 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
             args.out.display()
         );
     }
-    let frames = still_frames(&args);
-    accumulate::check_frames(frames)?;
+    let frames_asked = still_frames(&args);
+    accumulate::check_frames(frames_asked.at_most())?;
     let preparing = Instant::now();
     let (job, chosen) = prepare_with_target(&args)?;
     let mut settings = job.settings(output)?;
@@ -229,15 +230,22 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
         probelight::renderer::DEFAULT_HDR_FORMAT,
     )?;
     let uploading = Instant::now();
-    let (frame, mut each_frame) = if frames > 1 {
-        let bar = probelight::progress::bar(u64::from(frames), "accumulating");
-        let accumulated =
-            accumulate::render_accumulated(&renderer, &job, &settings, (frames, false), |k| {
-                bar.set_position(u64::from(k))
-            });
+    let (frame, mut each_frame, convergence) = if frames_asked.at_most() > 1 {
+        let bar = probelight::progress::bar(u64::from(frames_asked.at_most()), "accumulating");
+        let accumulated = accumulate::render_accumulated(
+            &renderer,
+            &job,
+            &settings,
+            (frames_asked, false),
+            |k| bar.set_position(u64::from(k)),
+        );
         bar.finish_and_clear();
         let accumulated = accumulated?;
-        (accumulated.mean, accumulated.frames)
+        (
+            accumulated.mean,
+            accumulated.frames,
+            accumulated.convergence,
+        )
     } else {
         let mut scene = job.upload(&renderer, &settings)?;
         let uploaded = Instant::now();
@@ -256,8 +264,9 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
             .cpu_scopes
             .insert(0, scope("upload", uploading, uploaded));
         let timings = vec![frame.timings.clone()];
-        (frame, timings)
+        (frame, timings, None)
     };
+    let frames = each_frame.len();
     // The trace's CPU track starts with loading the scene and extracting its lights, then
     // opening the device and building every pipeline.
     each_frame[0].cpu_scopes.splice(
@@ -289,6 +298,11 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
             "shadow_maps": settings.shadow_maps.min(job.lights.lights.len() as u32),
             "ssaa": settings.ssaa,
             "accumulate": frames,
+            "convergence": convergence.map(|(after, change)| serde_json::json!({
+                "frames": after,
+                "relmse_against_half": change,
+                "converged": change < accumulate::CONVERGED_RELMSE,
+            })),
             "chosen": chosen,
             "method": job.method.name(),
             "triangles": job.scene.triangle_count(),
@@ -318,16 +332,17 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
 
 /// How many frames `render` accumulates: `--accumulate`, else one where a single frame is
 /// what is asked for (a debug view, a RenderDoc capture, pipeline statistics, a configuration
-/// chosen for one frame's time or error), else [`accumulate::RENDER_FRAMES`].
-fn still_frames(args: &RenderArgs) -> u32 {
+/// chosen for one frame's time or error), else [`accumulate::RENDER_FRAMES`] (until the mean
+/// has converged).
+fn still_frames(args: &RenderArgs) -> accumulate::Frames {
     let one_frame = args.debug_view.is_some()
         || args.renderdoc_capture
         || args.stats
         || args.budget_ms.is_some()
         || args.target_error.is_some();
     match args.accumulate {
-        Some(frames) => frames,
-        None if one_frame => 1,
+        Some(frames) => accumulate::Frames::Exactly(frames),
+        None if one_frame => accumulate::Frames::Exactly(1),
         None => accumulate::RENDER_FRAMES,
     }
 }

@@ -24,7 +24,7 @@ fn later_frames_converge_to_the_maps_irradiance() {
     };
     let job = Job::prepare(None, &overrides).expect("the built-in scene");
     let frame_lights = FrameLights::default();
-    let first = frame_lights.light_set(&job, 0, FRAMES);
+    let first = frame_lights.light_set(&job, 0);
     assert_eq!(first, job.lights.lights);
     let map = &job.environment;
     let rows = job.lights.cap.rows(map.height);
@@ -47,7 +47,7 @@ fn later_frames_converge_to_the_maps_irradiance() {
     };
     let total = |lights: &[probelight::env::Light]| lights.iter().map(luminance).sum::<f64>();
     let later: Vec<_> = (1..FRAMES)
-        .map(|k| frame_lights.light_set(&job, k, FRAMES))
+        .map(|k| frame_lights.light_set(&job, k))
         .collect();
     for (k, lights) in later.iter().enumerate() {
         assert_ne!(*lights, first, "frame {} has a new light set", k + 1);

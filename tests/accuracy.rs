@@ -342,16 +342,17 @@ fn sixteen_accumulated_frames_beat_one_frame_of_four_times_the_lights() {
 }
 
 /// Defaults a user can trust (issue 10): a plain `render` of a reference (no option: 64
-/// lights, SSAA 1, the mean of `accumulate::RENDER_FRAMES` frames) reaches relMSE 0.003 on
-/// every reference but the chrome, whose error is the glossy reflection's (issue 12) and is
-/// gated at its measured value. Measured (2026-12-22, fourteenth session; after one frame in
-/// brackets): studio 0.002581 (0.007776), sunrise 0.000179, lobby 0.000257, forest 0.000411,
-/// bunny 0.000339 (0.003391), metal 0.001312, silver 0.002315, copper 0.000288, chrome
-/// 0.010584.
+/// lights, SSAA 1, a mean of frames until it has converged, `accumulate::RENDER_FRAMES`)
+/// reaches relMSE 0.003 on every reference but the chrome, whose error is the glossy
+/// reflection's (issue 12) and is gated at its measured value. Measured (2026-12-22,
+/// fourteenth session; frames, and one frame's error in brackets): studio 0.002341 (32;
+/// 0.007776), sunrise 0.000286 (8; 0.001790), lobby 0.000457 (8; 0.002514), forest 0.000701
+/// (4; 0.000913), bunny 0.000727 (8; 0.003391), metal 0.000921 (32; 0.005741), silver
+/// 0.002237 (16; 0.009941), copper 0.000609 (8; 0.002718), chrome 0.009999 (32; 0.023775).
 #[test]
 fn a_plain_render_reaches_relmse_0_003() {
     const TARGET: f64 = 0.003;
-    const CHROME: (&str, f64) = ("spot_chrome_studio", 0.010584);
+    const CHROME: (&str, f64) = ("spot_chrome_studio", 0.009999);
     let renderer = common::renderer();
     let mut failures = Vec::new();
     for &(name, _) in MEASURED {
@@ -359,8 +360,8 @@ fn a_plain_render_reaches_relmse_0_003() {
             continue;
         };
         let job = Job::prepare(Some(&scene), &Overrides::default()).expect("reference scene loads");
-        let frames = probelight::accumulate::RENDER_FRAMES;
-        let image = common::accumulated(&renderer, &job, frames);
+        let (image, frames) =
+            common::accumulated_as(&renderer, &job, probelight::accumulate::RENDER_FRAMES);
         let reference =
             read_exr(reference_dir().join(format!("{name}.exr"))).expect("reference EXR");
         let error = rel_mse(&image, &reference).expect("comparable images");

@@ -179,9 +179,10 @@ fn render_writes_its_trace_dot_and_json() {
     assert!(out.is_file());
 }
 
-/// A plain `render` is the mean of `accumulate::RENDER_FRAMES` frames: its trace shows every
-/// frame, each with every pass once (for as long as the frame's timestamps say), and the
-/// JSON's pass times are the sums over the frames.
+/// A plain `render` is a mean of frames until it has converged (`accumulate::RENDER_FRAMES`,
+/// at a power of two of frames): the JSON says how many and its convergence estimate, the
+/// trace shows every frame, each with every pass once (for as long as the frame's timestamps
+/// say), and the JSON's pass times are the sums over the frames.
 #[test]
 fn an_accumulated_render_traces_every_frame() {
     let dir = temp_dir("render-accumulated");
@@ -195,8 +196,18 @@ fn an_accumulated_render_traces_every_frame() {
         .concat(),
     );
     let json: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
-    let frames = probelight::accumulate::RENDER_FRAMES;
-    assert_eq!(json["accumulate"], frames, "{json}");
+    let frames = json["accumulate"].as_u64().unwrap() as u32;
+    let at_most = probelight::accumulate::RENDER_FRAMES.at_most();
+    assert!(
+        frames.is_power_of_two() && (4..=at_most).contains(&frames),
+        "{json}"
+    );
+    let convergence = &json["convergence"];
+    assert_eq!(convergence["frames"], frames, "{json}");
+    let converged = convergence["relmse_against_half"].as_f64().unwrap()
+        < probelight::accumulate::CONVERGED_RELMSE;
+    assert_eq!(convergence["converged"], converged, "{json}");
+    assert!(converged || frames == at_most, "{json}");
     let trace: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&trace).unwrap()).expect("trace JSON");
     let events = trace["traceEvents"].as_array().expect("traceEvents");

@@ -231,7 +231,7 @@ fn a_kept_partition_gives_every_frame_the_lights_of_a_new_one() {
         let partition = Partition::new(&map, 48, method, Hemisphere::Upper, &options);
         let positions = (0..6)
             .rev()
-            .map(|frame| LightPosition::Stratified { frame, of: 6 })
+            .map(|frame| LightPosition::Stratified { frame })
             .chain([LightPosition::Centroid]);
         for position in positions {
             let fresh = extract_lights_with(
@@ -1006,6 +1006,6 @@ fn a_lights_spread_is_the_angle_of_its_radiance() {
         Hemisphere::Upper,
         &ExtractOptions::default(),
     );
-    let drawn = partition.lights(&map, LightPosition::Stratified { frame: 1, of: 4 });
+    let drawn = partition.lights(&map, LightPosition::Stratified { frame: 1 });
     assert!(drawn.lights.iter().all(|l| l.spread == 0.0));
 }

@@ -439,7 +439,7 @@ fn kept_maps_equal_fresh_ones(filter: &str) {
     }
     // New lights: the maps are rendered again.
     let view_proj = moved.view_projection(1.0, 0.05, 50.0);
-    let lights = probelight::accumulate::FrameLights::default().light_set(&job, 1, 16);
+    let lights = probelight::accumulate::FrameLights::default().light_set(&job, 1);
     scene
         .set_lights(&r.ctx, &job.scene_inputs(&settings, &lights, view_proj))
         .unwrap();
@@ -480,7 +480,7 @@ fn each_frame_copy_keeps_its_lights_until_it_is_used_again() {
     let old = hdr_of(frame::render(&r, &scene, &settings).unwrap());
     scene.use_frame_copy(&r.ctx, 1).unwrap();
     let copy_1 = scene.bindings(&r).lights;
-    let lights = probelight::accumulate::FrameLights::default().light_set(&job, 1, 8);
+    let lights = probelight::accumulate::FrameLights::default().light_set(&job, 1);
     let view_proj = job.view_projection(&settings);
     scene
         .set_lights(&r.ctx, &job.scene_inputs(&settings, &lights, view_proj))

@@ -418,6 +418,62 @@ fn scripted_orbit_reports_every_frame_as_json() {
     }
 }
 
+/// A still view stops refining where its mean has converged (`accumulate::Convergence`, told
+/// at the powers of two of its frames), before its limit of 64 frames: the frames up to there
+/// accumulate, the next post-processes the mean once more, and the rest only tone-map it.
+/// (This scene converges after 32 frames.)
+#[test]
+fn a_still_view_stops_where_its_mean_has_converged() {
+    if !on_path("xvfb-run") {
+        common::missing_input("xvfb-run (Debian packages xvfb and xauth; tools/setup.sh)");
+        return;
+    }
+    let args = [
+        PROBELIGHT,
+        "view",
+        "--frames",
+        "40",
+        "--json",
+        "--width",
+        "64",
+        "--height",
+        "48",
+        "--lights",
+        "16",
+        "--shadow-res",
+        "256",
+    ];
+    let (stdout, _) = xvfb_run_output(&args, &[]);
+    let json: serde_json::Value =
+        serde_json::from_str(stdout.lines().last().expect("JSON")).expect("valid JSON");
+    let has = |frame: &serde_json::Value, name: &str| {
+        frame["passes"]
+            .as_array()
+            .expect("passes")
+            .iter()
+            .any(|p| p["name"] == name)
+    };
+    let frames = json["frames"].as_array().expect("frames");
+    assert_eq!(frames.len(), 40);
+    let refined = frames.iter().take_while(|f| has(f, "accumulate")).count();
+    assert!(
+        refined.is_power_of_two() && (4..40).contains(&refined),
+        "refined for {refined} frames"
+    );
+    assert!(
+        frames[refined..]
+            .iter()
+            .all(|f| !has(f, "accumulate") && !has(f, "gbuffer")),
+        "a converged mean is only shown"
+    );
+    assert!(
+        frames[refined + 1..]
+            .iter()
+            .all(|f| !has(f, "glow_composite") && has(f, "tonemap")),
+        "then only tone-mapped"
+    );
+}
+
 /// A still view refines itself: every frame blends into the running mean (`accumulate`), each
 /// frame after the first brings a new light set (its shadow maps are rendered again), and once
 /// the mean is finished a frame only tone-maps it; a view that turns every frame starts

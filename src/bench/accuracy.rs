@@ -20,7 +20,7 @@ use summary::{read_mitsuba_csv, summary, MitsubaPoint};
 
 use super::plot::{self, Panel, Series};
 use super::{emit_csv, measure, BenchArgs};
-use crate::accumulate::render_accumulated;
+use crate::accumulate::{render_accumulated, Frames};
 use crate::env::{LightPosition, Method};
 use crate::frame::{Output, ShadowFilter};
 use crate::job::{Job, Overrides};
@@ -321,7 +321,14 @@ pub(super) fn render_one(
     let accumulate = setting.accumulate.unwrap_or(1);
     let (frame, gpu_ms, wall_ms) = if accumulate > 1 {
         // The time to the image: every accumulated frame counts, each warm (`measure`).
-        let frame = render_accumulated(renderer, job, &settings, (accumulate, true), |_| {})?.mean;
+        let frame = render_accumulated(
+            renderer,
+            job,
+            &settings,
+            (Frames::Exactly(accumulate), true),
+            |_| {},
+        )?
+        .mean;
         let (gpu, wall) = (frame.timings.gpu_total_ms, frame.timings.wall_ms);
         (frame, gpu, wall)
     } else {

@@ -19,7 +19,8 @@ pub struct ViewArgs {
     #[cfg_attr(feature = "cli", arg(long, value_name = "DEG"))]
     pub orbit: Option<f32>,
     /// While the view stands still, refine it for up to K frames (each with a new sub-pixel
-    /// jitter and light set, averaged); 1 = no refinement.
+    /// jitter and light set, averaged), stopping earlier where the mean has converged;
+    /// 1 = no refinement.
     #[cfg_attr(feature = "cli", arg(long, value_name = "K", default_value_t = super::DEFAULT_REFINEMENT_FRAMES))]
     pub accumulate: u32,
     /// Print one JSON object at exit: the window size and each frame's wall and GPU time with

@@ -44,7 +44,7 @@ impl App {
                 .mean
                 .as_ref()
                 .filter(|m| m.limit > 1)
-                .map(|m| (m.frames, m.limit)),
+                .map(|m| (m.frames, m.limit, self.convergence.estimate.map(|e| e.1))),
         };
         let help = self.help;
         let mut open_file = false;
@@ -159,10 +159,16 @@ impl App {
         let changed = Invalidated::by(old, new);
         self.lights_stale |= changed.lights;
         self.switches_stale |= changed.switches;
-        if let Some(mean) = self.mean.as_mut().filter(|_| changed.shaded_image) {
-            // The limit also sets how the light sets are stratified: a new one starts over.
-            mean.limit = self.accumulate_limit;
-            mean.restart();
+        if let Some(mean) = self.mean.as_mut() {
+            // Any prefix of the frames' light sets is stratified: a new limit goes on from
+            // the frames there are (or ends the mean there). Otherwise a mean that stopped
+            // where it converged stays stopped.
+            if old.accumulate != new.accumulate || changed.shaded_image {
+                mean.limit = self.accumulate_limit;
+            }
+            if changed.shaded_image {
+                mean.restart();
+            }
         }
         Ok(())
     }
@@ -198,8 +204,10 @@ impl Invalidated {
             )
         };
         // Everything but exposure, glow, the vignette, the debug view (which leaves the mean
-        // alone) and the shadow culling (the same image) changes the shaded image.
+        // alone), the shadow culling (the same image) and the frames the mean may take
+        // changes the shaded image.
         let with_old_post = Controls {
+            accumulate: old.accumulate,
             debug_view: old.debug_view,
             shadow_culling: old.shadow_culling,
             exposure: old.exposure,
@@ -300,7 +308,7 @@ mod tests {
         check(|c| c.ssaa = 2, false, true);
         check(|c| c.gbuffer = GBufferLayout::Paper, false, true);
         check(|c| c.batch = 4, false, true);
-        check(|c| c.accumulate = 16, false, true);
+        check(|c| c.accumulate = 16, false, false);
         check(|_| {}, false, false);
     }
 }

@@ -51,13 +51,14 @@ mod window;
 pub use args::ViewArgs;
 pub use orbit::Orbit;
 use overlay::Overlay;
-use screenshot::{Capture, Screenshots};
+use screenshot::{Capture, MeanProbe, Screenshots};
 use shader_reload::ShaderWatcher;
 use slots::FrameSlots;
 use stats::FrameStats;
 use window::{extent_of, WindowTarget};
 
-/// Frames a still view refines itself for, unless `--accumulate` says otherwise.
+/// Frames a still view refines itself for at most (it stops where its mean has converged,
+/// `accumulate::Convergence`), unless `--accumulate` says otherwise.
 pub const DEFAULT_REFINEMENT_FRAMES: u32 = 64;
 
 /// Each `+` or `-` multiplies or divides the exposure by this (half a stop).
@@ -182,6 +183,11 @@ struct App {
     capture_requested: bool,
     /// This frame's capture, until it is written (destroyed at exit after an error).
     capture: Option<Capture>,
+    /// Tells when a still view's mean has converged, from the mean at powers of two of its
+    /// frames; it stops refining there (before its limit).
+    convergence: accumulate::Convergence,
+    /// This frame's read-back of the mean for `convergence`, until it is read.
+    mean_probe: Option<MeanProbe>,
     /// Rebuilds the pipelines when a shader is saved (a source checkout only).
     shader_watcher: Option<ShaderWatcher>,
     /// The last shader reload's error, shown in the overlay until a reload succeeds.
@@ -243,6 +249,8 @@ impl App {
             help: false,
             capture_requested: false,
             capture: None,
+            convergence: accumulate::Convergence::default(),
+            mean_probe: None,
             shader_watcher: None,
             shader_error: None,
             scene_path: None,
@@ -323,6 +331,9 @@ impl App {
         // A finished mean is only shown again (post-processing alone).
         let k = self.mean.as_ref().map_or(0, |m| m.frames);
         let finished = self.mean.as_ref().is_some_and(RunningMean::is_finished);
+        if k == 0 {
+            self.convergence = accumulate::Convergence::default();
+        }
         if let Some(scene) = self.scene.as_mut() {
             // This slot's copy of the frame data: the other frame in flight reads its own.
             scene.use_frame_copy(ctx, slot)?;
@@ -340,9 +351,7 @@ impl App {
                 // frames, which do not advance the mean).
                 scene.set_camera(view_proj, self.job.scene.camera.position);
             } else {
-                let lights = self
-                    .frame_lights
-                    .light_set(&self.job, k, self.accumulate_limit);
+                let lights = self.frame_lights.light_set(&self.job, k);
                 // Into this slot's copy: the frame in flight reads its own.
                 scene.set_lights(
                     ctx,
@@ -385,6 +394,14 @@ impl App {
             None => None,
         };
         let mut capture_imports = Vec::new();
+        let refines = !finished && self.settings.debug_view.is_none();
+        if refines && shaded.mean_import.is_some() && accumulate::Convergence::wants(k + 1) {
+            let hdr_format = shaded.graph.image_desc(&shaded.hdr).format;
+            let mean = (&shaded.hdr, hdr_format);
+            let (probe, import) = MeanProbe::declare(ctx, &mut shaded.graph, mean, size, k + 1)?;
+            self.mean_probe = Some(probe);
+            capture_imports.push(import);
+        }
         if std::mem::take(&mut self.capture_requested) {
             let hdr_format = shaded.graph.image_desc(&shaded.hdr).format;
             let images = (&ldr, &shaded.hdr, hdr_format);
@@ -441,6 +458,23 @@ impl App {
         if let Some(screenshots) = self.screenshots.as_mut() {
             screenshots.presented(slot);
         }
+        if let Some(probe) = self.mean_probe.take() {
+            // At the powers of two of a still view's frames only: wait for this frame rather
+            // than keep its buffer for later.
+            unsafe { ctx.device.device_wait_idle()? };
+            let frames = probe.frames;
+            let converged = self.convergence.converged(frames, probe.read(ctx));
+            log::debug!(
+                "the mean after {frames} frames: {:?}",
+                self.convergence.estimate
+            );
+            if converged {
+                if let Some(mean) = self.mean.as_mut() {
+                    log::info!("the still view converged after {frames} frames");
+                    mean.limit = mean.frames;
+                }
+            }
+        }
         if let Some(capture) = self.capture.take() {
             // A one-off: wait for this frame rather than keep its buffers for later.
             unsafe { ctx.device.device_wait_idle()? };
@@ -462,10 +496,14 @@ impl App {
             target.window.request_redraw();
         }
         let refinement = match &self.mean {
-            Some(mean) if mean.limit <= 1 => String::new(),
-            Some(mean) if mean.is_finished() => format!(", refined ({} frames)", mean.frames),
-            Some(mean) => format!(", refining {}/{}", mean.frames, mean.limit),
-            None => String::new(),
+            Some(mean) if mean.limit > 1 => {
+                let change = self.convergence.estimate.map(|e| e.1);
+                format!(
+                    ", {}",
+                    panel::refinement_text(mean.frames, mean.limit, change)
+                )
+            }
+            _ => String::new(),
         };
         let gpu_ms = self
             .stats

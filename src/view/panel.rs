@@ -73,8 +73,10 @@ pub struct Readout<'a> {
     /// The last frames' timings, oldest first.
     pub frames: &'a [(f64, FrameTimings)],
     pub memory: Option<&'a MemoryReport>,
-    /// Frames refined so far and the limit, for a still view that accumulates.
-    pub refinement: Option<(u32, u32)>,
+    /// Frames refined so far, the limit and the last convergence estimate (the relMSE of the
+    /// mean against its first half, `accumulate::Convergence`), for a still view that
+    /// accumulates.
+    pub refinement: Option<(u32, u32, Option<f64>)>,
     /// The last shader reload's error (the last good pipelines keep running).
     pub shader_error: Option<&'a str>,
     /// The last scene reload's error (the view keeps its scene).
@@ -191,14 +193,9 @@ fn status(ui: &mut Ui, readout: &Readout) {
         "{} x {}, {} lights",
         readout.width, readout.height, readout.lights_placed
     ));
-    if let Some((frames, limit)) = readout.refinement {
+    if let Some((frames, limit, change)) = readout.refinement {
         let done = frames as f32 / limit.max(1) as f32;
-        let text = if frames >= limit {
-            format!("refined: {frames} frames")
-        } else {
-            format!("refining {frames} / {limit}")
-        };
-        ui.add(egui::ProgressBar::new(done).text(text));
+        ui.add(egui::ProgressBar::new(done).text(refinement_text(frames, limit, change)));
     }
     if let Some(m) = readout.memory {
         let mib = |b: u64| b as f64 / (1024.0 * 1024.0);
@@ -425,9 +422,23 @@ fn post_controls(ui: &mut Ui, c: &mut Controls) {
     ui.add(egui::Slider::new(&mut c.vignette, 0.0..=1.0).text("vignette"));
 }
 
+/// How far a still view has refined: its frames, the limit and the last convergence estimate
+/// (the window's title says the same).
+pub fn refinement_text(frames: u32, limit: u32, change: Option<f64>) -> String {
+    let converged = change.is_some_and(|c| c < crate::accumulate::CONVERGED_RELMSE);
+    match (frames < limit, change) {
+        (true, Some(c)) => format!("refining {frames} / {limit}, change {c:.4}"),
+        (true, None) => format!("refining {frames} / {limit}"),
+        (false, Some(c)) if converged => {
+            format!("refined: {frames} frames, converged (change {c:.4})")
+        }
+        (false, _) => format!("refined: {frames} frames"),
+    }
+}
+
 #[cfg(test)]
 mod tests {
-    use super::{family, next_view, VIEWS};
+    use super::{family, next_view, refinement_text, VIEWS};
     use crate::passes::debug_view::DebugView;
 
     #[test]
@@ -449,5 +460,19 @@ mod tests {
         assert_eq!(family("glow_blur_v_3"), "glow_blur_v");
         assert_eq!(family("gbuffer"), "gbuffer");
         assert_eq!(family("shadow_maps_0"), "shadow_maps");
+    }
+
+    #[test]
+    fn refinement_says_how_far_and_whether_converged() {
+        assert_eq!(refinement_text(3, 64, None), "refining 3 / 64");
+        assert_eq!(
+            refinement_text(8, 64, Some(0.0123)),
+            "refining 8 / 64, change 0.0123"
+        );
+        assert_eq!(
+            refinement_text(32, 32, Some(0.0004)),
+            "refined: 32 frames, converged (change 0.0004)"
+        );
+        assert_eq!(refinement_text(64, 64, Some(0.002)), "refined: 64 frames");
     }
 }

@@ -2,7 +2,9 @@
 //! frame slot's readback buffer (one per slot, so frames in flight never share one); at exit
 //! the last presented frame's is written as a PNG, exactly the image the window showed before
 //! its blit. The P key ([`Capture`]): one frame's presented image and its HDR image, written
-//! as `probelight-N.png` and `probelight-N.exr` in the current directory.
+//! as `probelight-N.png` and `probelight-N.exr` in the current directory. A still view's
+//! running mean is also read back at each power of two of its frames ([`MeanProbe`]), to
+//! tell when it has converged.
 
 use std::path::{Path, PathBuf};
 
@@ -10,6 +12,7 @@ use anyhow::Result;
 use ash::vk;
 use probelight_graph::{ImageHandle, RenderGraph, ResourceId};
 
+use crate::metrics::Image;
 use crate::passes::readback;
 use crate::vk::{Buffer, Context, RecordCtx};
 
@@ -177,5 +180,57 @@ impl Capture {
         let rgb = crate::frame::decode_hdr(&self.hdr.mapped()[..hdr_bytes], self.hdr_format);
         crate::output::write_hdr_exr(&base.with_extension("exr"), w, h, &rgb)?;
         Ok(png)
+    }
+}
+
+/// A still view's running mean, read back after the frame that brings it to `frames` frames
+/// (a power of two), for `accumulate::Convergence`.
+pub struct MeanProbe {
+    buffer: Buffer,
+    format: vk::Format,
+    width: u32,
+    height: u32,
+    pub frames: u32,
+}
+
+impl MeanProbe {
+    /// Declares the copy of `mean` (`format`, `width` x `height`); returns the probe and its
+    /// buffer's import.
+    pub fn declare(
+        ctx: &Context,
+        graph: &mut RenderGraph<RecordCtx>,
+        (mean, format): (&ImageHandle, vk::Format),
+        (width, height): (u32, u32),
+        frames: u32,
+    ) -> Result<(MeanProbe, (ResourceId, vk::Buffer))> {
+        let bytes = u64::from(width) * u64::from(height) * crate::frame::texel_bytes(format);
+        let buffer = readback::host_buffer(ctx, "running mean", bytes)?;
+        let import = (readback::add(graph, mean, bytes), buffer.buffer);
+        let probe = MeanProbe {
+            buffer,
+            format,
+            width,
+            height,
+            frames,
+        };
+        Ok((probe, import))
+    }
+
+    /// The mean as linear RGB (its frame completed), then frees the buffer.
+    pub fn read(mut self, ctx: &Context) -> Image {
+        let bytes = self.width as usize
+            * self.height as usize
+            * crate::frame::texel_bytes(self.format) as usize;
+        let rgb = crate::frame::decode_hdr(&self.buffer.mapped()[..bytes], self.format);
+        self.buffer.destroy(ctx);
+        Image {
+            width: self.width as usize,
+            height: self.height as usize,
+            rgb,
+        }
+    }
+
+    pub fn destroy(mut self, ctx: &Context) {
+        self.buffer.destroy(ctx);
     }
 }

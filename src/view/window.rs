@@ -45,6 +45,9 @@ impl App {
         if let Some(capture) = self.capture.take() {
             capture.destroy(ctx);
         }
+        if let Some(probe) = self.mean_probe.take() {
+            probe.destroy(ctx);
+        }
         self.close_window();
         let ctx = &self.renderer.ctx;
         if let Some(mut scene) = self.scene.take() {

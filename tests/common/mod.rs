@@ -68,22 +68,38 @@ pub fn render_job(renderer: &Renderer, job: &Job) -> Image {
 /// The mean of `frames` still frames of `job` (`render --accumulate`), its linear HDR image;
 /// the validation layer must stay silent.
 pub fn accumulated(renderer: &Renderer, job: &Job, frames: u32) -> Image {
+    accumulated_as(
+        renderer,
+        job,
+        probelight::accumulate::Frames::Exactly(frames),
+    )
+    .0
+}
+
+/// The mean of `job`'s still frames as `frames` says, its linear HDR image and how many frames
+/// it took; the validation layer must stay silent.
+pub fn accumulated_as(
+    renderer: &Renderer,
+    job: &Job,
+    frames: probelight::accumulate::Frames,
+) -> (Image, usize) {
     let settings = job.settings(Output::Hdr).expect("settings");
-    let frame = probelight::accumulate::render_accumulated(
+    let accumulated = probelight::accumulate::render_accumulated(
         renderer,
         job,
         &settings,
         (frames, false),
         |_| {},
     )
-    .expect("accumulated render")
-    .mean;
+    .expect("accumulated render");
     assert_no_validation_messages(renderer);
-    Image {
+    let frame = accumulated.mean;
+    let image = Image {
         width: frame.width as usize,
         height: frame.height as usize,
         rgb: frame.hdr_rgb,
-    }
+    };
+    (image, accumulated.frames.len())
 }
 
 pub fn render_with(renderer: &Renderer, job: &Job, settings: &frame::FrameSettings) -> Image {

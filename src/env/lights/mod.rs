@@ -127,10 +127,12 @@ pub enum LightPosition {
     /// light set, but a surface that sees only part of a region gets the light of all or none
     /// of it, an error no number of such frames averages away.
     Centroid,
-    /// Frame `frame` of `of`: at a texel drawn from the region's energy, stratified over the
-    /// frames, its radiance reweighted so that the mean of the `of` frames' lights converges to
-    /// the region's exact integral (`render --accumulate`, the window's refinement).
-    Stratified { frame: u32, of: u32 },
+    /// Frame `frame` of a sequence: at a texel drawn from the region's energy, its radiance
+    /// reweighted so that the mean of the frames' lights converges to the region's exact
+    /// integral (`render --accumulate`, the window's refinement). The draws follow the van der
+    /// Corput sequence, so every prefix of the frames is stratified (the first 2^m put one draw
+    /// in each 2^-m of the region's energy) and a mean may stop at any frame.
+    Stratified { frame: u32 },
 }
 
 impl Default for ExtractOptions {

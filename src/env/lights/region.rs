@@ -224,8 +224,8 @@ impl SampledRegion {
     /// to rounding.
     pub fn light(&self, map: &EnvMap, geometry: &Geometry, position: LightPosition) -> Light {
         match position {
-            LightPosition::Stratified { frame, of } => {
-                let u = stratum(self.rect, frame, of);
+            LightPosition::Stratified { frame } => {
+                let u = stratified_point(self.rect, frame);
                 self.sampled_light(map, geometry, u)
                     .unwrap_or_else(|| centroid_light(map, geometry, &self.rect))
             }
@@ -281,16 +281,17 @@ fn texel_energy(map: &EnvMap, geometry: &Geometry, x: usize, y: usize) -> f64 {
     luminance(map.texels[y * map.width + x]) * geometry.dw[y]
 }
 
-/// Frame `frame`'s point in [0, 1) of `of` strata, the strata shifted by an offset hashed
-/// from the region (Cranley-Patterson rotation), so that regions do not move in step.
-fn stratum(r: Rect, frame: u32, of: u32) -> f64 {
+/// Frame `frame`'s point in [0, 1): the van der Corput sequence (base 2, from frame 0), shifted
+/// by an offset hashed from the region (Cranley-Patterson rotation), so that regions do not
+/// move in step.
+fn stratified_point(r: Rect, frame: u32) -> f64 {
     let mut h = (r.x0 as u64) ^ (r.y0 as u64) << 16 ^ (r.x1 as u64) << 32 ^ (r.y1 as u64) << 48;
     // splitmix64's finaliser.
     h = (h ^ (h >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     h = (h ^ (h >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     h ^= h >> 31;
     let offset = (h >> 11) as f64 / (1u64 << 53) as f64;
-    ((f64::from(frame % of.max(1)) + offset) / f64::from(of.max(1))).fract()
+    (f64::from(frame.reverse_bits()) / 2f64.powi(32) + offset).fract()
 }
 
 /// The light at region `r`'s luminance-weighted centroid, carrying its `sum L dw`.
