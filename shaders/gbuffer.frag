@@ -74,7 +74,7 @@ vec3 facet_normal(vec3 p, vec3 v, vec3 n) {
 // from near its centre (the chain's alpha, `src/env/glossy.rs`).
 vec3 environment_reflection(vec3 p, vec3 n, vec3 v, vec3 base, float roughness, float metallic,
                             float specular) {
-    float weight = reflection_weight(roughness, frame.reflection.x) * frame.reflection.w;
+    float weight = frame_reflection_weight(roughness, frame.reflection, frame.jitter.z);
     vec3 r = reflect(-v, n);
     if (!REFLECTS || weight <= 0.0 || specular < 0.0) {
         return vec3(0.0);

@@ -398,7 +398,7 @@ void main() {
     } else {
         s = surface_at(pixel);
     }
-    s.light_specular = 1.0 - reflection_weight(s.roughness, frame.reflection.x) * frame.reflection.w;
+    s.light_specular = 1.0 - frame_reflection_weight(s.roughness, frame.reflection, frame.jitter.z);
     vec3 v = normalize(frame.camera_pos.xyz - s.position);
 
     // CULLED: the pixel's tile says which maps have a light that faces it and which of those

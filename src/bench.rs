@@ -134,7 +134,8 @@ struct SweepArgs {
     #[cfg_attr(feature = "cli", arg(long, value_delimiter = ','))]
     sweep_ssaa: Option<Vec<u32>>,
     /// --accuracy: further settings to sweep, each a label as the CSV writes it, separated
-    /// by ';' (e.g. "median-cut, maps 8;median-cut, maps 8, accumulate 4").
+    /// by ';' (e.g. "median-cut, maps 8;median-cut, maps 8, accumulate 4"; ", converged":
+    /// a mean until it has converged, as a plain `render` makes it).
     #[cfg_attr(feature = "cli", arg(long, value_delimiter = ';'))]
     sweep_settings: Option<Vec<String>>,
     /// --accuracy: only one curve per method, none of median cut's batch, shadow or SSAA variants.

@@ -349,10 +349,13 @@ fn sixteen_accumulated_frames_beat_one_frame_of_four_times_the_lights() {
 /// 0.007776), sunrise 0.000286 (8; 0.001790), lobby 0.000457 (8; 0.002514), forest 0.000701
 /// (4; 0.000913), bunny 0.000727 (8; 0.003391), metal 0.000921 (32; 0.005741), silver
 /// 0.002237 (16; 0.009941), copper 0.000609 (8; 0.002718), chrome 0.009999 (32; 0.023775).
+/// Then the mean's later frames gave the lights part of the reflection's share
+/// (`frame_reflection_weight` in `shaders/include/brdf.glsl`): chrome 0.005216 (64), silver
+/// 0.002290 (16), the others unchanged.
 #[test]
 fn a_plain_render_reaches_relmse_0_003() {
     const TARGET: f64 = 0.003;
-    const CHROME: (&str, f64) = ("spot_chrome_studio", 0.009999);
+    const CHROME: (&str, f64) = ("spot_chrome_studio", 0.005216);
     let renderer = common::renderer();
     let mut failures = Vec::new();
     for &(name, _) in MEASURED {

@@ -52,6 +52,33 @@ float reflection_weight(float roughness, float light_spacing) {
     return 1.0 - smoothstep(0.125 * light_spacing, 0.25 * light_spacing, alpha);
 }
 
+// Light samples in a lobe, over the frames of a mean, at which the lights' noise in it is
+// about the reflection's own error (its prefiltered lobe assumes n = v = r and has no
+// visibility of its own; the lights' mean converges to the exact answer). Measured on the
+// chrome reference (64 lights, a plain render's mean of 64 frames): relMSE 0.0057 / 0.0052 /
+// 0.0059 at 8 / 16 / 32, 0.0100 with the reflection's share kept whole.
+const float LOBE_SAMPLES_BALANCE = 16.0;
+
+// The share of this frame's specular lobe that the environment reflection carries. A single
+// frame (and frame 0 of a mean) hands over as `reflection_weight` says. In a mean, each later
+// frame draws its lights anew, so over the K - 1 frames after the first about (K - 1) 4 pi
+// alpha^2 / spacing^2 of them fall in a lobe (its reflected width is about 2 alpha), and the
+// mean of K frames gives the reflection W(K) = w / (1 + (K - 1) a), a = 4 pi alpha^2 /
+// (spacing^2 LOBE_SAMPLES_BALANCE), and the lights, unbiased, the rest: frame k (K = k + 1)
+// takes K W(K) - (K - 1) W(K - 1), so that a mean that stops at any frame holds W of its frame
+// count. `reflection` and `frame_index`: the frame data's `reflection` and `jitter.z`.
+float frame_reflection_weight(float roughness, vec4 reflection, float frame_index) {
+    float spacing = reflection.x;
+    float w = reflection_weight(roughness, spacing) * reflection.w;
+    float k = frame_index;
+    if (k < 1.0 || w <= 0.0) {
+        return w;
+    }
+    float alpha = roughness * roughness;
+    float a = 4.0 * PI * alpha * alpha / (spacing * spacing * LOBE_SAMPLES_BALANCE);
+    return w * (1.0 - a) / ((1.0 + k * a) * (1.0 + (k - 1.0) * a));
+}
+
 // Directional albedo of the GGX lobe, F0 * A + B (Karis 2014's fit of the split-sum table).
 vec3 environment_brdf(vec3 f0, float roughness, float n_dot_v) {
     const vec4 c0 = vec4(-1.0, -0.0275, -0.572, 0.022);

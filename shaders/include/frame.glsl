@@ -12,7 +12,7 @@ struct FrameData {
                           // z = environment map height (texels), w = 1 with the environment
                           // reflection on, 0 when the lights carry every specular lobe
     vec4 jitter;          // xy: the translation in NDC that view_proj carries (an accumulated
-                          // frame's sub-pixel jitter)
+                          // frame's sub-pixel jitter), z: which frame of the mean it is
 };
 
 // The ground's square (`ground`: FrameData.ground) under the azimuth of direction `d` from

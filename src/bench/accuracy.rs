@@ -20,7 +20,7 @@ use summary::{read_mitsuba_csv, summary, MitsubaPoint};
 
 use super::plot::{self, Panel, Series};
 use super::{emit_csv, measure, BenchArgs};
-use crate::accumulate::{render_accumulated, Frames};
+use crate::accumulate::{render_accumulated, Frames, RENDER_FRAMES};
 use crate::env::{LightPosition, Method};
 use crate::frame::{Output, ShadowFilter};
 use crate::job::{Job, Overrides};
@@ -318,22 +318,24 @@ pub(super) fn render_one(
     if setting.no_culling {
         settings.shadow_culling = false;
     }
-    let accumulate = setting.accumulate.unwrap_or(1);
-    let (frame, gpu_ms, wall_ms) = if accumulate > 1 {
-        // The time to the image: every accumulated frame counts, each warm (`measure`).
-        let frame = render_accumulated(
-            renderer,
-            job,
-            &settings,
-            (Frames::Exactly(accumulate), true),
-            |_| {},
-        )?
-        .mean;
-        let (gpu, wall) = (frame.timings.gpu_total_ms, frame.timings.wall_ms);
-        (frame, gpu, wall)
-    } else {
-        let measured = measure(renderer, job, &settings, frames)?;
-        (measured.frame, measured.gpu_ms, measured.wall_ms)
+    let accumulated = match (setting.accumulate, setting.converged) {
+        (k, true) => Some(Frames::UntilConverged(k.unwrap_or(RENDER_FRAMES.at_most()))),
+        (Some(k), false) if k > 1 => Some(Frames::Exactly(k)),
+        _ => None,
+    };
+    let (frame, gpu_ms, wall_ms, accumulate) = match accumulated {
+        Some(frames_asked) => {
+            // The time to the image: every accumulated frame counts, each warm (`measure`).
+            let accumulated =
+                render_accumulated(renderer, job, &settings, (frames_asked, true), |_| {})?;
+            let frame = accumulated.mean;
+            let (gpu, wall) = (frame.timings.gpu_total_ms, frame.timings.wall_ms);
+            (frame, gpu, wall, accumulated.frames.len() as u32)
+        }
+        None => {
+            let measured = measure(renderer, job, &settings, frames)?;
+            (measured.frame, measured.gpu_ms, measured.wall_ms, 1)
+        }
     };
     let image = Image {
         width: frame.width as usize,
@@ -444,5 +446,14 @@ mod tests {
         };
         assert_eq!(s.label(), "median-cut, shadow 256");
         assert!(!s.is_plain());
+        let converged = Setting {
+            converged: true,
+            ..Setting::of(Method::MedianCut)
+        };
+        assert_eq!(converged.label(), "median-cut, converged");
+        let label = "median-cut, SSAA 2, accumulate 16, converged";
+        let parsed = Setting::from_label(label, Method::MedianCut).unwrap();
+        assert!(parsed.converged && parsed.accumulate == Some(16));
+        assert_eq!(parsed.label(), label);
     }
 }

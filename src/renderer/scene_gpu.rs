@@ -452,7 +452,7 @@ impl SceneGpu {
     /// lights and the camera reset it to frame 0, unmoved.
     pub fn set_jitter(&mut self, k: u32, ndc: Vec2) {
         self.accumulated_frame = k;
-        self.frame_data.jitter = [ndc.x, ndc.y, 0.0, 0.0];
+        self.frame_data.jitter = [ndc.x, ndc.y, k as f32, 0.0];
         self.write_frame_data();
     }
 

@@ -393,21 +393,24 @@ impl App {
             Some(s) => Some(s.declare(ctx, &mut shaded.graph, &ldr, slot, size)?),
             None => None,
         };
-        let mut capture_imports = Vec::new();
+        let mut readback_imports = Vec::new();
         let refines = !finished && self.settings.debug_view.is_none();
         if refines && shaded.mean_import.is_some() && accumulate::Convergence::wants(k + 1) {
             let hdr_format = shaded.graph.image_desc(&shaded.hdr).format;
             let mean = (&shaded.hdr, hdr_format);
             let (probe, import) = MeanProbe::declare(ctx, &mut shaded.graph, mean, size, k + 1)?;
-            self.mean_probe = Some(probe);
-            capture_imports.push(import);
+            // One left from a frame that failed to submit is not in flight.
+            if let Some(unread) = self.mean_probe.replace(probe) {
+                unread.destroy(ctx);
+            }
+            readback_imports.push(import);
         }
         if std::mem::take(&mut self.capture_requested) {
             let hdr_format = shaded.graph.image_desc(&shaded.hdr).format;
             let images = (&ldr, &shaded.hdr, hdr_format);
             let (capture, imports) = Capture::declare(ctx, &mut shaded.graph, images, size)?;
             self.capture = Some(capture);
-            capture_imports = imports;
+            readback_imports.extend(imports);
         }
         let swapchain_id = frame::present(&mut shaded.graph, &ldr, target.swapchain.format);
         let mut compiled = frame::compile(
@@ -425,7 +428,7 @@ impl App {
                     target.swapchain.images[index as usize],
                     vk::ImageView::null(),
                 )],
-                buffers: screenshot.into_iter().chain(capture_imports).collect(),
+                buffers: screenshot.into_iter().chain(readback_imports).collect(),
             },
             shaded.shadow_import,
             shaded.mean_import,

@@ -16,8 +16,12 @@ pub(in crate::bench) struct Setting {
     pub(in crate::bench) ssaa: Option<u32>,
     /// At most this many shadow maps (lights beyond share them).
     pub(in crate::bench) shadow_maps: Option<u32>,
-    /// The mean of this many frames (`render --accumulate`).
+    /// The mean of this many frames (`render --accumulate`); with `converged`, at most this
+    /// many.
     pub(in crate::bench) accumulate: Option<u32>,
+    /// A mean of frames until it has converged, as a plain `render` makes it
+    /// (`accumulate::Convergence`; at most `accumulate` frames, else the render's 64).
+    pub(in crate::bench) converged: bool,
     /// Pre-filtered shadow maps (`--shadow-filter moments`) instead of PCF.
     pub(in crate::bench) moments: bool,
     /// Every shadow map looked up at every pixel (`--no-shadow-culling`).
@@ -33,6 +37,7 @@ impl Setting {
             ssaa: None,
             shadow_maps: None,
             accumulate: None,
+            converged: false,
             moments: false,
             no_culling: false,
         }
@@ -55,6 +60,9 @@ impl Setting {
         if let Some(k) = self.accumulate {
             write!(label, ", accumulate {k}").ok();
         }
+        if self.converged {
+            label.push_str(", converged");
+        }
         if self.moments {
             label.push_str(", moments");
         }
@@ -65,8 +73,8 @@ impl Setting {
     }
 
     /// The inverse of [`Setting::label`]:
-    /// `method[, batch B][, shadow R][, SSAA S][, maps M][, accumulate K][, moments][, no
-    /// culling]`.
+    /// `method[, batch B][, shadow R][, SSAA S][, maps M][, accumulate K][, converged][,
+    /// moments][, no culling]`.
     pub(in crate::bench) fn from_label(label: &str, method: Method) -> Result<Setting> {
         let mut parts = label.split(", ");
         if parts.next() != Some(method.name()) {
@@ -76,6 +84,10 @@ impl Setting {
         for part in parts {
             if part == "moments" {
                 setting.moments = true;
+                continue;
+            }
+            if part == "converged" {
+                setting.converged = true;
                 continue;
             }
             if part == "no culling" {
