@@ -418,6 +418,46 @@ fn scripted_orbit_reports_every_frame_as_json() {
     }
 }
 
+/// Each frame's passes, by name, of a scripted `view --json` run of `frames` frames with
+/// `lights` lights at 64 x 48 (and `extra` options).
+fn scripted_view_passes(frames: &str, lights: &str, extra: &[&str]) -> Vec<Vec<String>> {
+    let args = [
+        &[
+            PROBELIGHT,
+            "view",
+            "--frames",
+            frames,
+            "--json",
+            "--width",
+            "64",
+            "--height",
+            "48",
+            "--lights",
+            lights,
+            "--shadow-res",
+            "256",
+        ][..],
+        extra,
+    ]
+    .concat();
+    let (stdout, _) = xvfb_run_output(&args, &[]);
+    let json: serde_json::Value =
+        serde_json::from_str(stdout.lines().last().expect("JSON")).expect("valid JSON");
+    json["frames"]
+        .as_array()
+        .expect("frames")
+        .iter()
+        .map(|f| {
+            f["passes"]
+                .as_array()
+                .expect("passes")
+                .iter()
+                .map(|p| p["name"].as_str().unwrap_or_default().to_owned())
+                .collect()
+        })
+        .collect()
+}
+
 /// A still view stops refining where its mean has converged (`accumulate::Convergence`, told
 /// at the powers of two of its frames), before its limit of 64 frames: the frames up to there
 /// accumulate, the next post-processes the mean once more, and the rest only tone-map it.
@@ -428,32 +468,8 @@ fn a_still_view_stops_where_its_mean_has_converged() {
         common::missing_input("xvfb-run (Debian packages xvfb and xauth; tools/setup.sh)");
         return;
     }
-    let args = [
-        PROBELIGHT,
-        "view",
-        "--frames",
-        "40",
-        "--json",
-        "--width",
-        "64",
-        "--height",
-        "48",
-        "--lights",
-        "16",
-        "--shadow-res",
-        "256",
-    ];
-    let (stdout, _) = xvfb_run_output(&args, &[]);
-    let json: serde_json::Value =
-        serde_json::from_str(stdout.lines().last().expect("JSON")).expect("valid JSON");
-    let has = |frame: &serde_json::Value, name: &str| {
-        frame["passes"]
-            .as_array()
-            .expect("passes")
-            .iter()
-            .any(|p| p["name"] == name)
-    };
-    let frames = json["frames"].as_array().expect("frames");
+    let frames = scripted_view_passes("40", "16", &[]);
+    let has = |passes: &[String], name: &str| passes.iter().any(|p| p == name);
     assert_eq!(frames.len(), 40);
     let refined = frames.iter().take_while(|f| has(f, "accumulate")).count();
     assert!(
@@ -484,43 +500,7 @@ fn a_still_view_refines_and_a_moving_one_keeps_its_shadow_maps() {
         common::missing_input("xvfb-run (Debian packages xvfb and xauth; tools/setup.sh)");
         return;
     }
-    let run = |extra: &[&str]| -> Vec<Vec<String>> {
-        let args = [
-            &[
-                PROBELIGHT,
-                "view",
-                "--frames",
-                "3",
-                "--json",
-                "--width",
-                "64",
-                "--height",
-                "48",
-                "--lights",
-                "4",
-                "--shadow-res",
-                "256",
-            ][..],
-            extra,
-        ]
-        .concat();
-        let (stdout, _) = xvfb_run_output(&args, &[]);
-        let json: serde_json::Value =
-            serde_json::from_str(stdout.lines().last().expect("JSON")).expect("valid JSON");
-        json["frames"]
-            .as_array()
-            .expect("frames")
-            .iter()
-            .map(|f| {
-                f["passes"]
-                    .as_array()
-                    .expect("passes")
-                    .iter()
-                    .map(|p| p["name"].as_str().unwrap_or_default().to_owned())
-                    .collect()
-            })
-            .collect()
-    };
+    let run = |extra: &[&str]| scripted_view_passes("3", "4", extra);
     let has = |passes: &[String], name: &str| passes.iter().any(|p| p == name);
     // Refined for 2 frames, then shown again: the third frame only post-processes the mean.
     let still = run(&["--accumulate", "2"]);
