@@ -83,6 +83,19 @@ impl Convergence {
         frames >= Self::FIRST_CHECK / 2 && frames.is_power_of_two()
     }
 
+    /// An [`Convergence::estimate`] as `--json` reports it: `{"frames", "relmse_against_half",
+    /// "converged"}`, or null where no mean was tested.
+    pub fn json(estimate: Option<(u32, f64)>) -> serde_json::Value {
+        match estimate {
+            Some((frames, change)) => serde_json::json!({
+                "frames": frames,
+                "relmse_against_half": change,
+                "converged": change < CONVERGED_RELMSE,
+            }),
+            None => serde_json::Value::Null,
+        }
+    }
+
     /// Takes the mean after `frames` frames (linear RGB); true where it counts as converged.
     /// Only the means that [`Convergence::wants`] count.
     pub fn converged(&mut self, frames: u32, image: Image) -> bool {

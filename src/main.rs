@@ -298,11 +298,7 @@ fn render(args: RenderArgs, device: Option<String>) -> Result<()> {
             "shadow_maps": settings.shadow_maps.min(job.lights.lights.len() as u32),
             "ssaa": settings.ssaa,
             "accumulate": frames,
-            "convergence": convergence.map(|(after, change)| serde_json::json!({
-                "frames": after,
-                "relmse_against_half": change,
-                "converged": change < accumulate::CONVERGED_RELMSE,
-            })),
+            "convergence": accumulate::Convergence::json(convergence),
             "chosen": chosen,
             "method": job.method.name(),
             "triangles": job.scene.triangle_count(),

@@ -418,9 +418,9 @@ fn scripted_orbit_reports_every_frame_as_json() {
     }
 }
 
-/// Each frame's passes, by name, of a scripted `view --json` run of `frames` frames with
-/// `lights` lights at 64 x 48 (and `extra` options).
-fn scripted_view_passes(frames: &str, lights: &str, extra: &[&str]) -> Vec<Vec<String>> {
+/// The `--json` of a scripted `view` run of `frames` frames with `lights` lights at 64 x 48
+/// (and `extra` options).
+fn scripted_view(frames: &str, lights: &str, extra: &[&str]) -> serde_json::Value {
     let args = [
         &[
             PROBELIGHT,
@@ -441,8 +441,11 @@ fn scripted_view_passes(frames: &str, lights: &str, extra: &[&str]) -> Vec<Vec<S
     ]
     .concat();
     let (stdout, _) = xvfb_run_output(&args, &[]);
-    let json: serde_json::Value =
-        serde_json::from_str(stdout.lines().last().expect("JSON")).expect("valid JSON");
+    serde_json::from_str(stdout.lines().last().expect("JSON")).expect("valid JSON")
+}
+
+/// Each frame's passes, by name, in a `view --json`.
+fn passes_per_frame(json: &serde_json::Value) -> Vec<Vec<String>> {
     json["frames"]
         .as_array()
         .expect("frames")
@@ -468,7 +471,8 @@ fn a_still_view_stops_where_its_mean_has_converged() {
         common::missing_input("xvfb-run (Debian packages xvfb and xauth; tools/setup.sh)");
         return;
     }
-    let frames = scripted_view_passes("40", "16", &[]);
+    let json = scripted_view("40", "16", &[]);
+    let frames = passes_per_frame(&json);
     let has = |passes: &[String], name: &str| passes.iter().any(|p| p == name);
     assert_eq!(frames.len(), 40);
     let refined = frames.iter().take_while(|f| has(f, "accumulate")).count();
@@ -488,6 +492,10 @@ fn a_still_view_stops_where_its_mean_has_converged() {
             .all(|f| !has(f, "glow_composite") && has(f, "tonemap")),
         "then only tone-mapped"
     );
+    // The JSON says where and how it converged.
+    let convergence = &json["convergence"];
+    assert_eq!(convergence["frames"], refined, "{convergence}");
+    assert_eq!(convergence["converged"], true, "{convergence}");
 }
 
 /// A still view refines itself: every frame blends into the running mean (`accumulate`), each
@@ -500,7 +508,7 @@ fn a_still_view_refines_and_a_moving_one_keeps_its_shadow_maps() {
         common::missing_input("xvfb-run (Debian packages xvfb and xauth; tools/setup.sh)");
         return;
     }
-    let run = |extra: &[&str]| scripted_view_passes("3", "4", extra);
+    let run = |extra: &[&str]| passes_per_frame(&scripted_view("3", "4", extra));
     let has = |passes: &[String], name: &str| passes.iter().any(|p| p == name);
     // Refined for 2 frames, then shown again: the third frame only post-processes the mean.
     let still = run(&["--accumulate", "2"]);

@@ -24,7 +24,8 @@ pub struct ViewArgs {
     #[cfg_attr(feature = "cli", arg(long, value_name = "K", default_value_t = super::DEFAULT_REFINEMENT_FRAMES))]
     pub accumulate: u32,
     /// Print one JSON object at exit: the window size and each frame's wall and GPU time with
-    /// its passes, `{"width","height","frames":[{"wall_ms","gpu_ms","passes":[{"name","gpu_ms"}]}]}`.
+    /// its passes, `{"width","height","frames":[{"wall_ms","gpu_ms","passes":[{"name","gpu_ms"}]}]}`,
+    /// and the last still view's `"convergence"` (as `render --json` gives it, or null).
     #[cfg_attr(feature = "cli", arg(long))]
     pub json: bool,
     /// At exit, write every timed frame as Chrome trace / Perfetto JSON: the GPU passes at

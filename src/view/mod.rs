@@ -409,7 +409,10 @@ impl App {
             let hdr_format = shaded.graph.image_desc(&shaded.hdr).format;
             let images = (&ldr, &shaded.hdr, hdr_format);
             let (capture, imports) = Capture::declare(ctx, &mut shaded.graph, images, size)?;
-            self.capture = Some(capture);
+            // One left from a frame that failed to submit is not in flight.
+            if let Some(unwritten) = self.capture.replace(capture) {
+                unwritten.destroy(ctx);
+            }
             readback_imports.extend(imports);
         }
         let swapchain_id = frame::present(&mut shaded.graph, &ldr, target.swapchain.format);

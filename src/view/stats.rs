@@ -10,6 +10,8 @@ pub struct FrameStats {
     pub height: u32,
     /// Each frame's wall time and GPU timings.
     pub timings: Vec<(f64, crate::vk::FrameTimings)>,
+    /// The last still view's convergence estimate (`accumulate::Convergence`).
+    pub convergence: Option<(u32, f64)>,
 }
 
 impl FrameStats {
@@ -36,6 +38,12 @@ impl FrameStats {
                 serde_json::json!({"wall_ms": wall_ms, "gpu_ms": t.gpu_total_ms, "passes": passes})
             })
             .collect();
-        serde_json::json!({"width": self.width, "height": self.height, "frames": frames})
+        let convergence = crate::accumulate::Convergence::json(self.convergence);
+        serde_json::json!({
+            "width": self.width,
+            "height": self.height,
+            "frames": frames,
+            "convergence": convergence,
+        })
     }
 }

@@ -63,6 +63,7 @@ impl App {
             return Err(e);
         }
         ctx.check_validation()?;
+        self.stats.convergence = self.convergence.estimate;
         Ok(self.stats)
     }
 
