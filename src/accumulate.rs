@@ -18,7 +18,7 @@ use glam::{Mat4, Vec2};
 use crate::env::{Light, LightPosition, Method, Partition};
 use crate::frame::{self, FrameCaches, RenderedFrame};
 use crate::job::Job;
-use crate::metrics::{rel_mse, Image};
+use crate::metrics::{rel_mse, srgb_decode, Image};
 use crate::passes::accumulate::RunningMean;
 use crate::renderer::Renderer;
 use crate::vk::{Executor, FrameTimings};
@@ -118,14 +118,7 @@ impl Convergence {
 /// A read-back frame as linear RGB: its HDR image, or its tone-mapped sRGB one decoded.
 fn linear_image(frame: &RenderedFrame) -> Image {
     let rgb = if frame.hdr_rgb.is_empty() {
-        let decode = |c: u8| {
-            let c = f32::from(c) / 255.0;
-            if c <= 0.04045 {
-                c / 12.92
-            } else {
-                ((c + 0.055) / 1.055).powf(2.4)
-            }
-        };
+        let decode = |c: u8| srgb_decode(f32::from(c) / 255.0);
         (frame.ldr_rgba.chunks_exact(4))
             .map(|p| [decode(p[0]), decode(p[1]), decode(p[2])])
             .collect()

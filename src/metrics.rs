@@ -284,6 +284,15 @@ pub fn error_map(x: &Image, reference: &Image) -> Result<ErrorMap, MetricsError>
     })
 }
 
+/// The sRGB transfer function (IEC 61966-2-1) inverted: encoded [0, 1] to linear [0, 1].
+pub fn srgb_decode(encoded: f32) -> f32 {
+    if encoded <= 0.040_45 {
+        encoded / 12.92
+    } else {
+        ((encoded + 0.055) / 1.055).powf(2.4)
+    }
+}
+
 /// The sRGB transfer function (IEC 61966-2-1) from linear [0, 1] to encoded [0, 1].
 fn srgb_encode(linear: f32) -> f32 {
     if linear <= 0.003_130_8 {

@@ -4,8 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use probelight::metrics::{
-    compare, compare_exr_files, flip, read_exr, rel_mse, rmse, tone_map_srgb8, write_exr, Image,
-    MetricsError,
+    compare, compare_exr_files, flip, read_exr, rel_mse, rmse, srgb_decode, tone_map_srgb8,
+    write_exr, Image, MetricsError,
 };
 
 const TOLERANCE: f64 = 1e-9;
@@ -97,6 +97,16 @@ fn tone_mapping_by_hand() {
         tone_map_srgb8(&image, 0.0),
         Err(MetricsError::Exposure(_))
     ));
+}
+
+/// `srgb_decode` inverts the encoding `tone_map_srgb8` writes (a running mean read back as a
+/// PNG is tested for convergence in linear values): 188 is 0.5 encoded, 255 is 1.
+#[test]
+fn srgb_decode_inverts_the_encoding() {
+    assert_eq!(srgb_decode(0.0), 0.0);
+    assert!((srgb_decode(1.0) - 1.0).abs() < 1e-6);
+    assert!((srgb_decode(188.0 / 255.0) - 0.5).abs() < 0.003);
+    assert!((srgb_decode(0.02) - 0.02 / 12.92).abs() < 1e-9);
 }
 
 #[test]

@@ -394,8 +394,9 @@ impl App {
             None => None,
         };
         let mut readback_imports = Vec::new();
-        let refines = !finished && self.settings.debug_view.is_none();
-        if refines && shaded.mean_import.is_some() && accumulate::Convergence::wants(k + 1) {
+        // `self.refining()`, with `target` borrowed from `self`.
+        let refining = !finished && self.settings.debug_view.is_none();
+        if refining && shaded.mean_import.is_some() && accumulate::Convergence::wants(k + 1) {
             let hdr_format = shaded.graph.image_desc(&shaded.hdr).format;
             let mean = (&shaded.hdr, hdr_format);
             let (probe, import) = MeanProbe::declare(ctx, &mut shaded.graph, mean, size, k + 1)?;

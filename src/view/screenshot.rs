@@ -21,6 +21,22 @@ fn rgba8_bytes(width: u32, height: u32) -> u64 {
     u64::from(width) * u64::from(height) * 4
 }
 
+/// Bytes of an image of `width` x `height` in `format` (an HDR one, as `frame::decode_hdr`
+/// reads it).
+fn image_bytes(width: u32, height: u32, format: vk::Format) -> u64 {
+    u64::from(width) * u64::from(height) * crate::frame::texel_bytes(format)
+}
+
+/// An HDR image of `width` x `height` in `format`, decoded from the start of `buffer`.
+fn read_hdr(buffer: &Buffer, (width, height): (u32, u32), format: vk::Format) -> Image {
+    let bytes = image_bytes(width, height, format) as usize;
+    Image {
+        width: width as usize,
+        height: height as usize,
+        rgb: crate::frame::decode_hdr(&buffer.mapped()[..bytes], format),
+    }
+}
+
 /// A readback buffer and the frame size it holds.
 struct Readback {
     buffer: Buffer,
@@ -124,8 +140,7 @@ impl Capture {
         (width, height): (u32, u32),
     ) -> Result<(Capture, Vec<(ResourceId, vk::Buffer)>)> {
         let ldr_bytes = rgba8_bytes(width, height);
-        let hdr_bytes =
-            u64::from(width) * u64::from(height) * crate::frame::texel_bytes(hdr_format);
+        let hdr_bytes = image_bytes(width, height, hdr_format);
         let presented_buffer = readback::host_buffer(ctx, "capture (presented)", ldr_bytes)?;
         let hdr_buffer = match readback::host_buffer(ctx, "capture (HDR)", hdr_bytes) {
             Ok(buffer) => buffer,
@@ -176,9 +191,8 @@ impl Capture {
         let png = base.with_extension("png");
         let ldr_bytes = rgba8_bytes(w, h) as usize;
         crate::output::write_ldr_png(&png, w, h, &self.presented.mapped()[..ldr_bytes])?;
-        let hdr_bytes = ldr_bytes / 4 * crate::frame::texel_bytes(self.hdr_format) as usize;
-        let rgb = crate::frame::decode_hdr(&self.hdr.mapped()[..hdr_bytes], self.hdr_format);
-        crate::output::write_hdr_exr(&base.with_extension("exr"), w, h, &rgb)?;
+        let hdr = read_hdr(&self.hdr, (w, h), self.hdr_format);
+        crate::output::write_hdr_exr(&base.with_extension("exr"), w, h, &hdr.rgb)?;
         Ok(png)
     }
 }
@@ -203,7 +217,7 @@ impl MeanProbe {
         (width, height): (u32, u32),
         frames: u32,
     ) -> Result<(MeanProbe, (ResourceId, vk::Buffer))> {
-        let bytes = u64::from(width) * u64::from(height) * crate::frame::texel_bytes(format);
+        let bytes = image_bytes(width, height, format);
         let buffer = readback::host_buffer(ctx, "running mean", bytes)?;
         let import = (readback::add(graph, mean, bytes), buffer.buffer);
         let probe = MeanProbe {
@@ -218,16 +232,9 @@ impl MeanProbe {
 
     /// The mean as linear RGB (its frame completed), then frees the buffer.
     pub fn read(mut self, ctx: &Context) -> Image {
-        let bytes = self.width as usize
-            * self.height as usize
-            * crate::frame::texel_bytes(self.format) as usize;
-        let rgb = crate::frame::decode_hdr(&self.buffer.mapped()[..bytes], self.format);
+        let image = read_hdr(&self.buffer, (self.width, self.height), self.format);
         self.buffer.destroy(ctx);
-        Image {
-            width: self.width as usize,
-            height: self.height as usize,
-            rgb,
-        }
+        image
     }
 
     pub fn destroy(mut self, ctx: &Context) {
