@@ -430,8 +430,10 @@ fn a_frame_larger_than_device_memory_names_the_settings() {
     assert!(!err.contains("alidation"), "{err}");
 }
 
-/// Files on which the exr crate panics (found by `probelight fuzz`, kept in tests/fuzz/exr) and
-/// one whose channel name holds a line break: one line naming the file, no panic message.
+/// Files on which the exr crate panics (found by `probelight fuzz`, kept in tests/fuzz/exr), one
+/// whose channel name holds a line break, and one of 476 bytes whose header claims 8388594 x 8
+/// texels (the decoder took 7 s to fail on it; it is now refused from its header, before any
+/// decoding): one line naming the file, no panic message.
 #[test]
 fn exr_files_that_break_the_decoder_end_in_one_line() {
     let dir = temp_dir("fuzzed-exr");
@@ -456,6 +458,10 @@ fn exr_files_that_break_the_decoder_end_in_one_line() {
             &name,
             &out,
         );
-        assert!(err.contains("not a readable OpenEXR file"), "{err}");
+        if name.ends_with("-slow.exr") {
+            assert!(err.contains("too few for that size"), "{err}");
+        } else {
+            assert!(err.contains("not a readable OpenEXR file"), "{err}");
+        }
     }
 }

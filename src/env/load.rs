@@ -3,7 +3,8 @@
 //!
 //! Before anything is allocated for the pixels, the header's dimensions are checked: neither
 //! side may be zero, the map may hold at most [`MAX_PIXELS`] texels, and the file must be long
-//! enough to hold that many scanlines (or EXR chunks) in their most compact encoding.
+//! enough to hold that many scanlines (or EXR chunks) in their most compact encoding, and an
+//! EXR file long enough for its samples at the most its compression can pack into a byte.
 
 use std::io::Cursor;
 use std::path::Path;
@@ -26,6 +27,24 @@ const MIN_HDR_SCANLINE_BYTES: u64 = 8;
 /// The fewest bytes an EXR chunk can take: its offset-table entry (u64), its block
 /// coordinate (i32) and its data size (i32).
 const MIN_EXR_CHUNK_BYTES: u64 = 16;
+
+/// The most bytes of samples one byte of an EXR file can decode to under `compression`: run
+/// lengths pack at most 128 equal bytes into 2; deflate (the ZIP kinds, PXR24 after its f32
+/// -> 24-bit step) at most 1032 into 1; B44A a flat 4 x 4 block of halves (32 bytes) into 3.
+/// PIZ's Huffman runs and DWA's and HTJ2K's quantised blocks have no tight bound: 65536, generous, so that
+/// only a file thousands of times too short for its header is refused before decoding (one
+/// of 476 bytes claiming 67 million texels took 7 s to fail in the decoder).
+fn max_exr_expansion(compression: exr::compression::Compression) -> u64 {
+    use exr::compression::Compression as C;
+    match compression {
+        C::Uncompressed => 1,
+        C::RLE => 64,
+        C::ZIP1 | C::ZIP16 => 1032,
+        C::PXR24 => 1376,
+        C::B44 | C::B44A => 11,
+        C::PIZ | C::DWAA(_) | C::DWAB(_) | C::HTJ2K32 | C::HTJ2K256 => 65536,
+    }
+}
 
 enum Format {
     Hdr,
@@ -163,11 +182,20 @@ fn decode_exr(bytes: &[u8], name: &str) -> Result<EnvMap, EnvError> {
         .iter()
         .find(|h| !h.deep)
         .ok_or_else(|| exr_error("no flat (non-deep) layer".into()))?;
+    let (width, height) = (header.layer_size.0 as u64, header.layer_size.1 as u64);
+    // The samples of the largest level, each channel at its own sampling rate.
+    let sample_bytes = header.channels.list.iter().fold(0u64, |sum, c| {
+        let samples = (width / c.sampling.0.max(1) as u64)
+            .saturating_mul(height / c.sampling.1.max(1) as u64);
+        sum.saturating_add(samples.saturating_mul(c.sample_type.bytes_per_sample() as u64))
+    });
     check_dimensions(
         name,
-        header.layer_size.0 as u64,
-        header.layer_size.1 as u64,
-        (header.chunk_count as u64).saturating_mul(MIN_EXR_CHUNK_BYTES),
+        width,
+        height,
+        (header.chunk_count as u64)
+            .saturating_mul(MIN_EXR_CHUNK_BYTES)
+            .max(sample_bytes / max_exr_expansion(header.compression)),
         bytes.len() as u64,
     )?;
 
@@ -217,4 +245,56 @@ fn decode_exr(bytes: &[u8], name: &str) -> Result<EnvMap, EnvError> {
         height,
         texels,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use exr::prelude::*;
+
+    /// A `width` x `height` RGB image of `value` everywhere, written with `compression`.
+    fn constant_exr<T: IntoSample + Copy + Sync>(value: T, compression: Compression) -> Vec<u8> {
+        let channels = SpecificChannels::rgb(move |_: Vec2<usize>| (value, value, value));
+        let encoding = Encoding {
+            compression,
+            ..Encoding::SMALL_LOSSLESS
+        };
+        let layer = Layer::new((1024, 512), LayerAttributes::default(), encoding, channels);
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        Image::from_layer(layer)
+            .write()
+            .to_buffered(&mut bytes)
+            .unwrap();
+        bytes.into_inner()
+    }
+
+    /// The size check's bound on each compression's packing leaves the most compressible
+    /// image there is, a constant one, readable under every compression the exr crate writes.
+    #[test]
+    fn a_constant_map_is_readable_under_every_compression() {
+        let kinds = [
+            Compression::Uncompressed,
+            Compression::RLE,
+            Compression::ZIP1,
+            Compression::ZIP16,
+            Compression::PIZ,
+            Compression::PXR24,
+            Compression::B44,
+            Compression::B44A,
+        ];
+        for compression in kinds {
+            for (kind, bytes) in [
+                ("f32", constant_exr(1.0f32, compression)),
+                ("f16", constant_exr(f16::from_f32(1.0), compression)),
+            ] {
+                let map = super::decode_exr(&bytes, "constant.exr").unwrap_or_else(|e| {
+                    panic!("{compression:?}, {kind}, {} bytes: {e}", bytes.len())
+                });
+                assert_eq!((map.width, map.height), (1024, 512));
+                assert!(
+                    map.texels.iter().all(|t| *t == [1.0; 3]),
+                    "{compression:?}, {kind}"
+                );
+            }
+        }
+    }
 }
