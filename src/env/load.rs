@@ -31,9 +31,10 @@ const MIN_EXR_CHUNK_BYTES: u64 = 16;
 /// The most bytes of samples one byte of an EXR file can decode to under `compression`: run
 /// lengths pack at most 128 equal bytes into 2; deflate (the ZIP kinds, PXR24 after its f32
 /// -> 24-bit step) at most 1032 into 1; B44A a flat 4 x 4 block of halves (32 bytes) into 3.
-/// PIZ's Huffman runs and DWA's and HTJ2K's quantised blocks have no tight bound: 65536, generous, so that
-/// only a file thousands of times too short for its header is refused before decoding (one
-/// of 476 bytes claiming 67 million texels took 7 s to fail in the decoder).
+/// PIZ's Huffman runs and the quantised blocks of DWA and HTJ2K have no tight bound: 65536,
+/// generous, so that only a file thousands of times too short for its header is refused
+/// before decoding (one of 476 bytes claiming 67 million texels took 7 s to fail in the
+/// decoder).
 fn max_exr_expansion(compression: exr::compression::Compression) -> u64 {
     use exr::compression::Compression as C;
     match compression {
@@ -251,7 +252,7 @@ fn decode_exr(bytes: &[u8], name: &str) -> Result<EnvMap, EnvError> {
 mod tests {
     use exr::prelude::*;
 
-    /// A `width` x `height` RGB image of `value` everywhere, written with `compression`.
+    /// A 1024 x 512 RGB image of `value` everywhere, written with `compression`.
     fn constant_exr<T: IntoSample + Copy + Sync>(value: T, compression: Compression) -> Vec<u8> {
         let channels = SpecificChannels::rgb(move |_: Vec2<usize>| (value, value, value));
         let encoding = Encoding {
