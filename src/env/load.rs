@@ -28,6 +28,22 @@ const MIN_HDR_SCANLINE_BYTES: u64 = 8;
 /// coordinate (i32) and its data size (i32).
 const MIN_EXR_CHUNK_BYTES: u64 = 16;
 
+/// Every compression the exr crate can write (it reads DWAA, DWAB and HTJ2K too): the loader's
+/// test and the fuzzer's seeds cover each.
+pub(crate) const WRITABLE_EXR_COMPRESSIONS: [exr::compression::Compression; 8] = {
+    use exr::compression::Compression as C;
+    [
+        C::Uncompressed,
+        C::RLE,
+        C::ZIP1,
+        C::ZIP16,
+        C::PIZ,
+        C::PXR24,
+        C::B44,
+        C::B44A,
+    ]
+};
+
 /// The most bytes of samples one byte of an EXR file can decode to under `compression`: run
 /// lengths pack at most 128 equal bytes into 2; deflate (the ZIP kinds, PXR24 after its f32
 /// -> 24-bit step) at most 1032 into 1; B44A a flat 4 x 4 block of halves (32 bytes) into 3.
@@ -272,17 +288,7 @@ mod tests {
     /// image there is, a constant one, readable under every compression the exr crate writes.
     #[test]
     fn a_constant_map_is_readable_under_every_compression() {
-        let kinds = [
-            Compression::Uncompressed,
-            Compression::RLE,
-            Compression::ZIP1,
-            Compression::ZIP16,
-            Compression::PIZ,
-            Compression::PXR24,
-            Compression::B44,
-            Compression::B44A,
-        ];
-        for compression in kinds {
+        for compression in super::WRITABLE_EXR_COMPRESSIONS {
             for (kind, bytes) in [
                 ("f32", constant_exr(1.0f32, compression)),
                 ("f16", constant_exr(f16::from_f32(1.0), compression)),

@@ -50,6 +50,7 @@ pub use lights::{
     Partition, MAX_EXTRACTED_LIGHTS,
 };
 pub use load::MAX_PIXELS;
+pub(crate) use load::WRITABLE_EXR_COMPRESSIONS;
 pub use map::{direction_from_uv, luminance, uv_from_direction, EnvMap, Hemisphere, PolarCap};
 pub use plot::{lights_image, plot_lights};
 pub use sanitize::{SanitizeReport, MAX_RADIANCE};

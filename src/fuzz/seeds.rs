@@ -8,8 +8,8 @@ use std::io::Cursor;
 
 use exr::image::IntoSample;
 use exr::prelude::{
-    Blocks, Compression, Encoding, Image, Layer, LayerAttributes, LineOrder, SpecificChannels,
-    Vec2, WritableImage,
+    Blocks, Encoding, Image, Layer, LayerAttributes, LineOrder, SpecificChannels, Vec2,
+    WritableImage,
 };
 use half::f16;
 
@@ -54,17 +54,11 @@ fn hdr(width: usize, height: usize) -> Vec<u8> {
 }
 
 fn exr_seeds() -> Vec<Vec<u8>> {
-    let compressions = [
-        Compression::Uncompressed,
-        Compression::RLE,
-        Compression::ZIP1,
-        Compression::ZIP16,
-        Compression::PIZ,
-        Compression::PXR24,
-        Compression::B44,
-    ];
     let mut seeds = Vec::new();
-    for (i, compression) in compressions.into_iter().enumerate() {
+    for (i, compression) in crate::env::WRITABLE_EXR_COMPRESSIONS
+        .into_iter()
+        .enumerate()
+    {
         let blocks = if i % 2 == 0 {
             Blocks::ScanLines
         } else {
